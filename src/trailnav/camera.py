@@ -1,0 +1,229 @@
+"""Pinhole camera on the robot body: pixel <-> ground-plane point in the body frame.
+
+Frames: body REP 103 (x forward, y left, z up), origin on the ground below the body centre;
+camera optical frame (x right, y down, z along the optical axis). Pixel centres sit at integer
+coordinates (OpenCV's convention), so the default principal point is ((W-1)/2, (H-1)/2) and a
+mirrored image is exactly the image of the mirrored world.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.config import CameraConfig
+from trailnav.errors import CameraError
+
+__all__ = ["Camera", "rotation_body_from_optical"]
+
+# Optical axes expressed in the body frame: z_opt -> x_body, x_opt -> -y_body, y_opt -> -z_body.
+_R_BODY_FROM_OPTICAL_LEVEL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+def rotation_body_from_optical(pitch_rad: float, roll_rad: float) -> npt.NDArray[np.float64]:
+    """Rotation taking optical-frame vectors to the body frame.
+
+    Args:
+        pitch_rad: positive looks down (REP 103 pitch about the body y axis).
+        roll_rad: positive rolls the camera's right side down (about the body x axis).
+    """
+    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
+    r_pitch = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    r_roll = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return r_pitch @ r_roll @ _R_BODY_FROM_OPTICAL_LEVEL
+
+
+@dataclass(frozen=True)
+class Camera:
+    """Intrinsics and extrinsics of one camera. Build with :meth:`from_config`.
+
+    Attributes:
+        width, height: image size in pixels.
+        fx, fy, cx, cy: intrinsics in pixels.
+        height_m: optical centre above the ground.
+        pitch_rad, roll_rad: mounting angles (pitch positive down).
+        forward_offset_m: optical centre ahead of the body origin.
+    """
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    height_m: float
+    pitch_rad: float
+    roll_rad: float = 0.0
+    forward_offset_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        vals = {
+            "width": self.width,
+            "height": self.height,
+            "fx": self.fx,
+            "fy": self.fy,
+            "cx": self.cx,
+            "cy": self.cy,
+            "height_m": self.height_m,
+            "pitch_rad": self.pitch_rad,
+            "roll_rad": self.roll_rad,
+            "forward_offset_m": self.forward_offset_m,
+        }
+        for name, v in vals.items():
+            if not math.isfinite(float(v)):
+                raise CameraError(f"camera.{name}: expected a finite number, got {v!r}")
+        if self.width < 2 or self.height < 2:
+            raise CameraError(
+                f"camera: image size {self.width}x{self.height} is too small (need >= 2x2)"
+            )
+        if self.fx <= 0 or self.fy <= 0:
+            raise CameraError(f"camera: focal lengths must be positive, got {self.fx}, {self.fy}")
+        if self.height_m <= 0:
+            raise CameraError(
+                f"camera.height_m: must be above the ground (> 0), got {self.height_m}"
+            )
+        if abs(self.pitch_rad) >= math.pi / 2 or abs(self.roll_rad) >= math.pi / 2:
+            raise CameraError(
+                "camera: pitch and roll must be within +-90 degrees, got "
+                f"{math.degrees(self.pitch_rad):.1f}, {math.degrees(self.roll_rad):.1f}"
+            )
+        # The bottom image row must see the ground, or no trail can ever be found.
+        bottom = self.ray_body(np.array([self.cx]), np.array([self.height - 1.0]))
+        if bottom[0, 2] >= -1e-6:
+            raise CameraError(
+                "camera: the bottom image row looks above the horizon "
+                f"(pitch {math.degrees(self.pitch_rad):.1f} deg, vertical field of view "
+                f"{math.degrees(2 * math.atan(self.height / (2 * self.fy))):.1f} deg); "
+                "pitch the camera down"
+            )
+
+    # ----------------------------------------------------------------------------- builders
+    @classmethod
+    def from_config(cls, cfg: CameraConfig) -> Camera:
+        """Camera from a :class:`CameraConfig` (field of view or explicit intrinsics)."""
+        if not (isinstance(cfg.width_px, int) and isinstance(cfg.height_px, int)):
+            raise CameraError("camera.width_px/height_px: expected integers")
+        if cfg.fx_px is None:
+            if not math.isfinite(cfg.hfov_deg) or not 1.0 <= cfg.hfov_deg < 179.0:
+                raise CameraError(f"camera.hfov_deg: expected 1-179 degrees, got {cfg.hfov_deg!r}")
+            fx = (cfg.width_px / 2.0) / math.tan(math.radians(cfg.hfov_deg) / 2.0)
+        else:
+            fx = cfg.fx_px
+        fy = cfg.fy_px if cfg.fy_px is not None else fx
+        cx = cfg.cx_px if cfg.cx_px is not None else (cfg.width_px - 1) / 2.0
+        cy = cfg.cy_px if cfg.cy_px is not None else (cfg.height_px - 1) / 2.0
+        return cls(
+            width=cfg.width_px,
+            height=cfg.height_px,
+            fx=fx,
+            fy=fy,
+            cx=cx,
+            cy=cy,
+            height_m=cfg.height_m,
+            pitch_rad=math.radians(cfg.pitch_deg),
+            roll_rad=math.radians(cfg.roll_deg),
+            forward_offset_m=cfg.forward_offset_m,
+        )
+
+    def scaled_to(self, width: int, height: int) -> Camera:
+        """The same camera seen through an image resized to ``width`` x ``height``."""
+        if width == self.width and height == self.height:
+            return self
+        sx, sy = width / self.width, height / self.height
+        return replace(
+            self,
+            width=width,
+            height=height,
+            fx=self.fx * sx,
+            fy=self.fy * sy,
+            cx=(self.cx + 0.5) * sx - 0.5,
+            cy=(self.cy + 0.5) * sy - 0.5,
+        )
+
+    def with_pose(
+        self,
+        height_m: float | None = None,
+        pitch_rad: float | None = None,
+        roll_rad: float | None = None,
+    ) -> Camera:
+        """The camera moved (trot bob, body pitch and roll)."""
+        return replace(
+            self,
+            height_m=self.height_m if height_m is None else height_m,
+            pitch_rad=self.pitch_rad if pitch_rad is None else pitch_rad,
+            roll_rad=self.roll_rad if roll_rad is None else roll_rad,
+        )
+
+    # ----------------------------------------------------------------------------- geometry
+    @property
+    def K(self) -> npt.NDArray[np.float64]:
+        """Intrinsic matrix (3, 3)."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def rotation(self) -> npt.NDArray[np.float64]:
+        """Rotation body <- optical (3, 3)."""
+        return rotation_body_from_optical(self.pitch_rad, self.roll_rad)
+
+    @property
+    def position_body(self) -> npt.NDArray[np.float64]:
+        """Optical centre in the body frame (3,)."""
+        return np.array([self.forward_offset_m, 0.0, self.height_m])
+
+    def ray_body(self, u: npt.ArrayLike, v: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Unit-less ray directions (N, 3) in the body frame through pixels (u, v)."""
+        u = np.asarray(u, dtype=np.float64).ravel()
+        v = np.asarray(v, dtype=np.float64).ravel()
+        d_opt = np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones_like(u)], 1)
+        return d_opt @ self.rotation.T  # (N, 3)
+
+    def pixel_to_ground(
+        self, u: npt.ArrayLike, v: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+        """Ground-plane points (N, 2) (x forward, y left) seen at pixels (u, v).
+
+        Returns:
+            points: (N, 2) body-frame ground coordinates; NaN where the ray misses the ground.
+            valid: (N,) whether the pixel looks below the horizon.
+        """
+        d = self.ray_body(u, v)
+        valid = d[:, 2] < -1e-9
+        t = np.where(valid, -self.height_m / np.where(valid, d[:, 2], -1.0), np.nan)
+        c = self.position_body
+        pts = c[None, :2] + t[:, None] * d[:, :2]
+        return pts, valid
+
+    def ground_to_pixel(
+        self, x: npt.ArrayLike, y: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+        """Pixels (N, 2) (u, v) of ground points; ``valid`` is False behind the camera."""
+        x = np.asarray(x, dtype=np.float64).ravel()
+        y = np.asarray(y, dtype=np.float64).ravel()
+        p = np.stack([x, y, np.zeros_like(x)], 1) - self.position_body[None, :]
+        q = p @ self.rotation  # (N, 3) optical frame: R^T p for each row
+        valid = q[:, 2] > 1e-9
+        z = np.where(valid, q[:, 2], 1.0)
+        uv = np.stack([self.fx * q[:, 0] / z + self.cx, self.fy * q[:, 1] / z + self.cy], 1)
+        uv[~valid] = np.nan
+        return uv, valid
+
+    def ground_homography(self) -> npt.NDArray[np.float64]:
+        """Homography (3, 3) mapping body-frame ground points (x, y, 1) to pixels (u, v, 1)."""
+        c = self.position_body
+        m = np.array([[1.0, 0.0, -c[0]], [0.0, 1.0, -c[1]], [0.0, 0.0, -c[2]]])
+        return self.K @ self.rotation.T @ m
+
+    def horizon_v(self, u: float | None = None) -> float:
+        """Image row of the horizon at column ``u`` (default: the centre column)."""
+        u = self.cx if u is None else u
+        # Rays with zero body-z: solve d_z(v) = 0 for fixed u (d_z is linear in v).
+        r = self.rotation
+        a = r[2, 0] * (u - self.cx) / self.fx + r[2, 2]
+        b = r[2, 1] / self.fy
+        if abs(b) < 1e-12:
+            return -math.inf
+        return float(self.cy - a / b)

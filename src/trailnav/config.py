@@ -1,0 +1,268 @@
+"""Configuration: one frozen dataclass per component, units in the names.
+
+YAML files only fill these dataclasses; unknown keys are errors. :func:`to_dict` gives the
+resolved configuration that is written next to every run so results can be reproduced.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+import yaml
+
+from trailnav.errors import ConfigError
+
+__all__ = [
+    "CameraConfig",
+    "CompensationConfig",
+    "ControllerConfig",
+    "FilterConfig",
+    "GeometryConfig",
+    "ImprovedFilterConfig",
+    "NavigationConfig",
+    "from_dict",
+    "load_yaml",
+    "to_dict",
+]
+
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """Pinhole camera and its mounting on the body.
+
+    Defaults: Intel RealSense D435 colour stream at 640x480 (horizontal field of view about
+    69 degrees), 0.30 m above the ground at the front of a 0.40 m body, pitched 20 degrees down so
+    that the trail ahead fills the lower image and the horizon sits in the top sixth.
+    ``fx_px``... override the field of view when given (calibrated intrinsics).
+    """
+
+    width_px: int = 640
+    height_px: int = 480
+    hfov_deg: float = 69.0
+    fx_px: float | None = None
+    fy_px: float | None = None
+    cx_px: float | None = None
+    cy_px: float | None = None
+    height_m: float = 0.30
+    pitch_deg: float = 20.0  # positive: looking down
+    roll_deg: float = 0.0  # positive: right side down (REP 103 roll about x)
+    forward_offset_m: float = 0.20  # camera ahead of the body centre
+
+
+@dataclass(frozen=True)
+class GeometryConfig:
+    """Trail geometry: from a class map to edges, midpoints, heading and offset.
+
+    Attributes:
+        downsample_width_px: the class map is subsampled (nearest) to about this width first,
+            as the paper does, to bound the cost whatever the input resolution.
+        row_step_px: distance between sampled rows in the downsampled map.
+        min_run_width_px: narrower traversable runs (downsampled px) are noise.
+        join_tolerance_px: a run continues the run below if it overlaps it widened by this.
+        max_edge_jump_frac: an edge moving by more than this fraction of the run width between
+            sampled rows is flagged inconsistent (a blob touching the trail, a gap).
+        min_rows: fewer rows than this and the trail counts as not found.
+        max_range_m: midpoints farther than this on the ground are not used in metric fits.
+        fit_order: polynomial order of the metric fit y(x) used for offset/heading/curvature.
+        border_weight: weight of rows whose run touches the image border (edge unknown).
+        inconsistent_weight: weight of rows flagged by the edge-jump test.
+    """
+
+    downsample_width_px: int = 160
+    row_step_px: int = 2
+    min_run_width_px: int = 2
+    join_tolerance_px: int = 1
+    max_edge_jump_frac: float = 0.35
+    min_rows: int = 5
+    max_range_m: float = 6.0
+    fit_order: int = 2
+    border_weight: float = 0.3
+    inconsistent_weight: float = 0.3
+
+
+@dataclass(frozen=True)
+class CompensationConfig:
+    """The paper's trajectory compensation (Sec. V).
+
+    ``beta = w1 * beta_new + w2 * beta_prev`` with ``w2 = 1 - w1`` and
+    ``alpha = w_hat * alpha_new + w * alpha_prev``; the new term's weight is attenuated by
+    ``exp(-0.5 * (d / sigma) ** 2)`` where ``d`` is its deviation from the mean of the last
+    ``history`` estimates (floored at ``min_weight`` so the filter can still follow a real change).
+    """
+
+    poly_order: int = 2
+    w_new: float = 0.6  # w1 (coefficients)
+    yaw_w_new: float = 0.6  # w_hat (yaw)
+    history: int = 5  # N: estimates the deviation is measured against
+    sigma_yaw_rad: float = 0.12
+    sigma_offset_m: float = 0.12
+    sigma_offset_px: float = 12.0  # the same, in pixel space (per 160 px of width)
+    min_weight: float = 0.05
+
+
+@dataclass(frozen=True)
+class ImprovedFilterConfig:
+    """trailnav's filter: motion-predicted estimate, innovation gate, confidence, latency.
+
+    State: lateral offset (m), heading (rad), curvature (1/m) of the trail relative to the body.
+    Between frames the estimate is moved by the robot's own motion; a new observation is fused
+    (Kalman update) unless its innovation's Mahalanobis distance exceeds the chi-square gate.
+    """
+
+    sigma_offset_m: float = 0.05  # observation noise at confidence 1
+    sigma_heading_rad: float = 0.05
+    sigma_curvature_1_m: float = 0.15
+    process_offset_m_per_sqrt_m: float = 0.03  # random walk per metre travelled
+    process_heading_rad_per_sqrt_m: float = 0.04
+    process_curvature_1_m_per_sqrt_m: float = 0.08
+    process_per_sqrt_s: float = 0.02  # extra growth with time (unmodelled body motion)
+    gate_chi2: float = 11.34  # chi-square, 3 dof, p = 0.99
+    max_rejections: int = 3  # after this many rejected frames in a row, re-initialise
+    use_confidence: bool = True
+    latency_s: float = 0.0  # predict the estimate forward by this much for the controller
+    max_coast_s: float = 1.5  # without accepted observations for longer, the estimate is lost
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """Which path filter runs: none ("learning only"), the paper's, or trailnav's."""
+
+    kind: Literal["none", "paper", "improved"] = "improved"
+    geometry_space: Literal["metric", "pixel"] = "metric"
+    pixel_offset_scale_m: float = 0.5  # pixel space: lateral metres at half the image width
+    paper: CompensationConfig = field(default_factory=CompensationConfig)
+    improved: ImprovedFilterConfig = field(default_factory=ImprovedFilterConfig)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Velocity controller and trail-lost behaviour.
+
+    Attributes:
+        speed_m_s: forward speed asked by the user (0.2-1.0 m/s for the paper's robot).
+        k_lateral_1_s: lateral velocity per metre of offset.
+        k_heading_1_s: yaw rate per radian of heading error.
+        k_offset_yaw_1_ms: yaw rate per metre of offset per m/s of speed (steers back gently).
+        curvature_feedforward: fraction of vx * curvature added to the yaw rate.
+        max_lateral_accel_m_s2: curves are taken at v <= sqrt(a / |curvature|).
+        min_confidence: below this the command is marked degraded and slowed.
+        lost_slow_fraction: speed fraction while searching for a lost trail.
+        lost_stop_after_s: trail lost longer than this: stop (zero velocity).
+    """
+
+    speed_m_s: float = 0.6
+    k_lateral_1_s: float = 1.2
+    k_heading_1_s: float = 1.8
+    k_offset_yaw_1_ms: float = 1.0
+    curvature_feedforward: float = 1.0
+    max_lateral_m_s: float = 0.35
+    max_yaw_rate_rad_s: float = 1.2
+    max_forward_accel_m_s2: float = 1.0
+    max_lateral_accel_cmd_m_s2: float = 2.0  # rate limit of the vy command
+    max_yaw_accel_rad_s2: float = 4.0  # rate limit of the yaw-rate command
+    max_lateral_accel_m_s2: float = 0.6
+    min_speed_fraction: float = 0.3
+    min_confidence: float = 0.3
+    lost_slow_fraction: float = 0.3
+    lost_stop_after_s: float = 1.5
+
+
+@dataclass(frozen=True)
+class NavigationConfig:
+    """Everything between a class map and a velocity command."""
+
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
+    filter: FilterConfig = field(default_factory=FilterConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+
+
+# --------------------------------------------------------------------------------------------
+# dict / YAML <-> dataclasses
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """The resolved configuration as plain data (for YAML/JSON)."""
+    return dataclasses.asdict(cfg)
+
+
+def _check_value(name: str, tp: Any, value: Any) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{name}: expected a mapping for {tp.__name__}, got {value!r}")
+        return from_dict(tp, value, prefix=name)
+    if origin is Literal:
+        if value not in args:
+            raise ConfigError(f"{name}: {value!r} is not one of {list(args)}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _check_value(name, inner[0], value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name}: expected true/false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{name}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{name}: expected a number, got {value!r}")
+        if not math.isfinite(float(value)):
+            raise ConfigError(f"{name}: expected a finite number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{name}: expected a string, got {value!r}")
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{name}: expected a list, got {value!r}")
+        elem = args[0] if args else Any
+        return tuple(_check_value(f"{name}[{i}]", elem, v) for i, v in enumerate(value))
+    return value
+
+
+def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
+    """Fill dataclass ``cls`` from ``data``; unknown keys and wrong types raise ConfigError."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - fields)
+    if unknown:
+        raise ConfigError(
+            f"{prefix or cls.__name__}: unknown key(s) {unknown}; valid keys are {sorted(fields)}"
+        )
+    kwargs = {
+        k: _check_value(f"{prefix}.{k}" if prefix else k, hints[k], v) for k, v in data.items()
+    }
+    return cls(**kwargs)
+
+
+def load_yaml(cls: type[T], path: str | Path) -> T:
+    """Read a YAML file into dataclass ``cls``, naming the file in any error."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read config file ({err.strerror})") from err
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML: {err}") from err
+    try:
+        return from_dict(cls, data)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from err

@@ -1,0 +1,173 @@
+"""The values that flow between the stages of the pipeline (frozen dataclasses).
+
+Conventions (see DESIGN.md): body frame REP 103 (x forward, y left, z up, yaw positive to the
+left); image u right, v down, origin top-left; classes 0 traversable, 1 untraversable, 2 sky,
+255 ignore; SI units.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "IGNORE",
+    "SKY",
+    "TRAVERSABLE",
+    "UNTRAVERSABLE",
+    "BodyMotion",
+    "CommandStatus",
+    "Frame",
+    "PathEstimate",
+    "SegmentationResult",
+    "TrailObservation",
+    "VelocityCommand",
+]
+
+TRAVERSABLE = 0
+UNTRAVERSABLE = 1
+SKY = 2
+IGNORE = 255
+CLASS_NAMES = ("traversable", "untraversable", "sky")
+# The paper's overlay colours (RGB): traversable blue, untraversable green, sky red.
+CLASS_COLORS_RGB = ((40, 90, 255), (40, 200, 60), (230, 40, 40))
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One camera image with its capture time.
+
+    Attributes:
+        image: RGB uint8 array of shape (H, W, 3).
+        stamp_s: capture time in seconds (frame clock, not wall time).
+        frame_id: running number of the frame in its source.
+    """
+
+    image: npt.NDArray[np.uint8]
+    stamp_s: float
+    frame_id: int = 0
+
+
+@dataclass(frozen=True)
+class SegmentationResult:
+    """Output of a segmenter: a class map and, optionally, a per-pixel confidence in [0, 1]."""
+
+    class_map: npt.NDArray[np.uint8]  # (H, W) class ids
+    confidence: npt.NDArray[np.float32] | None = None  # (H, W)
+    stamp_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class TrailObservation:
+    """What the trail geometry found in one class map.
+
+    Pixel quantities are in the coordinates of the class map given to the geometry (not the
+    downsampled one). Body-frame quantities are metres on the ground plane.
+
+    Attributes:
+        found: whether enough rows of trail were found to trust the observation.
+        rows_v: (N,) image row of each sampled row, bottom first.
+        left_u, right_u, mid_u: (N,) left edge, right edge and midpoint column of the trail run.
+        left_at_border, right_at_border: (N,) the edge is the image border, not the trail's.
+        edge_consistent: (N,) the row's edges continue the row below without a jump.
+        start_px: (u, v) of the start point p0 (the bottom-most midpoint).
+        yaw_pixel_rad: the paper's formula alpha = arctan(sum(du) / sum(dv)), in the image;
+            positive when the trail leads to the right (image convention, as in the paper).
+        mid_body_m: (N, 2) midpoints on the ground plane, body frame (x forward, y left).
+        weights: (N,) weight of each midpoint in fits (border rows and jumps weigh less).
+        lateral_offset_m: lateral position of the trail centre at the body origin (y, left +).
+        heading_error_rad: direction of the trail relative to the body x axis (left +).
+        curvature_1_m: curvature of the trail centreline (left turn +).
+        yaw_metric_rad: the paper's formula applied to ground-plane midpoints (left +).
+        confidence: 0 (nothing) to 1 (many consistent rows with confident pixels).
+        image_width, image_height: size of the class map this came from.
+    """
+
+    found: bool
+    rows_v: npt.NDArray[np.float64]
+    left_u: npt.NDArray[np.float64]
+    right_u: npt.NDArray[np.float64]
+    mid_u: npt.NDArray[np.float64]
+    left_at_border: npt.NDArray[np.bool_]
+    right_at_border: npt.NDArray[np.bool_]
+    edge_consistent: npt.NDArray[np.bool_]
+    start_px: tuple[float, float] | None
+    yaw_pixel_rad: float
+    mid_body_m: npt.NDArray[np.float64]
+    weights: npt.NDArray[np.float64]
+    lateral_offset_m: float
+    heading_error_rad: float
+    curvature_1_m: float
+    yaw_metric_rad: float
+    confidence: float
+    image_width: int
+    image_height: int
+    stamp_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class PathEstimate:
+    """The filtered path relative to the body, which the controller follows.
+
+    Attributes:
+        valid: False when there is no usable estimate (trail lost).
+        lateral_offset_m: trail centre's lateral position at the body origin (left +).
+        heading_error_rad: trail direction relative to the body x axis (left +).
+        curvature_1_m: centreline curvature (left turn +).
+        confidence: 0..1.
+        stamp_s: time the estimate refers to.
+        accepted: whether the latest observation was used (False: rejected by a gate / absent).
+        coeffs: polynomial coefficients (lowest order first) of the path used by the filter,
+            in the filter's space (metres or pixels); for drawing and logging.
+    """
+
+    valid: bool
+    lateral_offset_m: float
+    heading_error_rad: float
+    curvature_1_m: float
+    confidence: float
+    stamp_s: float
+    accepted: bool = True
+    coeffs: tuple[float, ...] = field(default_factory=tuple)
+
+
+@dataclass(frozen=True)
+class BodyMotion:
+    """Planar velocity of the body (body frame) over an interval, from commands or odometry."""
+
+    vx_m_s: float = 0.0
+    vy_m_s: float = 0.0
+    yaw_rate_rad_s: float = 0.0
+
+
+class CommandStatus(str, enum.Enum):
+    """Why a command is what it is."""
+
+    TRACKING = "tracking"  # following a confident estimate
+    DEGRADED = "degraded"  # low confidence: slowed down
+    SEARCHING = "searching"  # trail lost recently: slow, holding heading
+    STOPPED = "stopped"  # trail lost for longer than the timeout: zero velocity
+    FAULT = "fault"  # bad input or an internal error: zero velocity
+
+
+@dataclass(frozen=True)
+class VelocityCommand:
+    """Velocity command for the locomotion controller (body frame, REP 103).
+
+    ``vx`` -> geometry_msgs/Twist linear.x, ``vy`` -> linear.y, ``yaw_rate`` -> angular.z.
+    """
+
+    vx: float
+    vy: float
+    yaw_rate: float
+    stamp: float
+    status: CommandStatus
+    reason: str = ""
+
+    @classmethod
+    def zero(cls, stamp: float, status: CommandStatus, reason: str) -> VelocityCommand:
+        """A fail-safe zero-velocity command with the reason it was sent."""
+        return cls(0.0, 0.0, 0.0, stamp, status, reason)

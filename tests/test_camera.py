@@ -1,0 +1,113 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from trailnav.camera import Camera
+from trailnav.config import CameraConfig
+from trailnav.errors import CameraError
+
+
+def default_camera() -> Camera:
+    return Camera.from_config(CameraConfig())
+
+
+def test_smoke_default_is_d435_like():
+    cam = default_camera()
+    assert (cam.width, cam.height) == (640, 480)
+    assert math.degrees(2 * math.atan(cam.width / 2 / cam.fx)) == pytest.approx(69.0)
+    # The horizon sits in the top part of the image: the trail ahead fills the lower image.
+    assert 0 < cam.horizon_v() < cam.height / 4
+
+
+def test_pixel_ground_roundtrip():
+    cam = default_camera()
+    u = np.array([0.0, 100.0, 319.5, 500.0, 639.0])
+    v = np.array([479.0, 300.0, 200.0, 400.0, 479.0])
+    pts, ok = cam.pixel_to_ground(u, v)
+    assert ok.all()
+    uv, ok2 = cam.ground_to_pixel(pts[:, 0], pts[:, 1])
+    assert ok2.all()
+    np.testing.assert_allclose(uv, np.stack([u, v], 1), atol=1e-6)
+
+
+def test_centre_column_bottom_row_is_straight_ahead_at_expected_distance():
+    cam = default_camera()
+    pts, ok = cam.pixel_to_ground([cam.cx], [cam.height - 1])
+    # angle below horizontal of the bottom row = pitch + half the vertical field of view
+    below = cam.pitch_rad + math.atan((cam.height - 1 - cam.cy) / cam.fy)
+    assert pts[0, 1] == pytest.approx(0.0, abs=1e-12)
+    assert pts[0, 0] == pytest.approx(cam.forward_offset_m + cam.height_m / math.tan(below))
+
+
+def test_left_of_image_is_left_of_body():
+    cam = default_camera()
+    pts, _ = cam.pixel_to_ground([10.0, 630.0], [400.0, 400.0])
+    assert pts[0, 1] > 0 > pts[1, 1]  # REP 103: y left
+
+
+def test_above_horizon_is_invalid():
+    cam = default_camera()
+    pts, ok = cam.pixel_to_ground([320.0], [0.0])
+    assert not ok[0] and np.isnan(pts).all()
+
+
+def test_homography_matches_projection():
+    cam = default_camera()
+    H = cam.ground_homography()
+    xy = np.array([[1.0, 0.2], [3.0, -1.0], [0.6, 0.0]])
+    p = (H @ np.c_[xy, np.ones(3)].T).T
+    uv = p[:, :2] / p[:, 2:]
+    uv2, _ = cam.ground_to_pixel(xy[:, 0], xy[:, 1])
+    np.testing.assert_allclose(uv, uv2, atol=1e-9)
+
+
+def test_scaled_camera_sees_the_same_ground():
+    cam = default_camera()
+    small = cam.scaled_to(160, 120)
+    # Small pixel (i, j) covers big pixels 4i..4i+3: its centre is big pixel 4i + 1.5.
+    i, j = 37.0, 101.0
+    pts_big, _ = cam.pixel_to_ground([4 * i + 1.5], [4 * j + 1.5])
+    pts_small, _ = small.pixel_to_ground([i], [j])
+    np.testing.assert_allclose(pts_big, pts_small, atol=1e-9)
+
+
+def test_roll_tilts_the_horizon():
+    cam = Camera.from_config(CameraConfig(roll_deg=5.0))
+    # right side down: the horizon is higher (smaller v) on the right side of the image
+    assert cam.horizon_v(cam.width - 1) < cam.horizon_v(0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"height_m": float("nan")}, "height_m"),
+        ({"height_m": -0.1}, "height_m"),
+        ({"hfov_deg": 0.0}, "hfov_deg"),
+        ({"hfov_deg": float("nan")}, "hfov_deg"),
+        ({"pitch_deg": -60.0}, "horizon"),
+        ({"pitch_deg": 95.0}, "pitch"),
+        ({"fx_px": -5.0}, "focal"),
+        ({"width_px": 1}, "too small"),
+    ],
+)
+def test_exception_impossible_parameters(kwargs, field):
+    with pytest.raises(CameraError, match=field):
+        Camera.from_config(CameraConfig(**kwargs))
+
+
+@given(
+    u=st.floats(0, 639),
+    v=st.floats(150, 479),
+    pitch=st.floats(10, 40),
+    height=st.floats(0.1, 1.0),
+)
+def test_property_roundtrip_any_mount(u, v, pitch, height):
+    cam = Camera.from_config(CameraConfig(pitch_deg=pitch, height_m=height))
+    pts, ok = cam.pixel_to_ground([u], [v])
+    if not ok[0]:
+        return
+    uv, _ = cam.ground_to_pixel(pts[:, 0], pts[:, 1])
+    np.testing.assert_allclose(uv[0], [u, v], atol=1e-5)

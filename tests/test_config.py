@@ -1,0 +1,42 @@
+import pytest
+
+from trailnav.config import ControllerConfig, NavigationConfig, from_dict, load_yaml, to_dict
+from trailnav.errors import ConfigError
+
+
+def test_roundtrip_resolved_config():
+    cfg = NavigationConfig()
+    assert from_dict(NavigationConfig, to_dict(cfg)) == cfg
+
+
+def test_nested_values_fill_dataclasses():
+    cfg = from_dict(
+        NavigationConfig, {"controller": {"speed_m_s": 0.8}, "filter": {"kind": "paper"}}
+    )
+    assert cfg.controller.speed_m_s == 0.8 and cfg.filter.kind == "paper"
+
+
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        ({"controler": {}}, "unknown key"),
+        ({"controller": {"speed": 1.0}}, r"controller: unknown key\(s\) \['speed'\]"),
+        ({"controller": {"speed_m_s": "fast"}}, "controller.speed_m_s: expected a number"),
+        ({"filter": {"kind": "kalman"}}, "filter.kind"),
+        ({"controller": {"speed_m_s": float("nan")}}, "finite"),
+    ],
+)
+def test_exception_bad_values(data, match):
+    with pytest.raises(ConfigError, match=match):
+        from_dict(NavigationConfig, data)
+
+
+def test_yaml_errors_name_the_file(tmp_path):
+    p = tmp_path / "nav.yaml"
+    p.write_text("controller:\n  speed_m_s: [1\n")
+    with pytest.raises(ConfigError, match="nav.yaml"):
+        load_yaml(NavigationConfig, p)
+    with pytest.raises(ConfigError, match="missing.yaml"):
+        load_yaml(NavigationConfig, tmp_path / "missing.yaml")
+    p.write_text("speed_m_s: 0.4\n")
+    assert load_yaml(ControllerConfig, p).speed_m_s == 0.4
