@@ -8,7 +8,14 @@ import numpy.typing as npt
 
 from trailnav.errors import TrailnavError
 
-__all__ = ["ENCODINGS", "SourceError", "bgr_to_rgb", "decode_compressed", "decode_ros_image"]
+__all__ = [
+    "ENCODINGS",
+    "SinkError",
+    "SourceError",
+    "bgr_to_rgb",
+    "decode_compressed",
+    "decode_ros_image",
+]
 
 # sensor_msgs/Image encodings we turn into RGB, with their channel count.
 ENCODINGS = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4, "mono8": 1}
@@ -16,6 +23,10 @@ ENCODINGS = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4, "mono8": 1}
 
 class SourceError(TrailnavError):
     """A frame source is missing, unreadable, or delivers data we cannot decode."""
+
+
+class SinkError(TrailnavError):
+    """An output (video, command log, bag) cannot be written."""
 
 
 def decode_ros_image(

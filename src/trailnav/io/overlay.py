@@ -1,0 +1,92 @@
+"""Drawing what the navigation saw and decided over a camera image, and writing it to video.
+
+The overlay: the class map blended in the paper's colours (traversable blue, untraversable
+green, sky red), trail edges (cyan) and midpoints (orange) from the geometry, the filtered path
+projected back into the image (white), a heading arrow (magenta) and lines of text.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.camera import Camera
+from trailnav.io.images import SinkError
+from trailnav.types import CLASS_COLORS_RGB, IGNORE, PathEstimate, TrailObservation
+
+__all__ = ["colorize", "draw_overlay", "open_video"]
+
+_LUT = np.zeros((256, 3), np.uint8)
+for _i, _c in enumerate(CLASS_COLORS_RGB):
+    _LUT[_i] = _c
+_LUT[IGNORE] = (0, 0, 0)
+
+
+def colorize(class_map: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """Class map (H, W) -> RGB (H, W, 3) in the paper's colours."""
+    return _LUT[class_map]
+
+
+def open_video(path: Path, fps: float, size: tuple[int, int]) -> cv2.VideoWriter:
+    """An mp4 writer; raises SimError when OpenCV cannot write the file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), fps, size)
+    if not writer.isOpened():
+        raise SinkError(f"{path}: OpenCV cannot open an mp4 writer here")
+    return writer
+
+
+def draw_overlay(
+    image: npt.NDArray[np.uint8] | None,
+    class_map: npt.NDArray[np.uint8] | None,
+    camera: Camera,
+    observation: TrailObservation | None,
+    estimate: PathEstimate | None,
+    text: list[str],
+    scale: int = 2,
+) -> npt.NDArray[np.uint8]:
+    """The annotated camera view (RGB), ``scale`` times the class map's size."""
+    h, w = camera.height, camera.width
+    base = image if image is not None else np.full((h, w, 3), 90, np.uint8)
+    if class_map is not None:
+        base = np.asarray(cv2.addWeighted(base, 0.6, colorize(class_map), 0.4, 0.0), np.uint8)
+    else:
+        base = (base * 0.4).astype(np.uint8)
+    big = np.ascontiguousarray(
+        cv2.resize(base, (w * scale, h * scale), interpolation=cv2.INTER_NEAREST), np.uint8
+    )
+    s = float(scale)
+    if observation is not None and observation.found:
+        for v, lu, ru, mu in zip(
+            observation.rows_v,
+            observation.left_u,
+            observation.right_u,
+            observation.mid_u,
+            strict=True,
+        ):
+            cv2.circle(big, (int(lu * s), int(v * s)), 2, (255, 255, 0), -1)
+            cv2.circle(big, (int(ru * s), int(v * s)), 2, (255, 255, 0), -1)
+            cv2.circle(big, (int(mu * s), int(v * s)), 3, (255, 140, 0), -1)
+    if estimate is not None and estimate.valid:
+        xs = np.linspace(0.3, 6.0, 30)
+        ys = (
+            estimate.lateral_offset_m
+            + math.tan(estimate.heading_error_rad) * xs
+            + 0.5 * estimate.curvature_1_m * xs * xs
+        )
+        uv, ok = camera.ground_to_pixel(xs, ys)
+        pts = (uv[ok] * s).astype(np.int32)
+        if len(pts) > 1:
+            cv2.polylines(big, [pts], False, (255, 255, 255), 2, cv2.LINE_AA)
+        base_pt = (int(w * s / 2), int(h * s - 10))
+        a = estimate.heading_error_rad
+        tip = (int(base_pt[0] - 60 * math.sin(a)), int(base_pt[1] - 60 * math.cos(a)))
+        cv2.arrowedLine(big, base_pt, tip, (255, 0, 255), 3, tipLength=0.25)
+    for i, line in enumerate(text):
+        cv2.putText(big, line, (8, 20 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3)
+        cv2.putText(big, line, (8, 20 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1)
+    return big

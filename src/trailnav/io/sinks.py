@@ -1,0 +1,154 @@
+"""Outputs of a run: the commands as CSV and JSON, an annotated video, a bag with Twists.
+
+Sinks write as they go and are closed in a ``finally`` by the runner, so a run that dies
+midway keeps everything written so far.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.io.images import SinkError
+from trailnav.io.overlay import open_video
+from trailnav.types import VelocityCommand
+
+__all__ = ["BagSink", "CommandLog", "VideoSink"]
+
+
+class CommandLog:
+    """Commands as CSV rows (written and flushed per frame) and a JSON list at close."""
+
+    FIELDS = ("frame", "stamp_s", "vx_m_s", "vy_m_s", "yaw_rate_rad_s", "status", "reason")
+
+    def __init__(self, csv_path: Path, json_path: Path | None = None) -> None:
+        try:
+            csv_path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = csv_path.open("w", newline="")
+        except OSError as err:
+            raise SinkError(f"{csv_path}: cannot write the command log ({err.strerror})") from err
+        self._csv = csv.writer(self._fh)
+        self._csv.writerow(self.FIELDS)
+        self._json_path = json_path
+        self.rows: list[dict[str, Any]] = []
+
+    def write(self, frame_id: int, cmd: VelocityCommand) -> None:
+        """Append one command."""
+        row = {
+            "frame": frame_id,
+            "stamp_s": round(cmd.stamp, 6),
+            "vx_m_s": round(cmd.vx, 6),
+            "vy_m_s": round(cmd.vy, 6),
+            "yaw_rate_rad_s": round(cmd.yaw_rate, 6),
+            "status": cmd.status.value,
+            "reason": cmd.reason,
+        }
+        self.rows.append(row)
+        self._csv.writerow(row.values())
+        self._fh.flush()
+
+    def close(self) -> None:
+        """Close the CSV and write the JSON list."""
+        if not self._fh.closed:
+            self._fh.close()
+        if self._json_path is not None:
+            self._json_path.write_text(json.dumps({"commands": self.rows}, indent=1))
+
+    def __enter__(self) -> CommandLog:
+        return self
+
+    def __exit__(
+        self, et: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+
+class VideoSink:
+    """An mp4 of annotated frames (RGB in), opened on the first frame's size."""
+
+    def __init__(self, path: Path, fps: float) -> None:
+        self.path = path
+        self.fps = fps
+        self._writer: cv2.VideoWriter | None = None
+        self.frames = 0
+
+    def write(self, image_rgb: npt.NDArray[np.uint8]) -> None:
+        """Append one frame."""
+        if self._writer is None:
+            h, w = image_rgb.shape[:2]
+            self._writer = open_video(self.path, self.fps, (w, h))
+        self._writer.write(np.ascontiguousarray(image_rgb[:, :, ::-1]))
+        self.frames += 1
+
+    def close(self) -> None:
+        """Finish the file."""
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+
+
+class BagSink:
+    """A ROS 1 bag with the input images and the geometry_msgs/Twist commands beside them."""
+
+    def __init__(
+        self, path: Path, image_topic: str = "/camera/color/image_raw", cmd_topic: str = "/cmd_vel"
+    ) -> None:
+        try:
+            from rosbags.rosbag1 import Writer
+            from rosbags.typesys import Stores, get_typestore
+        except ImportError as err:  # pragma: no cover - depends on the install
+            raise SinkError("writing bags needs rosbags: pip install 'trailnav[ros]'") from err
+        self.path = path
+        self._ts = get_typestore(Stores.ROS1_NOETIC)
+        if path.exists():
+            path.unlink()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._writer = Writer(path)
+            self._writer.open()
+        except Exception as err:
+            raise SinkError(f"{path}: cannot write a bag here ({err})") from err
+        self._img = self._writer.add_connection(
+            image_topic, "sensor_msgs/msg/Image", typestore=self._ts
+        )
+        self._cmd = self._writer.add_connection(
+            cmd_topic, "geometry_msgs/msg/Twist", typestore=self._ts
+        )
+        self._seq = 0
+
+    def write(self, image_rgb: npt.NDArray[np.uint8], stamp_s: float, cmd: VelocityCommand) -> None:
+        """Write one image (rgb8) and the Twist computed from it, at the image's stamp."""
+        t = self._ts.types
+        sec = int(stamp_s)
+        stamp = t["builtin_interfaces/msg/Time"](sec=sec, nanosec=int((stamp_s - sec) * 1e9))
+        h, w = image_rgb.shape[:2]
+        img = t["sensor_msgs/msg/Image"](
+            header=t["std_msgs/msg/Header"](seq=self._seq, stamp=stamp, frame_id="camera"),
+            height=h,
+            width=w,
+            encoding="rgb8",
+            is_bigendian=0,
+            step=w * 3,
+            data=np.ascontiguousarray(image_rgb).reshape(-1),
+        )
+        vec = t["geometry_msgs/msg/Vector3"]
+        twist = t["geometry_msgs/msg/Twist"](
+            linear=vec(x=cmd.vx, y=cmd.vy, z=0.0), angular=vec(x=0.0, y=0.0, z=cmd.yaw_rate)
+        )
+        t_ns = max(int(stamp_s * 1e9), 1)
+        self._writer.write(self._img, t_ns, self._ts.serialize_ros1(img, img.__msgtype__))
+        self._writer.write(self._cmd, t_ns, self._ts.serialize_ros1(twist, twist.__msgtype__))
+        self._seq += 1
+
+    def close(self) -> None:
+        """Finish the bag (its index is written here)."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None  # type: ignore[assignment]
