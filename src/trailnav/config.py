@@ -74,6 +74,23 @@ class GeometryConfig:
         fit_order: polynomial order of the metric fit y(x) used for offset/heading/curvature.
         border_weight: weight of rows whose run touches the image border (edge unknown).
         inconsistent_weight: weight of rows flagged by the edge-jump test.
+        reconstructed_weight: weight of rows cut by one image border whose ground midpoint is
+            rebuilt from the visible edge and the trail width of the nearest fully visible rows
+            (0 disables the rebuild; such rows then keep the biased midpoint at border_weight).
+        near_m, far_m: the heading is the chord of the fitted path between these distances
+            ahead (clamped into the seen range) and the offset is the path at ``near_m``
+            carried back to the body along it: the fit is well determined there and not at the
+            body itself, which the camera does not see.
+        width_memory_weight: the geometry remembers the trail width from frames that show both
+            edges (exponential average with this weight for the newest) and rebuilds one-edge
+            rows from it when a frame shows no row with both edges.
+        fallback_width_m: trail width assumed for that rebuild when no row shows both edges
+            (0: keep the biased midpoints); such rows weigh ``min(reconstructed, border)``.
+        start_search_fraction: the start run is looked for in this bottom fraction of the image
+            (the first sampled row from the bottom that has a run, nearest the image centre).
+        expected_rows_fraction: confidence is full when at least this fraction of the sampled
+            rows between the bottom and ``max_range_m`` hold trail (a trail narrows and bends
+            out of view before the range limit, so 1.0 would be too strict).
     """
 
     downsample_width_px: int = 160
@@ -82,10 +99,17 @@ class GeometryConfig:
     join_tolerance_px: int = 1
     max_edge_jump_frac: float = 0.35
     min_rows: int = 5
-    max_range_m: float = 6.0
+    max_range_m: float = 4.0
     fit_order: int = 2
     border_weight: float = 0.3
     inconsistent_weight: float = 0.3
+    reconstructed_weight: float = 0.7
+    fallback_width_m: float = 1.0
+    width_memory_weight: float = 0.3
+    near_m: float = 1.0
+    far_m: float = 2.5
+    start_search_fraction: float = 0.25
+    expected_rows_fraction: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -93,19 +117,34 @@ class CompensationConfig:
     """The paper's trajectory compensation (Sec. V).
 
     ``beta = w1 * beta_new + w2 * beta_prev`` with ``w2 = 1 - w1`` and
-    ``alpha = w_hat * alpha_new + w * alpha_prev``; the new term's weight is attenuated by
-    ``exp(-0.5 * (d / sigma) ** 2)`` where ``d`` is its deviation from the mean of the last
-    ``history`` estimates (floored at ``min_weight`` so the filter can still follow a real change).
+    ``alpha = w_hat * alpha_new + w * alpha_prev`` with ``w = 1 - w_hat``. Both new-term weights
+    are multiplied by one attenuation factor of the normalised deviation
+    ``q2 = (d_y / sigma_offset) ** 2 + (d_alpha / sigma_yaw) ** 2``: 1 while ``q2 <= 1`` and
+    ``1 / q2`` beyond (a dead zone, then a Cauchy-like fall-off), where ``d_y`` and ``d_alpha``
+    are the new frame's offset and yaw minus the median of the last ``history`` per-frame
+    (unblended) estimates: "the history records" of the paper, read as the network's own
+    recent estimates, so that one outlier barely moves the reference and a real change of the
+    trail is followed within ``history`` frames (a reference made of blended values locks out
+    a real change once the blend has drifted).
+    The sigmas are thus the deviations a normal frame may have at full weight; a frame with
+    three times that weighs a ninth. The result is floored at ``min_weight`` so the filter can
+    still follow a real change. Without a usable frame the last estimate is held for
+    ``max_hold_s``, then it is invalid.
+
+    A Gaussian fall-off (``exp(-q2 / 2)``) was tried first: it attenuates the ordinary changes
+    of a curving trail as well (the history is not moved by the robot's own motion) and makes
+    the filter lag until the robot leaves the trail, at 1 m/s even with perfect perception.
     """
 
     poly_order: int = 2
-    w_new: float = 0.6  # w1 (coefficients)
-    yaw_w_new: float = 0.6  # w_hat (yaw)
-    history: int = 5  # N: estimates the deviation is measured against
-    sigma_yaw_rad: float = 0.12
-    sigma_offset_m: float = 0.12
+    w_new: float = 0.7  # w1 (coefficients)
+    yaw_w_new: float = 0.7  # w_hat (yaw)
+    history: int = 3  # N: estimates the deviation is measured against
+    sigma_yaw_rad: float = 0.25
+    sigma_offset_m: float = 0.2
     sigma_offset_px: float = 12.0  # the same, in pixel space (per 160 px of width)
     min_weight: float = 0.05
+    max_hold_s: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -156,6 +195,12 @@ class ControllerConfig:
         min_confidence: below this the command is marked degraded and slowed.
         lost_slow_fraction: speed fraction while searching for a lost trail.
         lost_stop_after_s: trail lost longer than this: stop (zero velocity).
+        lost_yaw_decay_s: while searching, the last yaw rate decays with this time constant.
+        nominal_period_s: time step assumed for the rate limits of the first command (and after
+            the clock goes backwards); 0.25 s is the paper's 4 Hz perception.
+        max_lateral_m_s, max_yaw_rate_rad_s: command limits.
+        max_forward_accel_m_s2, max_lateral_accel_cmd_m_s2, max_yaw_accel_rad_s2: rate limits
+            of the vx, vy and yaw-rate commands (per second of frame time).
     """
 
     speed_m_s: float = 0.6
@@ -173,6 +218,8 @@ class ControllerConfig:
     min_confidence: float = 0.3
     lost_slow_fraction: float = 0.3
     lost_stop_after_s: float = 1.5
+    lost_yaw_decay_s: float = 0.5
+    nominal_period_s: float = 0.25
 
 
 @dataclass(frozen=True)

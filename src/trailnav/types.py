@@ -84,6 +84,10 @@ class TrailObservation:
         yaw_metric_rad: the paper's formula applied to ground-plane midpoints (left +).
         confidence: 0 (nothing) to 1 (many consistent rows with confident pixels).
         image_width, image_height: size of the class map this came from.
+        stamp_s: capture time of the class map.
+        width_m: median edge-to-edge width on the ground of rows showing both edges (0: none).
+        ground_valid: (N,) the row's midpoint is on the ground within range (used in metric
+            fits); ``mid_body_m`` and ``weights`` are 0 where it is False (never NaN).
     """
 
     found: bool
@@ -106,6 +110,8 @@ class TrailObservation:
     image_width: int
     image_height: int
     stamp_s: float = 0.0
+    ground_valid: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    width_m: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,66 @@
+"""``trailnav ros``: the ROS 1 node (needs rospy, e.g. Debian's ros-core + python3-rospy)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+__all__ = ["add_parser", "cmd_ros"]
+
+EPILOG = """\
+examples:
+  trailnav ros                                         # bundled model, realsense2_camera topic
+  trailnav ros --image-topic /camera/color/image_raw/compressed --cmd-topic /robot/cmd_vel
+  trailnav ros --config node.yaml                      # NodeConfig from YAML
+  rosrun-style parameters also work: trailnav ros _watchdog_s:=0.3 _image_topic:=/cam/image
+"""
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``ros``."""
+    p = sub.add_parser(
+        "ros",
+        help="ROS 1 node: sensor_msgs/Image in, geometry_msgs/Twist on /cmd_vel out",
+        description="Subscribe to a camera topic (newest frame only), publish Twist commands, "
+        "an overlay image (~overlay) and a JSON status (~status). Settings come from, in "
+        "increasing priority: defaults, --config YAML (NodeConfig), private parameters "
+        "(~image_topic, ~cmd_topic, ~model, ~watchdog_s, ~max_frame_age_s, ~compressed), flags.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--config", type=Path, help="YAML filling NodeConfig")
+    p.add_argument("--model", help="ONNX model (default: the bundled int8 model)")
+    p.add_argument("--image-topic", help="camera topic")
+    p.add_argument("--cmd-topic", help="Twist output topic")
+    p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
+    p.add_argument("--watchdog", type=float, help="zero Twist after this long without frames, s")
+    p.add_argument("--max-frame-age", type=float, help="drop frames older than this, s")
+    p.add_argument("--name", default="trailnav", help="node name")
+    p.set_defaults(func=cmd_ros)
+
+
+def cmd_ros(args: argparse.Namespace) -> int:
+    """Build the node's configuration, then start the node (which loads the model) and spin."""
+    from trailnav.config import load_yaml
+    from trailnav.ros.config import NodeConfig
+
+    cfg = load_yaml(NodeConfig, args.config) if args.config else NodeConfig()
+    flags = {
+        "model": args.model,
+        "image_topic": args.image_topic,
+        "cmd_topic": args.cmd_topic,
+        "compressed": args.compressed,
+        "watchdog_s": args.watchdog,
+        "max_frame_age_s": args.max_frame_age,
+    }
+    try:
+        from trailnav.ros.node import run_node
+    except ImportError as err:
+        from trailnav.errors import ConfigError
+
+        raise ConfigError(
+            f"trailnav ros needs rospy ({err}); on Debian/Ubuntu: apt-get install ros-core "
+            "python3-rospy python3-sensor-msgs python3-geometry-msgs"
+        ) from err
+    return run_node(cfg, {k: v for k, v in flags.items() if v is not None}, args.name)

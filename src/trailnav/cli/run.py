@@ -1,0 +1,149 @@
+"""``trailnav run``: the navigation pipeline over a video, an image folder or a bag."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from trailnav.errors import TrailnavError
+
+__all__ = ["add_parser", "cmd_run", "load_navigation_config", "load_segmenter"]
+
+log = logging.getLogger(__name__)
+
+EPILOG = """\
+examples:
+  trailnav run --source walk.mp4 --out runs/walk
+  trailnav run --source frames/ --fps 4 --out runs/frames
+  trailnav run --source garden.bag --topic /camera/color/image_raw --bag --out runs/bag
+  trailnav run --source walk.mp4 --model my_site_int8.onnx --config nav.yaml
+"""
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``run``."""
+    p = sub.add_parser(
+        "run",
+        help="run the pipeline over a video, image folder or ROS bag; write commands and video",
+        description="Process every frame of the source (frame stamps drive the filter, so a "
+        "replay is deterministic); write commands.csv, commands.json, overlay.mp4 and, with "
+        "--bag, a ROS 1 bag with the images and /cmd_vel Twists; print rates and a summary.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--source", required=True, help="video file, image folder, or bag")
+    p.add_argument("--topic", default=None, help="image topic in a bag")
+    p.add_argument("--fps", type=float, default=4.0, help="frame rate of an image folder")
+    p.add_argument("--model", default="", help="ONNX model (default: the bundled int8 model)")
+    p.add_argument("--config", type=Path, help="YAML filling NavigationConfig")
+    p.add_argument("--out", type=Path, default=Path("runs/run"), help="output folder")
+    p.add_argument("--no-video", action="store_true", help="do not write overlay.mp4")
+    p.add_argument("--bag", action="store_true", help="also write out.bag (images + Twists)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_run)
+
+
+def load_navigation_config(path: Path | None) -> Any:
+    """NavigationConfig from a YAML file, or the defaults."""
+    from trailnav.config import NavigationConfig, load_yaml
+
+    return load_yaml(NavigationConfig, path) if path else NavigationConfig()
+
+
+def load_segmenter(model: str) -> Any:
+    """The ONNX Runtime segmenter for ``model`` (empty: the bundled int8 model)."""
+    from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
+
+    return OnnxSegmenter(Path(model) if model else bundled_model_path("int8"))
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run the pipeline over the source; 0 when every frame was processed."""
+    from tqdm import tqdm
+
+    from trailnav.io import open_source
+    from trailnav.io.overlay import draw_overlay
+    from trailnav.io.sinks import BagSink, CommandLog, VideoSink
+    from trailnav.navigation.pipeline import NavigationPipeline
+    from trailnav.types import CommandStatus, VelocityCommand
+
+    # Everything that can be wrong with the inputs fails here, before any command is sent.
+    nav = load_navigation_config(args.config)
+    source = open_source(args.source, topic=args.topic, fps=args.fps)
+    segmenter = load_segmenter(args.model)
+    pipeline = NavigationPipeline(segmenter, nav)
+
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    log_ = CommandLog(out / "commands.csv", out / "commands.json")
+    video = None if args.no_video else VideoSink(out / "overlay.mp4", fps=args.fps)
+    bag = BagSink(out / "out.bag") if args.bag else None
+    statuses: Counter[str] = Counter()
+    seg_ms: list[float] = []
+    plan_ms: list[float] = []
+    n = 0
+    last_stamp = 0.0
+    error: str | None = None
+    t0 = time.perf_counter()
+    try:
+        for frame in tqdm(source, total=len(source) or None, disable=args.quiet, unit="frame"):
+            res = pipeline.step(frame)
+            cmd = res.command
+            last_stamp = frame.stamp_s
+            log_.write(frame.frame_id, cmd)
+            statuses[cmd.status.value] += 1
+            seg_ms.append(res.segment_ms)
+            plan_ms.append(res.plan_ms)
+            n += 1
+            if video is not None and res.segmentation is not None:
+                cm = res.segmentation.class_map
+                cam = pipeline.planner.camera.scaled_to(cm.shape[1], cm.shape[0])
+                import cv2
+
+                small = cv2.resize(frame.image, (cm.shape[1], cm.shape[0]))
+                video.write(
+                    draw_overlay(
+                        small,
+                        cm,
+                        cam,
+                        res.planner.observation if res.planner else None,
+                        res.planner.estimate if res.planner else None,
+                        [
+                            f"{cmd.status.value}: vx {cmd.vx:.2f} vy {cmd.vy:+.2f} "
+                            f"yaw {cmd.yaw_rate:+.2f}"
+                        ],
+                        scale=2 if cm.shape[1] <= 400 else 1,
+                    )
+                )
+            if bag is not None:
+                bag.write(frame.image, frame.stamp_s, cmd)
+    except (TrailnavError, OSError) as err:
+        error = f"source {source.name} failed after {n} frames: {err}"
+        stop = VelocityCommand.zero(last_stamp, CommandStatus.FAULT, error)
+        log_.write(-1, stop)
+        log.error("%s -> zero velocity", error)
+    finally:
+        log_.close()
+        if video is not None:
+            video.close()
+        if bag is not None:
+            bag.close()
+    wall = time.perf_counter() - t0
+    summary = {
+        "source": source.name,
+        "frames": n,
+        "wall_s": round(wall, 3),
+        "frames_per_s": round(n / wall, 2) if wall > 0 else 0.0,
+        "segment_ms_median": round(sorted(seg_ms)[len(seg_ms) // 2], 2) if seg_ms else None,
+        "plan_ms_median": round(sorted(plan_ms)[len(plan_ms) // 2], 3) if plan_ms else None,
+        "statuses": dict(statuses),
+        "error": error,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print(json.dumps(summary, indent=2))
+    return 1 if error else 0

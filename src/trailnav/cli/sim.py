@@ -1,0 +1,131 @@
+"""``trailnav sim``: closed-loop experiments in the procedural garden."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from trailnav.errors import ConfigError
+
+__all__ = ["add_parser", "cmd_sim"]
+
+EPILOG = """\
+examples:
+  trailnav sim --trails 20 --out runs/sim
+  trailnav sim --trails 200 --perception oracle oracle+faults --fault-rate 0.2 --json summary.json
+  trailnav sim --speeds 0.6 --filters paper improved --trails 50 --out runs/filters
+  trailnav sim --video run.mp4 --seed 3 --speeds 0.6 --filters improved --perception oracle+faults
+  trailnav sim --config experiment.yaml --out runs/custom
+"""
+
+FILTERS = ("none", "paper", "improved")
+PERCEPTIONS = ("oracle", "oracle+faults")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return v
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``sim``."""
+    p = sub.add_parser(
+        "sim",
+        help="closed-loop runs in the procedural garden (success rates, plots, videos)",
+        description="Run seeded trails x speeds x filters x perception modes in closed loop; "
+        "write runs.csv, summary.md (success with 95 %% intervals), summary.json, plots and "
+        "the resolved config into --out.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--config", type=Path, help="YAML file filling ExperimentConfig")
+    p.add_argument("--trails", type=int, help="seeded trails per cell (default 20)")
+    p.add_argument("--seed", type=int, help="first trail seed (default 0)")
+    p.add_argument("--speeds", type=_positive_float, nargs="+", help="forward speeds, m/s")
+    p.add_argument("--filters", nargs="+", choices=FILTERS, help="path filters to compare")
+    p.add_argument("--perception", nargs="+", choices=PERCEPTIONS, help="perception modes")
+    p.add_argument("--fault-rate", type=float, help="rate of each fault in oracle+faults")
+    p.add_argument("--length", type=_positive_float, help="trail length per run, m (default 40)")
+    p.add_argument("--hz", type=_positive_float, help="perception rate (default 4)")
+    p.add_argument("--latency", type=float, help="perception-to-command latency, s (default 0.1)")
+    p.add_argument("--geometry", choices=("metric", "pixel"), help="geometry space")
+    p.add_argument("--workers", type=int, help="processes (default: all cores)")
+    p.add_argument("--out", type=Path, default=Path("runs/sim"), help="output folder")
+    p.add_argument("--json", type=Path, help="also write the summary JSON here")
+    p.add_argument(
+        "--video", type=Path, help="record ONE run (first seed/speed/filter/perception) to this mp4"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sim)
+
+
+def experiment_from_args(args: argparse.Namespace) -> Any:
+    """ExperimentConfig from --config and the flags (flags win)."""
+    from trailnav.config import load_yaml
+    from trailnav.sim.experiment import ExperimentConfig
+
+    cfg = load_yaml(ExperimentConfig, args.config) if args.config else ExperimentConfig()
+    top: dict[str, Any] = {}
+    if args.trails is not None:
+        if args.trails < 1:
+            raise ConfigError(f"--trails: expected at least 1, got {args.trails}")
+        top["trails"] = args.trails
+    if args.seed is not None:
+        top["seed0"] = args.seed
+    if args.speeds:
+        top["speeds_m_s"] = tuple(args.speeds)
+    if args.filters:
+        top["filters"] = tuple(args.filters)
+    if args.perception:
+        top["perceptions"] = tuple(args.perception)
+    if args.fault_rate is not None:
+        if not 0.0 <= args.fault_rate <= 1.0:
+            raise ConfigError(f"--fault-rate: expected 0..1, got {args.fault_rate}")
+        top["fault_rate"] = args.fault_rate
+    if args.workers is not None:
+        top["workers"] = args.workers
+    loop = cfg.loop
+    if args.length is not None:
+        loop = replace(loop, run_length_m=args.length)
+    if args.hz is not None:
+        loop = replace(loop, perception_hz=args.hz)
+    if args.latency is not None:
+        if args.latency < 0:
+            raise ConfigError(f"--latency: expected >= 0, got {args.latency}")
+        loop = replace(loop, latency_s=args.latency)
+    nav = cfg.navigation
+    if args.geometry:
+        nav = replace(nav, filter=replace(nav.filter, geometry_space=args.geometry))
+    return replace(cfg, loop=loop, navigation=nav, **top)
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    """Run the grid (or record one run with --video) and print a summary."""
+    from trailnav.sim.experiment import markdown_table, run_grid, write_outputs
+
+    cfg = experiment_from_args(args)
+    if args.video:
+        from trailnav.sim.video import record_run
+
+        res = record_run(cfg, args.video)
+        print(
+            f"wrote {args.video}: {res.outcome}, {res.distance_m:.1f} m, "
+            f"mean |lateral| {res.mean_abs_lateral_m:.3f} m"
+        )
+        return 0
+    results = run_grid(cfg, progress=not args.quiet)
+    rows = write_outputs(cfg, results, args.out)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"groups": rows}, indent=2))
+    print(markdown_table(rows))
+    print(f"wrote {args.out}/runs.csv, summary.md, summary.json, success_vs_speed.png, config.yaml")
+    return 0

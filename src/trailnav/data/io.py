@@ -1,0 +1,97 @@
+"""Reading images and label PNGs with errors that name the file and say what was expected."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.data.errors import DatasetError
+
+__all__ = ["IMAGE_EXTENSIONS", "read_label", "read_rgb", "write_label", "write_rgb"]
+
+IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def _read_bytes(path: Path, what: str) -> npt.NDArray[np.uint8]:
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError as err:
+        raise DatasetError(f"{path}: {what} file not found") from err
+    except OSError as err:
+        raise DatasetError(f"{path}: cannot read {what} file ({err.strerror})") from err
+    if not data:
+        raise DatasetError(f"{path}: {what} file is empty")
+    return np.frombuffer(data, dtype=np.uint8)
+
+
+def read_rgb(path: str | Path) -> npt.NDArray[np.uint8]:
+    """Read an image file as RGB uint8 (H, W, 3).
+
+    Raises:
+        DatasetError: the file is missing, empty or not a decodable image.
+    """
+    path = Path(path)
+    buf = _read_bytes(path, "image")
+    img = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    if img is None:
+        raise DatasetError(
+            f"{path}: cannot decode image; expected a PNG/JPEG file (truncated or not an image?)"
+        )
+    return np.ascontiguousarray(img[:, :, ::-1])  # BGR -> RGB, (H, W, 3)
+
+
+def read_label(path: str | Path, *, color: bool = False) -> npt.NDArray[np.uint8]:
+    """Read a label PNG without any conversion.
+
+    Args:
+        path: the label file.
+        color: expect a 3-channel colour-coded label (returned as RGB (H, W, 3)); otherwise a
+            single-channel 8-bit id image (H, W) is required.
+
+    Raises:
+        DatasetError: missing or undecodable file, or the wrong number of channels / bit depth.
+    """
+    path = Path(path)
+    buf = _read_bytes(path, "label")
+    lab = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    if lab is None:
+        raise DatasetError(f"{path}: cannot decode label image; expected a PNG of class ids")
+    if lab.dtype != np.uint8:
+        raise DatasetError(
+            f"{path}: label image has dtype {lab.dtype}; expected 8-bit ids "
+            "(a 16-bit instance-id image?)"
+        )
+    if color:
+        if lab.ndim != 3 or lab.shape[2] < 3:
+            raise DatasetError(f"{path}: expected a 3-channel colour label, got shape {lab.shape}")
+        return np.ascontiguousarray(lab[:, :, 2::-1])  # BGR(A) -> RGB
+    if lab.ndim == 3:
+        if lab.shape[2] >= 3 and not (
+            np.array_equal(lab[:, :, 0], lab[:, :, 1])
+            and np.array_equal(lab[:, :, 0], lab[:, :, 2])
+        ):
+            raise DatasetError(
+                f"{path}: label image has {lab.shape[2]} channels; expected a single-channel "
+                "PNG of ids (is this a colour-coded label, not an id image?)"
+            )
+        lab = lab[:, :, 0]
+    return np.ascontiguousarray(lab)
+
+
+def write_rgb(path: str | Path, image: npt.NDArray[np.uint8]) -> None:
+    """Write an RGB uint8 image (format from the extension)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(path), np.ascontiguousarray(image[:, :, ::-1])):
+        raise DatasetError(f"{path}: cannot write image")
+
+
+def write_label(path: str | Path, label: npt.NDArray[np.uint8]) -> None:
+    """Write a single-channel uint8 label PNG."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(path), np.ascontiguousarray(label.astype(np.uint8))):
+        raise DatasetError(f"{path}: cannot write label")

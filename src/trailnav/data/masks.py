@@ -1,0 +1,180 @@
+"""Plain mask datasets: images plus label PNGs of source class ids and a YAML mapping file.
+
+For RELLIS-3D, RUGD and similar off-road sets. The mapping file says what each source id (or
+colour, for colour-coded masks such as RUGD's) becomes::
+
+    # rellis.yaml
+    ids:            # source id -> trailnav class (name or id)
+      0: ignore     # void
+      1: traversable    # dirt
+      3: untraversable  # grass
+      7: sky
+    default: error  # ids not listed: error (default) | ignore | untraversable | ...
+    mask_suffix: ""  # mask file = <image stem><mask_suffix>.png
+
+or, for colour masks, ``colors:`` with ``"R,G,B": class`` entries instead of ``ids:``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from trailnav.data.base import Sample, SegmentationDataset, check_pair
+from trailnav.data.errors import DatasetError
+from trailnav.data.io import IMAGE_EXTENSIONS, read_label, read_rgb
+from trailnav.data.taxonomy import INVALID, apply_lut, class_id
+
+__all__ = ["MaskDataset", "MaskMapping", "load_mapping"]
+
+
+@dataclass(frozen=True)
+class MaskMapping:
+    """Source ids or colours -> trailnav classes.
+
+    Attributes:
+        lut: (256,) int16 for id masks (INVALID where unmapped and ``default`` is error).
+        colors: packed RGB (r << 16 | g << 8 | b) -> class, for colour masks (else empty).
+        default: class of unlisted colours, or None for an error.
+        mask_suffix: mask file name = image stem + suffix + ".png".
+    """
+
+    lut: npt.NDArray[np.int16]
+    colors: dict[int, int]
+    default: int | None
+    mask_suffix: str = ""
+
+    @property
+    def is_color(self) -> bool:
+        """Whether masks are colour-coded."""
+        return bool(self.colors)
+
+
+def _parse_mapping(data: Any, where: str) -> MaskMapping:
+    if not isinstance(data, dict):
+        raise DatasetError(f"{where}: expected a mapping with 'ids:' or 'colors:'")
+    unknown = set(data) - {"ids", "colors", "default", "mask_suffix"}
+    if unknown:
+        raise DatasetError(
+            f"{where}: unknown key(s) {sorted(unknown)}; expected ids, colors, default, mask_suffix"
+        )
+    if ("ids" in data) == ("colors" in data):
+        raise DatasetError(f"{where}: give exactly one of 'ids:' (id masks) or 'colors:'")
+    default_raw = data.get("default", "error")
+    default = None if default_raw == "error" else class_id(default_raw, f"{where}: default: ")
+    lut = np.full(256, INVALID if default is None else default, dtype=np.int16)
+    colors: dict[int, int] = {}
+    if "ids" in data:
+        if not isinstance(data["ids"], dict):
+            raise DatasetError(f"{where}: 'ids' must map source ids to classes")
+        for k, v in data["ids"].items():
+            if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k <= 255:
+                raise DatasetError(f"{where}: source id {k!r} must be an integer 0-255")
+            lut[k] = class_id(v, f"{where}: ids[{k}]: ")
+    else:
+        if not isinstance(data["colors"], dict):
+            raise DatasetError(f"{where}: 'colors' must map 'R,G,B' to classes")
+        for k, v in data["colors"].items():
+            try:
+                r, g, b = (int(c) for c in str(k).replace(" ", "").split(","))
+            except ValueError as err:
+                raise DatasetError(f"{where}: colour {k!r} must be 'R,G,B'") from err
+            colors[(r << 16) | (g << 8) | b] = class_id(v, f"{where}: colors[{k}]: ")
+    return MaskMapping(lut, colors, default, str(data.get("mask_suffix", "")))
+
+
+def load_mapping(mapping: str | Path | Mapping[str, Any]) -> MaskMapping:
+    """Read a mapping from a YAML file or from already-parsed data."""
+    if isinstance(mapping, Mapping):
+        return _parse_mapping(dict(mapping), "mapping")
+    path = Path(mapping)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError as err:
+        raise DatasetError(f"{path}: mapping file not found") from err
+    except (OSError, yaml.YAMLError) as err:
+        raise DatasetError(f"{path}: cannot read the mapping YAML ({err})") from err
+    return _parse_mapping(data, str(path))
+
+
+class MaskDataset(SegmentationDataset):
+    """Images in one folder, masks (same stem) in another, relabelled by a mapping.
+
+    Args:
+        images: image folder.
+        masks: mask folder (``<stem><mask_suffix>.png``).
+        mapping: YAML file or parsed mapping (see the module docs).
+        skip_bad: report and skip bad items instead of raising.
+    """
+
+    def __init__(
+        self,
+        images: str | Path,
+        masks: str | Path,
+        mapping: str | Path | Mapping[str, Any],
+        *,
+        skip_bad: bool = False,
+    ) -> None:
+        super().__init__(skip_bad=skip_bad)
+        self.images_dir, self.masks_dir = Path(images), Path(masks)
+        self.mapping = load_mapping(mapping)
+        for d in (self.images_dir, self.masks_dir):
+            if not d.is_dir():
+                raise DatasetError(f"{d}: folder not found")
+        self.items: list[tuple[Path, Path]] = []
+        for img in sorted(self.images_dir.iterdir()):
+            if img.suffix.lower() not in IMAGE_EXTENSIONS:
+                continue
+            mask = self.masks_dir / f"{img.stem}{self.mapping.mask_suffix}.png"
+            if not mask.is_file():
+                err = DatasetError(f"{mask}: mask file not found for image {img}")
+                if not skip_bad:
+                    raise err
+                self.report(str(img), err)
+                continue
+            self.items.append((img, mask))
+        if not self.items:
+            raise DatasetError(f"{self.images_dir}: no images with masks found")
+
+    def __len__(self) -> int:
+        """Number of image/mask pairs."""
+        return len(self.items)
+
+    def item_name(self, index: int) -> str:
+        """The image path."""
+        return str(self.items[index][0])
+
+    def load(self, index: int) -> Sample:
+        """Read and relabel pair ``index``."""
+        img_path, mask_path = self.items[index]
+        image = read_rgb(img_path)
+        m = self.mapping
+        if m.is_color:
+            rgb = read_label(mask_path, color=True).astype(np.int32)
+            packed = (rgb[..., 0] << 16) | (rgb[..., 1] << 8) | rgb[..., 2]  # (H, W)
+            values, inverse = np.unique(packed, return_inverse=True)
+            mapped = np.array(
+                [m.colors.get(int(v), INVALID if m.default is None else m.default) for v in values],
+                dtype=np.int16,
+            )
+            if (mapped == INVALID).any():
+                bad = [f"({v >> 16},{(v >> 8) & 255},{v & 255})" for v in values[mapped == INVALID]]
+                raise DatasetError(
+                    f"{mask_path}: colour(s) {', '.join(bad[:6])} not in the mapping's 'colors'"
+                )
+            label = mapped[inverse.reshape(packed.shape)].astype(np.uint8)
+        else:
+            label = apply_lut(
+                read_label(mask_path),
+                m.lut,
+                mask_path,
+                "add them to the mapping's 'ids' or set 'default'",
+            )
+        check_pair(image, label, str(mask_path))
+        return Sample(image, label, str(img_path))

@@ -1,0 +1,21 @@
+"""Navigation: trail geometry, path filters (paper's and improved), controller and planner."""
+
+from trailnav.navigation.compensation import LearningOnly, PaperCompensation
+from trailnav.navigation.control import Controller
+from trailnav.navigation.filter import ImprovedFilter, PathFilter, make_filter
+from trailnav.navigation.geometry import TrailGeometry, observe_trail, validate_class_map
+from trailnav.navigation.planner import Planner, PlannerOutput
+
+__all__ = [
+    "Controller",
+    "ImprovedFilter",
+    "LearningOnly",
+    "PaperCompensation",
+    "PathFilter",
+    "Planner",
+    "PlannerOutput",
+    "TrailGeometry",
+    "make_filter",
+    "observe_trail",
+    "validate_class_map",
+]

@@ -1,0 +1,192 @@
+"""Velocity controller: path estimate -> (vx, vy, yaw rate), with limits and trail-lost behaviour.
+
+Tracking (valid estimate with offset ``d``, heading ``psi`` and curvature ``kappa``, all REP 103):
+
+    vx       = speed, reduced to sqrt(max_lateral_accel / |kappa|) in curves (floored at
+               min_speed_fraction * speed) and, below min_confidence, by confidence / min_confidence
+               (same floor; status DEGRADED)
+    vy       = k_lateral * d
+    yaw_rate = k_heading * psi + k_offset_yaw * vx * d + curvature_feedforward * vx * kappa
+
+then clipped to the limits and rate-limited per axis with the time between stamps (frame time,
+not wall time). Trail lost (invalid estimate): SEARCHING for ``lost_stop_after_s`` (slow to
+``lost_slow_fraction * speed``, no lateral velocity, the last yaw rate decaying with time constant
+``lost_yaw_decay_s``), then STOPPED (zero velocity) until a valid estimate returns (TRACKING).
+Non-finite input gives a zero FAULT command with the reason; the rate limiter then restarts from
+zero (the locomotion controller is told to stand still). Every command is finite and within the
+limits. The command is mirror-symmetric: negating d, psi and kappa negates vy and yaw rate.
+"""
+
+from __future__ import annotations
+
+import math
+
+from trailnav.config import ControllerConfig
+from trailnav.errors import ConfigError
+from trailnav.types import CommandStatus, PathEstimate, VelocityCommand
+
+__all__ = ["Controller", "check_controller_config", "rate_limit"]
+
+
+def check_controller_config(cfg: ControllerConfig) -> None:
+    """Raise :class:`~trailnav.errors.ConfigError` for impossible controller settings."""
+    if not (isinstance(cfg.speed_m_s, int | float) and math.isfinite(cfg.speed_m_s)) or (
+        cfg.speed_m_s <= 0
+    ):
+        raise ConfigError(
+            f"controller.speed_m_s: the forward speed must be a positive number, got "
+            f"{cfg.speed_m_s!r} (the paper's robot trots at 0.2-1.0 m/s)"
+        )
+    positive = (
+        "max_lateral_m_s",
+        "max_yaw_rate_rad_s",
+        "max_forward_accel_m_s2",
+        "max_lateral_accel_cmd_m_s2",
+        "max_yaw_accel_rad_s2",
+        "max_lateral_accel_m_s2",
+        "lost_yaw_decay_s",
+        "nominal_period_s",
+    )
+    for name in positive:
+        v = getattr(cfg, name)
+        if not (math.isfinite(v) and v > 0):
+            raise ConfigError(f"controller.{name}: expected a number > 0, got {v!r}")
+    finite = (
+        "k_lateral_1_s",
+        "k_heading_1_s",
+        "k_offset_yaw_1_ms",
+        "curvature_feedforward",
+        "lost_stop_after_s",
+    )
+    for name in finite:
+        v = getattr(cfg, name)
+        if not math.isfinite(v) or v < 0:
+            raise ConfigError(f"controller.{name}: expected a finite number >= 0, got {v!r}")
+    for name in ("min_speed_fraction", "min_confidence", "lost_slow_fraction"):
+        v = getattr(cfg, name)
+        if not (math.isfinite(v) and 0.0 <= v <= 1.0):
+            raise ConfigError(f"controller.{name}: expected a fraction in [0, 1], got {v!r}")
+
+
+def rate_limit(target: float, previous: float, max_rate: float, dt_s: float) -> float:
+    """``target`` moved towards from ``previous`` by at most ``max_rate * dt_s``.
+
+    >>> rate_limit(1.0, 0.0, 2.0, 0.25)
+    0.5
+    """
+    step = max_rate * dt_s
+    return previous + min(step, max(-step, target - previous))
+
+
+def _clip(v: float, limit: float) -> float:
+    return min(limit, max(-limit, v))
+
+
+class Controller:
+    """Path-following velocity controller with a trail-lost behaviour.
+
+    Args:
+        cfg: gains, limits and the user's forward speed.
+
+    Raises:
+        ConfigError: non-positive speed or other impossible settings.
+    """
+
+    def __init__(self, cfg: ControllerConfig) -> None:
+        check_controller_config(cfg)
+        self.cfg = cfg
+        self.reset()
+
+    def reset(self) -> None:
+        """Start again from standstill."""
+        self._vx = self._vy = self._wz = 0.0
+        self._stamp: float | None = None
+        self._lost_since: float | None = None
+
+    def fault(self, stamp_s: float, reason: str) -> VelocityCommand:
+        """A zero FAULT command; the next command ramps up from standstill."""
+        self._vx = self._vy = self._wz = 0.0
+        if math.isfinite(stamp_s):
+            self._stamp = stamp_s
+        return VelocityCommand.zero(
+            stamp_s if math.isfinite(stamp_s) else 0.0, CommandStatus.FAULT, reason
+        )
+
+    def update(self, estimate: PathEstimate, stamp_s: float) -> VelocityCommand:
+        """The command for ``estimate`` at time ``stamp_s`` (frame clock, seconds)."""
+        cfg = self.cfg
+        if not math.isfinite(stamp_s):
+            return self.fault(math.nan, f"non-finite stamp {stamp_s!r}")
+        values = (estimate.lateral_offset_m, estimate.heading_error_rad, estimate.curvature_1_m)
+        if estimate.valid and not (
+            all(math.isfinite(v) for v in values) and math.isfinite(estimate.confidence)
+        ):
+            return self.fault(
+                stamp_s,
+                "non-finite path estimate (offset, heading, curvature, confidence) = "
+                f"({values[0]!r}, {values[1]!r}, {values[2]!r}, {estimate.confidence!r})",
+            )
+        if self._stamp is None or stamp_s < self._stamp:
+            dt = cfg.nominal_period_s  # first command, or the clock was restarted
+            if self._stamp is not None:
+                self.reset()
+        else:
+            dt = stamp_s - self._stamp
+        self._stamp = stamp_s
+
+        speed = cfg.speed_m_s
+        reason = ""
+        if estimate.valid:
+            self._lost_since = None
+            status = CommandStatus.TRACKING
+            d, psi, kappa = values
+            v = speed
+            kabs = abs(kappa)
+            if kabs > 1e-9:
+                v = min(
+                    v,
+                    max(
+                        math.sqrt(cfg.max_lateral_accel_m_s2 / kabs), cfg.min_speed_fraction * speed
+                    ),
+                )
+            conf = min(1.0, max(0.0, estimate.confidence))
+            if conf < cfg.min_confidence:
+                status = CommandStatus.DEGRADED
+                reason = f"low confidence {conf:.2f}"
+                v *= (
+                    max(cfg.min_speed_fraction, conf / cfg.min_confidence)
+                    if cfg.min_confidence > 0
+                    else 1.0
+                )
+            vy_t = cfg.k_lateral_1_s * d
+            wz_t = cfg.k_heading_1_s * psi + cfg.k_offset_yaw_1_ms * v * d
+            wz_t += cfg.curvature_feedforward * v * kappa
+            vx_t = v
+        else:
+            if self._lost_since is None:
+                self._lost_since = stamp_s
+            lost_for = stamp_s - self._lost_since
+            if lost_for >= cfg.lost_stop_after_s:
+                self._vx = self._vy = self._wz = 0.0
+                return VelocityCommand.zero(
+                    stamp_s, CommandStatus.STOPPED, f"trail lost for {lost_for:.2f} s"
+                )
+            status = CommandStatus.SEARCHING
+            reason = f"trail lost for {lost_for:.2f} s"
+            vx_t = cfg.lost_slow_fraction * speed
+            vy_t = 0.0
+            wz_t = self._wz * math.exp(-dt / cfg.lost_yaw_decay_s)
+
+        vx_t = min(speed, max(0.0, vx_t))
+        vy_t = _clip(vy_t, cfg.max_lateral_m_s)
+        wz_t = _clip(wz_t, cfg.max_yaw_rate_rad_s)
+        # Rate limits, then the limits again (rounding must not step over them).
+        vx = rate_limit(vx_t, self._vx, cfg.max_forward_accel_m_s2, dt)
+        self._vx = min(speed, max(0.0, vx))
+        self._vy = _clip(
+            rate_limit(vy_t, self._vy, cfg.max_lateral_accel_cmd_m_s2, dt), cfg.max_lateral_m_s
+        )
+        self._wz = _clip(
+            rate_limit(wz_t, self._wz, cfg.max_yaw_accel_rad_s2, dt), cfg.max_yaw_rate_rad_s
+        )
+        return VelocityCommand(self._vx, self._vy, self._wz, stamp_s, status, reason)

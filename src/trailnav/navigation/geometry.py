@@ -1,0 +1,794 @@
+"""Trail geometry: from a class map to trail edges, midpoints, heading and lateral offset.
+
+This is the paper's "pose adjustment" (Sec. IV-D) plus a metric version of it.
+
+Pipeline (all pure functions; :class:`TrailGeometry` only caches per-size tables):
+
+1. :func:`validate_class_map` checks dtype, shape and value set at the boundary.
+2. :func:`sample_grid` picks the sampled columns and rows: the map is subsampled with a stride of
+   about ``width / downsample_width_px`` (nearest, as the paper downsamples), with the sampled
+   columns placed mirror-symmetrically about the image centre so that ``np.fliplr`` of a map gives
+   exactly the mirrored result.
+3. :func:`find_runs` finds every traversable run in every sampled row at once (numpy diff and
+   nonzero over the whole subsampled map).
+4. :func:`track_trail` walks the rows from the bottom up: it starts with the run nearest the image
+   centre (the robot looks straight ahead) and in every next row keeps the run that continues the
+   previous one (overlap with the previous run widened by ``join_tolerance_px``; the largest
+   overlap wins, then the one closest to the previous midpoint; an exact mirror-symmetric tie
+   stops the walk rather than being broken towards one side). A trail-coloured blob beside the
+   trail is therefore never picked unless it touches the trail.
+5. Edges, midpoints, border and edge-jump flags, the paper's pixel yaw (:func:`paper_yaw`), the
+   midpoints on the ground plane and a weighted polynomial fit ``y(x)`` in the body frame
+   (:func:`fit_path`), which gives lateral offset, heading error and curvature in SI units.
+
+Conventions: image ``u`` right, ``v`` down. The paper's formula is evaluated with image x to the
+right and y counted *upwards* from the start point (rows above it are positive), so
+``yaw_pixel_rad > 0`` when the trail leads to the right of the image. Everything in the body frame
+follows REP 103 (x forward, y left, angles positive to the left), so ``heading_error_rad`` and
+``yaw_metric_rad`` are positive when the trail leads to the left.
+
+Pixel edges of a run are placed half-way between the last non-trail sample and the first trail
+sample (the true edge lies somewhere between them); a run that reaches the first or last sampled
+column gets the image border (``0`` or ``W - 1``) and is flagged ``*_at_border``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.camera import Camera
+from trailnav.config import GeometryConfig
+from trailnav.errors import GeometryError
+from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE, TrailObservation
+
+__all__ = [
+    "Runs",
+    "TrackedTrail",
+    "TrailGeometry",
+    "check_geometry_config",
+    "empty_observation",
+    "find_runs",
+    "fit_path",
+    "observe_trail",
+    "paper_yaw",
+    "sample_grid",
+    "subsample",
+    "track_trail",
+    "validate_class_map",
+]
+
+_VALID_CLASSES = (TRAVERSABLE, UNTRAVERSABLE, SKY, IGNORE)
+_F64 = npt.NDArray[np.float64]
+_I64 = npt.NDArray[np.intp]
+_B = npt.NDArray[np.bool_]
+
+
+# --------------------------------------------------------------------------------- validation
+def check_geometry_config(cfg: GeometryConfig) -> None:
+    """Raise :class:`~trailnav.errors.ConfigError` for impossible geometry settings."""
+    from trailnav.errors import ConfigError
+
+    ints = {
+        "downsample_width_px": (cfg.downsample_width_px, 2),
+        "row_step_px": (cfg.row_step_px, 1),
+        "min_run_width_px": (cfg.min_run_width_px, 1),
+        "join_tolerance_px": (cfg.join_tolerance_px, 0),
+        "min_rows": (cfg.min_rows, 1),
+        "fit_order": (cfg.fit_order, 0),
+    }
+    for name, (value, lo) in ints.items():
+        if not isinstance(value, int) or value < lo:
+            raise ConfigError(f"geometry.{name}: expected an integer >= {lo}, got {value!r}")
+    floats = {
+        "max_edge_jump_frac": cfg.max_edge_jump_frac,
+        "max_range_m": cfg.max_range_m,
+        "border_weight": cfg.border_weight,
+        "inconsistent_weight": cfg.inconsistent_weight,
+        "reconstructed_weight": cfg.reconstructed_weight,
+        "fallback_width_m": cfg.fallback_width_m,
+        "start_search_fraction": cfg.start_search_fraction,
+        "expected_rows_fraction": cfg.expected_rows_fraction,
+    }
+    for name, fvalue in floats.items():
+        if not (math.isfinite(fvalue) and fvalue >= 0):
+            raise ConfigError(f"geometry.{name}: expected a finite number >= 0, got {fvalue!r}")
+    if cfg.max_range_m <= 0:
+        raise ConfigError(f"geometry.max_range_m: must be > 0, got {cfg.max_range_m}")
+    if not 0 < cfg.start_search_fraction <= 1:
+        raise ConfigError(
+            f"geometry.start_search_fraction: expected (0, 1], got {cfg.start_search_fraction}"
+        )
+
+
+def validate_class_map(class_map: object) -> npt.NDArray[np.uint8]:
+    """Check a class map at the API boundary and return it as uint8.
+
+    Accepted: a 2-D numpy array (H, W), H and W >= 2, of any integer dtype (uint8 is used as is;
+    other integer dtypes, e.g. the int64 of an argmax, are range-checked and converted), with
+    values in {0 traversable, 1 untraversable, 2 sky, 255 ignore}. Booleans and floats are
+    rejected: a probability map or a mask is not a class map.
+
+    Raises:
+        GeometryError: naming what was expected and what was given.
+    """
+    if not isinstance(class_map, np.ndarray):
+        raise GeometryError(
+            f"class map: expected a numpy array (H, W) of class ids, got {type(class_map).__name__}"
+        )
+    if class_map.ndim != 2:
+        raise GeometryError(
+            f"class map: expected a 2-D (H, W) array of class ids, got shape {class_map.shape}; "
+            "pass the per-pixel argmax of the segmenter, not scores or an RGB image"
+        )
+    if class_map.dtype == np.bool_ or class_map.dtype.kind not in "ui":
+        raise GeometryError(
+            f"class map: expected an integer dtype (uint8 preferred), got {class_map.dtype}; "
+            "convert scores with argmax(axis=-1).astype(np.uint8)"
+        )
+    h, w = class_map.shape
+    if h < 2 or w < 2:
+        raise GeometryError(f"class map: expected at least 2x2 pixels, got {w}x{h}")
+    cm = class_map
+    if cm.dtype != np.uint8:
+        lo, hi = int(cm.min()), int(cm.max())
+        if lo < 0 or hi > 255:
+            bad = lo if lo < 0 else hi
+            raise GeometryError(
+                f"class map: value {bad} is not a class id; expected values in {_VALID_CLASSES}"
+            )
+        cm = cm.astype(np.uint8)
+    if int(cm.max()) > SKY:
+        # uint8 wrap-around: 0, 1, 2 -> 253..255 and 255 -> 252; values 3..254 -> 0..251.
+        bad_mask = (cm - np.uint8(3)) < np.uint8(252)
+        if bad_mask.any():
+            found = np.unique(cm[bad_mask])[:5].tolist()
+            raise GeometryError(
+                f"class map: values {found} are not class ids; expected values in "
+                f"{_VALID_CLASSES} (0 traversable, 1 untraversable, 2 sky, 255 ignore); "
+                "is this a colour overlay or a Cityscapes labelIds image?"
+            )
+    return cm
+
+
+# --------------------------------------------------------------------------------- sampling
+def sample_grid(
+    width: int, height: int, downsample_width_px: int, row_step_px: int
+) -> tuple[_I64, _I64, int]:
+    """Sampled columns (left to right) and rows (bottom first) of a ``width`` x ``height`` map.
+
+    The stride is ``round(width / downsample_width_px)`` (at least 1) in both directions; rows
+    are taken every ``row_step_px`` strides from the bottom row up. The columns are placed
+    symmetrically about ``(width - 1) / 2``: column ``c`` is sampled iff ``width - 1 - c`` is.
+
+    Returns:
+        cols: (n,) sampled column indices, increasing.
+        rows: (R,) sampled row indices, decreasing (bottom row first).
+        stride: the stride in pixels.
+    """
+    stride = max(1, round(width / max(1, downsample_width_px)))
+    n = width // stride
+    if (n - width) % 2:
+        n -= 1  # same parity as the width, so the sample set can be mirror-symmetric
+    if n < 2:
+        stride, n = 1, width
+    centre = (width - 1) / 2.0
+    k = np.arange((n + 1) // 2)
+    left = np.floor(centre - ((n - 1) / 2.0 - k) * stride).astype(np.intp)
+    cols = np.concatenate([left, (width - 1 - left[: n // 2])[::-1]])
+    rows = np.arange(height - 1, -1, -stride * row_step_px, dtype=np.intp)
+    return cols, rows, stride
+
+
+@dataclass(frozen=True)
+class Runs:
+    """Traversable runs of every sampled row, in sample-index units.
+
+    Attributes:
+        row_start: (R + 1,) runs of row ``k`` are ``start[row_start[k]:row_start[k + 1]]``.
+        start: first sample index of each run.
+        end: one past the last sample index of each run.
+    """
+
+    row_start: list[int]
+    start: list[int]
+    end: list[int]
+
+
+def find_runs(trav: _B, min_width: int) -> Runs:
+    """All runs of True in each row of ``trav`` (R, n), at least ``min_width`` samples wide.
+
+    Vectorised over the whole sampled map: one difference and one nonzero over all rows. Each
+    padded row starts and ends with False, so in the flattened differences run starts and run
+    ends strictly alternate.
+    """
+    r, n = trav.shape
+    padded = np.zeros((r, n + 2), dtype=np.int8)
+    padded[:, 1:-1] = trav
+    idx = np.flatnonzero(padded[:, 1:] != padded[:, :-1])  # (2 * runs,) in the (R, n + 1) diff
+    starts, ends = idx[0::2], idx[1::2]
+    keep = (ends - starts) >= min_width
+    starts, ends = starts[keep], ends[keep]
+    rows = starts // (n + 1)
+    off = rows * (n + 1)
+    row_start = np.searchsorted(rows, np.arange(r + 1))
+    return Runs(row_start.tolist(), (starts - off).tolist(), (ends - off).tolist())
+
+
+def subsample(image: npt.NDArray[np.generic], cols: _I64, row_step: int) -> npt.NDArray[np.generic]:
+    """``image`` at the rows ``H-1, H-1-row_step, ...`` and the columns of :func:`sample_grid`.
+
+    Uses two strided slices (the left and right halves of the symmetric column set are each
+    regular), which is several times faster than fancy indexing.
+    """
+    rows = image[::-1][::row_step]  # (R, W) bottom row first
+    n = cols.size
+    nl = (n + 1) // 2
+    if nl == n or n < 2:
+        return rows[:, cols]
+    step = int(cols[1] - cols[0]) if nl > 1 else 1
+    left = rows[:, int(cols[0]) : int(cols[nl - 1]) + 1 : step]
+    rstep = int(cols[nl + 1] - cols[nl]) if n - nl > 1 else 1
+    right = rows[:, int(cols[nl]) : int(cols[-1]) + 1 : rstep]
+    return np.concatenate([left, right], axis=1)
+
+
+@dataclass(frozen=True)
+class TrackedTrail:
+    """The runs chosen by :func:`track_trail`, one per tracked row (bottom first).
+
+    Attributes:
+        row_index: (N,) index into the sampled rows.
+        start, end: (N,) run bounds in sample-index units (end exclusive).
+    """
+
+    row_index: list[int]
+    start: list[int]
+    end: list[int]
+
+
+def track_trail(
+    runs: Runs,
+    left_px: list[float],
+    right_px: list[float],
+    centre_px: float,
+    join_tolerance: int,
+    max_start_row: int,
+) -> TrackedTrail:
+    """Follow the trail run from the bottom rows upwards.
+
+    Args:
+        runs: output of :func:`find_runs`.
+        left_px: ``left_px[s]`` is the left edge (pixels) of a run starting at sample ``s``.
+        right_px: ``right_px[e]`` is the right edge (pixels) of a run ending before sample ``e``.
+        centre_px: image column straight ahead (``(W - 1) / 2``).
+        join_tolerance: a run continues the previous one if it overlaps it widened by this
+            many samples on each side.
+        max_start_row: the start run is looked for in sampled rows ``0..max_start_row``.
+
+    Returns:
+        The chosen run of each row until the trail ends (no continuing run) or is ambiguous.
+    """
+    rs, st, en = runs.row_start, runs.start, runs.end
+    n_rows = len(rs) - 1
+    out_k: list[int] = []
+    out_s: list[int] = []
+    out_e: list[int] = []
+    c2 = 2.0 * centre_px
+    k = 0
+    # Start: the first row (from the bottom) with a run, the run nearest the image centre.
+    while k <= max_start_row and k < n_rows:
+        best = -1
+        best_key: tuple[float, float] = (0.0, 0.0)
+        tie = False
+        for j in range(rs[k], rs[k + 1]):
+            lo, hi = left_px[st[j]], right_px[en[j]]
+            gap = lo - centre_px if lo > centre_px else (centre_px - hi if hi < centre_px else 0.0)
+            key = (gap, abs(lo + hi - c2))
+            if best < 0 or key < best_key:
+                best, best_key, tie = j, key, False
+            elif key == best_key:
+                tie = True
+        if best >= 0 and not tie:
+            out_k.append(k)
+            out_s.append(st[best])
+            out_e.append(en[best])
+            break
+        k += 1
+    if not out_k:
+        return TrackedTrail([], [], [])
+    ps, pe = out_s[0], out_e[0]
+    for k in range(out_k[0] + 1, n_rows):
+        j0, j1 = rs[k], rs[k + 1]
+        lo_w, hi_w = ps - join_tolerance, pe + join_tolerance
+        if j1 == j0 + 1:  # the common case: one run in the row
+            s, e = st[j0], en[j0]
+            if (e if e < hi_w else hi_w) - (s if s > lo_w else lo_w) <= 0:
+                break
+            ps, pe = s, e
+        else:
+            pmid2 = left_px[ps] + right_px[pe]
+            best = -1
+            best_ov = 0
+            best_dist = 0.0
+            tie = False
+            for j in range(j0, j1):
+                s, e = st[j], en[j]
+                ov = (e if e < hi_w else hi_w) - (s if s > lo_w else lo_w)
+                if ov <= 0:
+                    continue
+                dist = abs(left_px[s] + right_px[e] - pmid2)
+                if best < 0 or ov > best_ov or (ov == best_ov and dist < best_dist):
+                    best, best_ov, best_dist, tie = j, ov, dist, False
+                elif ov == best_ov and dist == best_dist:
+                    tie = True  # mirror-symmetric fork: do not pick a side
+            if best < 0 or tie:
+                break
+            ps, pe = st[best], en[best]
+        out_k.append(k)
+        out_s.append(ps)
+        out_e.append(pe)
+    return TrackedTrail(out_k, out_s, out_e)
+
+
+# --------------------------------------------------------------------------------- formulas
+def paper_yaw(lateral: _F64, forward: _F64) -> float:
+    """The paper's yaw, eq. (1): ``arctan(sum(p_ix - p_0x) / sum(p_iy - p_0y))``.
+
+    ``p_0`` is the first point (the start point), the sums run over the others. Evaluated with
+    ``atan2`` so that a zero denominator gives +-pi/2 instead of a division error; 0.0 with fewer
+    than two points.
+
+    Args:
+        lateral: (N,) the x coordinates of the paper (the direction the angle is positive to).
+        forward: (N,) the y coordinates of the paper (away from the robot).
+
+    >>> round(paper_yaw(np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 2.0])), 4)
+    0.7854
+    """
+    if lateral.size < 2:
+        return 0.0
+    num = float(np.sum(lateral[1:] - lateral[0]))
+    den = float(np.sum(forward[1:] - forward[0]))
+    if num == 0.0 and den == 0.0:
+        return 0.0
+    return math.atan2(num, den)
+
+
+def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
+    """Weighted least-squares polynomial ``y(x)``, coefficients lowest order first.
+
+    The order falls back to ``min(order, N // 2)`` with few points (2-3 points: a line, 1: a
+    constant); all-zero weights fall back to equal weights. Solved by the normal equations
+    (small and well conditioned for ranges of a few metres), by SVD if they are singular.
+    Returns ``order + 1`` coefficients (zero-padded), or an empty array without points.
+    """
+    n = x.size
+    if n == 0:
+        return np.zeros(0)
+    used = min(order, n // 2)
+    ws = w if float(w.sum()) > 0 else np.ones_like(w)
+    v = np.vander(x, used + 1, increasing=True)  # (N, used + 1)
+    vw = v.T * ws  # (used + 1, N)
+    out = np.zeros(order + 1)
+    try:
+        out[: used + 1] = np.linalg.solve(vw @ v, vw @ y)
+    except np.linalg.LinAlgError:
+        sw = np.sqrt(ws)
+        out[: used + 1] = np.linalg.lstsq(v * sw[:, None], y * sw, rcond=None)[0]
+    return out
+
+
+def _edge_slope(x: _F64, y: _F64) -> _F64:
+    """dy/dx of an edge polyline (rows ordered by distance), smoothed over a few rows."""
+    if x.size < 2:
+        return np.zeros_like(x)
+    order = np.argsort(x)
+    xs, ys = x[order], y[order]
+    k = min(3, xs.size - 1)  # difference over k rows: less sensitive to ragged edges
+    dx = np.empty_like(xs)
+    dy = np.empty_like(ys)
+    lo = np.maximum(np.arange(xs.size) - k, 0)
+    hi = np.minimum(np.arange(xs.size) + k, xs.size - 1)
+    dx = xs[hi] - xs[lo]
+    dy = ys[hi] - ys[lo]
+    slope_sorted = np.where(np.abs(dx) > 1e-6, dy / np.where(np.abs(dx) > 1e-6, dx, 1.0), 0.0)
+    slope = np.empty_like(slope_sorted)
+    slope[order] = slope_sorted
+    return np.clip(slope, -5.0, 5.0)
+
+
+def path_at_body(
+    coeffs: _F64, x_near: float, x_far: float, x_lo: float, x_hi: float
+) -> tuple[float, float, float]:
+    """Offset, heading and curvature at the body origin from a fitted path ``y(x)``.
+
+    A polynomial fitted to midpoints between ``x_lo`` and ``x_hi`` (the camera sees the ground
+    from about a metre ahead) is well determined inside that range and poorly outside it: its
+    own value and slope at ``x = 0`` swing by decimetres and tens of degrees between frames.
+    So the heading is the chord of the fit between ``x_near`` and ``x_far`` (clamped into the
+    data), and the offset is the fit at ``x_near`` carried back to the body along that heading.
+
+    Returns:
+        ``(lateral_offset_m, heading_rad, curvature_1_m)``.
+    """
+    if coeffs.size == 0:
+        return 0.0, 0.0, 0.0
+    a = min(max(x_near, x_lo), x_hi)
+    b = min(max(x_far, x_lo), x_hi)
+    if b - a < 0.3:
+        a, b = x_lo, x_hi
+    if b - a < 1e-6:
+        slope = float(coeffs[1]) if coeffs.size > 1 else 0.0
+        heading = math.atan(slope)
+        y_a = float(np.polynomial.polynomial.polyval(a, coeffs))
+    else:
+        y_a, y_b = np.polynomial.polynomial.polyval(np.array([a, b]), coeffs)
+        heading = math.atan2(float(y_b - y_a), b - a)
+        y_a = float(y_a)
+    offset = y_a - math.tan(heading) * a
+    curvature = 0.0
+    if coeffs.size > 2:
+        xm = 0.5 * (a + b)
+        d1 = float(coeffs[1]) + 2.0 * float(coeffs[2]) * xm
+        curvature = 2.0 * float(coeffs[2]) / (1.0 + d1 * d1) ** 1.5
+    return offset, heading, curvature
+
+
+def empty_observation(width: int, height: int, stamp_s: float = 0.0) -> TrailObservation:
+    """A NaN-free "nothing found" observation for a ``width`` x ``height`` map."""
+    f = np.zeros(0)
+    b = np.zeros(0, dtype=bool)
+    return TrailObservation(
+        found=False,
+        rows_v=f,
+        left_u=f,
+        right_u=f,
+        mid_u=f,
+        left_at_border=b,
+        right_at_border=b,
+        edge_consistent=b,
+        start_px=None,
+        yaw_pixel_rad=0.0,
+        mid_body_m=np.zeros((0, 2)),
+        weights=f,
+        lateral_offset_m=0.0,
+        heading_error_rad=0.0,
+        curvature_1_m=0.0,
+        yaw_metric_rad=0.0,
+        confidence=0.0,
+        image_width=width,
+        image_height=height,
+        stamp_s=stamp_s,
+        ground_valid=b,
+    )
+
+
+# --------------------------------------------------------------------------------- main
+@dataclass(frozen=True)
+class _SizeTables:
+    """Per-image-size tables reused from frame to frame.
+
+    The ray through pixel (u, v) of sampled row k is ``ray_a[k] + (u - cx) * ray_b`` in the body
+    frame (linear in u for a fixed row), which projects edges to the ground with a few array
+    operations; written in ``u - cx`` so that a mirrored image gives exactly negated ``y``.
+    """
+
+    camera: Camera
+    cols: _I64
+    rows: _I64
+    rows_f: _F64
+    stride: int
+    left_px: list[float]
+    right_px: list[float]
+    left_arr: _F64
+    right_arr: _F64
+    max_start_row: int
+    n_expected: int
+    ray_a: _F64  # (3, R): x, y, z components per sampled row
+    ray_b: tuple[float, float, float]
+
+
+def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -> _SizeTables:
+    cam = camera.scaled_to(width, height)
+    cols, rows, stride = sample_grid(width, height, cfg.downsample_width_px, cfg.row_step_px)
+    n = cols.size
+    colsf = cols.astype(np.float64)
+    # left_px[s]: run starting at sample s; right_px[e]: run ending before sample e.
+    left = np.empty(n)
+    left[0] = 0.0
+    left[1:] = 0.5 * (colsf[:-1] + colsf[1:])
+    right = np.empty(n + 1)
+    right[0] = 0.0  # unused (a run has at least one sample)
+    right[1:n] = 0.5 * (colsf[:-1] + colsf[1:])
+    right[n] = width - 1.0
+    start_limit_v = (height - 1) - cfg.start_search_fraction * height
+    max_start_row = max(0, int(np.count_nonzero(rows >= start_limit_v)) - 1)
+    rows_f = rows.astype(np.float64)
+    pts, valid = cam.pixel_to_ground(np.full(rows.size, cam.cx), rows_f)
+    in_range = valid & (np.nan_to_num(pts[:, 0], nan=np.inf) <= cfg.max_range_m)
+    rot = cam.rotation
+    ray_b = rot[:, 0] / cam.fx
+    ray_a = rot[:, 1:2] * ((rows_f - cam.cy) / cam.fy)[None, :] + rot[:, 2:3]  # (3, R)
+    return _SizeTables(
+        camera=cam,
+        cols=cols,
+        rows=rows,
+        rows_f=rows_f,
+        stride=stride,
+        left_px=left.tolist(),
+        right_px=right.tolist(),
+        left_arr=left,
+        right_arr=right,
+        max_start_row=max_start_row,
+        n_expected=int(np.count_nonzero(in_range)),
+        ray_a=ray_a,
+        ray_b=(float(ray_b[0]), float(ray_b[1]), float(ray_b[2])),
+    )
+
+
+def observe_trail(
+    class_map: npt.NDArray[np.integer],
+    cfg: GeometryConfig,
+    camera: Camera,
+    stamp_s: float = 0.0,
+    confidence: npt.NDArray[np.floating] | None = None,
+    *,
+    prior_width_m: float | None = None,
+    _tables: _SizeTables | None = None,
+) -> TrailObservation:
+    """Find the trail in a class map of any resolution and measure it.
+
+    Args:
+        class_map: (H, W) class ids, see :func:`validate_class_map`.
+        cfg: geometry settings.
+        camera: the camera that took the image, at any resolution (it is scaled to the map).
+        stamp_s: capture time, copied into the observation.
+        confidence: optional (H, W) per-pixel confidence in [0, 1] of the segmenter.
+        prior_width_m: the trail width remembered from earlier frames; used instead of
+            ``cfg.fallback_width_m`` to rebuild rows cut by one border when this frame shows
+            no row with both edges (a wide trail, or one curving out of view).
+
+    Returns:
+        The observation; ``found`` is False (with zeros, never NaN) when there is no trail.
+
+    Raises:
+        GeometryError: bad class map or confidence map.
+    """
+    cm = validate_class_map(class_map)
+    h, w = cm.shape
+    if confidence is not None:
+        if not isinstance(confidence, np.ndarray) or confidence.shape != cm.shape:
+            shape = getattr(confidence, "shape", None)
+            raise GeometryError(
+                f"confidence map: expected shape {cm.shape} like the class map, got {shape}"
+            )
+        if confidence.dtype.kind not in "fui" or confidence.dtype == np.bool_:
+            raise GeometryError(
+                f"confidence map: expected a float array in [0, 1], got {confidence.dtype}"
+            )
+    tab = _tables if _tables is not None else _size_tables(cfg, camera, w, h)
+    row_step = tab.stride * cfg.row_step_px
+    grid = subsample(cm, tab.cols, row_step)  # (R, n) bottom row first
+    runs = find_runs(grid == TRAVERSABLE, cfg.min_run_width_px)
+    centre = (w - 1) / 2.0
+    tr = track_trail(
+        runs, tab.left_px, tab.right_px, centre, cfg.join_tolerance_px, tab.max_start_row
+    )
+    n = len(tr.row_index)
+    if n == 0:
+        return empty_observation(w, h, stamp_s)
+
+    ks = np.array(tr.row_index)
+    s = np.array(tr.start)
+    e = np.array(tr.end)
+    left = tab.left_arr[s]
+    right = tab.right_arr[e]
+    mid = 0.5 * (left + right)
+    rows_v = tab.rows_f[ks]
+    lb = s == 0
+    rb = e == tab.cols.size
+
+    # Edge jumps between consecutive tracked rows (tolerance: a fraction of the width + 1 stride).
+    consistent = np.ones(n, dtype=bool)
+    if n > 1:
+        tol = cfg.max_edge_jump_frac * (right[:-1] - left[:-1]) + tab.stride
+        consistent[1:] = (np.abs(left[1:] - left[:-1]) <= tol) & (
+            np.abs(right[1:] - right[:-1]) <= tol
+        )
+
+    # The paper's yaw in the image: x right, y counted upwards from the start point.
+    yaw_px = 0.0
+    if n > 1:
+        num = float(mid.sum()) - n * float(mid[0])
+        den = n * float(rows_v[0]) - float(rows_v.sum())
+        yaw_px = math.atan2(num, den)
+
+    # Ground plane: project both edges (rays linear in u - cx per row), midpoint on the ground.
+    cam = tab.camera
+    uc = np.concatenate([left, right]) - cam.cx  # (2N,)
+    k2 = np.concatenate([ks, ks])
+    ra = tab.ray_a[:, k2]  # (3, 2N)
+    bx, by, bz = tab.ray_b
+    dz = ra[2] + bz * uc
+    ok = dz < -1e-9
+    t = cam.height_m / -np.minimum(dz, -1e-9)
+    gx = cam.forward_offset_m + t * (ra[0] + bx * uc)
+    gy = t * (ra[1] + by * uc)
+    valid = ok[:n] & ok[n:]
+    glx, grx, gly, gry = gx[:n], gx[n:], gy[:n], gy[n:]
+    ground = np.empty((n, 2))
+    ground[:, 0] = 0.5 * (glx + grx)
+    ground[:, 1] = 0.5 * (gly + gry)
+    weights = np.ones(n)
+    weights[lb] *= cfg.border_weight
+    weights[rb] *= cfg.border_weight
+    # A row cut by one image border: its midpoint is biased towards the image centre. Rebuild it
+    # on the ground from the visible edge and the trail width of the nearest fully visible rows.
+    both = lb & rb
+    one_side = valid & (lb ^ rb)
+    interior = valid & ~(lb | rb) & consistent
+    # Trail width perpendicular to the trail: an image row cuts a trail that runs at an angle
+    # to the body's x axis obliquely, over width / cos(angle).
+    perp_width = np.zeros(n)
+    if np.count_nonzero(interior) >= 2:
+        slope = _edge_slope(ground[interior, 0], ground[interior, 1])
+        perp_width[interior] = (gly[interior] - gry[interior]) / np.sqrt(1.0 + slope * slope)
+    if cfg.reconstructed_weight > 0 and one_side.any():
+        half = 0.0
+        rebuilt_weight = cfg.reconstructed_weight
+        if np.count_nonzero(interior) >= 2:
+            widths = sorted(perp_width[interior][:5].tolist())
+            m = len(widths)
+            half = 0.25 * (widths[(m - 1) // 2] + widths[m // 2])  # half the median width
+        elif prior_width_m is not None and prior_width_m > 0:
+            half = 0.5 * prior_width_m
+        elif cfg.fallback_width_m > 0:
+            half = 0.5 * cfg.fallback_width_m  # no row shows both edges: assume a width
+            rebuilt_weight = min(rebuilt_weight, cfg.border_weight)
+        if half > 0:
+            # The centre lies half a width from the visible edge, perpendicular to that edge
+            # (not along the body's y axis: a trail curving across the view would be off by
+            # half * (1 / cos(angle) - 1), decimetres at 40 degrees).
+            sel_l = one_side & lb  # left edge unknown: centre is left of the right edge
+            sel_r = one_side & rb
+            for sel, ex, ey, side in ((sel_l, grx, gry, 1.0), (sel_r, glx, gly, -1.0)):
+                if not sel.any():
+                    continue
+                xs, ys = ex[sel], ey[sel]
+                slope = _edge_slope(xs, ys)
+                norm = np.sqrt(1.0 + slope * slope)
+                ground[sel, 0] = xs - side * half * slope / norm
+                ground[sel, 1] = ys + side * half / norm
+            weights[one_side] = rebuilt_weight
+    weights[~consistent] *= cfg.inconsistent_weight
+    valid &= ground[:, 0] <= cfg.max_range_m
+    if np.count_nonzero(valid & ~both) >= 2:
+        # Cut by both borders, a row says nothing about where the centre is; drop it unless
+        # nothing else was seen (an all-trail view: found, centred, low confidence).
+        weights[both] = 0.0
+    ground[~valid] = 0.0
+    weights[~valid] = 0.0
+
+    width_m = 0.0
+    if np.count_nonzero(interior) >= 2:
+        wsel = np.sort(perp_width[interior])
+        width_m = float(wsel[(wsel.size - 1) // 2])
+    n_valid = int(np.count_nonzero(valid))
+    found = n >= cfg.min_rows and n_valid >= 2
+    offset = heading = curvature = yaw_m = conf = 0.0
+    if found:
+        gxv, gyv, wv = ground[valid, 0], ground[valid, 1], weights[valid]
+        coef = fit_path(gxv, gyv, wv, cfg.fit_order)
+        used = wv > 0
+        xs = gxv[used] if np.any(used) else gxv
+        offset, heading, curvature = path_at_body(
+            coef, cfg.near_m, cfg.far_m, float(xs.min()), float(xs.max())
+        )
+        if np.count_nonzero(used) >= 2:
+            gxv, gyv = gxv[used], gyv[used]
+        yaw_m = paper_yaw(gyv, gxv)
+        expected = max(float(cfg.min_rows), cfg.expected_rows_fraction * tab.n_expected)
+        row_term = min(1.0, n_valid / expected)
+        consistency_term = np.count_nonzero(consistent) / n
+        border_term = 1.0 - 0.5 * (np.count_nonzero(lb) + np.count_nonzero(rb)) / n
+        pix_term = 1.0
+        if confidence is not None:
+            cg = subsample(confidence, tab.cols, row_step)[ks].astype(np.float64)  # (N, n)
+            cg = np.clip(np.nan_to_num(cg, nan=0.0), 0.0, 1.0)
+            idx = np.arange(tab.cols.size)
+            inside = (idx[None, :] >= s[:, None]) & (idx[None, :] < e[:, None])
+            pix_term = float(np.sum(cg * inside) / max(1, int(np.count_nonzero(inside))))
+        conf = min(1.0, max(0.0, row_term * consistency_term * border_term * pix_term))
+    return TrailObservation(
+        found=found,
+        rows_v=rows_v,
+        left_u=left,
+        right_u=right,
+        mid_u=mid,
+        left_at_border=lb,
+        right_at_border=rb,
+        edge_consistent=consistent,
+        start_px=(float(mid[0]), float(rows_v[0])),
+        yaw_pixel_rad=yaw_px,
+        mid_body_m=ground,
+        weights=weights,
+        lateral_offset_m=offset,
+        heading_error_rad=heading,
+        curvature_1_m=curvature,
+        yaw_metric_rad=yaw_m,
+        confidence=conf,
+        image_width=w,
+        image_height=h,
+        stamp_s=stamp_s,
+        ground_valid=valid,
+        width_m=width_m,
+    )
+
+
+class TrailGeometry:
+    """Holds a :class:`GeometryConfig` and a camera; measures the trail in class maps.
+
+    Per-size tables (sampled grid, scaled camera) are cached, so maps of any resolution can be
+    mixed.
+
+    Args:
+        cfg: geometry settings.
+        camera: the camera at its native resolution; scaled to every class map's size.
+    """
+
+    _MAX_CACHED_SIZES = 8
+
+    def __init__(self, cfg: GeometryConfig, camera: Camera) -> None:
+        check_geometry_config(cfg)
+        self.cfg = cfg
+        self.camera = camera
+        self._tables: dict[tuple[int, int], _SizeTables] = {}
+        self.width_m: float | None = None  # trail width remembered across frames
+
+    def reset(self) -> None:
+        """Forget the remembered trail width."""
+        self.width_m = None
+
+    def observe(
+        self,
+        class_map: npt.NDArray[np.integer],
+        stamp_s: float = 0.0,
+        confidence: npt.NDArray[np.floating] | None = None,
+    ) -> TrailObservation:
+        """Measure the trail in ``class_map``; see :func:`observe_trail`.
+
+        Raises:
+            GeometryError: bad class map or confidence map.
+        """
+        shape = getattr(class_map, "shape", None)
+        tab = None
+        if isinstance(shape, tuple) and len(shape) == 2 and min(shape) >= 2:
+            key = (int(shape[1]), int(shape[0]))
+            tab = self._tables.get(key)
+            if tab is None:
+                if len(self._tables) >= self._MAX_CACHED_SIZES:
+                    self._tables.clear()
+                tab = _size_tables(self.cfg, self.camera, key[0], key[1])
+                self._tables[key] = tab
+        obs = observe_trail(
+            class_map,
+            self.cfg,
+            self.camera,
+            stamp_s,
+            confidence,
+            prior_width_m=self.width_m,
+            _tables=tab,
+        )
+        if obs.found and obs.width_m > 0:
+            # Remember the width where both edges are seen (it changes slowly along a trail).
+            a = self.cfg.width_memory_weight
+            self.width_m = (
+                obs.width_m
+                if self.width_m is None
+                else ((1.0 - a) * self.width_m + a * obs.width_m)
+            )
+        return obs

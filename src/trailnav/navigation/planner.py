@@ -1,0 +1,124 @@
+"""The navigation stack in one object: class map -> trail geometry -> path filter -> command.
+
+:class:`Planner` is what the simulator, the video runner and the ROS node drive. On the robot it
+fails safe: a bad class map, a non-finite stamp or any unexpected error inside the stack gives a
+zero-velocity FAULT command with the reason (and a log line) instead of an exception that would
+leave the last command running. :meth:`Planner.observe_strict` raises instead, for callers who
+want the error.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.camera import Camera
+from trailnav.config import NavigationConfig
+from trailnav.errors import TrailnavError
+from trailnav.navigation.control import Controller
+from trailnav.navigation.filter import PathFilter, make_filter
+from trailnav.navigation.geometry import TrailGeometry
+from trailnav.types import BodyMotion, PathEstimate, TrailObservation, VelocityCommand
+
+__all__ = ["Planner", "PlannerOutput"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PlannerOutput:
+    """Everything one planner step produced.
+
+    Attributes:
+        command: the velocity command to send (zero with status FAULT on bad input).
+        estimate: the filtered path the command follows.
+        observation: the raw trail geometry of this frame (None when the class map was bad).
+    """
+
+    command: VelocityCommand
+    estimate: PathEstimate
+    observation: TrailObservation | None
+
+
+class Planner:
+    """Geometry -> filter (``cfg.filter.kind``) -> controller, one class map at a time.
+
+    Args:
+        cfg: the navigation configuration.
+        camera: the camera the class maps come from (default: ``Camera.from_config(cfg.camera)``);
+            it is scaled to each class map's size.
+    """
+
+    def __init__(self, cfg: NavigationConfig, camera: Camera | None = None) -> None:
+        self.cfg = cfg
+        self.camera = camera if camera is not None else Camera.from_config(cfg.camera)
+        self.geometry = TrailGeometry(cfg.geometry, self.camera)
+        self.filter: PathFilter = make_filter(cfg.filter, cfg.geometry)
+        self.controller = Controller(cfg.controller)
+        self._last_command: VelocityCommand | None = None
+
+    def reset(self) -> None:
+        """Forget the filter state and the last command (standstill)."""
+        self.filter.reset()
+        self.controller.reset()
+        self._last_command = None
+
+    def observe_strict(
+        self,
+        class_map: npt.NDArray[np.integer],
+        stamp_s: float = 0.0,
+        confidence: npt.NDArray[np.floating] | None = None,
+    ) -> TrailObservation:
+        """The trail geometry of ``class_map``; raises GeometryError on bad input."""
+        return self.geometry.observe(class_map, stamp_s, confidence)
+
+    def _fault(self, stamp_s: float, reason: str) -> PlannerOutput:
+        log.warning("planner fault at t=%.3f: %s", stamp_s, reason)
+        cmd = self.controller.fault(stamp_s, reason)
+        self._last_command = cmd
+        est = PathEstimate(False, 0.0, 0.0, 0.0, 0.0, cmd.stamp, accepted=False)
+        return PlannerOutput(cmd, est, None)
+
+    def step(
+        self,
+        class_map: npt.NDArray[np.integer],
+        stamp_s: float,
+        motion: BodyMotion | None = None,
+        confidence: npt.NDArray[np.floating] | None = None,
+    ) -> PlannerOutput:
+        """One frame: measure the trail, update the filter, compute the command.
+
+        Args:
+            class_map: (H, W) class ids of the frame (any resolution).
+            stamp_s: the frame's capture time (frame clock).
+            motion: the body's velocity since the previous frame (odometry); None uses the
+                last command this planner issued (commands are held between frames).
+            confidence: optional (H, W) per-pixel segmentation confidence in [0, 1].
+
+        Returns:
+            The command, estimate and observation; never raises for bad input.
+        """
+        if not isinstance(stamp_s, int | float) or not math.isfinite(stamp_s):
+            return self._fault(0.0, f"non-finite frame stamp {stamp_s!r}")
+        if motion is None:
+            last = self._last_command
+            motion = (
+                BodyMotion(last.vx, last.vy, last.yaw_rate) if last is not None else BodyMotion()
+            )
+        try:
+            obs = self.geometry.observe(class_map, stamp_s, confidence)
+        except TrailnavError as err:
+            self.filter.update(None, stamp_s, motion)  # keep the filter's clock running
+            return self._fault(stamp_s, f"bad class map: {err}")
+        try:
+            est = self.filter.update(obs, stamp_s, motion)
+            cmd = self.controller.update(est, stamp_s)
+        except Exception as err:  # fail safe on the robot: never leave the last command running
+            log.exception("planner: internal error")
+            return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
+        self._last_command = cmd
+        return PlannerOutput(cmd, est, obs)

@@ -1,0 +1,23 @@
+"""Procedural garden and city simulator: trail, scene, renderer with exact labels."""
+
+from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
+from trailnav.sim.renderer import Rendered, Renderer, trot_disturbance
+from trailnav.sim.scene import CITY_TRAIL, CITYSCAPES_IDS, Occluder, Scene, build_scene
+from trailnav.sim.trail import Trail, TrailProjection
+
+__all__ = [
+    "CITYSCAPES_IDS",
+    "CITY_TRAIL",
+    "Occluder",
+    "RenderConfig",
+    "Rendered",
+    "Renderer",
+    "Scene",
+    "SceneConfig",
+    "Trail",
+    "TrailConfig",
+    "TrailProjection",
+    "TrotConfig",
+    "build_scene",
+    "trot_disturbance",
+]

@@ -1,0 +1,230 @@
+"""Grids of closed-loop runs: seeded trails x speeds x filters x perception modes.
+
+Runs go to worker processes; the results are a CSV of runs, a markdown table of success rates
+with Wilson 95 % intervals, plots, the resolved configuration and a JSON summary.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import math
+import multiprocessing as mp
+import os
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import yaml
+from tqdm import tqdm
+
+from trailnav.config import NavigationConfig, to_dict
+from trailnav.sim.faults import FaultConfig
+from trailnav.sim.robot import RobotConfig
+from trailnav.sim.world import ClosedLoopConfig, RunResult, run_closed_loop
+
+__all__ = [
+    "Cell",
+    "ExperimentConfig",
+    "run_grid",
+    "summarise",
+    "wilson_interval",
+    "write_outputs",
+]
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A grid of closed-loop runs.
+
+    Attributes:
+        trails: seeded trails per cell (seeds ``seed0 .. seed0 + trails - 1``; the same trails
+            in every cell, so cells differ only in what the grid varies).
+        speeds_m_s, filters, perceptions: the grid axes.
+        fault_rate: rate of each injected fault in ``oracle+faults`` (see FaultConfig.uniform).
+        workers: processes (default: all cores).
+    """
+
+    trails: int = 20
+    seed0: int = 0
+    speeds_m_s: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0)
+    filters: tuple[str, ...] = ("none", "paper", "improved")
+    perceptions: tuple[str, ...] = ("oracle",)
+    fault_rate: float = 0.2
+    loop: ClosedLoopConfig = field(default_factory=ClosedLoopConfig)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    workers: int = 0
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of the grid."""
+
+    perception: str
+    filter: str
+    speed_m_s: float
+    seed: int
+
+
+def _run_cell(args: tuple[ExperimentConfig, Cell]) -> tuple[Cell, RunResult]:
+    cfg, cell = args
+    loop = replace(cfg.loop, speed_m_s=cell.speed_m_s, perception=cell.perception)  # type: ignore[arg-type]
+    nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cell.filter))  # type: ignore[arg-type]
+    faults = FaultConfig.uniform(cfg.fault_rate) if cell.perception == "oracle+faults" else None
+    res = run_closed_loop(cell.seed, loop, nav, robot_cfg=cfg.robot, faults=faults)
+    return cell, res
+
+
+def cells_of(cfg: ExperimentConfig) -> list[Cell]:
+    """Every run of the grid, in a stable order."""
+    return [
+        Cell(p, f, s, cfg.seed0 + i)
+        for p, f, s, i in itertools.product(
+            cfg.perceptions, cfg.filters, cfg.speeds_m_s, range(cfg.trails)
+        )
+    ]
+
+
+def run_grid(cfg: ExperimentConfig, progress: bool = True) -> list[tuple[Cell, RunResult]]:
+    """Run every cell of the grid in worker processes; results in grid order."""
+    cells = cells_of(cfg)
+    workers = cfg.workers or os.cpu_count() or 1
+    jobs = [(cfg, c) for c in cells]
+    results: dict[Cell, RunResult] = {}
+    bar = tqdm(total=len(jobs), desc="closed-loop runs", unit="run", disable=not progress)
+    if workers == 1:
+        for job in jobs:
+            cell, res = _run_cell(job)
+            results[cell] = res
+            bar.update()
+    else:
+        ctx = mp.get_context("spawn" if os.name == "nt" else "fork")
+        with ctx.Pool(workers) as pool:
+            for cell, res in pool.imap_unordered(_run_cell, jobs, chunksize=1):
+                results[cell] = res
+                bar.update()
+    bar.close()
+    return [(c, results[c]) for c in cells]
+
+
+def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k / n (95 % by default)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = k / n
+    d = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / d
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def summarise(results: Iterable[tuple[Cell, RunResult]]) -> list[dict[str, Any]]:
+    """One row per (perception, filter, speed) group."""
+    groups: dict[tuple[str, str, float], list[RunResult]] = {}
+    for cell, res in results:
+        groups.setdefault((cell.perception, cell.filter, cell.speed_m_s), []).append(res)
+    rows = []
+    for (p, f, s), rs in groups.items():
+        k = sum(r.success for r in rs)
+        lo, hi = wilson_interval(k, len(rs))
+        rows.append(
+            {
+                "perception": p,
+                "filter": f,
+                "speed_m_s": s,
+                "trails": len(rs),
+                "successes": k,
+                "success_rate": k / len(rs),
+                "ci95": [round(lo, 4), round(hi, 4)],
+                "mean_distance_m": sum(r.distance_m for r in rs) / len(rs),
+                "mean_abs_lateral_m": sum(r.mean_abs_lateral_m for r in rs) / len(rs),
+                "max_abs_lateral_m": max(r.max_abs_lateral_m for r in rs),
+                "mean_abs_heading_rad": sum(r.mean_abs_heading_rad for r in rs) / len(rs),
+                "yaw_jerk_rms_rad_s2": sum(r.yaw_jerk_rms_rad_s2 for r in rs) / len(rs),
+                "time_lost_s": sum(r.time_lost_s for r in rs) / len(rs),
+                "outcomes": {
+                    o: sum(r.outcome == o for r in rs) for o in sorted({r.outcome for r in rs})
+                },
+            }
+        )
+    return rows
+
+
+def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
+    """The summary as a markdown table."""
+    head = (
+        "| perception | filter | speed (m/s) | trails | success | 95 % CI | distance (m) "
+        "| mean abs lat (m) | max abs lat (m) | mean abs heading (deg) | yaw jerk (rad/s²) "
+        "| time lost (s) | failures |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+    )
+    lines = []
+    for r in rows:
+        fails = ", ".join(f"{k} {v}" for k, v in r["outcomes"].items() if k != "success") or "-"
+        lines.append(
+            f"| {r['perception']} | {r['filter']} | {r['speed_m_s']:.1f} | {r['trails']} "
+            f"| {100 * r['success_rate']:.1f} % "
+            f"| {100 * r['ci95'][0]:.1f}-{100 * r['ci95'][1]:.1f} % "
+            f"| {r['mean_distance_m']:.1f} | {r['mean_abs_lateral_m']:.3f} "
+            f"| {r['max_abs_lateral_m']:.3f} | {math.degrees(r['mean_abs_heading_rad']):.1f} "
+            f"| {r['yaw_jerk_rms_rad_s2']:.2f} | {r['time_lost_s']:.2f} | {fails} |"
+        )
+    return head + "\n".join(lines) + "\n"
+
+
+def write_outputs(
+    cfg: ExperimentConfig, results: list[tuple[Cell, RunResult]], out_dir: Path
+) -> list[dict[str, Any]]:
+    """Write runs.csv, summary.md, summary.json, config.yaml and plots into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = summarise(results)
+    with (out_dir / "runs.csv").open("w", newline="") as fh:
+        writer: csv.DictWriter[str] | None = None
+        for cell, res in results:
+            row = {
+                "perception": cell.perception,
+                "filter": cell.filter,
+                "speed_m_s": cell.speed_m_s,
+            }
+            row.update(res.row())
+            if writer is None:
+                writer = csv.DictWriter(fh, fieldnames=list(row))
+                writer.writeheader()
+            writer.writerow(row)
+    (out_dir / "summary.md").write_text(markdown_table(rows))
+    (out_dir / "summary.json").write_text(json.dumps({"groups": rows}, indent=2))
+    (out_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+    plot_success(rows, out_dir / "success_vs_speed.png")
+    return rows
+
+
+def plot_success(rows: Sequence[dict[str, Any]], path: Path) -> None:
+    """Success rate against speed, one line per (perception, filter), with 95 % intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
+    keys = sorted({(r["perception"], r["filter"]) for r in rows})
+    for p, f in keys:
+        rs = sorted(
+            (r for r in rows if r["perception"] == p and r["filter"] == f),
+            key=lambda r: r["speed_m_s"],
+        )
+        xs = [r["speed_m_s"] for r in rs]
+        ys = [100 * r["success_rate"] for r in rs]
+        lo = [100 * (r["success_rate"] - r["ci95"][0]) for r in rs]
+        hi = [100 * (r["ci95"][1] - r["success_rate"]) for r in rs]
+        ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=f"{p} / {f}")
+    ax.set_xlabel("forward speed (m/s)")
+    ax.set_ylabel("success rate (%)")
+    ax.set_ylim(-2, 102)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

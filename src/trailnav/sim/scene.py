@@ -1,0 +1,1174 @@
+"""Scenes: a top-down ground raster around a trail plus standing objects and a sky.
+
+A :class:`Scene` is built by :func:`build_scene` from a trail, a :class:`SceneConfig` and a seed
+and is fully reproducible from them. Geometry (what decides the labels) and look (colours,
+textures) use separate random streams, so ``build_scene(..., rgb=False)`` -- the fast path for
+closed loops, which builds no textures -- yields exactly the labels of the RGB scene.
+
+Ground raster: cell ``(row, col)`` has its centre at world
+``x = x0_m + (col + 0.5) * res_m``, ``y = y1_m - (row + 0.5) * res_m`` (north up).
+Garden: ``ground_trav`` is an anti-aliased trail mask (255 trail, 0 not); a ground point is
+traversable where the bilinear interpolation of it is >= 128, which the renderer uses for both
+labels and the RGB edge. City: ``ground_ids`` holds Cityscapes labelIds (nearest lookup).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.errors import SimError
+from trailnav.sim import textures as tx
+from trailnav.sim.config import SceneConfig, TrailConfig, check_config
+from trailnav.sim.trail import Trail
+from trailnav.types import SKY, TRAVERSABLE, UNTRAVERSABLE
+
+__all__ = [
+    "CITYSCAPES_IDS",
+    "CITYSCAPES_TO_CLASS",
+    "CITY_TRAIL",
+    "Backdrop",
+    "Occluder",
+    "Scene",
+    "SceneLook",
+    "build_scene",
+]
+
+U8 = npt.NDArray[Any]  # uint8 images (OpenCV's stubs do not carry dtypes)
+F32 = npt.NDArray[Any]  # float32 images
+F64 = npt.NDArray[np.float64]
+RGB = tuple[float, float, float]
+
+# Official Cityscapes labelIds used by the city domain.
+CITYSCAPES_IDS = {
+    "road": 7,
+    "sidewalk": 8,
+    "building": 11,
+    "wall": 12,
+    "fence": 13,
+    "pole": 17,
+    "traffic sign": 20,
+    "vegetation": 21,
+    "terrain": 22,
+    "sky": 23,
+    "person": 24,
+    "car": 26,
+}
+# labelId -> trailnav class (road and sidewalk traversable, sky sky, the rest untraversable).
+CITYSCAPES_TO_CLASS = np.full(256, UNTRAVERSABLE, np.uint8)
+CITYSCAPES_TO_CLASS[[7, 8]] = TRAVERSABLE
+CITYSCAPES_TO_CLASS[23] = SKY
+CITYSCAPES_TO_CLASS.setflags(write=False)
+
+# A street-like centreline for the city domain (gentle curves, long).
+CITY_TRAIL = TrailConfig(
+    length_m=120.0,
+    min_width_m=1.0,
+    max_width_m=1.2,
+    curvature_std_1_m=0.01,
+    max_curvature_1_m=0.03,
+    curvature_wavelength_m=40.0,
+    raggedness_m=0.0,
+    min_self_distance_m=30.0,
+)
+
+SURFACES = ("gravel", "dirt", "paving")
+_SURFACE_RGB: dict[str, tuple[RGB, RGB]] = {  # (dark, light)
+    "gravel": ((118, 110, 98), (192, 184, 170)),
+    "dirt": ((92, 68, 46), (160, 126, 92)),
+    "paving": ((120, 72, 58), (176, 120, 98)),
+}
+_SURFACE_DETAIL = {"gravel": ("gravel", 1.0), "dirt": ("dirt", 0.9), "paving": ("brick", 0.8)}
+
+
+@dataclass(frozen=True, eq=False)
+class Occluder:
+    """An upright textured quad standing on the ground.
+
+    A billboard (``wall_yaw_rad`` None) turns to face the camera about the vertical axis; a wall
+    keeps its orientation (city facades). The sprite's alpha decides both the drawn pixels and
+    the labelled ones; it is generated on first use (label-only scenes stay cheap to build) from
+    the same random stream whether or not the scene has colours.
+
+    Attributes:
+        kind: "bush", "tree", "rock", "bench", "car", "pole", "building".
+        x_m, y_m: world position of the bottom centre.
+        width_m, height_m: size of the quad.
+        cityscapes_id: the Cityscapes labelId of the object.
+        sprite_shape: (h, w) of the sprite in pixels.
+        wall_yaw_rad: direction of the quad's width axis (from its left end to its right end as
+            seen from the street), or None for a billboard.
+        base_z_m: height of the bottom edge above the ground.
+        rgb: (h, w, 3) uint8 sprite colours, or None for label-only scenes.
+        seed, index: the random stream of the sprite's shape.
+    """
+
+    kind: str
+    x_m: float
+    y_m: float
+    width_m: float
+    height_m: float
+    cityscapes_id: int
+    sprite_shape: tuple[int, int]
+    wall_yaw_rad: float | None = None
+    base_z_m: float = 0.0
+    rgb: U8 | None = None
+    seed: int = 0
+    index: int = 0
+    _alpha: U8 | None = field(default=None, repr=False)
+
+    @classmethod
+    def make(
+        cls,
+        kind: str,
+        x_m: float,
+        y_m: float,
+        width_m: float,
+        height_m: float,
+        seed: int = 0,
+        index: int = 0,
+        rgb: bool = False,
+    ) -> Occluder:
+        """A procedural object ("bush", "tree", "rock", "bench", "car", "pole") at (x, y).
+
+        Raises:
+            SimError: for an unknown kind or a non-positive size.
+        """
+        if kind not in _SPRITE_KINDS:
+            raise SimError(f"Occluder.kind: {kind!r} is not one of {list(_SPRITE_KINDS)}")
+        if not (width_m > 0 and height_m > 0):
+            raise SimError(f"Occluder.width_m/height_m: must be > 0, got {width_m}, {height_m}")
+        return _make_occluder(
+            kind, x_m, y_m, width_m, height_m, seed, index, rgb, _SPRITE_KINDS[kind]
+        )
+
+    @property
+    def alpha(self) -> U8:
+        """(h, w) uint8 sprite mask, 0 or 255."""
+        if self._alpha is None:
+            if self.kind == "building":
+                a = np.full(self.sprite_shape, 255, np.uint8)
+            else:
+                parts = _sprite_parts(
+                    self.kind, self.width_m, self.height_m, _rng(self.seed, 31, self.index)
+                )
+                a = np.where(parts > 0, 255, 0).astype(np.uint8)
+            object.__setattr__(self, "_alpha", a)
+        assert self._alpha is not None
+        return self._alpha
+
+
+@dataclass(frozen=True, eq=False)
+class SceneLook:
+    """Everything that only the RGB image needs (absent in label-only scenes)."""
+
+    sky_zenith_rgb: RGB
+    sky_horizon_rgb: RGB
+    haze_rgb: RGB
+    cloud_rgb: RGB
+    clouds: tx.TiledTexture  # cloud density on the cloud layer
+    cloud_height_m: float
+    cloud_cover: float  # 0 clear .. 1 overcast
+    border_rgb: RGB  # ground colour beyond the raster
+    section_details: tuple[tuple[tx.TiledTexture, ...], ...]  # per section: detail pyramid
+    section_ends_m: tuple[float, ...]  # trail sections end at these arc lengths
+    gain: float  # global brightness of this scene
+    white_balance: tuple[float, float, float]  # per-channel gains (colour temperature)
+
+
+@dataclass(frozen=True, eq=False)
+class Backdrop:
+    """A distant tree line / hedge all around, drawn between the horizon and the sky.
+
+    It stays at ``distance_m`` from the camera (a backdrop, like the sky: no parallax) and is
+    labelled untraversable (Cityscapes: vegetation).
+
+    Attributes:
+        distance_m: horizontal distance of the tree line.
+        heights_m: (N,) its height over N equal azimuth bins (world yaw 0 .. 2 pi); 0 = gap.
+        colours: (N, 3) uint8 foliage colour per bin, or None for label-only scenes.
+    """
+
+    distance_m: float
+    heights_m: F64
+    colours: U8 | None = None
+
+
+def _backdrop(seed: int, rgb: bool) -> Backdrop | None:
+    rng = _rng(seed, 80)
+    if rng.random() < 0.2:
+        return None
+    n = 720
+    az = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    base = rng.uniform(2.0, 9.0)
+    k = np.arange(1, 61)
+    amp = rng.uniform(0.0, 1.0, len(k)) / k**0.7
+    ph = rng.uniform(0.0, 2.0 * math.pi, len(k))
+    wave = np.sum(amp[:, None] * np.sin(k[:, None] * az[None, :] + ph[:, None]), 0)
+    wave /= max(float(np.abs(wave).max()), 1e-6)
+    h = base * (1.0 + 0.6 * wave)
+    gaps = np.sum(
+        np.sin(np.arange(1, 4)[:, None] * az[None, :] + rng.uniform(0, 6.3, (3, 1))), 0
+    ) < rng.uniform(-3.0, -0.5)
+    h = np.where(gaps, 0.0, np.maximum(h, 0.0))
+    dist = float(rng.uniform(35.0, 90.0))
+    cols = None
+    if rgb:
+        crng = _rng(seed, 81)
+        base_c = np.asarray(tx.jitter_rgb((55, 85, 45), crng, 15, 0.3, 0.3), np.float64)
+        var = 0.75 + 0.5 * tx.value_noise(crng, (1, n), 6.0, 3)[0]
+        cols = np.clip(base_c[None, :] * var[:, None], 0, 255).astype(np.uint8)
+    return Backdrop(dist, h, cols)
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A world around one trail. Build with :func:`build_scene`.
+
+    Attributes:
+        trail: the trail.
+        cfg: the scene configuration.
+        seed: the seed it was built from.
+        res_m: raster cell size.
+        x0_m, y1_m: world x of the raster's left edge and y of its top edge.
+        ground_trav: (H, W) uint8 anti-aliased trail mask (garden), None in the city.
+        ground_ids: (H, W) uint8 Cityscapes labelIds (city), None in the garden.
+        ground_rgb: ground colours, None for label-only scenes: (H, W, 4) uint8 RGBA in the
+            garden, whose 4th channel is ``ground_trav`` (one warp renders colours and labels),
+            (H, W, 3) in the city.
+        occluders: standing objects.
+        look: sky, detail textures and lighting, None for label-only scenes.
+        sections: surface name of each trail section (garden).
+        backdrop: the distant tree line (garden), or None.
+    """
+
+    trail: Trail
+    cfg: SceneConfig
+    seed: int
+    res_m: float
+    x0_m: float
+    y1_m: float
+    ground_trav: U8 | None
+    ground_ids: U8 | None
+    ground_rgb: U8 | None
+    occluders: tuple[Occluder, ...]
+    look: SceneLook | None
+    sections: tuple[str, ...] = field(default_factory=tuple)
+    backdrop: Backdrop | None = None
+
+    @property
+    def domain(self) -> str:
+        """The domain, "garden" or "city"."""
+        return self.cfg.domain
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(H, W) of the ground raster."""
+        g = self.ground_trav if self.ground_trav is not None else self.ground_ids
+        assert g is not None
+        return int(g.shape[0]), int(g.shape[1])
+
+    @property
+    def has_rgb(self) -> bool:
+        """Whether the scene carries textures (can render RGB)."""
+        return self.ground_rgb is not None and self.look is not None
+
+    def raster_from_world(self) -> F64:
+        """Homography (3, 3) from world (x, y, 1) to raster pixel coordinates (col, row, 1)."""
+        r = self.res_m
+        return np.array(
+            [[1.0 / r, 0.0, -self.x0_m / r - 0.5], [0.0, -1.0 / r, self.y1_m / r - 0.5], [0, 0, 1]]
+        )
+
+    def world_to_raster(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[F64, F64]:
+        """Raster (col, row) coordinates of world points."""
+        xa, ya = np.asarray(x, np.float64), np.asarray(y, np.float64)
+        return (xa - self.x0_m) / self.res_m - 0.5, (self.y1_m - ya) / self.res_m - 0.5
+
+    def ground_class(self, x: npt.ArrayLike, y: npt.ArrayLike) -> npt.NDArray[np.uint8]:
+        """Class (0 traversable / 1 untraversable) of the ground at world points.
+
+        Uses the same rule as the renderer (bilinear trail mask >= 128, or the labelId), so it
+        agrees with rendered labels; standing objects are not considered.
+        """
+        c, r = self.world_to_raster(x, y)
+        c, r = np.atleast_1d(c).astype(np.float32), np.atleast_1d(r).astype(np.float32)
+        if self.ground_trav is not None:
+            v = cv2.remap(
+                self.ground_trav,
+                c[None, :],
+                r[None, :],
+                cv2.INTER_LINEAR,
+                None,
+                cv2.BORDER_CONSTANT,
+                0,
+            )[0]
+            out = np.where(v >= 128, TRAVERSABLE, UNTRAVERSABLE).astype(np.uint8)
+        else:
+            assert self.ground_ids is not None
+            v = cv2.remap(
+                self.ground_ids,
+                c[None, :],
+                r[None, :],
+                cv2.INTER_NEAREST,
+                None,
+                cv2.BORDER_CONSTANT,
+                CITYSCAPES_IDS["terrain"],
+            )[0]
+            out = CITYSCAPES_TO_CLASS[v]
+        return out.reshape(np.shape(np.asarray(x)))
+
+
+# ------------------------------------------------------------------------------- helpers
+def _rng(seed: int, *stream: int) -> np.random.Generator:
+    return np.random.default_rng([seed, *stream])
+
+
+def _poly_px(scene_geo: tuple[float, float, float], pts: F64) -> npt.NDArray[np.int32]:
+    """World polygon (N, 2) -> int32 raster polygon in 1/8 px (for fillPoly shift=3)."""
+    x0, y1, res = scene_geo
+    c = (pts[:, 0] - x0) / res - 0.5
+    r = (y1 - pts[:, 1]) / res - 0.5
+    return np.round(np.stack([c, r], 1) * 8.0).astype(np.int32)
+
+
+def _blob(
+    rng: np.random.Generator,
+    cx: float,
+    cy: float,
+    rx: float,
+    ry: float,
+    angle: float,
+    n: int = 18,
+    rough: float = 0.25,
+) -> F64:
+    """An irregular closed blob (n, 2) around (cx, cy) with radii rx, ry rotated by angle."""
+    t = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+    k = np.arange(1, 4)
+    ph = rng.uniform(0, 2 * math.pi, 3)
+    amp = rng.uniform(0, rough, 3) / k
+    rad = 1.0 + np.sum(amp[:, None] * np.sin(k[:, None] * t[None, :] + ph[:, None]), 0)
+    x, y = rx * rad * np.cos(t), ry * rad * np.sin(t)
+    ca, sa = math.cos(angle), math.sin(angle)
+    return np.stack([cx + ca * x - sa * y, cy + sa * x + ca * y], 1)
+
+
+def _raster_geometry(trail: Trail, cfg: SceneConfig) -> tuple[float, float, float, int, int]:
+    xmin, ymin, xmax, ymax = trail.bounds(cfg.margin_m)
+    res = cfg.resolution_m_px
+    area = (xmax - xmin) * (ymax - ymin)
+    if area / res**2 > cfg.max_raster_px:
+        res = math.sqrt(area / cfg.max_raster_px)
+    res = max(res, max(xmax - xmin, ymax - ymin) / 30000.0)  # OpenCV remap limit
+    w = math.ceil((xmax - xmin) / res)
+    h = math.ceil((ymax - ymin) / res)
+    return xmin, ymax, res, h, w
+
+
+# ------------------------------------------------------------------------------- sprites
+def _sprite_shape(w_m: float, h_m: float, max_px: int = 256) -> tuple[int, int]:
+    ppm = min(120.0, max_px / max(w_m, h_m))
+    return max(round(h_m * ppm), 4), max(round(w_m * ppm), 4)
+
+
+def _sprite_parts(kind: str, w_m: float, h_m: float, rng: np.random.Generator) -> U8:
+    """Part map of a sprite (0 empty, 1 main body, 2 trunk / legs / wheels, 3 windows)."""
+    sh, sw = _sprite_shape(w_m, h_m)
+    p = np.zeros((sh, sw), np.uint8)
+    if kind == "bush":
+        n = int(rng.integers(7, 15))
+        for _ in range(n):
+            rx = rng.uniform(0.18, 0.35) * sw
+            ry = rng.uniform(0.25, 0.45) * sh
+            cx = rng.uniform(rx, sw - rx)
+            cy = rng.uniform(max(ry, 0.35 * sh), sh - ry * 0.6)
+            cv2.ellipse(p, (int(cx), int(cy)), (int(rx), int(ry)), 0, 0, 360, 1, -1)
+        cv2.ellipse(p, (sw // 2, sh - 1), (int(sw * 0.47), int(sh * 0.35)), 0, 180, 360, 1, -1)
+    elif kind == "tree":
+        canopy_base = rng.uniform(0.35, 0.6) * sh
+        tw = max(int(rng.uniform(0.05, 0.11) * sw), 2)
+        cxm = sw // 2 + int(rng.uniform(-0.05, 0.05) * sw)
+        trunk = np.array(
+            [
+                [cxm - tw, sh],
+                [cxm + tw, sh],
+                [cxm + int(0.6 * tw), int(canopy_base * 0.7)],
+                [cxm - int(0.6 * tw), int(canopy_base * 0.7)],
+            ],
+            np.int32,
+        )
+        cv2.fillPoly(p, [trunk], 2)
+        if rng.random() < 0.25:  # conifer
+            for k in range(4):
+                y0 = int(canopy_base * 1.15 - k * 0.22 * canopy_base)
+                half = int((0.48 - 0.09 * k) * sw)
+                tri = np.array(
+                    [[cxm - half, y0], [cxm + half, y0], [cxm, max(y0 - int(0.45 * sh), 0)]],
+                    np.int32,
+                )
+                cv2.fillPoly(p, [tri], 1)
+        else:
+            for _ in range(int(rng.integers(8, 16))):
+                rx = rng.uniform(0.15, 0.3) * sw
+                ry = rng.uniform(0.12, 0.25) * sh
+                cx = rng.uniform(rx, sw - rx)
+                cy = rng.uniform(ry, max(canopy_base * 1.05 - ry * 0.3, ry + 1))
+                cv2.ellipse(p, (int(cx), int(cy)), (int(rx), int(ry)), 0, 0, 360, 1, -1)
+    elif kind == "rock":
+        poly = _blob(rng, sw / 2, sh * 0.95, sw * 0.48, sh * 0.9, 0.0, n=14, rough=0.2)
+        poly[:, 1] = np.minimum(poly[:, 1], sh - 1)
+        poly = poly[poly[:, 1] <= sh - 1]
+        cv2.fillPoly(p, [np.round(poly).astype(np.int32)], 1)
+        p[int(sh * 0.9) :, int(sw * 0.08) : int(sw * 0.92)] = np.maximum(
+            p[int(sh * 0.9) :, int(sw * 0.08) : int(sw * 0.92)], 1
+        )
+    elif kind == "bench":
+        seat = int(0.52 * sh)
+        for k in range(2):  # seat planks
+            y = seat + k * max(sh // 14, 2)
+            p[y : y + max(sh // 18, 2), :] = 1
+        for k in range(3):  # back rest
+            y = int(0.08 * sh) + k * max(sh // 8, 3)
+            p[y : y + max(sh // 14, 2), int(0.03 * sw) : int(0.97 * sw)] = 1
+        lw = max(sw // 22, 2)
+        for x in (int(0.1 * sw), int(0.9 * sw) - lw):
+            p[int(0.05 * sh) :, x : x + lw] = 2
+    elif kind == "car":
+        body = np.array(
+            [
+                [0, int(0.85 * sh)],
+                [0, int(0.5 * sh)],
+                [int(0.05 * sw), int(0.4 * sh)],
+                [sw - 1 - int(0.05 * sw), int(0.4 * sh)],
+                [sw - 1, int(0.5 * sh)],
+                [sw - 1, int(0.85 * sh)],
+            ],
+            np.int32,
+        )
+        cabin = np.array(
+            [
+                [int(0.12 * sw), int(0.42 * sh)],
+                [int(0.2 * sw), int(0.05 * sh)],
+                [int(0.8 * sw), int(0.05 * sh)],
+                [int(0.88 * sw), int(0.42 * sh)],
+            ],
+            np.int32,
+        )
+        cv2.fillPoly(p, [body, cabin], 1)
+        win = np.array(
+            [
+                [int(0.18 * sw), int(0.38 * sh)],
+                [int(0.24 * sw), int(0.1 * sh)],
+                [int(0.76 * sw), int(0.1 * sh)],
+                [int(0.82 * sw), int(0.38 * sh)],
+            ],
+            np.int32,
+        )
+        cv2.fillPoly(p, [win], 3)
+        for x in (int(0.06 * sw), int(0.78 * sw)):
+            p[int(0.8 * sh) :, x : x + int(0.16 * sw)] = 2
+    elif kind == "pole":
+        p[:, sw // 2 - max(sw // 8, 1) : sw // 2 + max(sw // 8, 1)] = 2
+        p[: max(sh // 40, 2), :] = 1
+    elif kind == "building":
+        p[:] = 1
+    else:  # pragma: no cover - internal
+        raise SimError(f"unknown occluder kind {kind!r}")
+    return p
+
+
+def _foliage(rng: np.random.Generator, shape: tuple[int, int], dark: RGB, light: RGB) -> F32:
+    g = tx.photo("grass")
+    y0, x0 = (int(v) for v in rng.integers(0, 256, 2))
+    crop = cv2.resize(g[y0 : y0 + 256, x0 : x0 + 256], (shape[1], shape[0]))
+    n = tx.value_noise(rng, shape, max(shape) / 3.0, 2)
+    t = np.clip(0.65 * crop + 0.35 * n, 0, 1)
+    return tx.colorize(t, dark, light)
+
+
+def _sprite_rgb(kind: str, parts: U8, rng: np.random.Generator) -> U8:
+    sh, sw = parts.shape
+    shape = (sh, sw)
+    img = np.zeros((sh, sw, 3), np.float32)
+    vshade = np.linspace(1.1, 0.75, sh, dtype=np.float32)[:, None, None]
+    if kind in ("bush", "tree"):
+        autumn = rng.random() < 0.12
+        base: RGB = (150, 110, 40) if autumn else (70, 110, 45)
+        base = tx.jitter_rgb(base, rng, 18, 0.25, 0.25)
+        dark = (base[0] * 0.3, base[1] * 0.35, base[2] * 0.3)
+        img[:] = _foliage(rng, shape, dark, base) * vshade
+        bark = tx.jitter_rgb((95, 75, 58), rng, 10, 0.2, 0.25)
+        n = tx.value_noise(rng, shape, 6, 2)[..., None]
+        img[parts == 2] = (np.asarray(bark, np.float32) * (0.7 + 0.5 * n))[parts == 2]
+    elif kind == "rock":
+        g = tx.photo("gravel")
+        t = cv2.resize(g[:128, :128], (sw, sh))
+        base = tx.jitter_rgb((140, 136, 128), rng, 20, 0.3, 0.2)
+        img[:] = tx.colorize(t, (base[0] * 0.5, base[1] * 0.5, base[2] * 0.5), base) * vshade
+    elif kind == "bench":
+        wood = tx.jitter_rgb((130, 90, 55), rng, 12, 0.25, 0.25)
+        n = tx.value_noise(rng, (sh, max(sw // 8, 2)), 3, 2)
+        n = cv2.resize(n, (sw, sh))[..., None]
+        img[:] = np.asarray(wood, np.float32) * (0.75 + 0.4 * n)
+        img[parts == 2] = (45, 45, 48)
+    elif kind == "car":
+        paint = tx.jitter_rgb(
+            [(180, 30, 30), (30, 60, 150), (200, 200, 205), (30, 30, 32), (120, 125, 130)][
+                int(rng.integers(0, 5))
+            ],
+            rng,
+            8,
+            0.2,
+            0.15,
+        )
+        img[:] = np.asarray(paint, np.float32) * vshade
+        img[parts == 2] = (25, 25, 25)
+        img[parts == 3] = (60, 70, 85)
+    elif kind == "pole":
+        img[:] = tx.jitter_rgb((110, 112, 115), rng, 5, 0.2, 0.3)
+    img *= rng.uniform(0.85, 1.15)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _make_occluder(
+    kind: str,
+    x: float,
+    y: float,
+    w: float,
+    h: float,
+    seed: int,
+    index: int,
+    rgb: bool,
+    cs_id: int,
+) -> Occluder:
+    col = None
+    alpha = None
+    if rgb:
+        parts = _sprite_parts(kind, w, h, _rng(seed, 31, index))
+        alpha = np.where(parts > 0, 255, 0).astype(np.uint8)
+        col = _sprite_rgb(kind, parts, _rng(seed, 32, index))
+    return Occluder(
+        kind,
+        float(x),
+        float(y),
+        float(w),
+        float(h),
+        cs_id,
+        _sprite_shape(w, h),
+        rgb=col,
+        seed=seed,
+        index=index,
+        _alpha=alpha,
+    )
+
+
+_GARDEN_KINDS = ("bush", "tree", "rock", "bench")
+_SPRITE_KINDS = {"bush": 21, "tree": 21, "rock": 22, "bench": 13, "car": 26, "pole": 17}
+_GARDEN_P = (0.42, 0.25, 0.2, 0.13)
+
+
+def _garden_size(kind: str, rng: np.random.Generator) -> tuple[float, float]:
+    if kind == "bush":
+        w = rng.uniform(0.5, 2.0)
+        return w, w * rng.uniform(0.5, 1.0)
+    if kind == "tree":
+        h = rng.uniform(2.5, 7.0)
+        return h * rng.uniform(0.4, 0.7), h
+    if kind == "rock":
+        w = rng.uniform(0.2, 0.8)
+        return w, w * rng.uniform(0.4, 0.8)
+    return rng.uniform(1.2, 1.8), rng.uniform(0.75, 0.9)
+
+
+def _place_garden_occluders(
+    trail: Trail, cfg: SceneConfig, seed: int, rgb: bool, bounds: tuple[float, float, float, float]
+) -> list[Occluder]:
+    out: list[Occluder] = []
+    if not cfg.occluders:
+        return out
+    rng = _rng(seed, 30)
+    n = round(cfg.occluder_density_per_m * trail.length_m)
+    cands: list[tuple[str, float, float, float, float, float]] = []
+    for _ in range(n):
+        kind = _GARDEN_KINDS[int(rng.choice(4, p=_GARDEN_P))]
+        w, h = _garden_size(kind, rng)
+        s = rng.uniform(0.0, trail.length_m)
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        x, y, yaw = trail.pose_at(s)
+        hw = float(
+            np.interp(
+                s, trail.s_m, trail.half_width_left_m if side > 0 else trail.half_width_right_m
+            )
+        )
+        lat = side * (hw + cfg.occluder_clearance_m + 0.5 * w + rng.exponential(1.2))
+        cands.append(
+            (
+                kind,
+                x - lat * math.sin(yaw),
+                y + lat * math.cos(yaw),
+                w,
+                h,
+                cfg.occluder_clearance_m + 0.5 * w,
+            )
+        )
+    # background trees and bushes at the garden's edge
+    xmin, ymin, xmax, ymax = bounds
+    nb = int(min(cfg.background_trees_per_100m2 * (xmax - xmin) * (ymax - ymin) / 100.0, 400))
+    brng = _rng(seed, 33)
+    for _ in range(nb):
+        bx, by = brng.uniform(xmin, xmax), brng.uniform(ymin, ymax)
+        kind = "tree" if brng.random() < 0.7 else "bush"
+        w, h = _garden_size(kind, brng)
+        if kind == "bush":
+            w, h = w * 1.5, h * 1.5
+        cands.append((kind, bx, by, w, h, 2.5 + 0.5 * w))
+    if not cands:
+        return out
+    xs = np.array([c[1] for c in cands])
+    ys = np.array([c[2] for c in cands])
+    pr = trail.project(xs, ys)
+    side_w = np.where(pr.lateral_m > 0, pr.half_width_left_m, pr.half_width_right_m)
+    free = np.abs(pr.lateral_m) - side_w
+    for i, (kind, x, y, w, h, need) in enumerate(cands):
+        if free[i] < need:  # too close to the trail (another part of a curving trail)
+            continue
+        cid = CITYSCAPES_IDS[
+            "vegetation" if kind in ("bush", "tree") else "fence" if kind == "bench" else "terrain"
+        ]
+        out.append(_make_occluder(kind, x, y, w, h, seed, i, rgb, cid))
+    return out
+
+
+# ------------------------------------------------------------------------------- garden
+def _sections(trail: Trail, rng: np.random.Generator) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    names: list[str] = []
+    ends: list[float] = []
+    s = 0.0
+    cur = SURFACES[int(rng.choice(3, p=(0.45, 0.35, 0.2)))]
+    single = rng.random() < 0.6
+    while s < trail.length_m:
+        s = trail.length_m if single else min(s + rng.uniform(8.0, 25.0), trail.length_m)
+        names.append(cur)
+        ends.append(s)
+        cur = SURFACES[int(rng.integers(0, 3))]
+    return tuple(names), tuple(ends)
+
+
+def _garden_geometry(
+    trail: Trail,
+    cfg: SceneConfig,
+    seed: int,
+    geo: tuple[float, float, float],
+    shape: tuple[int, int],
+) -> tuple[U8, U8 | None, list[F64]]:
+    """Trail mask (after patches), the patch mask and the patch polygons."""
+    trav: U8 = np.zeros(shape, np.uint8)
+    cv2.fillPoly(trav, [_poly_px(geo, trail.polygon())], 255, cv2.LINE_AA, shift=3)
+    patches: list[F64] = []
+    if cfg.trail_coloured_grass:
+        rng = _rng(seed, 40)
+        n = int(rng.poisson(cfg.grass_patch_rate_per_m * trail.length_m))
+        for _ in range(n):
+            s = rng.uniform(1.5, trail.length_m)
+            side = 1.0 if rng.random() < 0.5 else -1.0
+            x, y, yaw = trail.pose_at(s)
+            hw = float(
+                np.interp(
+                    s, trail.s_m, trail.half_width_left_m if side > 0 else trail.half_width_right_m
+                )
+            )
+            rx, ry = rng.uniform(0.25, 1.2), rng.uniform(0.2, 0.7)
+            lat = side * (hw + ry * rng.uniform(0.6, 2.5))
+            cx, cy = x - lat * math.sin(yaw), y + lat * math.cos(yaw)
+            patches.append(_blob(rng, cx, cy, rx, ry, yaw + rng.uniform(-0.6, 0.6), rough=0.35))
+    pmask = None
+    if patches:
+        pmask = np.zeros(shape, np.uint8)
+        cv2.fillPoly(pmask, [_poly_px(geo, p) for p in patches], 255, cv2.LINE_AA, shift=3)
+        trav = cv2.min(trav, cv2.bitwise_not(pmask))
+    return trav, pmask, patches
+
+
+def _lighting(rng: np.random.Generator, lv: float) -> tuple[float, tuple[float, float, float]]:
+    gain = float(1.0 + lv * rng.uniform(-0.35, 0.2))
+    warm = lv * rng.uniform(-0.12, 0.12)
+    return gain, (1.0 + warm, 1.0, 1.0 - warm)
+
+
+def _garden_rgb(
+    trail: Trail,
+    cfg: SceneConfig,
+    seed: int,
+    geo: tuple[float, float, float],
+    trail_mask: U8,
+    pmask: U8 | None,
+    sections: tuple[str, ...],
+    ends: tuple[float, ...],
+    occluders: list[Occluder],
+) -> tuple[U8, RGB]:
+    x0, y1, res = geo
+    h, w = trail_mask.shape
+    rng = _rng(seed, 50)
+    # grass: two colours mixed by large-scale noise, mid-scale brightness, clover and flowers
+    g_light = tx.jitter_rgb((105, 140, 60), rng, 14, 0.25, 0.2)
+    g_dark = tx.jitter_rgb((45, 80, 30), rng, 14, 0.25, 0.2)
+    n_big = tx.value_noise(rng, (h, w), 3.0 / res, 3)
+    n_mid = tx.value_noise(rng, (h, w), 0.35 / res, 2)
+    grass = tx.colorize(n_big, g_dark, g_light)
+    grass *= (0.75 + 0.5 * n_mid)[..., None]
+    dry = tx.value_noise(rng, (h, w), 5.0 / res, 2)
+    dry_w = np.clip((dry - 0.6) * 2.5, 0, 1)[..., None] * rng.uniform(0.0, 0.6)
+    grass = grass * (1 - dry_w) + dry_w * np.asarray((150, 140, 80), np.float32)
+    n_fl = int(rng.uniform(0.5, 6.0) * h * w * res * res)
+    if n_fl:
+        fy, fx = rng.integers(0, h, n_fl), rng.integers(0, w, n_fl)
+        pal = np.asarray(
+            [(235, 235, 225), (240, 210, 60), (170, 120, 200), (60, 95, 40)], np.float32
+        )
+        grass[fy, fx] = pal[rng.integers(0, len(pal), n_fl)]
+    border_rgb = tuple(float(v) for v in grass.reshape(-1, 3).mean(0))
+
+    # trail surface per section
+    sec: U8 = np.zeros((h, w), np.uint8)
+    left, right = trail.edges()
+    s_prev = 0.0
+    for k, s_end in enumerate(ends):
+        i0 = int(np.searchsorted(trail.s_m, s_prev))
+        i1 = int(np.searchsorted(trail.s_m, s_end)) + 1
+        poly = np.concatenate([left[i0:i1], right[i0:i1][::-1]])
+        cv2.fillPoly(sec, [_poly_px(geo, poly)], k + 1, cv2.LINE_8, shift=3)
+        s_prev = s_end
+    dark = np.zeros((len(ends) + 1, 3), np.float32)
+    light = np.zeros((len(ends) + 1, 3), np.float32)
+    dark[0], light[0] = g_dark, g_light
+    for k, name in enumerate(sections):
+        d, li = _SURFACE_RGB[name]
+        light[k + 1] = tx.jitter_rgb(li, rng, 10, 0.3, 0.15)
+        dark[k + 1] = np.asarray(light[k + 1]) * np.asarray(d) / np.asarray(li)
+    sec = cv2.dilate(sec, np.ones((5, 5), np.uint8))  # cover the anti-aliased rim
+    n_t = tx.value_noise(rng, (h, w), 0.6 / res, 3)
+    n_f = tx.value_noise(rng, (h, w), 0.08 / res, 1)
+    t = np.clip(0.7 * n_t + 0.3 * n_f, 0, 1)[..., None]
+    surf = dark[sec] + t * (light[sec] - dark[sec])
+    # pebbles / stones
+    n_st = int(rng.uniform(20, 80) * h * w * res * res)
+    if n_st:
+        sy, sx = rng.integers(0, h, n_st), rng.integers(0, w, n_st)
+        surf[sy, sx] *= rng.uniform(0.6, 1.35, (n_st, 1)).astype(np.float32)
+    a = (trail_mask.astype(np.float32) / 255.0)[..., None]
+    # grass creeping in along the edges (still labelled trail)
+    soft = cv2.GaussianBlur(trail_mask, (0, 0), 0.12 / res).astype(np.float32) / 255.0
+    edge = np.clip((0.85 - soft) * 3.0, 0, 1)[..., None] * rng.uniform(0.2, 0.7)
+    surf = surf * (1 - edge) + grass * edge
+    img = grass * (1 - a) + surf * a
+    if pmask is not None:  # trail-coloured grass: trail colours with grass structure
+        p = (pmask.astype(np.float32) / 255.0)[..., None]
+        lum = (0.55 + 0.45 * n_mid / max(float(n_mid.mean()), 1e-3))[..., None]
+        tint = np.asarray(light[1], np.float32) * 0.8 * lum
+        img = img * (1 - p) + tint * p
+
+    # shadows: from objects (sun direction) and bands across the trail
+    shadow: U8 = np.zeros((h, w), np.uint8)
+    srng = _rng(seed, 51)
+    sun_az = srng.uniform(0, 2 * math.pi)
+    cot_el = 1.0 / math.tan(srng.uniform(math.radians(25), math.radians(65)))
+    if cfg.shadows:
+        for o in occluders:
+            length = o.height_m * cot_el
+            cx = o.x_m - 0.5 * length * math.cos(sun_az)
+            cy = o.y_m - 0.5 * length * math.sin(sun_az)
+            poly = _blob(
+                srng, cx, cy, max(0.5 * length, 0.3 * o.width_m), 0.5 * o.width_m, sun_az, rough=0.3
+            )
+            cv2.fillPoly(shadow, [_poly_px(geo, poly)], 255, cv2.LINE_AA, shift=3)
+        nb = int(srng.poisson(cfg.shadow_rate_per_m * trail.length_m))
+        for _ in range(nb):
+            s = srng.uniform(0, trail.length_m)
+            x, y, yaw = trail.pose_at(s, srng.uniform(-1.0, 1.0))
+            poly = _blob(
+                srng,
+                x,
+                y,
+                srng.uniform(1.5, 4.0),
+                srng.uniform(0.3, 1.5),
+                sun_az + srng.uniform(-0.3, 0.3) + math.pi / 2,
+                rough=0.4,
+            )
+            cv2.fillPoly(shadow, [_poly_px(geo, poly)], 255, cv2.LINE_AA, shift=3)
+        shadow = cv2.GaussianBlur(shadow, (0, 0), 0.06 / res)
+        dapple = tx.value_noise(srng, (h, w), 0.4 / res, 2)
+        sh_f = shadow.astype(np.float32) / 255.0 * (0.75 + 0.25 * dapple)
+        img *= (1.0 - cfg.shadow_strength * sh_f)[..., None]
+    # light varying along the trail
+    lv = cfg.lighting_variation
+    if lv > 0:
+        field_ = tx.value_noise(srng, (h, w), 12.0 / res, 2)
+        img *= (1.0 + lv * 0.5 * (field_ - 0.5))[..., None]
+    return np.clip(img, 0, 255).astype(np.uint8), border_rgb  # type: ignore[return-value]
+
+
+def _sky_look(rng: np.random.Generator, lv: float) -> dict[str, object]:
+    overcast = rng.random() < 0.25
+    if overcast:
+        zen = tx.jitter_rgb((160, 168, 180), rng, 8, 0.3, 0.15)
+        hor = tx.jitter_rgb((205, 208, 212), rng, 8, 0.3, 0.08)
+        cover = rng.uniform(0.6, 1.0)
+        cloud = tx.jitter_rgb((185, 188, 195), rng, 5, 0.2, 0.15)
+    else:
+        zen = tx.jitter_rgb((70, 125, 205), rng, 12, 0.25, 0.15)
+        hor = tx.jitter_rgb((185, 205, 230), rng, 10, 0.3, 0.08)
+        cover = rng.uniform(0.0, 0.7)
+        cloud = tx.jitter_rgb((245, 245, 248), rng, 5, 0.1, 0.05)
+    tile = tx.cloud_texture(int(rng.integers(0, 8)))
+    return {"zen": zen, "hor": hor, "cover": cover, "cloud": cloud, "tile": tile}
+
+
+# ------------------------------------------------------------------------------- city
+def _city(
+    trail: Trail,
+    cfg: SceneConfig,
+    seed: int,
+    rgb: bool,
+    geo: tuple[float, float, float],
+    shape: tuple[int, int],
+) -> tuple[U8, U8 | None, list[Occluder], RGB]:
+    road_h = 0.5 * cfg.road_width_m
+    walk = road_h + cfg.sidewalk_width_m
+    rng = _rng(seed, 60)
+    setback_l, setback_r = rng.uniform(0.0, 2.5, 2)
+    far = walk + max(setback_l, setback_r) + 1.0
+    if float(np.max(np.abs(trail.curvature_1_m))) * far > 0.7:
+        raise SimError(
+            "build_scene: the city street (half-width "
+            f"{far:.1f} m) is too wide for the trail's curvature; build the trail with "
+            "trailnav.sim.scene.CITY_TRAIL or a TrailConfig with max_curvature_1_m <= 0.03"
+        )
+    nrm = np.stack([-np.sin(trail.heading_rad), np.cos(trail.heading_rad)], 1)
+    xy = trail.xy
+    ext = 60.0  # the street continues beyond both ends of the centreline
+    t0 = np.array([math.cos(trail.heading_rad[0]), math.sin(trail.heading_rad[0])])
+    t1 = np.array([math.cos(trail.heading_rad[-1]), math.sin(trail.heading_rad[-1])])
+    cxy = np.concatenate([xy[:1] - ext * t0, xy, xy[-1:] + ext * t1])
+    cn = np.concatenate([nrm[:1], nrm, nrm[-1:]])
+
+    def band(a: float, b: float) -> F64:
+        return np.concatenate([cxy + cn * a, (cxy + cn * b)[::-1]])
+
+    ids = np.full(shape, CITYSCAPES_IDS["terrain"], np.uint8)
+    for a, b, cid in (
+        (-far - 30, far + 30, CITYSCAPES_IDS["terrain"]),
+        (-walk, walk, CITYSCAPES_IDS["sidewalk"]),
+        (-road_h, road_h, CITYSCAPES_IDS["road"]),
+    ):
+        cv2.fillPoly(ids, [_poly_px(geo, band(a, b))], cid, cv2.LINE_8, shift=3)
+
+    occ: list[Occluder] = []
+    look_rng = _rng(seed, 61)
+    # buildings along both sides, as wall segments following the street
+    s_all = np.concatenate([[-ext], trail.s_m, [trail.length_m + ext]])
+    for side, setback in ((1.0, setback_l), (-1.0, setback_r)):
+        s = -ext
+        off = side * (walk + setback)
+        while s < trail.length_m + ext:
+            bw = rng.uniform(6.0, 22.0)
+            bh = rng.uniform(6.0, 24.0)
+            gap = rng.uniform(1.0, 6.0) if rng.random() < 0.3 else 0.0
+            facade = _facade_rgb(bw, bh, look_rng) if rgb else None
+            nseg = max(math.ceil(bw / 4.0), 1)
+            fh, fw = facade.shape[:2] if facade is not None else _sprite_shape(bw, bh, max_px=1024)
+            for k in range(nseg):
+                sa, sb = s + k * bw / nseg, s + (k + 1) * bw / nseg
+                pa = np.array([np.interp(sa, s_all, cxy[:, i]) for i in range(2)]) + off * np.array(
+                    [np.interp(sa, s_all, cn[:, i]) for i in range(2)]
+                )
+                pb = np.array([np.interp(sb, s_all, cxy[:, i]) for i in range(2)]) + off * np.array(
+                    [np.interp(sb, s_all, cn[:, i]) for i in range(2)]
+                )
+                c0, c1 = round(k * fw / nseg), round((k + 1) * fw / nseg)
+                if side < 0:  # read the facade left to right as seen from the street
+                    c0, c1 = fw - c1, fw - c0
+                d = pb - pa if side > 0 else pa - pb  # left-to-right as seen from the street
+                mid = 0.5 * (pa + pb)
+                occ.append(
+                    Occluder(
+                        "building",
+                        float(mid[0]),
+                        float(mid[1]),
+                        float(np.hypot(*d)),
+                        bh,
+                        CITYSCAPES_IDS["building"],
+                        (fh, c1 - c0),
+                        wall_yaw_rad=float(math.atan2(d[1], d[0])),
+                        rgb=None if facade is None else np.ascontiguousarray(facade[:, c0:c1]),
+                    )
+                )
+            s += bw + gap
+    # parked cars, trees and poles
+    idx = 0
+    s = rng.uniform(0, 8)
+    while s < trail.length_m + 20:
+        side = 1.0 if rng.random() < 0.5 else -1.0
+        x, y, yaw = trail.pose_at(s)
+        kind_r = rng.random()
+        if kind_r < 0.5:
+            lat, kind, wh, cid = (
+                road_h - 1.1,
+                "car",
+                (rng.uniform(1.7, 1.9), rng.uniform(1.4, 1.6)),
+                26,
+            )
+        elif kind_r < 0.8:
+            lat, kind, wh, cid = road_h + 0.9, "tree", (0.0, rng.uniform(4.0, 9.0)), 21
+            wh = (wh[1] * rng.uniform(0.4, 0.6), wh[1])
+        else:
+            lat, kind, wh, cid = road_h + 0.4, "pole", (0.18, rng.uniform(4.0, 7.0)), 17
+        lat *= side
+        occ.append(
+            _make_occluder(
+                kind,
+                x - lat * math.sin(yaw),
+                y + lat * math.cos(yaw),
+                wh[0],
+                wh[1],
+                seed,
+                20_000 + idx,
+                rgb,
+                cid,
+            )
+        )
+        idx += 1
+        s += rng.exponential(1.0 / max(cfg.car_density_per_m * 2.0, 1e-3)) + 2.0
+    ground_rgb = None
+    border: RGB = (110, 120, 90)
+    if rgb:
+        ground_rgb = _city_rgb(ids, geo, look_rng, cxy, cn, road_h)
+    return ids, ground_rgb, occ, border
+
+
+def _facade_rgb(w_m: float, h_m: float, rng: np.random.Generator) -> U8:
+    sh, sw = _sprite_shape(w_m, h_m, max_px=1024)
+    wall = tx.jitter_rgb(
+        [(190, 175, 150), (150, 90, 70), (200, 200, 195), (120, 120, 125), (210, 190, 160)][
+            int(rng.integers(0, 5))
+        ],
+        rng,
+        10,
+        0.3,
+        0.2,
+    )
+    n = tx.value_noise(rng, (sh, sw), 40, 3)
+    img = tx.colorize(n, tuple(c * 0.8 for c in wall), wall)  # type: ignore[arg-type]
+    ppm = sw / w_m
+    floor_m = rng.uniform(2.8, 3.6)
+    win_w, win_h = rng.uniform(0.8, 1.6), rng.uniform(1.0, 1.8)
+    pitch_m = win_w + rng.uniform(0.8, 2.0)
+    glass = np.asarray(tx.jitter_rgb((60, 75, 95), rng, 15, 0.3, 0.3), np.float32)
+    nfl = int(h_m / floor_m)
+    for f in range(1, nfl):
+        yb = sh - int(f * floor_m * ppm)
+        y0 = yb - int((floor_m - 0.5) * ppm)
+        for k in range(int(w_m / pitch_m)):
+            x0 = int((0.5 * pitch_m + k * pitch_m - win_w / 2) * ppm)
+            x1, y1 = x0 + int(win_w * ppm), y0 + int(win_h * ppm)
+            if x0 < 0 or x1 >= sw or y0 < 0:
+                continue
+            img[y0:y1, x0:x1] = glass * rng.uniform(0.6, 1.4)
+    # ground floor: shop window or door band
+    gb = int(2.6 * ppm)
+    img[sh - gb : sh - int(0.3 * ppm), int(0.05 * sw) : int(0.95 * sw)] *= rng.uniform(0.35, 0.7)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _city_rgb(
+    ids: U8,
+    geo: tuple[float, float, float],
+    rng: np.random.Generator,
+    cxy: F64,
+    cn: F64,
+    road_h: float,
+) -> U8:
+    h, w = ids.shape
+    x0, y1, res = geo
+    n = tx.value_noise(rng, (h, w), 1.0 / res, 3)
+    nf = tx.value_noise(rng, (h, w), 0.1 / res, 1)
+    pal = np.zeros((256, 3), np.float32)
+    pal[7] = tx.jitter_rgb((95, 95, 100), rng, 10, 0.3, 0.25)
+    pal[8] = tx.jitter_rgb((165, 160, 150), rng, 15, 0.3, 0.15)
+    pal[22] = tx.jitter_rgb((95, 120, 60), rng, 15, 0.3, 0.2)
+    t = (0.8 + 0.3 * (0.7 * n + 0.3 * nf))[..., None]
+    img = pal[ids] * t
+    # kerb stones and lane markings (same labelIds as the surface they lie on)
+    over = np.zeros((h, w), np.uint8)
+
+    def line(off: float, width: float, dash: bool) -> None:
+        a, b = off - width / 2, off + width / 2
+        pts = np.concatenate([cxy + cn * a, (cxy + cn * b)[::-1]])
+        if not dash:
+            cv2.fillPoly(over, [_poly_px(geo, pts)], 255, cv2.LINE_AA, shift=3)
+            return
+        seg = np.cumsum(np.r_[0, np.hypot(*np.diff(cxy, axis=0).T)])
+        on = (seg % 6.0) < 3.0
+        starts = np.flatnonzero(np.diff(on.astype(int)) == 1) + 1
+        for i0 in starts:
+            i1 = i0
+            while i1 < len(on) - 1 and on[i1]:
+                i1 += 1
+            q = np.concatenate(
+                [
+                    cxy[i0 : i1 + 1] + cn[i0 : i1 + 1] * a,
+                    (cxy[i0 : i1 + 1] + cn[i0 : i1 + 1] * b)[::-1],
+                ]
+            )
+            cv2.fillPoly(over, [_poly_px(geo, q)], 255, cv2.LINE_AA, shift=3)
+
+    line(0.0, 0.12, True)
+    for sgn in (1.0, -1.0):
+        line(sgn * (road_h - 0.35), 0.1, False)
+    o = (over.astype(np.float32) / 255.0)[..., None] * 0.85
+    img = img * (1 - o) + o * np.asarray((225, 225, 215), np.float32)
+    kerb = np.zeros((h, w), np.uint8)
+    for sgn in (1.0, -1.0):
+        a, b = sorted((sgn * road_h, sgn * (road_h + 0.15)))
+        pts = np.concatenate([cxy + cn * a, (cxy + cn * b)[::-1]])
+        cv2.fillPoly(kerb, [_poly_px(geo, pts)], 255, cv2.LINE_AA, shift=3)
+    k = (kerb.astype(np.float32) / 255.0)[..., None]
+    img = img * (1 - k) + k * np.asarray((185, 185, 180), np.float32)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+# ------------------------------------------------------------------------------- entry point
+def build_scene(
+    trail: Trail, cfg: SceneConfig | None = None, seed: int = 0, rgb: bool = True
+) -> Scene:
+    """Build the world around ``trail``.
+
+    Args:
+        trail: the trail (garden path, or the street centreline in the city).
+        cfg: scene configuration (defaults: a garden with every stress feature on).
+        seed: random seed; the same (trail, cfg, seed) always gives the same scene.
+        rgb: build textures; ``False`` gives a label-only scene (fast: a few tens of ms) that
+            renders exactly the same labels.
+
+    Returns:
+        The :class:`Scene`.
+
+    Raises:
+        SimError: for an invalid configuration or seed.
+    """
+    cfg = cfg or SceneConfig()
+    if not isinstance(trail, Trail):
+        raise SimError(f"build_scene.trail: expected a Trail, got {type(trail).__name__}")
+    check_config(cfg)
+    if not isinstance(seed, int | np.integer) or seed < 0:
+        raise SimError(f"build_scene.seed: expected a non-negative integer, got {seed!r}")
+    seed = int(seed)
+    x0, y1, res, h, w = _raster_geometry(trail, cfg)
+    geo = (x0, y1, res)
+    bounds = (x0, y1 - h * res, x0 + w * res, y1)
+    look_rng = _rng(seed, 70)
+    gain, wb = _lighting(look_rng, cfg.lighting_variation)
+    sky = _sky_look(look_rng, cfg.lighting_variation) if rgb else {}
+
+    if cfg.domain == "garden":
+        trav, pmask, _ = _garden_geometry(trail, cfg, seed, geo, (h, w))
+        occ = _place_garden_occluders(trail, cfg, seed, rgb, bounds)
+        sections, ends = _sections(trail, _rng(seed, 20))
+        ground_rgb = None
+        look = None
+        if rgb:
+            trail_mask = np.zeros((h, w), np.uint8)
+            cv2.fillPoly(trail_mask, [_poly_px(geo, trail.polygon())], 255, cv2.LINE_AA, shift=3)
+            ground_rgb, border = _garden_rgb(
+                trail, cfg, seed, geo, trail_mask, pmask, sections, ends, occ
+            )
+            details = tuple(tx.detail_pair(_SURFACE_DETAIL[n], ("grass", 1.0)) for n in sections)
+            look = _make_look(sky, border, details, ends, gain, wb)
+            ground_rgb = np.dstack([_apply_light(ground_rgb, gain, wb), trav])
+            occ = [_lit(o, gain, wb) for o in occ]
+        return Scene(
+            trail,
+            cfg,
+            seed,
+            res,
+            x0,
+            y1,
+            trav,
+            None,
+            ground_rgb,
+            tuple(occ),
+            look,
+            sections,
+            _backdrop(seed, rgb) if cfg.backdrop else None,
+        )
+
+    ids, ground_rgb, occ, border = _city(trail, cfg, seed, rgb, geo, (h, w))
+    look = None
+    if rgb and ground_rgb is not None:
+        look = _make_look(
+            sky,
+            border,
+            (tx.detail_pair(("gravel", 0.35), ("grass", 0.8)),),
+            (trail.length_m,),
+            gain,
+            wb,
+        )
+        ground_rgb = _apply_light(ground_rgb, gain, wb)
+        occ = [_lit(o, gain, wb) for o in occ]
+    return Scene(trail, cfg, seed, res, x0, y1, None, ids, ground_rgb, tuple(occ), look, ())
+
+
+def _make_look(
+    sky: dict[str, object],
+    border: RGB,
+    details: tuple[tuple[tx.TiledTexture, ...], ...],
+    ends: tuple[float, ...],
+    gain: float,
+    wb: tuple[float, float, float],
+) -> SceneLook:
+    def lit(c: object) -> RGB:
+        rgbc = np.asarray(c, np.float64) * gain * np.asarray(wb)
+        return tuple(float(v) for v in np.clip(rgbc, 0, 255))  # type: ignore[return-value]
+
+    zen, hor = lit(sky["zen"]), lit(sky["hor"])
+    haze = tuple(0.75 * hh + 0.25 * b for hh, b in zip(hor, lit(border), strict=True))
+    tile = sky["tile"]
+    assert isinstance(tile, tx.TiledTexture)
+    cover = sky["cover"]
+    assert isinstance(cover, float)
+    return SceneLook(
+        sky_zenith_rgb=zen,
+        sky_horizon_rgb=hor,
+        haze_rgb=haze,  # type: ignore[arg-type]
+        cloud_rgb=lit(sky["cloud"]),
+        clouds=tile,
+        cloud_height_m=800.0,
+        cloud_cover=cover,
+        border_rgb=lit(border),
+        section_details=details,
+        section_ends_m=ends,
+        gain=gain,
+        white_balance=wb,
+    )
+
+
+def _apply_light(img: U8, gain: float, wb: tuple[float, float, float]) -> U8:
+    lut = np.stack(
+        [np.clip(np.arange(256) * gain * c, 0, 255).astype(np.uint8) for c in wb], 1
+    )  # (256, 3)
+    out = np.empty_like(img)
+    for ch in range(3):
+        out[..., ch] = lut[:, ch][img[..., ch]]
+    return out
+
+
+def _lit(o: Occluder, gain: float, wb: tuple[float, float, float]) -> Occluder:
+    if o.rgb is None:
+        return o
+    from dataclasses import replace
+
+    return replace(o, rgb=_apply_light(o.rgb, gain, wb))

@@ -1,0 +1,346 @@
+"""The closed loop: camera -> perception -> planner -> robot, in a procedural garden.
+
+Time runs in steps of ``dt_s`` (robot dynamics). Every ``1 / perception_hz`` seconds a frame is
+rendered at the robot's (trot-disturbed) camera pose; its class map (ground truth, ground truth
+with faults, or a segmenter's output) goes through the same planner
+(:class:`~trailnav.navigation.planner.Planner`) the robot runs, and the resulting command takes
+effect ``latency_s`` later and is held until the next one, as on the real robot.
+
+A run succeeds when the body centre reaches ``run_length_m`` along the trail and stayed on the
+trail the whole way: ``|lateral offset from the centreline| <= local half-width +
+on_trail_tolerance_m`` (the smooth half-width, so a ragged edge's bumps neither help nor hurt).
+It fails when the body leaves the trail (``left_trail``), makes less than ``stuck_min_progress_m``
+of progress in ``stuck_window_s`` (``stuck``, e.g. stopped after losing the trail), or exceeds
+``timeout_factor`` times the nominal time (``timeout``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.camera import Camera
+from trailnav.config import NavigationConfig
+from trailnav.errors import SimError
+from trailnav.navigation.planner import Planner, PlannerOutput
+from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
+from trailnav.sim.faults import FaultConfig, FaultInjector
+from trailnav.sim.renderer import Rendered, Renderer
+from trailnav.sim.robot import Robot, RobotConfig, RobotState
+from trailnav.sim.scene import build_scene
+from trailnav.sim.trail import Trail
+from trailnav.types import CommandStatus, SegmentationResult
+
+__all__ = [
+    "ClosedLoopConfig",
+    "FrameRecord",
+    "RunResult",
+    "Segment",
+    "run_closed_loop",
+]
+
+Perception = Literal["oracle", "oracle+faults", "model"]
+Segment = Callable[[npt.NDArray[np.uint8]], SegmentationResult]
+
+# Trail kept beyond the finish line, so the camera still sees trail when the run ends.
+_TRAIL_MARGIN_M = 12.0
+
+
+@dataclass(frozen=True)
+class ClosedLoopConfig:
+    """One closed-loop run.
+
+    Attributes:
+        run_length_m: distance along the trail to reach.
+        speed_m_s: forward speed asked of the controller.
+        perception_hz: frames per second through perception and planning (paper: 4 Hz).
+        latency_s: delay from frame capture to the command taking effect (paper: < 0.25 s).
+        dt_s: robot integration step.
+        perception: ``oracle`` (rendered labels), ``oracle+faults``, or ``model`` (a segmenter).
+        render_width_px, render_height_px: size of the rendered frame / class map.
+        on_trail_tolerance_m: slack beyond the smooth trail edge before a run counts as failed.
+        stuck_window_s, stuck_min_progress_m: less progress than this in the window = stuck.
+        timeout_factor: a run may take this many times ``run_length_m / speed_m_s`` (+ 10 s).
+    """
+
+    run_length_m: float = 40.0
+    speed_m_s: float = 0.6
+    perception_hz: float = 4.0
+    latency_s: float = 0.1
+    dt_s: float = 0.02
+    perception: Perception = "oracle"
+    render_width_px: int = 320
+    render_height_px: int = 240
+    on_trail_tolerance_m: float = 0.05
+    stuck_window_s: float = 10.0
+    stuck_min_progress_m: float = 0.3
+    timeout_factor: float = 3.0
+
+
+@dataclass(frozen=True)
+class FrameRecord:
+    """What one perception frame saw and decided (for videos and plots)."""
+
+    t_s: float
+    pose: tuple[float, float, float]
+    trail: Trail
+    camera: Camera  # the nominal camera the planner uses
+    rendered: Rendered
+    class_map: npt.NDArray[np.uint8] | None
+    faults: tuple[str, ...]
+    output: PlannerOutput | None
+
+
+@dataclass
+class RunResult:
+    """Outcome and metrics of one run."""
+
+    seed: int
+    success: bool
+    outcome: str  # success | left_trail | stuck | timeout
+    distance_m: float
+    time_s: float
+    mean_abs_lateral_m: float
+    max_abs_lateral_m: float
+    mean_abs_heading_rad: float
+    yaw_jerk_rms_rad_s2: float
+    time_lost_s: float
+    frames: int
+    faults: int
+    trajectory: list[tuple[float, float]] = field(default_factory=list, repr=False)
+
+    def row(self) -> dict[str, float | int | str | bool]:
+        """The scalar metrics, for a CSV row."""
+        return {
+            "seed": self.seed,
+            "success": self.success,
+            "outcome": self.outcome,
+            "distance_m": round(self.distance_m, 3),
+            "time_s": round(self.time_s, 3),
+            "mean_abs_lateral_m": round(self.mean_abs_lateral_m, 4),
+            "max_abs_lateral_m": round(self.max_abs_lateral_m, 4),
+            "mean_abs_heading_rad": round(self.mean_abs_heading_rad, 4),
+            "yaw_jerk_rms_rad_s2": round(self.yaw_jerk_rms_rad_s2, 4),
+            "time_lost_s": round(self.time_lost_s, 3),
+            "frames": self.frames,
+            "faults": self.faults,
+        }
+
+
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+class _TrailTracker:
+    """Where the robot is along the trail, by a local search around the last answer.
+
+    The robot moves a few centimetres between checks, so searching +-1 m of centreline
+    samples around the previous nearest sample is exact and ~20x cheaper than a global query;
+    :meth:`Trail.project` is the fallback when the nearest sample is on the window's border.
+    """
+
+    def __init__(self, trail: Trail) -> None:
+        self.trail = trail
+        self.k = 0
+        self.w = max(int(1.0 / trail.step_m), 4)
+        self.half_width = 0.5 * trail.width_m
+
+    def query(self, x: float, y: float) -> tuple[float, float, float, float]:
+        """(s, lateral offset (left +), centreline heading, smooth half-width) at (x, y)."""
+        tr = self.trail
+        n = len(tr.s_m)
+        lo, hi = max(self.k - self.w, 0), min(self.k + self.w + 1, n)
+        seg = tr.xy[lo:hi]
+        d2 = (seg[:, 0] - x) ** 2 + (seg[:, 1] - y) ** 2
+        j = int(np.argmin(d2))
+        if (j == 0 and lo > 0) or (j == hi - lo - 1 and hi < n):
+            pr = tr.project(x, y)
+            s = float(pr.s_m)
+            self.k = min(round(s / tr.step_m), n - 1)
+            return (
+                s,
+                float(pr.lateral_m),
+                float(pr.heading_rad),
+                float(np.interp(s, tr.s_m, self.half_width)),
+            )
+        k = lo + j
+        self.k = k
+        # refine on the segment towards the nearer neighbour
+        a = max(min(k if k == 0 else k - 1, n - 2), 0)
+        best = (math.inf, 0.0, 0)
+        for i in (a, min(a + 1, n - 2)):
+            p0, p1 = tr.xy[i], tr.xy[i + 1]
+            sx, sy = p1[0] - p0[0], p1[1] - p0[1]
+            t = min(max(((x - p0[0]) * sx + (y - p0[1]) * sy) / (sx * sx + sy * sy), 0.0), 1.0)
+            dd = (p0[0] + t * sx - x) ** 2 + (p0[1] + t * sy - y) ** 2
+            if dd < best[0]:
+                best = (dd, t, i)
+        _, t, i = best
+        s = float(tr.s_m[i] + t * (tr.s_m[i + 1] - tr.s_m[i]))
+        hd = float(tr.heading_rad[i] + t * (tr.heading_rad[i + 1] - tr.heading_rad[i]))
+        cx = tr.xy[i, 0] + t * (tr.xy[i + 1, 0] - tr.xy[i, 0])
+        cy = tr.xy[i, 1] + t * (tr.xy[i + 1, 1] - tr.xy[i, 1])
+        lat = -math.sin(hd) * (x - cx) + math.cos(hd) * (y - cy)
+        hw = float(self.half_width[i] + t * (self.half_width[i + 1] - self.half_width[i]))
+        return s, lat, hd, hw
+
+
+def run_closed_loop(
+    seed: int,
+    loop: ClosedLoopConfig,
+    nav: NavigationConfig,
+    trail_cfg: TrailConfig | None = None,
+    scene_cfg: SceneConfig | None = None,
+    robot_cfg: RobotConfig | None = None,
+    faults: FaultConfig | None = None,
+    trot: TrotConfig | None = None,
+    segment: Segment | None = None,
+    record: Callable[[FrameRecord], None] | None = None,
+    keep_trajectory: bool = False,
+) -> RunResult:
+    """Run one closed-loop trail-following episode in the garden made from ``seed``.
+
+    The navigation stack sees the nominal camera of ``nav.camera`` (scaled to the render size);
+    the renderer moves it with the trot disturbance, as the real body does.
+    """
+    if not (math.isfinite(loop.speed_m_s) and loop.speed_m_s > 0):
+        raise SimError(f"closed loop: speed_m_s must be positive, got {loop.speed_m_s!r}")
+    if loop.perception_hz <= 0 or loop.dt_s <= 0 or loop.latency_s < 0:
+        raise SimError("closed loop: perception_hz and dt_s must be > 0 and latency_s >= 0")
+    if loop.perception == "model" and segment is None:
+        raise SimError("closed loop: perception 'model' needs a segmenter")
+    trail_cfg = trail_cfg or TrailConfig()
+    trail_cfg = replace(trail_cfg, length_m=loop.run_length_m + _TRAIL_MARGIN_M)
+    scene_cfg = scene_cfg or SceneConfig()
+    robot_cfg = robot_cfg or RobotConfig()
+    faults = faults or FaultConfig()
+    rng = np.random.default_rng([seed, 1])
+
+    trail = Trail(trail_cfg, seed)
+    want_rgb = loop.perception == "model" or record is not None
+    scene = build_scene(trail, scene_cfg, seed, rgb=want_rgb)
+    camera = Camera.from_config(nav.camera).scaled_to(loop.render_width_px, loop.render_height_px)
+    renderer = Renderer(
+        scene,
+        camera,
+        RenderConfig(width_px=loop.render_width_px, height_px=loop.render_height_px),
+        trot or TrotConfig(),
+    )
+    nav = replace(nav, controller=replace(nav.controller, speed_m_s=loop.speed_m_s))
+    nav = replace(
+        nav,
+        filter=replace(nav.filter, improved=replace(nav.filter.improved, latency_s=loop.latency_s)),
+    )
+    planner = Planner(nav, camera=camera)
+    injector = FaultInjector(faults, rng) if loop.perception == "oracle+faults" else None
+
+    x0, y0, yaw0 = trail.start_pose()
+    robot = Robot(robot_cfg, RobotState(x0, y0, yaw0), rng)
+
+    t = 0.0
+    period = 1.0 / loop.perception_hz
+    next_frame = 0.0
+    held = (0.0, 0.0, 0.0)
+    pending: list[tuple[float, tuple[float, float, float]]] = []
+    last_yaw_cmd: tuple[float, float] | None = None
+    jerk_sq: list[float] = []
+    lat_abs: list[float] = []
+    head_abs: list[float] = []
+    time_lost = 0.0
+    lost = False
+    frames = 0
+    n_faults = 0
+    tracker = _TrailTracker(trail)
+    progress_log: list[tuple[float, float]] = [(0.0, 0.0)]
+    trajectory: list[tuple[float, float]] = []
+    t_max = loop.timeout_factor * loop.run_length_m / loop.speed_m_s + 10.0
+    outcome = "timeout"
+    s_now = 0.0
+    steps = round(period / loop.dt_s)
+    check_every = max(1, steps // 5)  # on-trail check 5x per perception frame
+
+    step_i = 0
+    while t < t_max:
+        if t >= next_frame - 1e-9:
+            next_frame += period
+            st = robot.state
+            pose = (st.x, st.y, st.yaw)
+            rendered = renderer.render(pose, t, st.vx, rgb=want_rgb)
+            frame_faults: tuple[str, ...] = ()
+            confidence = None
+            if loop.perception == "model":
+                assert segment is not None and rendered.image is not None
+                seg = segment(rendered.image)
+                class_map: npt.NDArray[np.uint8] | None = seg.class_map
+                confidence = seg.confidence
+            elif injector is not None:
+                class_map, fl = injector.apply(rendered.labels)
+                frame_faults = tuple(fl)
+                n_faults += bool(fl)
+            else:
+                class_map = rendered.labels
+            out = None
+            if class_map is not None:
+                out = planner.step(class_map, t, motion=robot.odometry(), confidence=confidence)
+                cmd = out.command
+                pending.append((t + loop.latency_s, (cmd.vx, cmd.vy, cmd.yaw_rate)))
+                lost = cmd.status in (CommandStatus.SEARCHING, CommandStatus.STOPPED)
+                if last_yaw_cmd is not None:
+                    dy = (cmd.yaw_rate - last_yaw_cmd[1]) / max(t - last_yaw_cmd[0], 1e-6)
+                    jerk_sq.append(dy * dy)
+                last_yaw_cmd = (t, cmd.yaw_rate)
+            frames += 1
+            if record is not None:
+                record(FrameRecord(t, pose, trail, camera, rendered, class_map, frame_faults, out))
+            if keep_trajectory:
+                trajectory.append((st.x, st.y))
+        while pending and pending[0][0] <= t + 1e-9:
+            held = pending.pop(0)[1]
+        robot.step(held, loop.dt_s)
+        t += loop.dt_s
+        step_i += 1
+        if lost:
+            time_lost += loop.dt_s
+        if step_i % check_every:
+            continue
+        st = robot.state
+        s_now, lat, heading, half_width = tracker.query(st.x, st.y)
+        lat_abs.append(abs(lat))
+        head_abs.append(abs(_wrap(st.yaw - heading)))
+        limit = half_width + loop.on_trail_tolerance_m
+        if abs(lat) > limit:
+            outcome = "left_trail"
+            break
+        if s_now >= loop.run_length_m:
+            outcome = "success"
+            break
+        progress_log.append((t, s_now))
+        while progress_log and progress_log[0][0] < t - loop.stuck_window_s:
+            old = progress_log.pop(0)
+            if s_now - old[1] < loop.stuck_min_progress_m:
+                outcome = "stuck"
+                break
+        if outcome == "stuck":
+            break
+
+    lat_arr = np.asarray(lat_abs) if lat_abs else np.zeros(1)
+    return RunResult(
+        seed=seed,
+        success=outcome == "success",
+        outcome=outcome,
+        distance_m=float(min(s_now, loop.run_length_m)),
+        time_s=t,
+        mean_abs_lateral_m=float(lat_arr.mean()),
+        max_abs_lateral_m=float(lat_arr.max()),
+        mean_abs_heading_rad=float(np.mean(head_abs)) if head_abs else 0.0,
+        yaw_jerk_rms_rad_s2=float(math.sqrt(np.mean(jerk_sq))) if jerk_sq else 0.0,
+        time_lost_s=time_lost,
+        frames=frames,
+        faults=n_faults,
+        trajectory=trajectory,
+    )

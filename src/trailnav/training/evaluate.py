@@ -1,0 +1,138 @@
+"""Evaluation of any segmenter on any dataset: per-class IoU, mIoU, pixel accuracy.
+
+On box-labelled data only the labelled pixels count (the rest is ignore). This module does not
+import torch; :func:`evaluate_checkpoint` does, through the torch backend.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from trailnav.data.base import SegmentationDataset
+from trailnav.segmentation.backends import Segmenter
+from trailnav.training.metrics import ConfusionMatrix, SegmentationMetrics
+from trailnav.types import CLASS_COLORS_RGB, IGNORE
+
+__all__ = ["EvalResult", "evaluate", "evaluate_checkpoint", "overlay_grid"]
+
+U8 = npt.NDArray[np.uint8]
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """Metrics of one evaluation and what was evaluated."""
+
+    metrics: SegmentationMetrics
+    images: int
+    model: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain data for ``--json``."""
+        return {"model": self.model, "images": self.images, **self.metrics.as_dict()}
+
+
+def evaluate(
+    segmenter: Segmenter,
+    dataset: SegmentationDataset,
+    *,
+    json_path: str | Path | None = None,
+    limit: int | None = None,
+    overlay_path: str | Path | None = None,
+    overlay_count: int = 6,
+) -> EvalResult:
+    """Segment every item of ``dataset`` and compare with its labels.
+
+    Args:
+        segmenter: any backend (ONNX Runtime fp32 / int8, torch).
+        dataset: any trailnav dataset; predictions are made at the label's size.
+        json_path: also write the result as JSON there.
+        limit: evaluate only the first ``limit`` items.
+        overlay_path: also write :func:`overlay_grid` of ``overlay_count`` items (evenly
+            spread over the evaluated ones) there (PNG).
+        overlay_count: items in the overlay grid.
+    """
+    names = segmenter.class_names
+    cm = ConfusionMatrix(len(names))
+    n = len(dataset) if limit is None else min(limit, len(dataset))
+    shown = set(np.linspace(0, n - 1, min(overlay_count, n)).round().astype(int).tolist())
+    panels: list[tuple[U8, U8, U8]] = []
+    for i in range(n):
+        s = dataset[i]
+        pred = segmenter.segment(s.image).class_map
+        cm.update(pred, s.label)
+        if overlay_path is not None and i in shown:
+            panels.append((s.image, pred, s.label))
+    result = EvalResult(cm.compute(names), n, segmenter.info.model_name)
+    if json_path is not None:
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_path).write_text(json.dumps(result.as_dict(), indent=1))
+    if overlay_path is not None and panels:
+        grid = overlay_grid([p[0] for p in panels], [p[1] for p in panels], [p[2] for p in panels])
+        out = Path(overlay_path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(out), np.ascontiguousarray(grid[:, :, ::-1]))
+    return result
+
+
+def _colour(class_map: U8) -> U8:
+    lut = np.zeros((256, 3), np.uint8)  # ignore and unknown ids: black
+    for i, c in enumerate(CLASS_COLORS_RGB):
+        lut[i] = c
+    lut[IGNORE] = (0, 0, 0)
+    return lut[class_map]
+
+
+def overlay_grid(
+    images: Sequence[U8],
+    predictions: Sequence[U8],
+    labels: Sequence[U8] | None = None,
+    *,
+    panel_width_px: int = 320,
+) -> U8:
+    """The paper's qualitative figure: one row per frame, raw | prediction | label.
+
+    Predictions and labels are drawn in the paper's colours (traversable blue, untraversable
+    green, sky red; unlabelled pixels black), every panel resized to ``panel_width_px`` wide.
+
+    Returns:
+        RGB uint8 (rows * h, 2 or 3 * w, 3) with 2-pixel white gutters.
+    """
+    if not images or len(images) != len(predictions):
+        raise ValueError("overlay_grid: expected as many predictions as images (at least one)")
+    rows = []
+    for k, img in enumerate(images):
+        h = round(img.shape[0] * panel_width_px / img.shape[1])
+        size = (panel_width_px, h)
+
+        def fit(x: U8, nearest: bool, size: tuple[int, int] = size) -> U8:
+            interp = cv2.INTER_NEAREST if nearest else cv2.INTER_AREA
+            return np.asarray(cv2.resize(x, size, interpolation=interp), np.uint8)
+
+        cells = [fit(img, False), fit(_colour(predictions[k]), True)]
+        if labels is not None:
+            cells.append(fit(_colour(labels[k]), True))
+        gutter = np.full((h, 2, 3), 255, np.uint8)
+        row = np.concatenate([c for cell in cells for c in (cell, gutter)][:-1], axis=1)
+        rows.append(row)
+    width = max(r.shape[1] for r in rows)
+    out = []
+    for r in rows:
+        out.append(np.pad(r, ((0, 2), (0, width - r.shape[1]), (0, 0)), constant_values=255))
+    return np.concatenate(out, axis=0)[:-2]
+
+
+def evaluate_checkpoint(
+    checkpoint: str | Path, dataset: SegmentationDataset, device: str = "cpu", **kwargs: Any
+) -> EvalResult:
+    """:func:`evaluate` for a training checkpoint (loaded with ``weights_only=True``)."""
+    from trailnav.segmentation.backends import TorchSegmenter
+
+    return evaluate(TorchSegmenter.from_checkpoint(checkpoint, device=device), dataset, **kwargs)

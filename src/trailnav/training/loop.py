@@ -1,0 +1,399 @@
+"""The training loop: ``train(cfg, out_dir, resume=False)``.
+
+Cross-entropy with ignore index 255, Adam with weight decay, optional polynomial learning-rate
+decay, per-class IoU / mIoU / validation loss every epoch, early stopping, TensorBoard scalars,
+atomic checkpoints (``last.pt`` every epoch, ``best.pt`` on improvement) that hold model,
+optimiser, scheduler, AMP scaler and RNG state so ``resume=True`` continues exactly where the
+run stopped, the resolved config (``config.yaml``), ``history.json`` and ``loss.png``.
+
+Under ``torchrun`` (``WORLD_SIZE`` > 1) the model is wrapped in DistributedDataParallel
+(NCCL on CUDA, gloo on CPU); every process draws its shard of the same epoch sample, validation
+statistics are summed over processes, and only rank 0 writes files.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.distributed as dist
+import torch.nn.functional as F
+import yaml
+from torch import nn
+from torch.utils.data import DataLoader, Dataset, Sampler
+
+from trailnav.config import to_dict
+from trailnav.data.base import SegmentationDataset
+from trailnav.data.mixing import MixedDataset, weighted_indices
+from trailnav.data.transforms import augment, resize_pair, to_chw_float
+from trailnav.segmentation.models import ERFNet
+from trailnav.segmentation.registry import create_model
+from trailnav.training.checkpoint import load_checkpoint, save_checkpoint
+from trailnav.training.config import TrainConfig
+from trailnav.training.datasets import build_datasets
+from trailnav.training.metrics import ConfusionMatrix, metrics_from_confusion
+from trailnav.training.plots import plot_losses
+from trailnav.types import CLASS_NAMES, IGNORE
+
+__all__ = ["EpochSampler", "train"]
+
+NUM_CLASSES = len(CLASS_NAMES)
+
+
+class EpochSampler(Sampler[tuple[int, int]]):
+    """Yields (item index, augmentation seed) pairs; a pure function of (seed, epoch, rank).
+
+    One training part: a permutation per epoch. Several parts: weighted draws with replacement
+    (:meth:`MixedDataset.sample_weights`). The epoch sample is padded to a multiple of the world
+    size and shard ``rank`` takes every ``world``-th draw.
+    """
+
+    def __init__(
+        self, dataset: MixedDataset, n: int, seed: int, rank: int = 0, world: int = 1
+    ) -> None:
+        self.dataset, self.n, self.seed, self.rank, self.world = dataset, n, seed, rank, world
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        """Select the epoch whose sample is drawn."""
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        """Draws of this shard."""
+        return math.ceil(self.n / self.world)
+
+    def __iter__(self) -> Iterator[tuple[int, int]]:
+        """The shard's (index, seed) pairs."""
+        rng = np.random.default_rng([self.seed, self.epoch, 0x5EED])
+        total = len(self) * self.world
+        if len(self.dataset.datasets) == 1:
+            reps = math.ceil(total / len(self.dataset))
+            idx = np.concatenate([rng.permutation(len(self.dataset)) for _ in range(reps)])[:total]
+        else:
+            idx = weighted_indices(self.dataset.sample_weights(), total, rng)
+        seeds = rng.integers(0, 2**62, size=total)
+        for i in range(self.rank, total, self.world):
+            yield int(idx[i]), int(seeds[i])
+
+
+class _TrainSet(Dataset[tuple[torch.Tensor, torch.Tensor]]):
+    def __init__(self, ds: SegmentationDataset, cfg: TrainConfig) -> None:
+        self.ds, self.cfg = ds, cfg
+
+    def __len__(self) -> int:
+        return len(self.ds)
+
+    def __getitem__(self, key: tuple[int, int]) -> tuple[torch.Tensor, torch.Tensor]:
+        index, seed = key
+        s = self.ds[index]
+        size = (self.cfg.input_height_px, self.cfg.input_width_px)
+        img, lab = augment(s.image, s.label, size, self.cfg.augment, np.random.default_rng(seed))
+        return torch.from_numpy(to_chw_float(img)), torch.from_numpy(lab.astype(np.int64))
+
+
+class _ValSet(Dataset[tuple[torch.Tensor, torch.Tensor]]):
+    def __init__(self, ds: SegmentationDataset, cfg: TrainConfig) -> None:
+        self.ds, self.cfg = ds, cfg
+
+    def __len__(self) -> int:
+        return len(self.ds)
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, torch.Tensor]:
+        s = self.ds[index]
+        img, lab = resize_pair(s.image, s.label, self.cfg.input_height_px, self.cfg.input_width_px)
+        return torch.from_numpy(to_chw_float(img)), torch.from_numpy(lab.astype(np.int64))
+
+
+def _ce_sum(logits: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, int]:
+    """Summed cross-entropy over labelled pixels and their count (an all-ignore batch: 0, 0)."""
+    loss = F.cross_entropy(logits.float(), target, ignore_index=IGNORE, reduction="sum")
+    return loss, int((target != IGNORE).sum())
+
+
+def _device(cfg: TrainConfig, local_rank: int) -> torch.device:
+    if cfg.device == "cpu" or (cfg.device == "auto" and not torch.cuda.is_available()):
+        return torch.device("cpu")
+    if not torch.cuda.is_available():
+        raise RuntimeError("device: cuda was asked for but CUDA is not available")
+    return torch.device("cuda", local_rank)
+
+
+def _rng_state() -> dict[str, Any]:
+    state: dict[str, Any] = {"torch": torch.get_rng_state()}
+    if torch.cuda.is_available():
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
+
+
+def _set_rng_state(state: dict[str, Any]) -> None:
+    torch.set_rng_state(state["torch"])
+    if "cuda" in state and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["cuda"])
+
+
+def _improved(metric: str, value: float, best: float | None) -> bool:
+    if not math.isfinite(value):
+        return False
+    if best is None:
+        return True
+    return value < best if metric == "val_loss" else value > best
+
+
+def train(
+    cfg: TrainConfig,
+    out_dir: str | Path,
+    resume: bool = False,
+    *,
+    base_dir: str | Path | None = None,
+    stop_after_epochs: int | None = None,
+) -> dict[str, Any]:
+    """Train a segmentation model; the core of ``trailnav train --config FILE``.
+
+    Args:
+        cfg: the run's configuration.
+        out_dir: where checkpoints, ``config.yaml``, ``history.json``, ``loss.png`` and
+            TensorBoard logs go.
+        resume: continue from ``out_dir/last.pt`` (model, optimiser, scheduler, RNG, history).
+        base_dir: relative dataset paths are taken from here (the config file's folder).
+        stop_after_epochs: end this call after that many epochs (continue with ``resume``),
+            e.g. to fit a time slot; the schedule still follows ``cfg.epochs``.
+
+    Returns:
+        A summary: epochs run, best epoch and metric, last metrics, checkpoint paths, time.
+
+    Example:
+        >>> from trailnav.training import default_config, train  # doctest: +SKIP
+        >>> train(default_config(data=...), "runs/cg")  # doctest: +SKIP
+    """
+    out = Path(out_dir)
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    local_rank = int(os.environ.get("LOCAL_RANK", "0"))
+    device = _device(cfg, local_rank)
+    distributed = world > 1
+    own_group = distributed and not dist.is_initialized()
+    if own_group:
+        dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    is_main = rank == 0
+    start = time.monotonic()
+
+    train_set, val_set = build_datasets(cfg, Path(base_dir) if base_dir else None)
+    torch.manual_seed(cfg.seed)
+    model = create_model(
+        cfg.model, num_classes=NUM_CLASSES, input_size=(cfg.input_height_px, cfg.input_width_px)
+    )
+    assert isinstance(model, ERFNet)
+    model.to(device)
+    net: nn.Module = model
+    if distributed:
+        net = nn.parallel.DistributedDataParallel(
+            model, device_ids=[local_rank] if device.type == "cuda" else None
+        )
+    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    epochs = cfg.epochs
+
+    def poly(epoch: int) -> float:
+        return (1.0 - epoch / epochs) ** 0.9 if cfg.lr_schedule == "poly" else 1.0
+
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, poly)
+    use_amp = cfg.amp and device.type == "cuda"
+    scaler = torch.amp.GradScaler("cuda", enabled=use_amp)
+
+    history: list[dict[str, Any]] = []
+    best: float | None = None
+    best_epoch, bad_epochs, first_epoch = -1, 0, 0
+    if resume:
+        state = load_checkpoint(out / "last.pt", map_location=device)
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        scaler.load_state_dict(state["scaler"])
+        history = list(state["history"])
+        es = state["early_stopping"]
+        best, best_epoch, bad_epochs = es["best"], es["best_epoch"], es["bad_epochs"]
+        first_epoch = int(state["epoch"]) + 1
+        _set_rng_state(state["rng"])
+
+    n_draws = cfg.samples_per_epoch or len(train_set)
+    sampler = EpochSampler(train_set, n_draws, cfg.seed, rank, world)
+    loader = DataLoader(
+        _TrainSet(train_set, cfg),
+        batch_size=cfg.batch_size,
+        sampler=sampler,
+        num_workers=cfg.num_workers,
+        drop_last=False,
+        pin_memory=device.type == "cuda",
+        persistent_workers=False,
+    )
+    val_loader = None
+    if val_set is not None:
+        val_idx = list(range(rank, len(val_set), world))
+        val_loader = DataLoader(
+            torch.utils.data.Subset(_ValSet(val_set, cfg), val_idx),
+            batch_size=cfg.batch_size,
+            shuffle=False,
+            num_workers=cfg.num_workers,
+        )
+
+    writer = None
+    if is_main:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.yaml").write_text(yaml.safe_dump(_plain(to_dict(cfg)), sort_keys=False))
+        if cfg.tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            writer = SummaryWriter(str(out / "tensorboard"))
+
+    stopped_early = False
+    try:
+        for epoch in range(first_epoch, epochs):
+            if bad_epochs >= cfg.early_stopping_patience > 0:
+                stopped_early = True
+                break
+            if stop_after_epochs is not None and epoch - first_epoch >= stop_after_epochs:
+                break
+            sampler.set_epoch(epoch)
+            net.train()
+            loss_sum, pix = 0.0, 0
+            batches = _progress(loader, cfg.progress and is_main, f"epoch {epoch + 1}/{epochs}")
+            for images, labels in batches:
+                images = images.to(device, non_blocking=True)
+                labels = labels.to(device, non_blocking=True)
+                optimizer.zero_grad(set_to_none=True)
+                with (
+                    torch.autocast("cuda", enabled=use_amp) if use_amp else contextlib.nullcontext()
+                ):
+                    logits = net(images)  # (B, C, H, W)
+                loss_s, n = _ce_sum(logits, labels)
+                loss = loss_s / max(n, 1)
+                scaler.scale(loss).backward()
+                scaler.step(optimizer)
+                scaler.update()
+                loss_sum += float(loss_s.detach())
+                pix += n
+                if hasattr(batches, "set_postfix"):
+                    batches.set_postfix(loss=f"{float(loss.detach()):.4f}")
+            scheduler.step()
+            stats = torch.tensor([loss_sum, float(pix)], dtype=torch.float64)
+            record: dict[str, Any] = {"epoch": epoch + 1, "lr": optimizer.param_groups[0]["lr"]}
+            if distributed:
+                dist.all_reduce(stats)
+            record["train_loss"] = float(stats[0]) / max(float(stats[1]), 1.0)
+            if val_loader is not None:
+                record.update(
+                    _validate(model, val_loader, device, use_amp, distributed)
+                )  # no DDP sync
+            metric_name = cfg.early_stopping_metric
+            value = record.get(
+                metric_name, record["train_loss"] if metric_name == "val_loss" else 0
+            )
+            if _improved(metric_name, float(value), best):
+                best, best_epoch, bad_epochs = float(value), epoch + 1, 0
+                is_best = True
+            else:
+                bad_epochs += 1
+                is_best = False
+            history.append(record)
+            if is_main:
+                state = {
+                    "epoch": epoch,
+                    "model_name": cfg.model,
+                    "model_config": model.config.to_dict(),
+                    "model": model.state_dict(),
+                    "optimizer": optimizer.state_dict(),
+                    "scheduler": scheduler.state_dict(),
+                    "scaler": scaler.state_dict(),
+                    "rng": _rng_state(),
+                    "history": history,
+                    "early_stopping": {
+                        "best": best,
+                        "best_epoch": best_epoch,
+                        "bad_epochs": bad_epochs,
+                    },
+                    "config": _plain(to_dict(cfg)),
+                }
+                save_checkpoint(state, out / "last.pt")
+                if is_best:
+                    save_checkpoint(state, out / "best.pt")
+                (out / "history.json").write_text(json.dumps(history, indent=1))
+                plot_losses({"run": history}, out / "loss.png")
+                if writer is not None:
+                    for k, v in record.items():
+                        if k != "epoch" and isinstance(v, float):
+                            writer.add_scalar(k.replace("iou_", "iou/"), v, epoch + 1)
+                    writer.flush()
+    finally:
+        if writer is not None:
+            writer.close()
+        if own_group:
+            dist.destroy_process_group()
+    return {
+        "out_dir": str(out),
+        "epochs_run": len(history),
+        "best_epoch": best_epoch,
+        "best_" + cfg.early_stopping_metric: best,
+        "last": history[-1] if history else {},
+        "stopped_early": stopped_early,
+        "checkpoint": str(out / "last.pt"),
+        "best_checkpoint": str(out / "best.pt"),
+        "time_s": time.monotonic() - start,
+        "world_size": world,
+    }
+
+
+@torch.no_grad()
+def _validate(
+    net: nn.Module,
+    loader: DataLoader[tuple[torch.Tensor, torch.Tensor]],
+    device: torch.device,
+    use_amp: bool,
+    distributed: bool,
+) -> dict[str, float]:
+    net.eval()
+    cm = ConfusionMatrix(NUM_CLASSES)
+    loss_sum, pix = 0.0, 0
+    for images, labels in loader:
+        images, labels = images.to(device), labels.to(device)
+        with torch.autocast("cuda", enabled=use_amp) if use_amp else contextlib.nullcontext():
+            logits = net(images)
+        loss_s, n = _ce_sum(logits, labels)
+        loss_sum += float(loss_s)
+        pix += n
+        cm.update(logits.argmax(1).cpu().numpy(), labels.cpu().numpy())
+    matrix = torch.from_numpy(cm.matrix.astype(np.float64))
+    stats = torch.tensor([loss_sum, float(pix)], dtype=torch.float64)
+    if distributed:
+        dist.all_reduce(matrix)
+        dist.all_reduce(stats)
+    m = metrics_from_confusion(matrix.numpy().astype(np.int64))
+    out = {"val_loss": float(stats[0] / stats[1]) if stats[1] > 0 else float("nan")}
+    out["miou"] = m.miou
+    out["pixel_accuracy"] = m.pixel_accuracy
+    for name, v in zip(m.class_names, m.iou, strict=True):
+        out[f"iou_{name}"] = v
+    return out
+
+
+def _progress(loader: Any, enabled: bool, desc: str) -> Any:
+    if not enabled:
+        return loader
+    from tqdm import tqdm
+
+    return tqdm(loader, desc=desc, leave=False, dynamic_ncols=True)
+
+
+def _plain(x: Any) -> Any:
+    """Tuples -> lists, recursively (for YAML and weights_only checkpoints)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    return x

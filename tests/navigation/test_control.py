@@ -1,0 +1,138 @@
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from trailnav.config import ControllerConfig
+from trailnav.errors import ConfigError
+from trailnav.navigation.control import Controller
+from trailnav.types import CommandStatus, PathEstimate
+
+CFG = ControllerConfig()
+
+
+def est(
+    d: float = 0.0, psi: float = 0.0, k: float = 0.0, conf: float = 1.0, valid: bool = True
+) -> PathEstimate:
+    return PathEstimate(valid, d, psi, k, conf, 0.0)
+
+
+def run(c: Controller, e: PathEstimate, t0: float, n: int, dt: float = 0.25) -> list:
+    return [c.update(e, t0 + dt * i) for i in range(n)]
+
+
+def test_smoke_straight_reaches_speed_signs() -> None:
+    c = Controller(CFG)
+    cmds = run(c, est(0.1, 0.05), 0.0, 12)
+    last = cmds[-1]
+    assert last.status is CommandStatus.TRACKING
+    assert last.vx == pytest.approx(CFG.speed_m_s)
+    assert last.vy == pytest.approx(CFG.k_lateral_1_s * 0.1)  # trail left -> move left
+    expected = CFG.k_heading_1_s * 0.05 + CFG.k_offset_yaw_1_ms * CFG.speed_m_s * 0.1
+    assert last.yaw_rate == pytest.approx(expected)
+
+
+def test_limits_and_rate_limits_hold() -> None:
+    c = Controller(CFG)
+    seq = [est(3.0, 1.2), est(-3.0, -1.2), est(0.0, 0.0), est(2.0, -1.0)] * 4
+    prev = None
+    t = 0.0
+    for e in seq:
+        t += 0.1
+        cmd = c.update(e, t)
+        assert 0 <= cmd.vx <= CFG.speed_m_s
+        assert abs(cmd.vy) <= CFG.max_lateral_m_s + 1e-12
+        assert abs(cmd.yaw_rate) <= CFG.max_yaw_rate_rad_s + 1e-12
+        if prev is not None:
+            assert abs(cmd.vx - prev.vx) <= CFG.max_forward_accel_m_s2 * 0.1 + 1e-12
+            assert abs(cmd.vy - prev.vy) <= CFG.max_lateral_accel_cmd_m_s2 * 0.1 + 1e-12
+            assert abs(cmd.yaw_rate - prev.yaw_rate) <= CFG.max_yaw_accel_rad_s2 * 0.1 + 1e-12
+        prev = cmd
+    # The first command is rate-limited from standstill over the nominal period.
+    first = Controller(CFG).update(est(), 0.0)
+    assert first.vx == pytest.approx(CFG.max_forward_accel_m_s2 * CFG.nominal_period_s)
+
+
+def test_sharp_curve_and_low_confidence_slow_down() -> None:
+    c = Controller(CFG)
+    k = 4.0
+    v = run(c, est(k=k), 0.0, 20)[-1].vx
+    assert v == pytest.approx(
+        max(math.sqrt(CFG.max_lateral_accel_m_s2 / k), CFG.min_speed_fraction * CFG.speed_m_s)
+    )
+    assert v < CFG.speed_m_s
+    c = Controller(CFG)
+    low = run(c, est(conf=0.1), 0.0, 20)[-1]
+    assert low.status is CommandStatus.DEGRADED and low.reason
+    assert low.vx < CFG.speed_m_s
+
+
+def test_trail_lost_searching_then_stopped_then_resume() -> None:
+    c = Controller(replace(CFG, lost_stop_after_s=1.0))
+    run(c, est(0.0, 0.3), 0.0, 8)  # tracking, turning left
+    yaw0 = c.update(est(0.0, 0.3), 2.0).yaw_rate
+    s1 = c.update(est(valid=False), 2.25)
+    s2 = c.update(est(valid=False), 2.5)
+    assert s1.status is CommandStatus.SEARCHING and s2.status is CommandStatus.SEARCHING
+    assert 0 < s2.yaw_rate < s1.yaw_rate <= yaw0  # decaying
+    s_late = run(c, est(valid=False), 2.75, 2)[-1]
+    assert s_late.vx == pytest.approx(CFG.lost_slow_fraction * CFG.speed_m_s)
+    assert abs(s_late.vy) < 1e-12
+    stopped = c.update(est(valid=False), 3.3)
+    assert stopped.status is CommandStatus.STOPPED
+    assert (stopped.vx, stopped.vy, stopped.yaw_rate) == (0.0, 0.0, 0.0)
+    resumed = c.update(est(0.0, 0.0), 3.55)
+    assert resumed.status is CommandStatus.TRACKING and resumed.vx > 0
+
+
+def test_exception_nan_gives_fault() -> None:
+    c = Controller(CFG)
+    run(c, est(0.1), 0.0, 4)
+    for e in (est(math.nan), est(0.0, math.inf), est(k=math.nan), est(conf=math.nan)):
+        cmd = c.update(e, 2.0)
+        assert cmd.status is CommandStatus.FAULT and cmd.reason
+        assert (cmd.vx, cmd.vy, cmd.yaw_rate) == (0.0, 0.0, 0.0)
+    cmd = c.update(est(), math.nan)
+    assert cmd.status is CommandStatus.FAULT and math.isfinite(cmd.stamp)
+    assert c.update(est(), 2.0).vx == 0.0  # dt = 0 since the last finite stamp
+    # After a fault the command ramps up from standstill again.
+    assert c.update(est(), 2.25).vx == pytest.approx(CFG.max_forward_accel_m_s2 * 0.25)
+
+
+def test_exception_bad_config() -> None:
+    for speed in (0.0, -0.5, math.nan):
+        with pytest.raises(ConfigError, match="speed_m_s"):
+            Controller(replace(CFG, speed_m_s=speed))
+    with pytest.raises(ConfigError, match="max_yaw_rate_rad_s"):
+        Controller(replace(CFG, max_yaw_rate_rad_s=0.0))
+
+
+finite = st.floats(-50, 50, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(finite, finite, finite, st.floats(0, 1), st.booleans(), st.floats(0.001, 2.0)),
+        min_size=1,
+        max_size=8,
+    )
+)
+def test_property_bounded_and_mirrored(
+    seq: list[tuple[float, float, float, float, bool, float]],
+) -> None:
+    a, b = Controller(CFG), Controller(CFG)
+    t = 0.0
+    for d, psi, k, conf, valid, dt in seq:
+        t += dt
+        ca = a.update(est(d, psi, k, conf, valid), t)
+        cb = b.update(est(-d, -psi, -k, conf, valid), t)
+        for v in (ca.vx, ca.vy, ca.yaw_rate):
+            assert math.isfinite(v)
+        assert 0 <= ca.vx <= CFG.speed_m_s
+        assert abs(ca.vy) <= CFG.max_lateral_m_s and abs(ca.yaw_rate) <= CFG.max_yaw_rate_rad_s
+        assert cb.vx == ca.vx and cb.vy == -ca.vy and cb.yaw_rate == -ca.yaw_rate

@@ -1,0 +1,165 @@
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from trailnav.config import FilterConfig, ImprovedFilterConfig
+from trailnav.errors import ConfigError
+from trailnav.navigation.compensation import LearningOnly, PaperCompensation
+from trailnav.navigation.filter import ImprovedFilter, body_displacement, make_filter, predict_path
+from trailnav.navigation.geometry import empty_observation
+from trailnav.types import BodyMotion, TrailObservation
+
+
+def meas(
+    offset: float, heading: float = 0.0, curvature: float = 0.0, conf: float = 1.0
+) -> TrailObservation:
+    return replace(
+        empty_observation(320, 240),
+        found=True,
+        lateral_offset_m=offset,
+        heading_error_rad=heading,
+        curvature_1_m=curvature,
+        confidence=conf,
+    )
+
+
+def improved(**kw: object) -> ImprovedFilter:
+    return ImprovedFilter(FilterConfig(improved=replace(ImprovedFilterConfig(), **kw)))  # type: ignore[arg-type]
+
+
+def test_prediction_robot_moves_left() -> None:
+    f = improved()
+    f.update(meas(0.3), 0.0)
+    est = f.update(None, 1.0, BodyMotion(vy_m_s=0.1))
+    assert est.valid and not est.accepted
+    assert est.lateral_offset_m == pytest.approx(0.2, abs=1e-9)
+    assert est.heading_error_rad == pytest.approx(0.0, abs=1e-12)
+
+
+def test_prediction_forward_and_turning() -> None:
+    # Forward along a trail at heading psi: the offset grows by tan(psi) * distance.
+    d, psi, _, s = predict_path(0.0, 0.1, 0.0, 1.0, 0.0, 0.0)
+    assert d == pytest.approx(math.tan(0.1)) and psi == pytest.approx(0.1)
+    assert s == pytest.approx(1.0 / math.cos(0.1))
+    # Turning left in place: the trail's heading relative to the body decreases.
+    d, psi, _, _ = predict_path(0.2, 0.0, 0.0, 0.0, 0.0, 0.3)
+    assert psi == pytest.approx(-0.3) and d == pytest.approx(0.2 / math.cos(0.3))
+
+
+def test_prediction_exact_on_an_arc() -> None:
+    # Trail: circle of curvature k through (0, d) with heading psi. After driving along a chord,
+    # compare with the circle intersected with the new body's y axis, computed directly.
+    d0, psi0, k = 0.1, 0.05, 0.25
+    dx, dy, dth = body_displacement(BodyMotion(0.8, 0.05, 0.2), 1.0)
+    d1, psi1, k1, _ = predict_path(d0, psi0, k, dx, dy, dth)
+    centre = np.array([-math.sin(psi0) / k, d0 + math.cos(psi0) / k])
+    ang = np.linspace(-1.0, 1.0, 200001) - math.pi / 2 + psi0
+    pts = centre[None, :] + np.stack([np.cos(ang), np.sin(ang)], 1) / k
+    c, s = math.cos(dth), math.sin(dth)
+    q = (pts - [dx, dy]) @ np.array([[c, -s], [s, c]])  # into the new frame
+    i = int(np.argmin(np.abs(q[:, 0])))
+    assert d1 == pytest.approx(q[i, 1], abs=1e-4)
+    assert psi1 == pytest.approx(ang[i] + math.pi / 2 - dth, abs=1e-4)
+    assert k1 == k
+
+
+def test_body_displacement_matches_integration() -> None:
+    m = BodyMotion(0.7, -0.2, 0.9)
+    dx, dy, th = body_displacement(m, 1.3)
+    t = np.linspace(0, 1.3, 100001)
+    yaw = m.yaw_rate_rad_s * t
+    vx = m.vx_m_s * np.cos(yaw) - m.vy_m_s * np.sin(yaw)
+    vy = m.vx_m_s * np.sin(yaw) + m.vy_m_s * np.cos(yaw)
+    assert dx == pytest.approx(np.trapezoid(vx, t), abs=1e-6)
+    assert dy == pytest.approx(np.trapezoid(vy, t), abs=1e-6)
+    assert th == pytest.approx(1.17)
+
+
+def test_gate_rejects_wild_outlier() -> None:
+    f = improved()
+    for i in range(5):
+        f.update(meas(0.1, 0.02), 0.25 * i)
+    before = f.update(meas(0.1, 0.02), 1.25)
+    est = f.update(meas(1.5, -0.8), 1.5)  # grass taken for trail
+    assert not est.accepted and est.valid
+    assert est.lateral_offset_m == pytest.approx(before.lateral_offset_m, abs=1e-9)
+    assert f.last_mahalanobis2 > f.cfg.gate_chi2
+    assert f.update(meas(0.11, 0.02), 1.75).accepted
+
+
+def test_reinitialises_after_max_rejections() -> None:
+    f = improved(max_rejections=3)
+    for i in range(5):
+        f.update(meas(0.0), 0.25 * i)
+    t = 1.25
+    for _ in range(3):
+        assert not f.update(meas(1.0, 0.5), t).accepted
+        t += 0.25
+    est = f.update(meas(1.0, 0.5), t)  # the trail really changed
+    assert est.accepted and est.lateral_offset_m == pytest.approx(1.0)
+    assert est.heading_error_rad == pytest.approx(0.5) and f.rejections == 0
+
+
+def test_lost_after_max_coast() -> None:
+    f = improved(max_coast_s=1.0)
+    f.update(meas(0.2), 0.0)
+    coast = f.update(None, 0.9)
+    assert coast.valid and 0 < coast.confidence < 1
+    lost = f.update(None, 1.1)
+    assert not lost.valid and lost.confidence == 0.0 and lost.lateral_offset_m == 0.0
+    # The next observation re-initialises, even far from the old estimate.
+    again = f.update(meas(-0.5), 1.3)
+    assert again.valid and again.accepted and again.lateral_offset_m == pytest.approx(-0.5)
+
+
+def test_low_confidence_moves_estimate_less() -> None:
+    hi, lo = improved(), improved()
+    for f in (hi, lo):
+        for i in range(4):
+            f.update(meas(0.0), 0.25 * i)
+    a = hi.update(meas(0.1, conf=1.0), 1.0).lateral_offset_m
+    b = lo.update(meas(0.1, conf=0.2), 1.0).lateral_offset_m
+    assert 0 < b < a
+
+
+def test_latency_compensation() -> None:
+    f = improved(latency_s=0.5)
+    est = f.update(meas(0.3), 0.0, BodyMotion(vy_m_s=0.2))
+    assert est.lateral_offset_m == pytest.approx(0.2) and est.stamp_s == pytest.approx(0.5)
+    # The state itself is not moved by the latency prediction.
+    est = f.update(None, 0.0, BodyMotion())
+    assert est.lateral_offset_m == pytest.approx(0.3)
+
+
+def test_mirror_symmetry() -> None:
+    a, b = improved(latency_s=0.2), improved(latency_s=0.2)
+    ms = [(0.2, 0.1, 0.05), (0.25, 0.08, 0.04), (0.9, -0.5, 0.3), (0.22, 0.07, 0.05)]
+    for i, (d, psi, k) in enumerate(ms):
+        ea = a.update(meas(d, psi, k), 0.25 * i, BodyMotion(0.5, 0.05, 0.1))
+        eb = b.update(meas(-d, -psi, -k), 0.25 * i, BodyMotion(0.5, -0.05, -0.1))
+        assert eb.lateral_offset_m == pytest.approx(-ea.lateral_offset_m, abs=1e-12)
+        assert eb.heading_error_rad == pytest.approx(-ea.heading_error_rad, abs=1e-12)
+        assert eb.accepted == ea.accepted
+
+
+def test_nan_observation_and_motion_ignored() -> None:
+    f = improved()
+    f.update(meas(0.2), 0.0)
+    est = f.update(meas(math.nan), 0.25, BodyMotion(math.nan, 0.0, 0.0))
+    assert est.valid and not est.accepted and est.lateral_offset_m == pytest.approx(0.2)
+    assert not f.update(meas(0.1), math.inf).valid
+
+
+def test_make_filter() -> None:
+    assert isinstance(make_filter(FilterConfig(kind="none")), LearningOnly)
+    p = make_filter(FilterConfig(kind="paper"))
+    assert isinstance(p, PaperCompensation) and not isinstance(p, LearningOnly)
+    assert isinstance(make_filter(FilterConfig(kind="improved")), ImprovedFilter)
+    with pytest.raises(ConfigError, match="kind"):
+        make_filter(FilterConfig(kind="kalman"))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="gate_chi2"):
+        improved(gate_chi2=0.0)

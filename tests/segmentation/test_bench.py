@@ -1,0 +1,54 @@
+import json
+
+import torch
+
+from trailnav.cli.main import main
+from trailnav.segmentation.bench import bench_segment
+
+torch.set_num_threads(1)
+
+
+def test_bench_segment_entries():
+    res = bench_segment(
+        models=("erfnet_pegasus_fast",),
+        sizes=((64, 48),),
+        frames=2,
+        threads=1,
+        calibration_frames=2,
+        log=None,
+    )
+    by = {r["name"]: r for r in res}
+    assert by["threads"]["value"] == 1
+    for model in ("erfnet", "erfnet_pegasus_fast"):  # the baseline is always measured
+        for backend in ("onnx_fp32", "onnx_int8", "torch"):
+            fps = by[f"segment_{model}_{backend}_64x48"]
+            assert fps["unit"] == "frames/s" and fps["value"] > 0
+            assert by[f"ratio_{model}_{backend}_64x48"]["unit"] == "x"
+    assert by["ratio_erfnet_onnx_fp32_64x48"]["value"] == 1.0
+    assert all(set(r) == {"name", "value", "unit"} for r in res)
+
+
+def test_bench_cli_json(tmp_path, capsys):
+    out = tmp_path / "b.json"
+    assert (
+        main(
+            [
+                "bench",
+                "segment",
+                "--models",
+                "erfnet",
+                "--sizes",
+                "64x48",
+                "--frames",
+                "1",
+                "--threads",
+                "1",
+                "--json",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    data = json.loads(out.read_text())
+    assert any(r["name"] == "segment_erfnet_onnx_int8_64x48" for r in data["results"])
+    assert "intra-op threads" in capsys.readouterr().out

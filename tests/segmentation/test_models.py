@@ -1,0 +1,71 @@
+import pytest
+import torch
+
+from trailnav.segmentation import ModelError, create_model, list_models
+from trailnav.segmentation.models import count_parameters
+
+torch.set_num_threads(1)
+
+
+def test_registry():
+    assert {"erfnet", "erfnet_pegasus", "erfnet_pegasus_fast"} <= set(list_models())
+    with pytest.raises(ModelError, match=r"unknown model 'unet'.*'erfnet'"):
+        create_model("unet")
+    with pytest.raises(ModelError, match="invalid arguments"):
+        create_model("erfnet", colour=True)
+
+
+def test_reference_parameter_count():
+    """Romera et al. 2018 publish 2.06 M parameters at 20 classes."""
+    n = count_parameters(create_model("erfnet", num_classes=20))
+    assert n == pytest.approx(2.06e6, rel=0.01)
+
+
+def test_pegasus_is_smaller():
+    ref = count_parameters(create_model("erfnet"))
+    peg = count_parameters(create_model("erfnet_pegasus"))
+    fast = count_parameters(create_model("erfnet_pegasus_fast"))
+    assert fast < peg < ref
+    m = create_model("erfnet_pegasus")
+    assert len(m.stage64) == 3 and len(m.dec64) == 2 and len(m.dec16) == 2
+    assert m.config.skip_connections
+
+
+@pytest.mark.parametrize("name", list_models())
+def test_smoke(name):
+    m = create_model(name, num_classes=3, input_size=(48, 64)).eval()
+    with torch.no_grad():
+        y = m(torch.rand(2, 3, 48, 64))
+    assert y.shape == (2, 3, 48, 64)
+    assert torch.isfinite(y).all()
+
+
+@pytest.mark.parametrize("name", list_models())
+def test_gradients_flow(name):
+    m = create_model(name, num_classes=4)
+    y = m(torch.rand(1, 3, 16, 24))
+    y.mean().backward()
+    assert all(p.grad is not None for p in m.parameters())
+
+
+def test_skip_connections_change_output():
+    torch.manual_seed(0)
+    a = create_model("erfnet_pegasus", skip_connections=False).eval()
+    b = create_model("erfnet_pegasus", skip_connections=True).eval()
+    b.load_state_dict(a.state_dict())
+    x = torch.rand(1, 3, 32, 32)
+    with torch.no_grad():
+        assert not torch.allclose(a(x), b(x))
+
+
+def test_configurable_blocks():
+    m = create_model("erfnet", encoder_blocks=2, dilated_rounds=1, decoder_blocks=[1, 0])
+    assert len(m.stage64) == 2 and len(m.stage128) == 4 and len(m.dec16) == 0
+
+
+def test_exception():
+    with pytest.raises(ModelError, match="multiples of 8"):
+        create_model("erfnet", input_size=(50, 64))
+    m = create_model("erfnet").eval()
+    with pytest.raises(ModelError, match="multiples of 8"):
+        m(torch.rand(1, 3, 30, 64))

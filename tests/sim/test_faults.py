@@ -1,0 +1,53 @@
+import numpy as np
+import pytest
+
+from trailnav.errors import SimError
+from trailnav.sim.faults import FaultConfig, FaultInjector
+from trailnav.types import SKY, TRAVERSABLE, UNTRAVERSABLE
+
+
+def scene() -> np.ndarray:
+    labels = np.full((120, 160), UNTRAVERSABLE, np.uint8)
+    labels[:20] = SKY
+    labels[60:, 60:100] = TRAVERSABLE
+    return labels
+
+
+def test_no_faults_at_rate_zero():
+    inj = FaultInjector(FaultConfig(), np.random.default_rng(0))
+    labels = scene()
+    for _ in range(20):
+        out, faults = inj.apply(labels)
+        assert faults == [] and out is labels
+
+
+def test_blob_touches_the_trail_and_widens_it():
+    inj = FaultInjector(FaultConfig(blob_rate=1.0), np.random.default_rng(1))
+    labels = scene()
+    out, faults = inj.apply(labels)
+    assert faults == ["blob"] and out is not None
+    added = (out == TRAVERSABLE) & (labels != TRAVERSABLE)
+    assert added.sum() > 100
+    assert (labels == scene()).all()  # the input is not modified
+
+
+def test_missing_chunk_removes_trail_and_drop_returns_none():
+    out, faults = FaultInjector(FaultConfig(missing_rate=1.0), np.random.default_rng(2)).apply(
+        scene()
+    )
+    assert faults == ["missing"]
+    assert out is not None and (out == TRAVERSABLE).sum() < (scene() == TRAVERSABLE).sum()
+    out, faults = FaultInjector(FaultConfig(drop_rate=1.0), np.random.default_rng(2)).apply(scene())
+    assert out is None and faults == ["drop"]
+
+
+def test_rates_are_respected_statistically():
+    inj = FaultInjector(FaultConfig.uniform(0.2), np.random.default_rng(5))
+    n = 2000
+    drops = sum(inj.apply(scene())[0] is None for _ in range(n))
+    assert 0.16 < drops / n < 0.24
+
+
+def test_exception_rate_outside_unit_interval():
+    with pytest.raises(SimError, match="blob_rate"):
+        FaultInjector(FaultConfig(blob_rate=1.5), np.random.default_rng(0))

@@ -1,0 +1,98 @@
+import json
+
+import pytest
+import torch
+import yaml
+
+from trailnav.config import from_dict, load_yaml
+from trailnav.errors import ConfigError
+from trailnav.segmentation import ModelError
+from trailnav.training import (
+    DataSourceConfig,
+    TrainConfig,
+    default_config,
+    evaluate_checkpoint,
+    load_checkpoint,
+    paper_config,
+    train,
+)
+from trailnav.training.datasets import build_datasets, open_source
+from trailnav.training.loop import _improved
+
+torch.set_num_threads(1)
+
+
+def test_resume_is_exact(tiny_data, tmp_path, make_cfg):
+    cfg = make_cfg(tiny_data, tensorboard=True)
+    a = train(cfg, tmp_path / "a")
+    first = train(cfg, tmp_path / "b", stop_after_epochs=1)
+    assert first["epochs_run"] == 1
+    b = train(cfg, tmp_path / "b", resume=True)
+    assert a["epochs_run"] == b["epochs_run"] == 2
+    sa = load_checkpoint(tmp_path / "a/last.pt")
+    sb = load_checkpoint(tmp_path / "b/last.pt")
+    for k, v in sa["model"].items():
+        assert torch.equal(v, sb["model"][k]), k
+    assert json.dumps(sa["history"]) == json.dumps(sb["history"])  # NaN-safe
+    # what a run leaves behind
+    run = tmp_path / "a"
+    for name in ("config.yaml", "history.json", "loss.png", "last.pt", "best.pt"):
+        assert (run / name).is_file(), name
+    assert any((run / "tensorboard").iterdir())
+    hist = json.loads((run / "history.json").read_text())
+    assert [h["epoch"] for h in hist] == [1, 2]
+    assert {"train_loss", "val_loss", "miou", "iou_traversable", "lr"} <= set(hist[0])
+    resolved = yaml.safe_load((run / "config.yaml").read_text())
+    assert from_dict(TrainConfig, resolved).model == "erfnet_pegasus_fast"
+
+
+def test_evaluate_checkpoint(tiny_data, tmp_path, make_cfg):
+    train(make_cfg(tiny_data, epochs=1), tmp_path)
+    ds = open_source(DataSourceConfig(kind="cityscapes", root=str(tiny_data / "city")))
+    res = evaluate_checkpoint(tmp_path / "last.pt", ds, json_path=tmp_path / "eval.json")
+    assert res.images == 2 and 0.0 <= res.metrics.pixel_accuracy <= 1.0
+    assert json.loads((tmp_path / "eval.json").read_text())["images"] == 2
+
+
+def test_datasets_split_and_weights(tiny_data, make_cfg):
+    train_set, val_set = build_datasets(make_cfg(tiny_data))
+    assert val_set is not None and len(val_set) == 1
+    assert val_set.item_name(0).endswith("g000.png")  # the paper's "first N images"
+    assert len(train_set) == 3 + 2
+    p = train_set.sample_weights()
+    assert p[:3].sum() == pytest.approx(2 / 3)
+
+
+def test_configs():
+    from pathlib import Path
+
+    import trailnav.training as tr
+
+    folder = Path(tr.__file__).parent / "configs"
+    paper = load_yaml(TrainConfig, folder / "paper.yaml")
+    assert paper.lr == 1e-5 and paper.batch_size == 8 and paper.epochs == 150
+    assert paper.early_stopping_patience > 0
+    assert (paper.input_height_px, paper.input_width_px) == (480, 640)
+    assert paper.data[0].weight == 2.0 and paper.data[0].val_first == 100
+    assert paper_config().lr == 1e-5
+    assert load_yaml(TrainConfig, folder / "default.yaml").lr == default_config().lr
+    with pytest.raises(ConfigError, match="unknown key"):
+        from_dict(TrainConfig, {"learning_rate": 1e-3})
+
+
+def test_improved():
+    assert _improved("val_loss", 1.0, None)
+    assert _improved("val_loss", 0.5, 1.0) and not _improved("val_loss", 1.0, 1.0)
+    assert _improved("miou", 0.6, 0.5) and not _improved("miou", float("nan"), 0.5)
+
+
+@pytest.mark.filterwarnings("ignore:Detected pickle protocol")
+def test_exception(tmp_path):
+    with pytest.raises(ModelError, match="last.pt: checkpoint not found"):
+        load_checkpoint(tmp_path / "last.pt")
+    (tmp_path / "bad.pt").write_bytes(b"\x80\x04not a checkpoint")
+    with pytest.raises(ModelError, match=r"bad\.pt: cannot read checkpoint"):
+        load_checkpoint(tmp_path / "bad.pt")
+    torch.save({"weights": torch.zeros(2)}, tmp_path / "other.pt")
+    with pytest.raises(ModelError, match="not a trailnav checkpoint"):
+        load_checkpoint(tmp_path / "other.pt")
