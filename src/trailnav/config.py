@@ -204,9 +204,9 @@ class ControllerConfig:
     """
 
     speed_m_s: float = 0.6
-    k_lateral_1_s: float = 1.2
+    k_lateral_1_s: float = 0.8
     k_heading_1_s: float = 1.8
-    k_offset_yaw_1_ms: float = 1.0
+    k_offset_yaw_1_ms: float = 0.3
     curvature_feedforward: float = 1.0
     max_lateral_m_s: float = 0.35
     max_yaw_rate_rad_s: float = 1.2

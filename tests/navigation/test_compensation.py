@@ -86,7 +86,7 @@ def test_learning_only_is_the_per_frame_value(camera: Camera) -> None:
         g = GeometryConfig()
         want, _, _ = path_at_body(m.coeffs, g.near_m, g.far_m, *m.x_range)
         assert est.valid and est.lateral_offset_m == pytest.approx(want)
-        assert est.heading_error_rad == obs.yaw_metric_rad
+        assert est.heading_error_rad == obs.heading_error_rad
         assert est.lateral_offset_m == pytest.approx(off, abs=0.04)
 
 

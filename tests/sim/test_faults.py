@@ -51,3 +51,16 @@ def test_rates_are_respected_statistically():
 def test_exception_rate_outside_unit_interval():
     with pytest.raises(SimError, match="blob_rate"):
         FaultInjector(FaultConfig(blob_rate=1.5), np.random.default_rng(0))
+
+
+def test_blob_episodes_persist_for_their_duration():
+    cfg = FaultConfig(blob_rate=1.0, blob_duration_s=(1.0, 1.0))
+    inj = FaultInjector(cfg, np.random.default_rng(3))
+    labels = scene()
+    outs = [inj.apply(labels, 0.25 * i) for i in range(4)]
+    assert all(f == ["blob"] for _, f in outs)
+    # the same blob (same side and size) while the episode lasts
+    areas = [int(((o == TRAVERSABLE) & (labels != TRAVERSABLE)).sum()) for o, _ in outs]
+    assert max(areas) - min(areas) <= 0.05 * max(areas)
+    rare = FaultInjector(FaultConfig(blob_rate=0.0), np.random.default_rng(3))
+    assert rare.apply(labels, 0.0)[1] == []

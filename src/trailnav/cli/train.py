@@ -107,9 +107,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     )
     last = summary["last"]
     metric = cfg.early_stopping_metric
+    best = summary.get("best_" + metric)
+    best_txt = f"{best:.4f}" if isinstance(best, float) else str(best)
     print(
         f"trained {cfg.model} for {summary['epochs_run']} epoch(s) in {summary['time_s']:.0f} s; "
-        f"best {metric} {summary.get('best_' + metric)} at epoch {summary['best_epoch']}"
+        f"best {metric} {best_txt} at epoch {summary['best_epoch']}"
         + (" (stopped early)" if summary["stopped_early"] else "")
     )
     if "miou" in last:

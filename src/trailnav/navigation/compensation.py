@@ -123,6 +123,7 @@ def paper_measurement(
     """
     if not obs.found:
         return None
+    p_order = order
     if space == "metric":
         sel = obs.ground_valid & (obs.weights > 0)
         if np.count_nonzero(sel) < 2:
@@ -130,9 +131,15 @@ def paper_measurement(
         if np.count_nonzero(sel) < 2:
             return None
         pts = obs.mid_body_m[sel]
-        coeffs = _lstsq_poly(pts[:, 0], pts[:, 1], order)
         x_range = (float(pts[:, 0].min()), float(pts[:, 0].max()))
-        return PaperMeasurement(coeffs, obs.yaw_metric_rad, 1.0, x_range)
+        # A fit is trusted only over the distances it saw; blended into later frames it is
+        # evaluated elsewhere, so a frame that saw a short stretch (a chunk of trail missing,
+        # a sharp bend) must not contribute a curvature it could not measure.
+        span = x_range[1] - x_range[0]
+        order = min(order, 2 if span >= 1.2 else (1 if span >= 0.4 else 0))
+        coeffs = np.zeros(p_order + 1)
+        coeffs[: order + 1] = _lstsq_poly(pts[:, 0], pts[:, 1], order)
+        return PaperMeasurement(coeffs, obs.heading_error_rad, 1.0, x_range)
     n = obs.mid_u.size
     if n < 2:
         return None

@@ -382,6 +382,10 @@ def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
     return out
 
 
+_MAX_HEADING_RAD = math.radians(70.0)
+_MAX_OFFSET_M = 2.0
+
+
 def _edge_slope(x: _F64, y: _F64) -> _F64:
     """dy/dx of an edge polyline (rows ordered by distance), smoothed over a few rows."""
     if x.size < 2:
@@ -429,12 +433,16 @@ def path_at_body(
         y_a, y_b = np.polynomial.polynomial.polyval(np.array([a, b]), coeffs)
         heading = math.atan2(float(y_b - y_a), b - a)
         y_a = float(y_a)
-    offset = y_a - math.tan(heading) * a
+    # A trail seen running across the view (|heading| near 90 degrees) has no meaningful offset
+    # "at the body": bound both so that nothing downstream sees absurd numbers.
+    heading = min(max(heading, -_MAX_HEADING_RAD), _MAX_HEADING_RAD)
+    offset = min(max(y_a - math.tan(heading) * a, -_MAX_OFFSET_M), _MAX_OFFSET_M)
     curvature = 0.0
     if coeffs.size > 2:
         xm = 0.5 * (a + b)
         d1 = float(coeffs[1]) + 2.0 * float(coeffs[2]) * xm
         curvature = 2.0 * float(coeffs[2]) / (1.0 + d1 * d1) ** 1.5
+        curvature = min(max(curvature, -2.0), 2.0)
     return offset, heading, curvature
 
 

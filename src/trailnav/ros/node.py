@@ -107,8 +107,16 @@ class TrailnavNode:
             with self._lock:
                 item, self._newest = self._newest, None
                 self._wake.clear()
-            if item is not None:
+            if item is None:
+                continue
+            try:
                 self._process(*item)
+            except Exception as err:  # fail safe: never leave the last command running
+                rospy.logerr("trailnav: unexpected error on a frame: %r -> zero velocity", err)
+                reason = f"internal error: {err!r}"
+                self._publish(
+                    VelocityCommand.zero(rospy.get_time(), CommandStatus.FAULT, reason), None
+                )
 
     def _process(self, msg: Any, received_mono: float) -> None:
         stamp = msg.header.stamp.to_sec() if msg.header.stamp else 0.0

@@ -62,7 +62,8 @@ class ClosedLoopConfig:
         latency_s: delay from frame capture to the command taking effect (paper: < 0.25 s).
         dt_s: robot integration step.
         perception: ``oracle`` (rendered labels), ``oracle+faults``, or ``model`` (a segmenter).
-        render_width_px, render_height_px: size of the rendered frame / class map.
+        render_width_px, render_height_px: size of the rendered frame / class map (the
+            geometry subsamples any map to about 160 px wide, so the oracle renders at that).
         on_trail_tolerance_m: slack beyond the smooth trail edge before a run counts as failed.
         stuck_window_s, stuck_min_progress_m: less progress than this in the window = stuck.
         timeout_factor: a run may take this many times ``run_length_m / speed_m_s`` (+ 10 s).
@@ -74,8 +75,8 @@ class ClosedLoopConfig:
     latency_s: float = 0.1
     dt_s: float = 0.02
     perception: Perception = "oracle"
-    render_width_px: int = 320
-    render_height_px: int = 240
+    render_width_px: int = 160
+    render_height_px: int = 120
     on_trail_tolerance_m: float = 0.05
     stuck_window_s: float = 10.0
     stuck_min_progress_m: float = 0.3
@@ -279,7 +280,7 @@ def run_closed_loop(
                 class_map: npt.NDArray[np.uint8] | None = seg.class_map
                 confidence = seg.confidence
             elif injector is not None:
-                class_map, fl = injector.apply(rendered.labels)
+                class_map, fl = injector.apply(rendered.labels, t)
                 frame_faults = tuple(fl)
                 n_faults += bool(fl)
             else:

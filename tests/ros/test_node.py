@@ -1,0 +1,234 @@
+"""Integration tests of ``trailnav ros`` against a real roscore (Debian's ROS 1 packages).
+
+A roscore and the node run as subprocesses on loopback; this process publishes camera frames
+rendered by the simulator and listens to /cmd_vel and ~status. Every wait is bounded and polls
+for the event it needs (no fixed sleeps).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rospy = pytest.importorskip("rospy", reason="needs Debian's python3-rospy (make test installs it)")
+from geometry_msgs.msg import Twist  # noqa: E402
+from sensor_msgs.msg import Image  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def wait_for(cond: Callable[[], bool], timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        time.sleep(0.01)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
+    port = free_port()
+    home = tmp_path_factory.mktemp("ros_home")
+    env = dict(os.environ)
+    env.update(
+        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
+        ROS_IP="127.0.0.1",
+        ROS_HOSTNAME="127.0.0.1",
+        ROS_HOME=str(home),
+        ROS_LOG_DIR=str(home / "log"),
+    )
+    core = subprocess.Popen(
+        ["roscore", "-p", str(port)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        import rosgraph
+
+        os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME")})
+        wait_for(lambda: rosgraph.Master("/probe").is_online(), 20.0, "roscore")
+        rospy.init_node("trailnav_test", anonymous=True, disable_signals=True)
+        yield env
+    finally:
+        os.killpg(core.pid, signal.SIGTERM)
+        core.wait(timeout=20)
+
+
+@pytest.fixture(scope="module")
+def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real ONNX segmenter (untrained weights) at the node's input size."""
+    torch = pytest.importorskip("torch")
+    from trailnav.segmentation import create_model
+    from trailnav.segmentation.export import export_onnx
+
+    torch.manual_seed(0)
+    net = create_model("erfnet_pegasus_fast", num_classes=3).eval()
+    path = tmp_path_factory.mktemp("model") / "model.onnx"
+    export_onnx(net, path, input_size=(120, 160))
+    return path
+
+
+class Listener:
+    def __init__(self, ns: str) -> None:
+        self.twists: list[tuple[float, Twist]] = []
+        self.status: list[dict] = []
+        self.lock = threading.Lock()
+        self.subs = [
+            rospy.Subscriber("/cmd_vel", Twist, self._on_twist, queue_size=100),
+            rospy.Subscriber(f"/{ns}/status", String, self._on_status, queue_size=100),
+        ]
+        wait_for(lambda: all(s.get_num_connections() > 0 for s in self.subs), 10, "connections")
+
+    def _on_twist(self, msg: Twist) -> None:
+        with self.lock:
+            self.twists.append((time.monotonic(), msg))
+
+    def _on_status(self, msg: String) -> None:
+        with self.lock:
+            self.status.append(json.loads(msg.data))
+
+    def close(self) -> None:
+        for s in self.subs:
+            s.unregister()
+
+
+def frame_msg(img: np.ndarray, encoding: str = "rgb8") -> Image:
+    m = Image()
+    m.header.stamp = rospy.Time.now()
+    m.height, m.width = img.shape[:2]
+    m.encoding = encoding
+    m.step = img.shape[1] * 3
+    m.data = img.tobytes()
+    return m
+
+
+@pytest.fixture(scope="module")
+def frames() -> list[np.ndarray]:
+    from trailnav.camera import Camera
+    from trailnav.config import CameraConfig
+    from trailnav.sim import RenderConfig, Renderer, Trail, build_scene
+
+    trail = Trail(None, 2)
+    cam = Camera.from_config(CameraConfig()).scaled_to(320, 240)
+    r = Renderer(
+        build_scene(trail, None, 2, rgb=True), cam, RenderConfig(width_px=320, height_px=240)
+    )
+    return [r.render(trail.pose_at(2.0 + 0.15 * i), 0.25 * i, 0.6).image for i in range(8)]
+
+
+@pytest.fixture(scope="module")
+def node(ros_env: dict[str, str], model: Path) -> Iterator[subprocess.Popen]:
+    name = "trailnav_ut"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "trailnav",
+            "ros",
+            "--model",
+            str(model),
+            "--name",
+            name,
+            "_watchdog_s:=0.5",
+        ],
+        env=ros_env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    pub = rospy.Publisher("/camera/color/image_raw", Image, queue_size=1)
+    try:
+        wait_for(lambda: pub.get_num_connections() > 0 or proc.poll() is not None, 60.0, "node")
+        assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
+        proc.pub = pub  # type: ignore[attr-defined]
+        proc.ns = name  # type: ignore[attr-defined]
+        yield proc
+    finally:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+def test_frames_give_twists_within_limits(node, frames) -> None:
+    lis = Listener(node.ns)
+    try:
+        wait_for(lambda: node.pub.get_num_connections() > 0, 10, "subscriber")
+
+        def n_processed() -> int:
+            return sum("segment_ms" in s for s in lis.status)
+
+        for i, img in enumerate(frames):
+            node.pub.publish(frame_msg(img))
+            wait_for(lambda i=i: n_processed() > i, 10, f"the status of frame {i}")
+        processed = [s for s in lis.status if "segment_ms" in s]
+        assert len(processed) >= len(frames) - 1
+        for s in processed:
+            assert all(np.isfinite([s["vx"], s["vy"], s["yaw_rate"]]))
+            assert 0.0 <= s["vx"] <= 0.6 + 1e-9 and abs(s["yaw_rate"]) <= 1.2 + 1e-9
+        assert lis.twists  # the commands were published on /cmd_vel
+    finally:
+        lis.close()
+
+
+def test_watchdog_publishes_zero_when_frames_stop(node, frames) -> None:
+    lis = Listener(node.ns)
+    try:
+        node.pub.publish(frame_msg(frames[0]))
+        wait_for(lambda: any("segment_ms" in s for s in lis.status), 10, "a processed frame")
+        t_last = time.monotonic()
+        wait_for(lambda: any(s["status"] == "stopped" for s in lis.status), 5, "the watchdog")
+        stop = next(s for s in lis.status if s["status"] == "stopped")
+        assert "no frame" in stop["reason"]
+        assert time.monotonic() - t_last >= 0.45  # not before the watchdog time
+        with lis.lock:
+            last = lis.twists[-1][1]
+        assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
+    finally:
+        lis.close()
+
+
+@pytest.mark.parametrize(
+    "mutate, reason",
+    [
+        (lambda m: setattr(m, "encoding", "yuv422"), "encoding 'yuv422' is not handled"),
+        (lambda m: setattr(m, "data", m.data[: len(m.data) // 2]), "bytes of data"),
+        (lambda m: setattr(m, "data", b""), "bytes of data"),
+    ],
+)
+def test_bad_messages_zero_twist_and_node_stays_up(node, frames, mutate, reason) -> None:
+    lis = Listener(node.ns)
+    try:
+        bad = frame_msg(frames[1])
+        mutate(bad)
+        node.pub.publish(bad)
+        wait_for(lambda: any(s["status"] == "fault" for s in lis.status), 10, "a fault status")
+        fault = next(s for s in lis.status if s["status"] == "fault")
+        assert reason in fault["reason"]
+        assert (fault["vx"], fault["vy"], fault["yaw_rate"]) == (0.0, 0.0, 0.0)
+        # still alive: the next good frame is processed
+        node.pub.publish(frame_msg(frames[2]))
+        wait_for(lambda: any("segment_ms" in s for s in lis.status), 10, "a good frame after")
+        assert node.poll() is None
+    finally:
+        lis.close()
