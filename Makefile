@@ -9,6 +9,11 @@ VENV ?= .venv
 TORCH_SPEC ?= torch==2.13.0
 DEMO_OUT ?= demo_out
 
+# ROS 1 for the node's integration tests: Debian's packages, when apt-get is there and we are
+# root (CI and the development machines are). Elsewhere the ROS tests are skipped with a reason.
+ROS_DEBS := ros-core python3-rospy python3-sensor-msgs python3-geometry-msgs python3-std-msgs
+ROS_PY := /usr/lib/python3/dist-packages
+
 BIN := $(VENV)/bin
 RUN_STAMP := $(VENV)/.trailnav-run
 TEST_STAMP := $(VENV)/.trailnav-test
@@ -25,6 +30,16 @@ $(RUN_STAMP): pyproject.toml | $(BIN)/python
 $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install '$(TORCH_SPEC)'
 	$(BIN)/pip install -e '.[runtime,train,ros,dev]'
+	@if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ]; then \
+	  if ! dpkg -s $(ROS_DEBS) >/dev/null 2>&1; then \
+	    echo "installing ROS 1 from Debian: $(ROS_DEBS)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(ROS_DEBS) >/dev/null; \
+	  fi; \
+	else echo "no apt-get (or not root): the ROS node tests will be skipped"; fi
+	@# The venv sees Debian's rospy through a .pth file (PYTHONPATH would shadow the venv).
+	@if [ -d $(ROS_PY)/rospy ]; then \
+	  echo $(ROS_PY) > "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/ros_debian.pth"; \
+	fi
 	touch $@ $(RUN_STAMP)
 
 install: $(RUN_STAMP)

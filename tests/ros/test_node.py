@@ -42,6 +42,22 @@ def wait_for(cond: Callable[[], bool], timeout: float, what: str) -> None:
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
+def publish_until(
+    pub: rospy.Publisher, make: Callable[[], Image], cond: Callable[[], bool], what: str
+) -> None:
+    """Publish a freshly stamped message every 0.1 s until ``cond`` holds (a camera streams;
+    a single message can legitimately be dropped as too old when the machine is loaded)."""
+    deadline = time.monotonic() + 15.0
+    while time.monotonic() < deadline:
+        pub.publish(make())
+        t_next = time.monotonic() + 0.1
+        while time.monotonic() < t_next:
+            if cond():
+                return
+            time.sleep(0.005)
+    raise AssertionError(f"timed out after 15 s waiting for {what}")
+
+
 @pytest.fixture(scope="module")
 def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
     port = free_port()
@@ -71,20 +87,6 @@ def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]
     finally:
         os.killpg(core.pid, signal.SIGTERM)
         core.wait(timeout=20)
-
-
-@pytest.fixture(scope="module")
-def model(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A real ONNX segmenter (untrained weights) at the node's input size."""
-    torch = pytest.importorskip("torch")
-    from trailnav.segmentation import create_model
-    from trailnav.segmentation.export import export_onnx
-
-    torch.manual_seed(0)
-    net = create_model("erfnet_pegasus_fast", num_classes=3).eval()
-    path = tmp_path_factory.mktemp("model") / "model.onnx"
-    export_onnx(net, path, input_size=(120, 160))
-    return path
 
 
 class Listener:
@@ -122,21 +124,12 @@ def frame_msg(img: np.ndarray, encoding: str = "rgb8") -> Image:
 
 
 @pytest.fixture(scope="module")
-def frames() -> list[np.ndarray]:
-    from trailnav.camera import Camera
-    from trailnav.config import CameraConfig
-    from trailnav.sim import RenderConfig, Renderer, Trail, build_scene
-
-    trail = Trail(None, 2)
-    cam = Camera.from_config(CameraConfig()).scaled_to(320, 240)
-    r = Renderer(
-        build_scene(trail, None, 2, rgb=True), cam, RenderConfig(width_px=320, height_px=240)
-    )
-    return [r.render(trail.pose_at(2.0 + 0.15 * i), 0.25 * i, 0.6).image for i in range(8)]
+def frames(garden_frames: list[np.ndarray]) -> list[np.ndarray]:
+    return garden_frames
 
 
 @pytest.fixture(scope="module")
-def node(ros_env: dict[str, str], model: Path) -> Iterator[subprocess.Popen]:
+def node(ros_env: dict[str, str], tiny_onnx_model: Path) -> Iterator[subprocess.Popen]:
     name = "trailnav_ut"
     proc = subprocess.Popen(
         [
@@ -145,7 +138,7 @@ def node(ros_env: dict[str, str], model: Path) -> Iterator[subprocess.Popen]:
             "trailnav",
             "ros",
             "--model",
-            str(model),
+            str(tiny_onnx_model),
             "--name",
             name,
             "_watchdog_s:=0.5",
@@ -179,8 +172,12 @@ def test_frames_give_twists_within_limits(node, frames) -> None:
             return sum("segment_ms" in s for s in lis.status)
 
         for i, img in enumerate(frames):
-            node.pub.publish(frame_msg(img))
-            wait_for(lambda i=i: n_processed() > i, 10, f"the status of frame {i}")
+            publish_until(
+                node.pub,
+                lambda img=img: frame_msg(img),
+                lambda i=i: n_processed() > i,
+                f"the status of frame {i}",
+            )
         processed = [s for s in lis.status if "segment_ms" in s]
         assert len(processed) >= len(frames) - 1
         for s in processed:
@@ -194,8 +191,12 @@ def test_frames_give_twists_within_limits(node, frames) -> None:
 def test_watchdog_publishes_zero_when_frames_stop(node, frames) -> None:
     lis = Listener(node.ns)
     try:
-        node.pub.publish(frame_msg(frames[0]))
-        wait_for(lambda: any("segment_ms" in s for s in lis.status), 10, "a processed frame")
+        publish_until(
+            node.pub,
+            lambda: frame_msg(frames[0]),
+            lambda: any("segment_ms" in s for s in lis.status),
+            "a processed frame",
+        )
         t_last = time.monotonic()
         wait_for(lambda: any(s["status"] == "stopped" for s in lis.status), 5, "the watchdog")
         stop = next(s for s in lis.status if s["status"] == "stopped")
@@ -219,16 +220,38 @@ def test_watchdog_publishes_zero_when_frames_stop(node, frames) -> None:
 def test_bad_messages_zero_twist_and_node_stays_up(node, frames, mutate, reason) -> None:
     lis = Listener(node.ns)
     try:
-        bad = frame_msg(frames[1])
-        mutate(bad)
-        node.pub.publish(bad)
-        wait_for(lambda: any(s["status"] == "fault" for s in lis.status), 10, "a fault status")
+
+        def bad() -> Image:
+            m = frame_msg(frames[1])
+            mutate(m)
+            return m
+
+        publish_until(
+            node.pub, bad, lambda: any(s["status"] == "fault" for s in lis.status), "a fault"
+        )
         fault = next(s for s in lis.status if s["status"] == "fault")
         assert reason in fault["reason"]
         assert (fault["vx"], fault["vy"], fault["yaw_rate"]) == (0.0, 0.0, 0.0)
         # still alive: the next good frame is processed
-        node.pub.publish(frame_msg(frames[2]))
-        wait_for(lambda: any("segment_ms" in s for s in lis.status), 10, "a good frame after")
+        publish_until(
+            node.pub,
+            lambda: frame_msg(frames[2]),
+            lambda: any("segment_ms" in s for s in lis.status),
+            "a good frame after",
+        )
         assert node.poll() is None
     finally:
         lis.close()
+
+
+def test_overlay_is_published_while_subscribed(node, frames) -> None:
+    got: list[Image] = []
+    sub = rospy.Subscriber(f"/{node.ns}/overlay", Image, got.append, queue_size=5)
+    try:
+        wait_for(lambda: sub.get_num_connections() > 0, 10, "the overlay connection")
+        publish_until(node.pub, lambda: frame_msg(frames[3]), lambda: len(got) > 0, "an overlay")
+        img = got[0]
+        assert img.encoding == "rgb8" and img.width >= 160
+        assert len(img.data) == img.height * img.step
+    finally:
+        sub.unregister()

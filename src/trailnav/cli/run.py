@@ -67,7 +67,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from trailnav.io import open_source
-    from trailnav.io.overlay import draw_overlay
+    from trailnav.io.overlay import annotate
     from trailnav.io.sinks import BagSink, CommandLog, VideoSink
     from trailnav.navigation.pipeline import NavigationPipeline
     from trailnav.types import CommandStatus, VelocityCommand
@@ -101,25 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             plan_ms.append(res.plan_ms)
             n += 1
             if video is not None and res.segmentation is not None:
-                cm = res.segmentation.class_map
-                cam = pipeline.planner.camera.scaled_to(cm.shape[1], cm.shape[0])
-                import cv2
-
-                small = cv2.resize(frame.image, (cm.shape[1], cm.shape[0]))
-                video.write(
-                    draw_overlay(
-                        small,
-                        cm,
-                        cam,
-                        res.planner.observation if res.planner else None,
-                        res.planner.estimate if res.planner else None,
-                        [
-                            f"{cmd.status.value}: vx {cmd.vx:.2f} vy {cmd.vy:+.2f} "
-                            f"yaw {cmd.yaw_rate:+.2f}"
-                        ],
-                        scale=2 if cm.shape[1] <= 400 else 1,
-                    )
-                )
+                video.write(annotate(frame.image, res, pipeline.planner.camera))
             if bag is not None:
                 bag.write(frame.image, frame.stamp_s, cmd)
     except (TrailnavError, OSError) as err:

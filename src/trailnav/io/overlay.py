@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -18,7 +19,7 @@ from trailnav.camera import Camera
 from trailnav.io.images import SinkError
 from trailnav.types import CLASS_COLORS_RGB, IGNORE, PathEstimate, TrailObservation
 
-__all__ = ["colorize", "draw_overlay", "open_video"]
+__all__ = ["annotate", "colorize", "draw_overlay", "open_video"]
 
 _LUT = np.zeros((256, 3), np.uint8)
 for _i, _c in enumerate(CLASS_COLORS_RGB):
@@ -61,16 +62,20 @@ def draw_overlay(
     )
     s = float(scale)
     if observation is not None and observation.found:
-        for v, lu, ru, mu in zip(
-            observation.rows_v,
-            observation.left_u,
-            observation.right_u,
-            observation.mid_u,
-            strict=True,
+        for v, lu, ru in zip(
+            observation.rows_v, observation.left_u, observation.right_u, strict=True
         ):
             cv2.circle(big, (int(lu * s), int(v * s)), 2, (255, 255, 0), -1)
             cv2.circle(big, (int(ru * s), int(v * s)), 2, (255, 255, 0), -1)
-            cv2.circle(big, (int(mu * s), int(v * s)), 3, (255, 140, 0), -1)
+        # Midpoints as the metric geometry uses them (rows cut by a border rebuilt from the
+        # visible edge), projected back into the image; rows carrying no weight are left out.
+        used = observation.weights > 0
+        if observation.mid_body_m.shape[0] == used.size and np.any(used):
+            pts = observation.mid_body_m[used]
+            uv, ok = camera.ground_to_pixel(pts[:, 0], pts[:, 1])
+            for u, v in uv[ok]:
+                if 0 <= u < w and 0 <= v < h:
+                    cv2.circle(big, (int(u * s), int(v * s)), 3, (255, 140, 0), -1)
     if estimate is not None and estimate.valid:
         xs = np.linspace(0.3, 6.0, 30)
         ys = (
@@ -90,3 +95,29 @@ def draw_overlay(
         cv2.putText(big, line, (8, 20 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3)
         cv2.putText(big, line, (8, 20 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1)
     return big
+
+
+def annotate(image: npt.NDArray[np.uint8], output: Any, camera: Camera) -> npt.NDArray[np.uint8]:
+    """The overlay of one :class:`~trailnav.navigation.pipeline.PipelineOutput` on its frame.
+
+    The frame is resized to the class map's size (the segmenter's input size); ``camera`` is the
+    pipeline's camera, scaled here to that size.
+    """
+    cmd = output.command
+    text = [f"{cmd.status.value}: vx {cmd.vx:.2f} vy {cmd.vy:+.2f} yaw {cmd.yaw_rate:+.2f}"]
+    seg = output.segmentation
+    if seg is None:  # a fault before segmentation: the frame, dimmed, and the reason
+        cam = camera.scaled_to(image.shape[1], image.shape[0])
+        return draw_overlay(image, None, cam, None, None, [*text, cmd.reason[:80]], scale=1)
+    h, w = seg.class_map.shape
+    small = image if image.shape[:2] == (h, w) else cv2.resize(image, (w, h))
+    planner = output.planner
+    return draw_overlay(
+        np.asarray(small, np.uint8),
+        seg.class_map,
+        camera.scaled_to(w, h),
+        planner.observation if planner else None,
+        planner.estimate if planner else None,
+        text,
+        scale=2 if w <= 400 else 1,
+    )

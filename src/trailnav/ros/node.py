@@ -25,7 +25,7 @@ from std_msgs.msg import String
 
 from trailnav.errors import ConfigError, TrailnavError
 from trailnav.io.images import decode_compressed, decode_ros_image
-from trailnav.io.overlay import draw_overlay
+from trailnav.io.overlay import annotate
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.ros.config import NodeConfig
 from trailnav.types import CommandStatus, Frame, VelocityCommand
@@ -170,28 +170,9 @@ class TrailnavNode:
             self.overlay_pub.publish(self._overlay(img, out))
 
     def _overlay(self, img: np.ndarray, out: Any) -> Image:
-        seg = out.segmentation
-        planner = out.planner
-        camera = self.pipeline.planner.camera.scaled_to(
-            seg.class_map.shape[1], seg.class_map.shape[0]
-        )
-        small = img
-        if img.shape[:2] != seg.class_map.shape:
-            import cv2
-
-            small = cv2.resize(img, (seg.class_map.shape[1], seg.class_map.shape[0]))
-        cmd = out.command
-        vis = draw_overlay(
-            small,
-            seg.class_map,
-            camera,
-            planner.observation if planner else None,
-            planner.estimate if planner else None,
-            [f"{cmd.status.value}: vx {cmd.vx:.2f} vy {cmd.vy:+.2f} yaw {cmd.yaw_rate:+.2f}"],
-            scale=1,
-        )
+        vis = annotate(img, out, self.pipeline.planner.camera)
         m = Image()
-        m.header.stamp = rospy.Time.from_sec(cmd.stamp)
+        m.header.stamp = rospy.Time.from_sec(out.command.stamp)
         m.height, m.width = vis.shape[:2]
         m.encoding, m.step = "rgb8", vis.shape[1] * 3
         m.data = vis.tobytes()

@@ -63,6 +63,8 @@ def record_run(cfg: Any, path: Path) -> Any:
 
     perception = cfg.perceptions[0]
     loop = replace(cfg.loop, speed_m_s=cfg.speeds_m_s[0], perception=perception)
+    if loop.render_width_px < 320:  # a watchable video: 320x240 frames shown at 640x480
+        loop = replace(loop, render_width_px=320, render_height_px=240)
     nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cfg.filters[0]))
     faults = FaultConfig.uniform(cfg.fault_rate) if perception == "oracle+faults" else None
     scale = 2 if loop.render_width_px <= 400 else 1

@@ -1,0 +1,84 @@
+import csv
+import json
+
+import cv2
+import pytest
+
+from trailnav.cli.main import main
+
+
+@pytest.fixture
+def frame_folder(tmp_path, garden_frames):
+    d = tmp_path / "frames"
+    d.mkdir()
+    for i, img in enumerate(garden_frames):
+        cv2.imwrite(str(d / f"{i:04d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    return d
+
+
+def test_run_over_an_image_folder_writes_commands_video_and_bag(
+    tmp_path, frame_folder, tiny_onnx_model
+):
+    out = tmp_path / "out"
+    rc = main(
+        ["run", "--source", str(frame_folder), "--model", str(tiny_onnx_model), "--out", str(out),
+         "--bag", "--quiet"]
+    )  # fmt: skip
+    assert rc == 0
+    rows = list(csv.DictReader((out / "commands.csv").open()))
+    assert len(rows) == 8
+    assert [float(r["stamp_s"]) for r in rows] == pytest.approx([0.25 * i for i in range(8)])
+    assert json.loads((out / "commands.json").read_text())["commands"][0]["frame"] == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames"] == 8 and summary["error"] is None
+    assert cv2.VideoCapture(str(out / "overlay.mp4")).read()[0]
+    from trailnav.io import BagSource
+
+    assert len(list(BagSource(out / "out.bag"))) == 8
+
+
+def test_replay_is_deterministic(tmp_path, frame_folder, tiny_onnx_model):
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"o{k}"
+        args = ["run", "--source", str(frame_folder), "--model", str(tiny_onnx_model)]
+        assert main([*args, "--out", str(out), "--no-video", "--quiet"]) == 0
+        outs.append((out / "commands.csv").read_text())
+    assert outs[0] == outs[1]
+
+
+def test_bad_inputs_fail_before_any_command(tmp_path, frame_folder, tiny_onnx_model, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "--source", str(tmp_path / "nope.mp4"), "--out", str(out)]) == 1
+    assert "nope.mp4" in capsys.readouterr().err
+    missing = tmp_path / "missing.onnx"
+    assert (
+        main(["run", "--source", str(frame_folder), "--model", str(missing), "--out", str(out)])
+        == 1
+    )
+    assert "missing.onnx" in capsys.readouterr().err
+    truncated = tmp_path / "cut.onnx"
+    truncated.write_bytes(tiny_onnx_model.read_bytes()[:1000])
+    assert (
+        main(["run", "--source", str(frame_folder), "--model", str(truncated), "--out", str(out)])
+        == 1
+    )
+    assert "cut.onnx" in capsys.readouterr().err
+    assert not (out / "commands.csv").exists()  # nothing was sent
+
+
+def test_source_dying_midway_ends_with_zero_velocity(tmp_path, frame_folder, tiny_onnx_model):
+    (frame_folder / "0005.png").write_bytes(b"not a png any more")
+    out = tmp_path / "out"
+    args = ["run", "--source", str(frame_folder), "--model", str(tiny_onnx_model)]
+    rc = main([*args, "--out", str(out), "--quiet", "--no-video"])
+    assert rc == 1
+    rows = list(csv.DictReader((out / "commands.csv").open()))
+    assert len(rows) == 6  # five frames, then the zero command
+    last = rows[-1]
+    assert (float(last["vx_m_s"]), float(last["vy_m_s"]), float(last["yaw_rate_rad_s"])) == (
+        0,
+        0,
+        0,
+    )
+    assert last["status"] == "fault" and "0005.png" in last["reason"]

@@ -1,0 +1,51 @@
+import json
+
+import cv2
+
+from trailnav.cli.main import main
+
+
+def test_sim_grid_writes_every_output(tmp_path):
+    out = tmp_path / "sim"
+    rc = main(
+        [
+            "sim", "--trails", "2", "--speeds", "0.8", "--filters", "none", "improved",
+            "--perception", "oracle", "--length", "6", "--out", str(out),
+            "--json", str(tmp_path / "s.json"), "--quiet", "--workers", "1",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    for name in ("runs.csv", "summary.md", "summary.json", "success_vs_speed.png", "config.yaml"):
+        assert (out / name).exists(), name
+    groups = json.loads((tmp_path / "s.json").read_text())["groups"]
+    assert {g["filter"] for g in groups} == {"none", "improved"}
+    for g in groups:
+        assert g["trails"] == 2 and 0.0 <= g["ci95"][0] <= g["success_rate"] <= g["ci95"][1] <= 1.0
+        assert g["perception"] == "oracle" and g["speed_m_s"] == 0.8
+    assert len((out / "runs.csv").read_text().splitlines()) == 1 + 4
+
+
+def test_sim_video_records_one_run(tmp_path):
+    path = tmp_path / "run.mp4"
+    rc = main(["sim", "--video", str(path), "--length", "3", "--speeds", "0.8", "--seed", "4"])
+    assert rc == 0
+    cap = cv2.VideoCapture(str(path))
+    ok, frame = cap.read()
+    assert ok and frame.shape == (480, 640, 3)
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) >= 10  # about 4 frames per second of run
+
+
+def test_sim_bad_arguments_exit_with_a_message(tmp_path, capsys):
+    assert main(["sim", "--trails", "0", "--out", str(tmp_path)]) == 1
+    assert "--trails" in capsys.readouterr().err
+    assert main(["sim", "--fault-rate", "2", "--out", str(tmp_path)]) == 1
+
+
+def test_bench_planner_json(tmp_path):
+    path = tmp_path / "b.json"
+    assert main(["bench", "planner", "--frames", "20", "--json", str(path)]) == 0
+    data = json.loads(path.read_text())
+    names = {r["name"] for r in data["results"]}
+    assert any("640x480" in n for n in names)
+    assert all({"name", "value", "unit"} <= set(r) for r in data["results"])
+    assert data["machine"]["cpus"] >= 1

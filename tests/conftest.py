@@ -1,0 +1,37 @@
+"""Fixtures shared across test folders."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope="session")
+def tiny_onnx_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A real ONNX segmenter (erfnet_pegasus_fast, untrained weights) for 160x120 inputs."""
+    torch = pytest.importorskip("torch")
+    from trailnav.segmentation import create_model
+    from trailnav.segmentation.export import export_onnx
+
+    torch.manual_seed(0)
+    net = create_model("erfnet_pegasus_fast", num_classes=3).eval()
+    path = tmp_path_factory.mktemp("model") / "model.onnx"
+    export_onnx(net, path, input_size=(120, 160))
+    return path
+
+
+@pytest.fixture(scope="session")
+def garden_frames() -> list[np.ndarray]:
+    """Eight consecutive 320x240 RGB frames rendered along a garden trail."""
+    from trailnav.camera import Camera
+    from trailnav.config import CameraConfig
+    from trailnav.sim import RenderConfig, Renderer, Trail, build_scene
+
+    trail = Trail(None, 2)
+    cam = Camera.from_config(CameraConfig()).scaled_to(320, 240)
+    r = Renderer(
+        build_scene(trail, None, 2, rgb=True), cam, RenderConfig(width_px=320, height_px=240)
+    )
+    return [r.render(trail.pose_at(2.0 + 0.15 * i), 0.25 * i, 0.6).image for i in range(8)]
