@@ -125,7 +125,8 @@ class CompensationConfig:
     (unblended) estimates: "the history records" of the paper, read as the network's own
     recent estimates, so that one outlier barely moves the reference and a real change of the
     trail is followed within ``history`` frames (a reference made of blended values locks out
-    a real change once the blend has drifted).
+    a real change once the blend has drifted). Until ``history`` estimates exist (at the start,
+    after the trail was lost) there is no record to judge by and the blend is plain.
     The sigmas are thus the deviations a normal frame may have at full weight; a frame with
     three times that weighs a ninth. The result is floored at ``min_weight`` so the filter can
     still follow a real change. Without a usable frame the last estimate is held for

@@ -145,3 +145,14 @@ def test_exception_bad_config() -> None:
         PaperCompensation(FilterConfig(paper=replace(CompensationConfig(), history=0)))
     with pytest.raises(ConfigError, match="sigma_yaw_rad"):
         PaperCompensation(FilterConfig(paper=CompensationConfig(sigma_yaw_rad=0.0)))
+
+
+def test_an_outlier_first_after_a_reset_does_not_lock_out_the_trail(camera: Camera) -> None:
+    cfg = FilterConfig(kind="paper")
+    paper = PaperCompensation(cfg)
+    paper.update(observe(camera, 0.35, -12.0), 0.0)  # the very first frame is the outlier
+    good = observe(camera, 0.0)
+    for i in range(1, 6):
+        est = paper.update(good, 0.25 * i)
+    # plain blending while there is no history to judge by: 0.3 ** 5 of the outlier is left
+    assert abs(est.lateral_offset_m) < 0.02 and abs(est.heading_error_rad) < 0.02

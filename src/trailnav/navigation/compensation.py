@@ -272,6 +272,11 @@ class PaperCompensation:
         new_off = self._offset_curvature(meas.coeffs)[0] / meas.scale_m
         if not self.blend or self._coeffs is None or not self._history:
             w1 = w_hat = 1.0
+        elif len(self._history) < p.history:
+            # No history record yet to judge a deviation by (just started, or after the trail
+            # was lost): plain blending. Judging against one or two frames locks onto an
+            # outlier that happens to come first.
+            w1, w_hat = p.w_new, p.yaw_w_new
         else:
             sigma_off = (
                 p.sigma_offset_m
