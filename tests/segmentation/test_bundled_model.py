@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
+from trailnav.segmentation.errors import ModelError
 from trailnav.types import SKY, TRAVERSABLE
 
 
@@ -23,5 +24,5 @@ def test_bundled_model_segments_a_rendered_garden_frame(precision, garden_frames
 
 
 def test_bundled_model_rejects_an_unknown_precision():
-    with pytest.raises(Exception, match="precision"):
+    with pytest.raises(ModelError, match="precision 'fp16'"):
         bundled_model_path("fp16")

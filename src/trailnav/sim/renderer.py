@@ -178,8 +178,7 @@ class Renderer:
         self._bd_idx: npt.NDArray[np.int64] = np.zeros(w, np.int64)
         self._occ_r = 0.5 * self._occ_w + self._occ_h
         self._grey128 = np.full((h, w), 128, np.uint8)
-        self._haze: U8 | None = None
-        self._cloud: U8 | None = None
+        self._filled: dict[str, U8] = {}  # frame-sized images of one colour, by name
         self._cloud_lut_arr: U8 | None = None
         self._noise: tuple[U8, U8] | None = None
         self._s_hint: float | None = None
@@ -769,21 +768,22 @@ class Renderer:
             )
         return self._cloud_lut_arr
 
-    def _cloud_img(self) -> U8:
-        if self._cloud is None:
+    def _filled_img(self, name: str) -> U8:
+        """A frame-sized image of the scene look's colour ``name`` ("cloud_rgb", "haze_rgb")."""
+        img = self._filled.get(name)
+        if img is None:
             look = self.scene.look
             assert look is not None
-            self._cloud = np.empty((self.cfg.height_px, self.cfg.width_px, 3), np.uint8)
-            self._cloud[:] = np.asarray(look.cloud_rgb, np.float32).astype(np.uint8)
-        return self._cloud
+            img = np.empty((self.cfg.height_px, self.cfg.width_px, 3), np.uint8)
+            img[:] = np.asarray(getattr(look, name), np.float32).astype(np.uint8)
+            self._filled[name] = img
+        return img
+
+    def _cloud_img(self) -> U8:
+        return self._filled_img("cloud_rgb")
 
     def _haze_img(self) -> U8:
-        if self._haze is None:
-            look = self.scene.look
-            assert look is not None
-            self._haze = np.empty((self.cfg.height_px, self.cfg.width_px, 3), np.uint8)
-            self._haze[:] = np.asarray(look.haze_rgb, np.float32).astype(np.uint8)
-        return self._haze
+        return self._filled_img("haze_rgb")
 
     def _noise_tiles(self) -> tuple[U8, U8]:
         if self._noise is None:
