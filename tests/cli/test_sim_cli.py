@@ -49,3 +49,57 @@ def test_bench_planner_json(tmp_path):
     assert any("640x480" in n for n in names)
     assert all({"name", "value", "unit"} <= set(r) for r in data["results"])
     assert data["machine"]["cpus"] >= 1
+
+
+def test_sim_model_perception_follows_a_trail_with_the_bundled_model(tmp_path):
+    """The shipped model, segmenting rendered RGB frames, keeps the robot on a short trail."""
+    out = tmp_path / "model"
+    rc = main(
+        [
+            "sim", "--perception", "model", "--trails", "1", "--speeds", "0.8", "--filters",
+            "improved", "--length", "8", "--seed", "3", "--workers", "1", "--quiet",
+            "--out", str(out),
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    (group,) = json.loads((out / "summary.json").read_text())["groups"]
+    assert group["perception"] == "model" and group["success_rate"] == 1.0
+
+
+def test_sim_model_perception_with_a_missing_model_fails_before_running(tmp_path, capsys):
+    missing = tmp_path / "nope.onnx"
+    rc = main(["sim", "--perception", "model", "--model", str(missing), "--out", str(tmp_path)])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert str(missing) in err and "not found" in err
+    assert not (tmp_path / "runs.csv").exists()
+
+
+def test_demo_writes_its_video_and_summary_with_the_bundled_model(tmp_path):
+    out = tmp_path / "demo"
+    rc = main(["demo", "--out", str(out), "--length", "5", "--trails", "1", "--seed", "2"])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["recorded_run"]["perception"] == "model"
+    assert summary["recorded_run"]["outcome"] == "success"
+    assert {r["filter"] for r in summary["comparison"]} == {"none", "paper", "improved"}
+    cap = cv2.VideoCapture(str(out / "demo.mp4"))
+    assert cap.read()[0] and int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) >= 20
+    assert "Filter comparison" in (out / "summary.md").read_text()
+
+
+def test_bench_pipeline_reports_both_rates_and_their_ratio(tmp_path, tiny_onnx_model):
+    path = tmp_path / "p.json"
+    rc = main(
+        [
+            "bench", "pipeline", "--model", str(tiny_onnx_model), "--sizes", "320x240",
+            "--frames", "3", "--json", str(path),
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    doc = json.loads(path.read_text())
+    res = {r["name"]: r["value"] for r in doc["results"]}
+    assert res["segment_only_320x240"] > 0 and res["pipeline_320x240"] > 0
+    ratio = res["pipeline_320x240"] / res["segment_only_320x240"]
+    assert abs(res["pipeline_ratio_320x240"] - ratio) < 1e-9
+    assert res["plan_ms_320x240"] > 0 and doc["model"] == str(tiny_onnx_model)

@@ -25,7 +25,9 @@ def test_pegasus_is_smaller():
     ref = count_parameters(create_model("erfnet"))
     peg = count_parameters(create_model("erfnet_pegasus"))
     fast = count_parameters(create_model("erfnet_pegasus_fast"))
-    assert fast < peg < ref
+    lite = count_parameters(create_model("erfnet_pegasus_lite"))
+    assert lite < fast < peg < ref
+    assert lite < 0.3 * fast  # half the width past the first stage: about a quarter
     m = create_model("erfnet_pegasus")
     assert len(m.stage64) == 3 and len(m.dec64) == 2 and len(m.dec16) == 2
     assert m.config.skip_connections
@@ -69,3 +71,13 @@ def test_exception():
     m = create_model("erfnet").eval()
     with pytest.raises(ModelError, match="multiples of 8"):
         m(torch.rand(1, 3, 30, 64))
+
+
+def test_channels_set_the_stage_widths_and_bad_widths_are_rejected():
+    m = create_model("erfnet_pegasus_lite")
+    assert m.config.channels == (16, 32, 64)
+    assert m.stage64[0].conv3x1_1.in_channels == 32 and m.stage128[0].conv3x1_1.in_channels == 64
+    with pytest.raises(ModelError, match="channels"):
+        create_model("erfnet", channels=(16, 64))
+    with pytest.raises(ModelError, match="channels"):
+        create_model("erfnet", channels=(64, 32, 128))

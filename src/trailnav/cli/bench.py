@@ -16,6 +16,9 @@ examples:
   trailnav bench planner --json planner.json
   trailnav bench segment --json segment.json               # all models, 320x240 and 640x480
   trailnav bench segment --models erfnet_pegasus_fast --sizes 320x240 --frames 50
+  trailnav bench pipeline --json pipeline.json             # bundled int8 model, 640x480 + 320x240
+  trailnav bench pipeline --model model_fp32.onnx --sizes 640x480
+  trailnav bench ros --json ros.json                       # starts its own roscore and node
 """
 
 
@@ -39,15 +42,29 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("target", choices=("sim", "planner", "segment"), help="what to measure")
+    p.add_argument(
+        "target",
+        choices=("sim", "planner", "segment", "pipeline", "ros"),
+        help="sim: renderer; planner: geometry + filter + controller; segment: segmenters; "
+        "pipeline: whole pipeline vs segmenter alone; ros: image published -> Twist received "
+        "through a real roscore and the trailnav node",
+    )
     p.add_argument("--frames", type=int, default=0, help="frames per measurement (0: default)")
     p.add_argument(
         "--models", nargs="+", help="segment: registry names (default: all; erfnet always)"
     )
     p.add_argument(
-        "--sizes", type=_size, nargs="+", help="segment: WxH sizes (default 320x240 640x480)"
+        "--sizes",
+        type=_size,
+        nargs="+",
+        help="segment / pipeline: WxH sizes (default 320x240 640x480; ros: 640x480)",
     )
-    p.add_argument("--threads", type=int, help="segment: intra-op threads (default: all cores)")
+    p.add_argument(
+        "--threads", type=int, help="segment / pipeline: intra-op threads (default: all cores)"
+    )
+    p.add_argument("--model", help="pipeline / ros: ONNX model (default: the bundled int8 model)")
+    p.add_argument("--rates", type=float, nargs="+", help="ros: camera rates, Hz (default 15 30)")
+    p.add_argument("--seconds", type=float, help="ros: seconds measured per rate (default 20)")
     p.add_argument("--json", type=Path, help="write the results as JSON here")
     p.set_defaults(func=cmd_bench)
 
@@ -66,7 +83,38 @@ def machine() -> dict[str, Any]:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run one benchmark and report it."""
-    if args.target == "sim":
+    extra: dict[str, Any] = {}
+    if args.target in ("pipeline", "ros"):
+        from trailnav.segmentation.backends import bundled_model_path
+
+        extra["model"] = str(args.model or bundled_model_path("int8"))
+    if args.target == "pipeline":
+        from trailnav.navigation.bench import bench_pipeline
+
+        results = bench_pipeline(
+            model=extra["model"],
+            sizes=tuple(args.sizes or ((640, 480), (320, 240))),
+            frames=args.frames or 40,
+            threads=args.threads,
+        )
+    elif args.target == "ros":
+        try:
+            from trailnav.ros.bench import bench_ros
+        except ImportError as err:
+            from trailnav.errors import ConfigError
+
+            raise ConfigError(
+                f"bench ros needs rospy ({err}); on Debian/Ubuntu: apt-get install ros-core "
+                "python3-rospy python3-sensor-msgs python3-geometry-msgs"
+            ) from err
+        w, h = (args.sizes or [(640, 480)])[0]
+        results = bench_ros(
+            model=extra["model"],
+            rates_hz=tuple(args.rates or (15.0, 30.0)),
+            seconds=args.seconds or 20.0,
+            size=(w, h),
+        )
+    elif args.target == "sim":
         from trailnav.sim.bench import bench_sim
 
         results = bench_sim(frames=args.frames) if args.frames else bench_sim()
@@ -88,5 +136,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"{r['name']:<{width}}  {r['value']:>12.4g} {r['unit']}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"results": results, "machine": machine()}, indent=2))
+        doc = {"results": results, "machine": machine(), **extra}
+        args.json.write_text(json.dumps(doc, indent=2))
     return 0

@@ -18,11 +18,13 @@ examples:
   trailnav sim --trails 200 --perception oracle oracle+faults --fault-rate 0.2 --json summary.json
   trailnav sim --speeds 0.6 --filters paper improved --trails 50 --out runs/filters
   trailnav sim --video run.mp4 --seed 3 --speeds 0.6 --filters improved --perception oracle+faults
+  trailnav sim --perception model --speeds 0.6 1.0 --trails 200 --out runs/model   # bundled model
+  trailnav sim --perception model --model runs/site/model_fp32.onnx --trails 20
   trailnav sim --config experiment.yaml --out runs/custom
 """
 
 FILTERS = ("none", "paper", "improved")
-PERCEPTIONS = ("oracle", "oracle+faults")
+PERCEPTIONS = ("oracle", "oracle+faults", "model")
 
 
 def _positive_float(text: str) -> float:
@@ -51,7 +53,18 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--seed", type=int, help="first trail seed (default 0)")
     p.add_argument("--speeds", type=_positive_float, nargs="+", help="forward speeds, m/s")
     p.add_argument("--filters", nargs="+", choices=FILTERS, help="path filters to compare")
-    p.add_argument("--perception", nargs="+", choices=PERCEPTIONS, help="perception modes")
+    p.add_argument(
+        "--perception",
+        nargs="+",
+        choices=PERCEPTIONS,
+        help="perception modes: oracle (rendered labels), oracle+faults, model (a segmenter on "
+        "the rendered RGB frames)",
+    )
+    p.add_argument(
+        "--model",
+        type=Path,
+        help="ONNX model of the model perception mode (default: the bundled fp32 model)",
+    )
     p.add_argument("--fault-rate", type=float, help="rate of each fault in oracle+faults")
     p.add_argument("--length", type=_positive_float, help="trail length per run, m (default 40)")
     p.add_argument("--hz", type=_positive_float, help="perception rate (default 4)")
@@ -92,6 +105,8 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
         top["fault_rate"] = args.fault_rate
     if args.workers is not None:
         top["workers"] = args.workers
+    if args.model is not None:
+        top["model_path"] = str(args.model)
     loop = cfg.loop
     if args.length is not None:
         loop = replace(loop, run_length_m=args.length)

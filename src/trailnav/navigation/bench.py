@@ -23,7 +23,7 @@ from trailnav.navigation.geometry import TrailGeometry
 from trailnav.navigation.planner import Planner
 from trailnav.types import SKY, TRAVERSABLE, UNTRAVERSABLE, BodyMotion
 
-__all__ = ["bench_planner", "synthetic_class_map"]
+__all__ = ["bench_pipeline", "bench_planner", "garden_camera_frames", "synthetic_class_map"]
 
 _KINDS = ("none", "paper", "improved")
 
@@ -132,4 +132,102 @@ def bench_planner(n: int = 200, seed: int = 0) -> list[dict[str, Any]]:
     out: list[dict[str, Any]] = []
     for w, h in ((640, 480), (320, 240)):
         out.extend(_bench_size(w, h, n, rng, cfg, camera))
+    return out
+
+
+def garden_camera_frames(
+    n: int, width: int = 640, height: int = 480, seed: int = 2
+) -> list[npt.NDArray[np.uint8]]:
+    """``n`` RGB frames rendered along a simulated garden trail, as the robot's camera sees it."""
+    from trailnav.config import CameraConfig
+    from trailnav.sim import RenderConfig, Renderer, Trail, build_scene
+
+    trail = Trail(None, seed)
+    cam = Camera.from_config(CameraConfig()).scaled_to(width, height)
+    r = Renderer(
+        build_scene(trail, None, seed, rgb=True),
+        cam,
+        RenderConfig(width_px=width, height_px=height),
+    )
+    frames = []
+    for i in range(n):
+        img = r.render(trail.pose_at(2.0 + 0.15 * i), 0.25 * i, 0.6).image
+        assert img is not None
+        frames.append(img)
+    return frames
+
+
+def _bench_pipeline_size(
+    seg: Any, imgs: list[npt.NDArray[np.uint8]], frames: int
+) -> list[dict[str, Any]]:
+    from trailnav.navigation.pipeline import NavigationPipeline
+    from trailnav.types import Frame
+
+    h, w = imgs[0].shape[:2]
+    tag = f"{w}x{h}"
+    pipe = NavigationPipeline(seg)
+    plan_ms: list[float] = []
+    stamp = 0.0
+
+    def seg_only(i: int) -> object:
+        return seg.segment(imgs[i % len(imgs)])
+
+    def full(i: int) -> object:
+        nonlocal stamp
+        stamp += 0.25
+        res = pipe.step(Frame(imgs[i % len(imgs)], stamp, i))
+        plan_ms.append(res.plan_ms)
+        return res
+
+    seg_only(0)
+    full(0)
+    t_seg: list[float] = []
+    t_full: list[float] = []
+    for _ in range(5):
+        for fn, acc in ((seg_only, t_seg), (full, t_full)):
+            t0 = time.perf_counter()
+            for i in range(frames):
+                fn(i)
+            acc.append((time.perf_counter() - t0) / frames)
+    fps_seg = 1.0 / float(np.median(t_seg))
+    fps_full = 1.0 / float(np.median(t_full))
+    return [
+        {"name": f"segment_only_{tag}", "value": fps_seg, "unit": "frames/s"},
+        {"name": f"pipeline_{tag}", "value": fps_full, "unit": "frames/s"},
+        {"name": f"pipeline_ratio_{tag}", "value": fps_full / fps_seg, "unit": "x"},
+        {"name": f"plan_ms_{tag}", "value": float(np.median(plan_ms)), "unit": "ms"},
+    ]
+
+
+def bench_pipeline(
+    model: str | None = None,
+    sizes: tuple[tuple[int, int], ...] = ((640, 480), (320, 240)),
+    frames: int = 40,
+    threads: int | None = None,
+) -> list[dict[str, Any]]:
+    """Frames/s of the whole pipeline against the segmenter alone, in the same process.
+
+    For each camera size, rendered garden frames go through ``segmenter.segment`` alone (the
+    baseline: preprocessing, inference, class map and confidence at the camera size) and
+    through :meth:`NavigationPipeline.step` (the same plus geometry, filter and controller).
+    The two are interleaved over 5 rounds and the medians reported, so a machine's load
+    drifts into both alike.
+
+    Args:
+        model: ONNX file (None: the bundled int8 model).
+        sizes: camera frame sizes (width, height).
+        frames: frames per round.
+        threads: ONNX Runtime intra-op threads (None: its default, all cores).
+
+    Returns:
+        ``segment_only_WxH`` and ``pipeline_WxH`` in frames/s, ``pipeline_ratio_WxH``
+        (pipeline / segmenter-only), and ``plan_ms_WxH`` (planner time per frame).
+    """
+    from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
+
+    path = model or str(bundled_model_path("int8"))
+    seg = OnnxSegmenter(path, num_threads=threads)
+    out: list[dict[str, Any]] = []
+    for w, h in sizes:
+        out += _bench_pipeline_size(seg, garden_camera_frames(min(frames, 16), w, h), frames)
     return out

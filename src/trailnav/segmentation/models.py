@@ -35,6 +35,7 @@ __all__ = [
     "erfnet",
     "erfnet_pegasus",
     "erfnet_pegasus_fast",
+    "erfnet_pegasus_lite",
 ]
 
 
@@ -54,6 +55,8 @@ class ERFNetConfig:
             upsampler outputs of the same resolution (the paper's two skip connections).
         dropout_64: Dropout2d probability in the 64-channel encoder blocks (reference 0.03).
         dropout_128: Dropout2d probability in the 128-channel encoder blocks (reference 0.3).
+        channels: feature channels at 1/2, 1/4 and 1/8 resolution (reference 16, 64, 128); the
+            docstrings below name the stages by the reference widths.
     """
 
     num_classes: int = 3
@@ -65,6 +68,7 @@ class ERFNetConfig:
     skip_connections: bool = False
     dropout_64: float = 0.03
     dropout_128: float = 0.3
+    channels: tuple[int, int, int] = (16, 64, 128)
     name: str = field(default="erfnet")
 
     def __post_init__(self) -> None:
@@ -77,6 +81,11 @@ class ERFNetConfig:
             raise ModelError("block counts must be >= 0")
         if len(self.decoder_blocks) != 2:
             raise ModelError(f"decoder_blocks must have 2 entries, got {self.decoder_blocks}")
+        c2, c4, c8 = self.channels if len(self.channels) == 3 else (0, 0, 0)
+        if not 3 < c2 < c4 < c8:
+            raise ModelError(
+                f"channels must be 3 increasing widths > 3 (1/2, 1/4, 1/8), got {self.channels}"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data (lists for tuples) for checkpoints and ONNX metadata."""
@@ -150,28 +159,29 @@ class ERFNet(nn.Module):
         super().__init__()
         self.config = config
         cfg = config
-        self.initial_block = DownsamplerBlock(3, 16)
-        self.down64 = DownsamplerBlock(16, 64)
+        c2, c4, c8 = cfg.channels
+        self.initial_block = DownsamplerBlock(3, c2)
+        self.down64 = DownsamplerBlock(c2, c4)
         self.stage64 = nn.Sequential(
-            *[NonBottleneck1D(64, cfg.dropout_64, 1) for _ in range(cfg.encoder_blocks)]
+            *[NonBottleneck1D(c4, cfg.dropout_64, 1) for _ in range(cfg.encoder_blocks)]
         )
-        self.down128 = DownsamplerBlock(64, 128)
+        self.down128 = DownsamplerBlock(c4, c8)
         self.stage128 = nn.Sequential(
             *[
-                NonBottleneck1D(128, cfg.dropout_128, d)
+                NonBottleneck1D(c8, cfg.dropout_128, d)
                 for _ in range(cfg.dilated_rounds)
                 for d in cfg.dilations
             ]
         )
-        self.up64 = UpsamplerBlock(128, 64)
+        self.up64 = UpsamplerBlock(c8, c4)
         self.dec64 = nn.Sequential(
-            *[NonBottleneck1D(64, 0.0, 1) for _ in range(cfg.decoder_blocks[0])]
+            *[NonBottleneck1D(c4, 0.0, 1) for _ in range(cfg.decoder_blocks[0])]
         )
-        self.up16 = UpsamplerBlock(64, 16)
+        self.up16 = UpsamplerBlock(c4, c2)
         self.dec16 = nn.Sequential(
-            *[NonBottleneck1D(16, 0.0, 1) for _ in range(cfg.decoder_blocks[1])]
+            *[NonBottleneck1D(c2, 0.0, 1) for _ in range(cfg.decoder_blocks[1])]
         )
-        self.output_conv = nn.ConvTranspose2d(16, cfg.num_classes, 2, stride=2, bias=True)
+        self.output_conv = nn.ConvTranspose2d(c2, cfg.num_classes, 2, stride=2, bias=True)
 
     @property
     def num_classes(self) -> int:
@@ -205,7 +215,7 @@ def count_parameters(model: nn.Module) -> int:
 
 
 def _build(name: str, num_classes: int, **kwargs: Any) -> ERFNet:
-    for key in ("input_size", "dilations", "decoder_blocks"):
+    for key in ("input_size", "dilations", "decoder_blocks", "channels"):
         if key in kwargs:
             kwargs[key] = tuple(kwargs[key])
     return ERFNet(ERFNetConfig(num_classes=num_classes, name=name, **kwargs))
@@ -249,3 +259,18 @@ def erfnet_pegasus_fast(num_classes: int = 3, **kwargs: Any) -> ERFNet:
     kwargs.setdefault("decoder_blocks", (1, 1))
     kwargs.setdefault("skip_connections", True)
     return _build("erfnet_pegasus_fast", num_classes, **kwargs)
+
+
+@register_model
+def erfnet_pegasus_lite(num_classes: int = 3, **kwargs: Any) -> ERFNet:
+    """``erfnet_pegasus_fast`` at half the width past the first stage: channels (16, 32, 64).
+
+    About a quarter of the multiply-adds of ``erfnet_pegasus_fast`` (0.29 M parameters); the
+    bundled model, sized so that a 2-core CPU segments 320x240 frames at tens of frames/s.
+    """
+    kwargs.setdefault("channels", (16, 32, 64))
+    kwargs.setdefault("encoder_blocks", 3)
+    kwargs.setdefault("dilated_rounds", 1)
+    kwargs.setdefault("decoder_blocks", (1, 1))
+    kwargs.setdefault("skip_connections", True)
+    return _build("erfnet_pegasus_lite", num_classes, **kwargs)

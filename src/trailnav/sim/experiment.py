@@ -28,6 +28,8 @@ from trailnav.sim.world import ClosedLoopConfig, RunResult, run_closed_loop
 __all__ = [
     "Cell",
     "ExperimentConfig",
+    "loop_for",
+    "model_segmenter",
     "run_grid",
     "summarise",
     "wilson_interval",
@@ -44,6 +46,9 @@ class ExperimentConfig:
             in every cell, so cells differ only in what the grid varies).
         speeds_m_s, filters, perceptions: the grid axes.
         fault_rate: rate of each injected fault in ``oracle+faults`` (see FaultConfig.uniform).
+        model_path: the ONNX model of the ``model`` perception mode (None: the bundled fp32
+            model). Frames are rendered at the model's input size and segmented by ONNX
+            Runtime with one thread per worker process.
         workers: processes (default: all cores).
     """
 
@@ -53,6 +58,7 @@ class ExperimentConfig:
     filters: tuple[str, ...] = ("none", "paper", "improved")
     perceptions: tuple[str, ...] = ("oracle",)
     fault_rate: float = 0.2
+    model_path: str | None = None
     loop: ClosedLoopConfig = field(default_factory=ClosedLoopConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -69,12 +75,41 @@ class Cell:
     seed: int
 
 
+_SEGMENTERS: dict[str, Any] = {}  # per process: model path -> OnnxSegmenter
+
+
+def model_segmenter(model_path: str | None, num_threads: int | None = 1) -> Any:
+    """The (cached, per process) ONNX segmenter of the ``model`` perception mode.
+
+    Raises:
+        ModelError: the model file is missing, truncated or not a trailnav model.
+    """
+    from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
+
+    path = str(model_path) if model_path else str(bundled_model_path("fp32"))
+    seg = _SEGMENTERS.get(path)
+    if seg is None:
+        seg = OnnxSegmenter(path, num_threads=num_threads)
+        _SEGMENTERS[path] = seg
+    return seg
+
+
+def loop_for(cfg: ExperimentConfig, perception: str, speed_m_s: float) -> ClosedLoopConfig:
+    """The closed-loop settings of one cell (model perception renders at the model's size)."""
+    loop = replace(cfg.loop, speed_m_s=speed_m_s, perception=perception)  # type: ignore[arg-type]
+    if perception == "model":
+        h, w = model_segmenter(cfg.model_path).input_size
+        loop = replace(loop, render_width_px=w, render_height_px=h)
+    return loop
+
+
 def _run_cell(args: tuple[ExperimentConfig, Cell]) -> tuple[Cell, RunResult]:
     cfg, cell = args
-    loop = replace(cfg.loop, speed_m_s=cell.speed_m_s, perception=cell.perception)  # type: ignore[arg-type]
+    loop = loop_for(cfg, cell.perception, cell.speed_m_s)
     nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cell.filter))  # type: ignore[arg-type]
     faults = FaultConfig.uniform(cfg.fault_rate) if cell.perception == "oracle+faults" else None
-    res = run_closed_loop(cell.seed, loop, nav, robot_cfg=cfg.robot, faults=faults)
+    segment = model_segmenter(cfg.model_path).segment if cell.perception == "model" else None
+    res = run_closed_loop(cell.seed, loop, nav, robot_cfg=cfg.robot, faults=faults, segment=segment)
     return cell, res
 
 
@@ -91,6 +126,8 @@ def cells_of(cfg: ExperimentConfig) -> list[Cell]:
 def run_grid(cfg: ExperimentConfig, progress: bool = True) -> list[tuple[Cell, RunResult]]:
     """Run every cell of the grid in worker processes; results in grid order."""
     cells = cells_of(cfg)
+    if "model" in cfg.perceptions:
+        model_segmenter(cfg.model_path)  # a bad model fails here, before any worker starts
     workers = cfg.workers or os.cpu_count() or 1
     jobs = [(cfg, c) for c in cells]
     results: dict[Cell, RunResult] = {}

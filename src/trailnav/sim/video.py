@@ -58,11 +58,13 @@ def record_run(cfg: Any, path: Path) -> Any:
 
     Returns the run's :class:`~trailnav.sim.world.RunResult`.
     """
+    from trailnav.sim.experiment import loop_for, model_segmenter
     from trailnav.sim.faults import FaultConfig
     from trailnav.sim.world import FrameRecord, run_closed_loop
 
     perception = cfg.perceptions[0]
-    loop = replace(cfg.loop, speed_m_s=cfg.speeds_m_s[0], perception=perception)
+    loop = loop_for(cfg, perception, cfg.speeds_m_s[0])
+    segment = model_segmenter(cfg.model_path, None).segment if perception == "model" else None
     if loop.render_width_px < 320:  # a watchable video: 320x240 frames shown at 640x480
         loop = replace(loop, render_width_px=320, render_height_px=240)
     nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cfg.filters[0]))
@@ -101,7 +103,13 @@ def record_run(cfg: Any, path: Path) -> Any:
 
     try:
         res = run_closed_loop(
-            cfg.seed0, loop, nav, robot_cfg=cfg.robot, faults=faults, record=record
+            cfg.seed0,
+            loop,
+            nav,
+            robot_cfg=cfg.robot,
+            faults=faults,
+            segment=segment,
+            record=record,
         )
     finally:
         writer.release()

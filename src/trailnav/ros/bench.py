@@ -1,0 +1,276 @@
+"""``trailnav bench ros``: camera image published -> Twist received, through a real ROS master.
+
+The benchmark starts its own roscore on a free loopback port and the trailnav node as a
+separate process (``python -m trailnav ros``), exactly as on the robot. This process plays the
+camera: it publishes rendered 640x480 garden frames as ``sensor_msgs/Image`` rgb8 at a fixed
+rate, each stamped when it is published, and listens to the node's ``geometry_msgs/Twist`` and
+its JSON ``~status`` (which carries the stamp of the frame each command came from).
+
+The node publishes the Twist and then the status of one frame from the same thread, so the
+k-th command Twist and the k-th command status belong together; the latency of a frame is the
+Twist's arrival time minus the frame's stamp (one clock: both ends are on this machine).
+Watchdog commands (no frame for ``watchdog_s``; their status has no ``segment_ms``) are
+excluded.
+
+Per rate: median, p99 and max latency, the fraction of published frames that produced a
+command, and the latency growth (median of the last third of the window minus the first
+third): a node that queues frames instead of taking the newest shows a growing latency at a
+rate above what it can process. The baseline is the pipeline's own per-frame time on the same
+frames, measured in this process before the node starts.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import Twist
+from sensor_msgs.msg import Image
+from std_msgs.msg import String
+
+from trailnav.errors import TrailnavError
+
+__all__ = ["bench_ros", "roscore"]
+
+_NS = "trailnav_bench"
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _wait(cond: Callable[[], bool], timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        time.sleep(0.01)
+    raise TrailnavError(f"bench ros: timed out after {timeout_s:.0f} s waiting for {what}")
+
+
+@contextmanager
+def roscore(home: str) -> Iterator[dict[str, str]]:
+    """A roscore on a free loopback port; yields the environment that points at it.
+
+    The core runs in its own process group and is stopped by its process id on exit.
+    """
+    port = _free_port()
+    env = dict(os.environ)
+    env.update(
+        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
+        ROS_IP="127.0.0.1",
+        ROS_HOSTNAME="127.0.0.1",
+        ROS_HOME=home,
+        ROS_LOG_DIR=os.path.join(home, "log"),
+    )
+    try:
+        core = subprocess.Popen(
+            ["roscore", "-p", str(port)],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+    except FileNotFoundError as err:
+        raise TrailnavError(
+            "bench ros: roscore not found; on Debian/Ubuntu: apt-get install ros-core"
+        ) from err
+    try:
+        import rosgraph
+
+        master = rosgraph.Master("/trailnav_bench_probe", master_uri=env["ROS_MASTER_URI"])
+        _wait(master.is_online, 30.0, f"roscore on port {port}")
+        yield env
+    finally:
+        os.killpg(core.pid, signal.SIGTERM)
+        core.wait(timeout=20)
+
+
+class _Listener:
+    """Arrival times of the node's Twists and its command statuses."""
+
+    def __init__(self, cmd_topic: str, status_topic: str) -> None:
+        self.lock = threading.Lock()
+        self.twists: list[float] = []
+        self.status: list[dict[str, Any]] = []
+        self.subs = [
+            rospy.Subscriber(cmd_topic, Twist, self._on_twist, queue_size=1000),
+            rospy.Subscriber(status_topic, String, self._on_status, queue_size=1000),
+        ]
+
+    def _on_twist(self, _msg: Twist) -> None:
+        t = time.time()
+        with self.lock:
+            self.twists.append(t)
+
+    def _on_status(self, msg: String) -> None:
+        d = json.loads(msg.data)
+        with self.lock:
+            self.status.append(d)
+
+    def clear(self) -> None:
+        with self.lock:
+            self.twists.clear()
+            self.status.clear()
+
+    def snapshot(self) -> tuple[list[float], list[dict[str, Any]]]:
+        with self.lock:
+            return list(self.twists), list(self.status)
+
+
+def _image(img: np.ndarray, stamp_s: float) -> Image:
+    m = Image()
+    m.header.stamp = rospy.Time.from_sec(stamp_s)
+    m.height, m.width = img.shape[:2]
+    m.encoding = "rgb8"
+    m.step = img.shape[1] * 3
+    m.data = img.tobytes()
+    return m
+
+
+def _latencies(twists: list[float], status: list[dict[str, Any]], sent: set[float]) -> list[float]:
+    """Latency (s) of every command computed from a frame this run published."""
+    n = min(len(twists), len(status))
+    out = []
+    for t_arrive, st in zip(twists[:n], status[:n], strict=True):
+        stamp = float(st.get("stamp", 0.0))
+        if "segment_ms" not in st or round(stamp, 4) not in sent:
+            continue  # a watchdog command (no frame behind it), or a frame of another window
+        out.append(t_arrive - stamp)
+    return out
+
+
+def _rate_rows(tag: str, lat_ms: np.ndarray, n_sent: int, base_ms: float) -> list[dict[str, Any]]:
+    third = max(1, lat_ms.size // 3)
+    median = float(np.median(lat_ms))
+    rows = {
+        f"latency_median_ms_{tag}": (median, "ms"),
+        f"latency_p99_ms_{tag}": (float(np.percentile(lat_ms, 99)), "ms"),
+        f"latency_max_ms_{tag}": (float(lat_ms.max()), "ms"),
+        f"latency_growth_ms_{tag}": (
+            float(np.median(lat_ms[-third:]) - np.median(lat_ms[:third])),
+            "ms",
+        ),
+        f"commands_per_frame_{tag}": (lat_ms.size / max(1, n_sent), "x"),
+        f"latency_ratio_{tag}": (median / base_ms, "x"),
+    }
+    return [{"name": k, "value": v, "unit": u} for k, (v, u) in rows.items()]
+
+
+def bench_ros(
+    model: str,
+    rates_hz: tuple[float, ...] = (15.0, 30.0),
+    seconds: float = 20.0,
+    size: tuple[int, int] = (640, 480),
+) -> list[dict[str, Any]]:
+    """Latency from image published to Twist received, per camera rate.
+
+    Args:
+        model: the ONNX model the node loads.
+        rates_hz: camera rates to measure, each for ``seconds`` after a 2 s warm-up.
+        seconds: measured window per rate.
+        size: (width, height) of the published frames.
+
+    Returns:
+        ``{"name", "value", "unit"}`` rows: ``baseline_pipeline_ms`` (this process),
+        ``latency_median_ms_<R>hz``, ``latency_p99_ms_<R>hz``, ``latency_max_ms_<R>hz``,
+        ``latency_growth_ms_<R>hz``, ``commands_per_frame_<R>hz``,
+        ``latency_ratio_<R>hz`` (median / baseline).
+
+    Raises:
+        TrailnavError: roscore or the node did not come up, or no command came back.
+    """
+    from trailnav.navigation.bench import garden_camera_frames
+    from trailnav.navigation.pipeline import NavigationPipeline
+    from trailnav.segmentation.backends import OnnxSegmenter
+    from trailnav.types import Frame
+
+    w, h = size
+    frames = garden_camera_frames(12, w, h)
+    pipe = NavigationPipeline(OnnxSegmenter(model))
+    pipe.step(Frame(frames[0], 0.0, 0))
+    base = []
+    for i in range(30):
+        t0 = time.perf_counter()
+        pipe.step(Frame(frames[i % len(frames)], 0.25 * (i + 1), i + 1))
+        base.append(time.perf_counter() - t0)
+    base_ms = 1e3 * float(np.median(base))
+    del pipe
+    out: list[dict[str, Any]] = [{"name": "baseline_pipeline_ms", "value": base_ms, "unit": "ms"}]
+
+    with tempfile.TemporaryDirectory(prefix="trailnav_bench_ros_") as home, roscore(home) as env:
+        for key in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME"):
+            os.environ[key] = env[key]
+        image_topic, cmd_topic = f"/{_NS}/image", f"/{_NS}/cmd_vel"
+        node = subprocess.Popen(
+            [
+                sys.executable, "-m", "trailnav", "ros", "--model", model, "--name", _NS,
+                "--image-topic", image_topic, "--cmd-topic", cmd_topic,
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            start_new_session=True,
+        )  # fmt: skip
+        try:
+            rospy.init_node("trailnav_bench_camera", anonymous=True, disable_signals=True)
+            listener = _Listener(cmd_topic, f"/{_NS}/status")
+            pub = rospy.Publisher(image_topic, Image, queue_size=1)
+
+            def node_up() -> bool:
+                if node.poll() is not None:
+                    err = node.stderr.read().decode(errors="replace") if node.stderr else ""
+                    raise TrailnavError(f"bench ros: the node exited: {err[-2000:]}")
+                return pub.get_num_connections() > 0 and bool(listener.snapshot()[0])
+
+            _wait(node_up, 60.0, "the trailnav node (its watchdog Twist)")
+            for rate in rates_hz:
+                period = 1.0 / rate
+                sent: set[float] = set()
+                n_sent = 0
+                for phase, dur in (("warm-up", 2.0), ("measure", seconds)):
+                    listener.clear()
+                    t_end = time.monotonic() + dur
+                    t_next = time.monotonic()
+                    i = 0
+                    while time.monotonic() < t_end:
+                        stamp = time.time()
+                        pub.publish(_image(frames[i % len(frames)], stamp))
+                        if phase == "measure":
+                            sent.add(round(stamp, 4))
+                            n_sent += 1
+                        i += 1
+                        t_next += period
+                        time.sleep(max(0.0, t_next - time.monotonic()))
+                # Let the last frame's command arrive before reading.
+                time.sleep(0.5)
+                twists, status = listener.snapshot()
+                lat = np.asarray(_latencies(twists, status, sent)) * 1e3
+                if lat.size == 0:
+                    raise TrailnavError(f"bench ros: no command came back at {rate:g} Hz")
+                out += _rate_rows(f"{rate:g}hz", lat, n_sent, base_ms)
+            for s in listener.subs:
+                s.unregister()
+            pub.unregister()
+        finally:
+            os.killpg(node.pid, signal.SIGTERM)
+            try:
+                node.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(node.pid, signal.SIGKILL)
+                node.wait(timeout=20)
+    return out
