@@ -7,6 +7,7 @@ with Wilson 95 % intervals, plots, the resolved configuration and a JSON summary
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 import json
 import math
@@ -21,6 +22,7 @@ import yaml
 from tqdm import tqdm
 
 from trailnav.config import NavigationConfig, to_dict
+from trailnav.sim.config import SceneConfig
 from trailnav.sim.faults import FaultConfig
 from trailnav.sim.robot import RobotConfig
 from trailnav.sim.world import ClosedLoopConfig, RunResult, run_closed_loop
@@ -49,6 +51,7 @@ class ExperimentConfig:
         model_path: the ONNX model of the ``model`` perception mode (None: the bundled fp32
             model). Frames are rendered at the model's input size and segmented by ONNX
             Runtime with one thread per worker process.
+        scene: what stands around the trail (stress features on or off).
         workers: processes (default: all cores).
     """
 
@@ -60,6 +63,7 @@ class ExperimentConfig:
     fault_rate: float = 0.2
     model_path: str | None = None
     loop: ClosedLoopConfig = field(default_factory=ClosedLoopConfig)
+    scene: SceneConfig = field(default_factory=SceneConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     workers: int = 0
@@ -123,27 +127,73 @@ def cells_of(cfg: ExperimentConfig) -> list[Cell]:
     ]
 
 
-def run_grid(cfg: ExperimentConfig, progress: bool = True) -> list[tuple[Cell, RunResult]]:
-    """Run every cell of the grid in worker processes; results in grid order."""
+def _load_cache(path: Path) -> dict[Cell, RunResult]:
+    """Finished runs recorded in a JSON-lines cache (a torn last line is ignored)."""
+    done: dict[Cell, RunResult] = {}
+    if not path.is_file():
+        return done
+    for line in path.read_text().splitlines():
+        try:
+            rec = json.loads(line)
+            done[Cell(**rec["cell"])] = RunResult(**rec["result"])
+        except (ValueError, KeyError, TypeError):
+            continue  # an interrupted write
+    return done
+
+
+def run_grid(
+    cfg: ExperimentConfig,
+    progress: bool = True,
+    cache: Path | None = None,
+    desc: str = "closed-loop runs",
+) -> list[tuple[Cell, RunResult]]:
+    """Run every cell of the grid in worker processes; results in grid order.
+
+    Args:
+        cfg: the grid.
+        progress: show a progress bar.
+        cache: a JSON-lines file of finished runs: runs found there are not run again, and
+            every run is appended as it finishes, so an interrupted grid resumes where it
+            stopped. One cache belongs to one configuration (the caller names it so).
+        desc: the progress bar's label.
+    """
     cells = cells_of(cfg)
-    if "model" in cfg.perceptions:
-        model_segmenter(cfg.model_path)  # a bad model fails here, before any worker starts
-    workers = cfg.workers or os.cpu_count() or 1
-    jobs = [(cfg, c) for c in cells]
     results: dict[Cell, RunResult] = {}
-    bar = tqdm(total=len(jobs), desc="closed-loop runs", unit="run", disable=not progress)
-    if workers == 1:
-        for job in jobs:
-            cell, res = _run_cell(job)
-            results[cell] = res
-            bar.update()
-    else:
-        ctx = mp.get_context("spawn" if os.name == "nt" else "fork")
-        with ctx.Pool(workers) as pool:
-            for cell, res in pool.imap_unordered(_run_cell, jobs, chunksize=1):
-                results[cell] = res
-                bar.update()
-    bar.close()
+    if cache is not None:
+        done = _load_cache(cache)
+        results.update({c: done[c] for c in cells if c in done})
+    todo = [c for c in cells if c not in results]
+    if "model" in cfg.perceptions and todo:
+        model_segmenter(cfg.model_path)  # a bad model fails here, before any worker starts
+    workers = min(cfg.workers or os.cpu_count() or 1, max(1, len(todo)))
+    jobs = [(cfg, c) for c in todo]
+    bar = tqdm(total=len(cells), initial=len(results), desc=desc, unit="run", disable=not progress)
+    sink = None
+    if cache is not None:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        sink = cache.open("a")
+
+    def finished(cell: Cell, res: RunResult) -> None:
+        results[cell] = res
+        if sink is not None:
+            rec = {"cell": dataclasses.asdict(cell), "result": res.row()}
+            sink.write(json.dumps(rec) + "\n")
+            sink.flush()
+        bar.update()
+
+    try:
+        if workers == 1:
+            for job in jobs:
+                finished(*_run_cell(job))
+        elif jobs:
+            ctx = mp.get_context("spawn" if os.name == "nt" else "fork")
+            with ctx.Pool(workers) as pool:
+                for cell, res in pool.imap_unordered(_run_cell, jobs, chunksize=1):
+                    finished(cell, res)
+    finally:
+        bar.close()
+        if sink is not None:
+            sink.close()
     return [(c, results[c]) for c in cells]
 
 

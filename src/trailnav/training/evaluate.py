@@ -21,7 +21,7 @@ from trailnav.segmentation.backends import Segmenter
 from trailnav.training.metrics import ConfusionMatrix, SegmentationMetrics
 from trailnav.types import CLASS_COLORS_RGB, IGNORE
 
-__all__ = ["EvalResult", "evaluate", "evaluate_checkpoint", "overlay_grid"]
+__all__ = ["EvalResult", "colour_class_map", "evaluate", "evaluate_checkpoint", "overlay_grid"]
 
 U8 = npt.NDArray[np.uint8]
 
@@ -82,7 +82,8 @@ def evaluate(
     return result
 
 
-def _colour(class_map: U8) -> U8:
+def colour_class_map(class_map: U8) -> U8:
+    """RGB (H, W, 3) of a class map in the paper's colours (ignore and unknown ids black)."""
     lut = np.zeros((256, 3), np.uint8)  # ignore and unknown ids: black
     for i, c in enumerate(CLASS_COLORS_RGB):
         lut[i] = c
@@ -116,9 +117,9 @@ def overlay_grid(
             interp = cv2.INTER_NEAREST if nearest else cv2.INTER_AREA
             return np.asarray(cv2.resize(x, size, interpolation=interp), np.uint8)
 
-        cells = [fit(img, False), fit(_colour(predictions[k]), True)]
+        cells = [fit(img, False), fit(colour_class_map(predictions[k]), True)]
         if labels is not None:
-            cells.append(fit(_colour(labels[k]), True))
+            cells.append(fit(colour_class_map(labels[k]), True))
         gutter = np.full((h, 2, 3), 255, np.uint8)
         row = np.concatenate([c for cell in cells for c in (cell, gutter)][:-1], axis=1)
         rows.append(row)
