@@ -155,6 +155,10 @@ class ImprovedFilterConfig:
     State: lateral offset (m), heading (rad), curvature (1/m) of the trail relative to the body.
     Between frames the estimate is moved by the robot's own motion; a new observation is fused
     (Kalman update) unless its innovation's Mahalanobis distance exceeds the chi-square gate.
+    Rejected observations re-initialise the estimate only when they agree with each other:
+    more than ``max_rejections`` rejected frames in a row, each within the gate of the one
+    before it (moved by the robot's motion), mean the trail really is elsewhere (the estimate
+    diverged); rejected frames that disagree with each other are faults and are ignored.
     """
 
     sigma_offset_m: float = 0.05  # observation noise at confidence 1
@@ -165,7 +169,7 @@ class ImprovedFilterConfig:
     process_curvature_1_m_per_sqrt_m: float = 0.08
     process_per_sqrt_s: float = 0.02  # extra growth with time (unmodelled body motion)
     gate_chi2: float = 11.34  # chi-square, 3 dof, p = 0.99
-    max_rejections: int = 3  # after this many rejected frames in a row, re-initialise
+    max_rejections: int = 3  # more rejected frames than this, mutually consistent: re-initialise
     use_confidence: bool = True
     latency_s: float = 0.0  # predict the estimate forward by this much for the controller
     max_coast_s: float = 1.5  # without accepted observations for longer, the estimate is lost

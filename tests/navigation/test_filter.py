@@ -104,6 +104,21 @@ def test_reinitialises_after_max_rejections() -> None:
     assert est.heading_error_rad == pytest.approx(0.5) and f.rejections == 0
 
 
+def test_outliers_that_disagree_with_each_other_never_take_over() -> None:
+    """Faults scatter (grass left, a missing chunk right): they must not re-initialise it."""
+    f = improved(max_rejections=3)
+    for i in range(5):
+        f.update(meas(0.0), 0.25 * i)
+    t = 1.25
+    for k in range(5):  # 1.25 s: within max_coast_s
+        z = meas(1.0, 0.5) if k % 2 == 0 else meas(-1.0, -0.5)
+        est = f.update(z, t)
+        t += 0.25
+        assert not est.accepted and est.lateral_offset_m == pytest.approx(0.0, abs=1e-6)
+    assert f.rejections == 1
+    assert f.update(meas(0.02), t).accepted  # the trail itself is still accepted
+
+
 def test_lost_after_max_coast() -> None:
     f = improved(max_coast_s=1.0)
     f.update(meas(0.2), 0.0)

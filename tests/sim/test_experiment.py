@@ -10,3 +10,27 @@ from trailnav.sim.experiment import wilson_interval
 def test_wilson_interval_matches_reference_values(k, n, lo, hi):
     a, b = wilson_interval(k, n)
     assert a == pytest.approx(lo, abs=1e-3) and b == pytest.approx(hi, abs=1e-3)
+
+
+def test_run_grid_cache_resumes_an_interrupted_grid(tmp_path):
+    """Finished runs are read back, a torn last line is ignored, only the rest is run."""
+    from dataclasses import replace
+
+    from trailnav.sim.experiment import ExperimentConfig, run_grid
+    from trailnav.sim.world import ClosedLoopConfig
+
+    cfg = ExperimentConfig(
+        trails=3,
+        speeds_m_s=(0.8,),
+        filters=("improved",),
+        loop=replace(ClosedLoopConfig(), run_length_m=3.0),
+        workers=1,
+    )
+    cache = tmp_path / "runs.jsonl"
+    first = run_grid(cfg, progress=False, cache=cache)
+    lines = cache.read_text().splitlines()
+    assert len(lines) == 3
+    cache.write_text(lines[0] + "\n" + lines[1][: len(lines[1]) // 2])  # killed mid-write
+    again = run_grid(cfg, progress=False, cache=cache)
+    assert [r.row() for _, r in again] == [r.row() for _, r in first]
+    assert len(cache.read_text().splitlines()) == 1 + 1 + 2  # kept, torn, two re-run

@@ -126,7 +126,7 @@ class ImprovedFilter:
 
     Attributes:
         last_mahalanobis2: squared Mahalanobis distance of the latest innovation (NaN: none).
-        rejections: rejected observations in a row.
+        rejections: rejected observations in a row that agree with each other.
     """
 
     def __init__(self, cfg: FilterConfig) -> None:
@@ -178,6 +178,7 @@ class ImprovedFilter:
         self._last_accept_s: float | None = None
         self._conf = 0.0
         self.rejections = 0
+        self._rejected: _F64 | None = None  # the last rejected observation, moved with the body
         self.last_mahalanobis2 = math.nan
 
     # ------------------------------------------------------------------------------ steps
@@ -192,6 +193,11 @@ class ImprovedFilter:
         q = self._q_dist * dist + self.cfg.process_per_sqrt_s**2 * dt
         self._x = np.array([d, psi, kappa])
         self._p = f @ self._p @ f.T + np.diag(q)
+        if self._rejected is not None:
+            r = self._rejected
+            self._rejected = np.array(
+                predict_path(float(r[0]), float(r[1]), float(r[2]), dx, dy, dth)[:3]
+            )
 
     def _init(self, z: _F64, r: _F64, stamp_s: float, conf: float) -> None:
         self._x = z.copy()
@@ -199,6 +205,22 @@ class ImprovedFilter:
         self._last_accept_s = stamp_s
         self._conf = conf
         self.rejections = 0
+        self._rejected = None
+
+    def _reject(self, z: _F64, r: _F64) -> bool:
+        """Count a rejected observation; True when the rejected ones agree and should win.
+
+        Consecutive rejections count only while each agrees (within the gate, with both
+        observations' noise) with the previous rejected one moved by the body's motion.
+        """
+        prev = self._rejected
+        agree = False
+        if prev is not None:
+            diff = z - prev
+            agree = float(np.sum(diff * diff / (2.0 * r))) <= self.cfg.gate_chi2
+        self.rejections = self.rejections + 1 if agree else 1
+        self._rejected = z.copy()
+        return self.rejections > self.cfg.max_rejections
 
     @staticmethod
     def _measurement(obs: TrailObservation | None) -> _F64 | None:
@@ -261,12 +283,11 @@ class ImprovedFilter:
                     self._last_accept_s = stamp_s
                     self._conf = conf
                     self.rejections = 0
+                    self._rejected = None
                     accepted = True
-                else:
-                    self.rejections += 1
-                    if self.rejections > c.max_rejections:
-                        self._init(z, r, stamp_s, conf)
-                        accepted = True
+                elif self._reject(z, r):
+                    self._init(z, r, stamp_s, conf)
+                    accepted = True
         if self._x is not None and not np.all(np.isfinite(self._x)):
             self.reset()
             self._t = stamp_s

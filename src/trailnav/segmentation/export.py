@@ -177,7 +177,7 @@ def quantize_int8(
     check: bool = True,
     min_agreement: float = 0.9,
 ) -> ExportReport:
-    """Static int8 quantisation (QDQ, per-channel, MinMax calibration on ``calibration_frames``).
+    """Static int8 quantisation (QDQ, uint8 activations, int8 per-channel weights, MinMax).
 
     Args:
         fp32_path: a model written by :func:`export_onnx`.
@@ -224,7 +224,10 @@ def quantize_int8(
                 str(out_path),
                 _Calibration(frames, ref.info, ref.input_name),
                 quant_format=QuantFormat.QDQ,
-                activation_type=QuantType.QInt8,
+                # uint8 activations with int8 weights (U8S8): on x86 ONNX Runtime's int8
+                # convolutions use the u8 x s8 dot-product instructions (VNNI); with int8
+                # activations (S8S8) it was 25 % slower than U8S8 here (erfnet, 320x240).
+                activation_type=QuantType.QUInt8,
                 weight_type=QuantType.QInt8,
                 per_channel=per_channel,
                 calibrate_method=CalibrationMethod.MinMax,

@@ -171,7 +171,10 @@ def run_grid(
     sink = None
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
+        torn = cache.is_file() and not cache.read_bytes().endswith(b"\n") and cache.stat().st_size
         sink = cache.open("a")
+        if torn:
+            sink.write("\n")  # end an interrupted write, so the next record starts a line
 
     def finished(cell: Cell, res: RunResult) -> None:
         results[cell] = res

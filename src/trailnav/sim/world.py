@@ -65,6 +65,9 @@ class ClosedLoopConfig:
         render_width_px, render_height_px: size of the rendered frame / class map (the
             geometry subsamples any map to about 160 px wide, so the oracle renders at that).
         on_trail_tolerance_m: slack beyond the smooth trail edge before a run counts as failed.
+        watchdog_s: no command from a frame for this long (dropped frames) -> zero velocity,
+            as the ROS node's watchdog does on the robot; 0 turns it off (the last command is
+            then held until the next frame).
         stuck_window_s, stuck_min_progress_m: less progress than this in the window = stuck.
         timeout_factor: a run may take this many times ``run_length_m / speed_m_s`` (+ 10 s).
     """
@@ -78,6 +81,7 @@ class ClosedLoopConfig:
     render_width_px: int = 160
     render_height_px: int = 120
     on_trail_tolerance_m: float = 0.05
+    watchdog_s: float = 0.5
     stuck_window_s: float = 10.0
     stuck_min_progress_m: float = 0.3
     timeout_factor: float = 3.0
@@ -247,6 +251,7 @@ def run_closed_loop(
     period = 1.0 / loop.perception_hz
     next_frame = 0.0
     held = (0.0, 0.0, 0.0)
+    last_command_s = 0.0  # capture time of the frame behind the newest command
     pending: list[tuple[float, tuple[float, float, float]]] = []
     last_yaw_cmd: tuple[float, float] | None = None
     jerk_sq: list[float] = []
@@ -290,6 +295,7 @@ def run_closed_loop(
                 out = planner.step(class_map, t, motion=robot.odometry(), confidence=confidence)
                 cmd = out.command
                 pending.append((t + loop.latency_s, (cmd.vx, cmd.vy, cmd.yaw_rate)))
+                last_command_s = t
                 lost = cmd.status in (CommandStatus.SEARCHING, CommandStatus.STOPPED)
                 if last_yaw_cmd is not None:
                     dy = (cmd.yaw_rate - last_yaw_cmd[1]) / max(t - last_yaw_cmd[0], 1e-6)
@@ -302,6 +308,8 @@ def run_closed_loop(
                 trajectory.append((st.x, st.y))
         while pending and pending[0][0] <= t + 1e-9:
             held = pending.pop(0)[1]
+        if loop.watchdog_s > 0 and not pending and t - last_command_s > loop.watchdog_s:
+            held = (0.0, 0.0, 0.0)  # frames stopped coming: the watchdog's zero command
         robot.step(held, loop.dt_s)
         t += loop.dt_s
         step_i += 1
