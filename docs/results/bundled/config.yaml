@@ -1,4 +1,4 @@
-model: erfnet_pegasus_fast
+model: erfnet_pegasus_lite
 input_height_px: 240
 input_width_px: 320
 data:
@@ -54,7 +54,7 @@ augment:
   jpeg_quality:
   - 40
   - 95
-epochs: 12
+epochs: 8
 batch_size: 8
 samples_per_epoch: 2000
 lr: 0.0005
@@ -67,4 +67,4 @@ num_workers: 0
 device: auto
 amp: true
 tensorboard: true
-progress: true
+progress: false

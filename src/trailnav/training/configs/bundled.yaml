@@ -8,7 +8,7 @@
 #   trailnav generate --domain city --n 1200 --seed 2 --out data/sim/city
 #   trailnav generate --domain garden --n 150 --seed 1000 --out data/sim/garden_val
 #   trailnav train --config bundled --out runs/bundled
-model: erfnet_pegasus_fast
+model: erfnet_pegasus_lite
 input_height_px: 240
 input_width_px: 320
 data:
