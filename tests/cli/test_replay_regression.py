@@ -26,7 +26,8 @@ FPS = "4"
 
 
 def replay(out: Path) -> list[dict]:
-    rc = main(["run", "--source", str(DATA / "frames"), "--fps", FPS, "--out", str(out), "--no-video", "--quiet"])  # fmt: skip
+    args = ["run", "--source", str(DATA / "frames"), "--fps", FPS, "--out", str(out)]
+    rc = main([*args, "--no-video", "--quiet"])
     assert rc == 0
     return json.loads((out / "commands.json").read_text())["commands"]
 

@@ -119,3 +119,12 @@ def test_exception(tmp_path):
         generate(_cfg(n=0), tmp_path, progress=False)
     with pytest.raises(DatasetError, match="box fractions"):
         generate(_cfg(min_box_fraction=0.6, max_box_fraction=0.5), tmp_path, progress=False)
+
+
+def test_city_scenes_with_a_wall_seen_edge_on_render(tmp_path):
+    """Regression: one camera of this seed lies in the plane of a building facade, whose
+    sprite homography is singular; such a sprite covers no pixel and is skipped."""
+    from trailnav.data.synthetic import GenerateConfig, generate
+
+    m = generate(GenerateConfig(domain="city", n=120, seed=2, workers=2), tmp_path, progress=False)
+    assert len(m["frames"]) == 120

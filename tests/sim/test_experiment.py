@@ -34,3 +34,32 @@ def test_run_grid_cache_resumes_an_interrupted_grid(tmp_path):
     again = run_grid(cfg, progress=False, cache=cache)
     assert [r.row() for _, r in again] == [r.row() for _, r in first]
     assert len(cache.read_text().splitlines()) == 1 + 1 + 2  # kept, torn, two re-run
+
+
+def test_every_run_of_a_grid_gets_the_grids_scene(monkeypatch):
+    from trailnav.sim import experiment as ex
+    from trailnav.sim.config import SceneConfig
+
+    seen = []
+    real = ex.run_closed_loop
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["scene_cfg"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ex, "run_closed_loop", spy)
+    scene = SceneConfig(shadows=False, occluders=False, trail_coloured_grass=False)
+    from dataclasses import replace
+
+    from trailnav.sim.world import ClosedLoopConfig
+
+    cfg = ex.ExperimentConfig(
+        trails=2,
+        speeds_m_s=(0.8,),
+        filters=("none",),
+        scene=scene,
+        loop=replace(ClosedLoopConfig(), run_length_m=2.0),
+        workers=1,
+    )
+    ex.run_grid(cfg, progress=False)
+    assert seen == [scene, scene]

@@ -113,7 +113,15 @@ def _run_cell(args: tuple[ExperimentConfig, Cell]) -> tuple[Cell, RunResult]:
     nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cell.filter))  # type: ignore[arg-type]
     faults = FaultConfig.uniform(cfg.fault_rate) if cell.perception == "oracle+faults" else None
     segment = model_segmenter(cfg.model_path).segment if cell.perception == "model" else None
-    res = run_closed_loop(cell.seed, loop, nav, robot_cfg=cfg.robot, faults=faults, segment=segment)
+    res = run_closed_loop(
+        cell.seed,
+        loop,
+        nav,
+        scene_cfg=cfg.scene,
+        robot_cfg=cfg.robot,
+        faults=faults,
+        segment=segment,
+    )
     return cell, res
 
 

@@ -623,7 +623,14 @@ class Renderer:
         qm[:, :2, 1] = 0.0
         qm[:, 2, 1] = -(top[sel] - base[sel]) / self._occ_sh[ci]
         qm[:, :, 2] = corners[sel, 0, :] + 0.5 * qm[:, :, 0] + 0.5 * qm[:, :, 1] - cpos
-        hinv = np.linalg.inv(cam.K @ (rot.T @ qm))  # (M, 3, 3) image -> sprite
+        hmat = cam.K @ (rot.T @ qm)  # (M, 3, 3) sprite -> image
+        # A sprite seen exactly edge-on (the camera in its plane) covers no pixels and has
+        # no inverse: skip it rather than fail the frame.
+        det = np.linalg.det(hmat)
+        scale = np.abs(hmat).max(axis=(1, 2)) ** 3
+        edge_on = ~(np.abs(det) > 1e-12 * np.maximum(scale, 1e-300))
+        hmat[edge_on] = np.eye(3)
+        hinv = np.linalg.inv(hmat)  # (M, 3, 3) image -> sprite
         x0s = np.clip(np.floor(u[sel].min(1)), 0, w_img).astype(np.int64)
         x1s = np.clip(np.ceil(u[sel].max(1)) + 1, 0, w_img).astype(np.int64)
         y0s = np.clip(np.floor(v[sel].min(1)), 0, h_img).astype(np.int64)
@@ -631,6 +638,8 @@ class Renderer:
         dist = np.hypot(fwd[ci], lat[ci])
         order = np.argsort(-dist, kind="stable")
         for j in order:
+            if edge_on[j]:
+                continue
             k = int(sel[j])
             oi = int(ci[j])
             if clipped[k]:

@@ -4,10 +4,11 @@
 # (another seed) with full labels validates. 320x240 for the robot loop. Data and commands:
 # trailnav/models/MODEL_CARD.md. Relative paths start at `trailnav train --data-root`.
 #
-#   trailnav generate --domain garden --n 2400 --seed 1 --out data/sim/garden --negative-boxes
-#   trailnav generate --domain city --n 1200 --seed 2 --out data/sim/city
+#   trailnav generate --domain garden --n 2000 --seed 1 --out data/sim/garden --negative-boxes
+#   trailnav generate --domain city --n 1000 --seed 2 --out data/sim/city
 #   trailnav generate --domain garden --n 150 --seed 1000 --out data/sim/garden_val
-#   trailnav train --config bundled --out runs/bundled
+#   trailnav train --config bundled --out runs/bundled --stop-after-epochs 4
+# The shipped model is the 4th of the 8 scheduled epochs (the poly schedule runs over 8).
 model: erfnet_pegasus_lite
 input_height_px: 240
 input_width_px: 320
@@ -28,8 +29,8 @@ augment:
   blur_p: 0.3
   noise_std: 8.0
   jpeg_p: 0.4
-epochs: 12
-samples_per_epoch: 2400
+epochs: 8
+samples_per_epoch: 2000
 batch_size: 8
 lr: 5.0e-4
 weight_decay: 1.0e-4
