@@ -139,3 +139,29 @@ def test_decode_handles_padded_rows_and_mono():
     assert img.tolist() == [[[1, 2, 3]], [[4, 5, 6]]]
     mono = decode_ros_image("mono8", 1, 2, 2, bytes([7, 8]), "t")
     assert mono.tolist() == [[[7, 7, 7], [8, 8, 8]]]
+
+
+def test_sim_source_renders_a_seeded_trail_deterministically():
+    from trailnav.io.sources import SimSource
+
+    src = open_source("sim:3", fps=4.0)
+    assert isinstance(src, SimSource) and src.name == "sim:3"
+    short = SimSource(3, length_m=1.0, speed_m_s=0.5, fps=4.0, size=(160, 120))
+    a, b = list(short), list(short)
+    assert len(a) == len(short) == 8
+    assert [f.stamp_s for f in a] == [i / 4.0 for i in range(8)]
+    assert a[0].image.shape == (120, 160, 3) and a[0].image.dtype == np.uint8
+    assert all(np.array_equal(x.image, y.image) for x, y in zip(a, b, strict=True))
+    assert not np.array_equal(a[0].image, a[-1].image)  # the camera moves along the trail
+    with pytest.raises(SourceError, match="sim:SEED"):
+        open_source("sim:three")
+
+
+def test_realsense_without_pyrealsense2_says_what_to_install():
+    try:
+        import pyrealsense2  # noqa: F401
+    except ImportError:
+        with pytest.raises(SourceError, match=r"pyrealsense2.*trailnav\[realsense\]"):
+            open_source("realsense")
+    else:  # pragma: no cover - a machine with the driver: opening needs no camera yet
+        assert open_source("realsense:123").name == "realsense:123"

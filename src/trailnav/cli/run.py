@@ -22,6 +22,8 @@ examples:
   trailnav run --source frames/ --fps 4 --out runs/frames
   trailnav run --source garden.bag --topic /camera/color/image_raw --bag --out runs/bag
   trailnav run --source walk.mp4 --model my_site_int8.onnx --config nav.yaml
+  trailnav run --source sim:3 --fps 4 --out runs/sim3          # the simulator's camera, trail 3
+  trailnav run --source realsense --out runs/live              # needs trailnav[realsense]
 """
 
 
@@ -36,7 +38,11 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--source", required=True, help="video file, image folder, or bag")
+    p.add_argument(
+        "--source",
+        required=True,
+        help="video file, image folder, bag, sim:SEED (simulated camera) or realsense[:SERIAL]",
+    )
     p.add_argument("--topic", default=None, help="image topic in a bag")
     p.add_argument("--fps", type=float, default=4.0, help="frame rate of an image folder")
     p.add_argument("--model", default="", help="ONNX model (default: the bundled int8 model)")

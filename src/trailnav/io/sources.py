@@ -1,4 +1,4 @@
-"""Frame sources: image folders, video files and ROS 1 / ROS 2 bags.
+"""Frame sources: image folders, video files, ROS 1 / ROS 2 bags, the simulator, a RealSense.
 
 Every source is an iterable of :class:`~trailnav.types.Frame` with capture stamps from the data
 itself (file order and a nominal rate for folders, the container's timestamps for videos, the
@@ -23,6 +23,8 @@ __all__ = [
     "BagSource",
     "FrameSource",
     "ImageFolderSource",
+    "RealSenseSource",
+    "SimSource",
     "VideoSource",
     "open_source",
 ]
@@ -161,12 +163,126 @@ class BagSource:
                 yield Frame(img, stamp if stamp > 0 else t_ns * 1e-9, i)
 
 
+class SimSource:
+    """Camera frames rendered by the simulator along a seeded garden trail (open loop).
+
+    The camera rides the trail's centreline at ``speed_m_s`` with the trot disturbance, so a
+    pipeline can be run on "video" of a known trail without a closed loop (``sim:SEED``).
+    """
+
+    def __init__(
+        self,
+        seed: int,
+        length_m: float = 20.0,
+        speed_m_s: float = 0.6,
+        fps: float = 4.0,
+        size: tuple[int, int] = (640, 480),
+    ) -> None:
+        if not (length_m > 0 and speed_m_s > 0 and fps > 0):
+            raise SourceError(
+                f"sim:{seed}: length, speed and fps must be positive, got "
+                f"{length_m}, {speed_m_s}, {fps}"
+            )
+        self.seed, self.length_m, self.speed_m_s, self.fps, self.size = (
+            seed,
+            length_m,
+            speed_m_s,
+            fps,
+            size,
+        )
+        self.name = f"sim:{seed}"
+
+    def __len__(self) -> int:
+        return int(self.length_m / self.speed_m_s * self.fps)
+
+    def __iter__(self) -> Iterator[Frame]:
+        from dataclasses import replace
+
+        from trailnav.camera import Camera
+        from trailnav.config import CameraConfig
+        from trailnav.sim import RenderConfig, Renderer, Trail, TrailConfig, build_scene
+
+        trail = Trail(replace(TrailConfig(), length_m=self.length_m + 10.0), self.seed)
+        w, h = self.size
+        cam = Camera.from_config(CameraConfig()).scaled_to(w, h)
+        scene = build_scene(trail, None, self.seed, rgb=True)
+        renderer = Renderer(scene, cam, RenderConfig(width_px=w, height_px=h))
+        for i in range(len(self)):
+            t = i / self.fps
+            img = renderer.render(trail.pose_at(1.0 + self.speed_m_s * t), t, self.speed_m_s).image
+            assert img is not None
+            yield Frame(img, t, i)
+
+
+class RealSenseSource:
+    """The colour stream of an Intel RealSense camera through ``pyrealsense2`` (thin wrapper).
+
+    Install the optional extra (``pip install 'trailnav[realsense]'``, or Intel's build on a
+    Jetson). Frames are stamped with the device clock. Not exercised by the test suite (no
+    camera there) beyond the error when ``pyrealsense2`` is missing.
+    """
+
+    def __init__(self, serial: str = "", size: tuple[int, int] = (640, 480), fps: int = 15):
+        try:
+            import pyrealsense2 as rs  # type: ignore[import-not-found,unused-ignore]
+        except ImportError as err:
+            raise SourceError(
+                "realsense: needs pyrealsense2 (pip install 'trailnav[realsense]'; on a Jetson, "
+                "Intel's librealsense build with Python bindings)"
+            ) from err
+        self._rs = rs
+        self.serial, self.size, self.fps = serial, size, fps
+        self.name = f"realsense:{serial}" if serial else "realsense"
+
+    def __len__(self) -> int:
+        return 0  # a live stream: unknown
+
+    def __iter__(self) -> Iterator[Frame]:
+        rs = self._rs
+        cfg = rs.config()
+        if self.serial:
+            cfg.enable_device(self.serial)
+        w, h = self.size
+        cfg.enable_stream(rs.stream.color, w, h, rs.format.rgb8, self.fps)
+        pipe = rs.pipeline()
+        try:
+            pipe.start(cfg)
+        except RuntimeError as err:
+            raise SourceError(f"{self.name}: cannot start the colour stream: {err}") from err
+        try:
+            i = 0
+            while True:
+                frames = pipe.wait_for_frames()
+                color = frames.get_color_frame()
+                if not color:
+                    continue
+                import numpy as np
+
+                img = np.asanyarray(color.get_data()).copy()  # (h, w, 3) RGB
+                yield Frame(img, color.get_timestamp() / 1000.0, i)
+                i += 1
+        finally:
+            pipe.stop()
+
+
 def open_source(spec: str | Path, topic: str | None = None, fps: float = 4.0) -> FrameSource:
-    """A source from a path: a folder of images, a video file, or a bag (``.bag``, ROS 2 dir).
+    """A source: an image folder, a video, a bag, ``sim:SEED`` or ``realsense[:SERIAL]``.
+
+    Bags are ``.bag`` / ``.mcap`` / ``.db3`` files or a ROS 2 bag folder; ``sim:SEED`` renders
+    the simulator's camera along a seeded garden trail; ``realsense`` opens the camera.
 
     Raises:
         SourceError: the path does not exist or is of no known kind.
     """
+    text = str(spec)
+    if text.startswith("sim:"):
+        try:
+            seed = int(text[4:])
+        except ValueError:
+            raise SourceError(f"{text}: expected sim:SEED with an integer seed") from None
+        return SimSource(seed, fps=fps)
+    if text == "realsense" or text.startswith("realsense:"):
+        return RealSenseSource(text.partition(":")[2])
     path = Path(spec)
     if not path.exists():
         raise SourceError(f"{path}: no such file or folder")
