@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -25,12 +24,6 @@ rospy = pytest.importorskip("rospy", reason="needs Debian's python3-rospy (make 
 from geometry_msgs.msg import Twist  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def wait_for(cond: Callable[[], bool], timeout: float, what: str) -> None:
@@ -60,33 +53,12 @@ def publish_until(
 
 @pytest.fixture(scope="module")
 def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
-    port = free_port()
-    home = tmp_path_factory.mktemp("ros_home")
-    env = dict(os.environ)
-    env.update(
-        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
-        ROS_IP="127.0.0.1",
-        ROS_HOSTNAME="127.0.0.1",
-        ROS_HOME=str(home),
-        ROS_LOG_DIR=str(home / "log"),
-    )
-    core = subprocess.Popen(
-        ["roscore", "-p", str(port)],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    try:
-        import rosgraph
+    from trailnav.ros.bench import roscore
 
+    with roscore(str(tmp_path_factory.mktemp("ros_home"))) as env:
         os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME")})
-        wait_for(lambda: rosgraph.Master("/probe").is_online(), 20.0, "roscore")
         rospy.init_node("trailnav_test", anonymous=True, disable_signals=True)
         yield env
-    finally:
-        os.killpg(core.pid, signal.SIGTERM)
-        core.wait(timeout=20)
 
 
 class Listener:
