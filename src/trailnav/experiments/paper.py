@@ -189,8 +189,13 @@ def _masks_source(root: Path, use: str = "val") -> Any:
 
 # ----------------------------------------------------------------------------------- train
 def train_config(grid: PaperGrid, which: str, data: dict[str, str]) -> Any:
-    """The one recipe, with the datasets of model ``which`` (C, G or CG)."""
-    from trailnav.data.transforms import AugmentConfig
+    """The one recipe, for model ``which`` (C, G or CG).
+
+    The bundled model's (``training/configs/bundled.yaml``: optimiser, schedule, augmentation)
+    with the grid's model, size and epochs, and the datasets of ``which``.
+    """
+    import trailnav.training as tr
+    from trailnav.config import load_yaml
     from trailnav.training.config import DataSourceConfig, TrainConfig
 
     garden = Path(data["garden"])
@@ -207,32 +212,18 @@ def train_config(grid: PaperGrid, which: str, data: dict[str, str]) -> Any:
             )
         )
     sources.append(_masks_source(Path(data["garden_val"])))
-    return TrainConfig(
+    recipe = load_yaml(TrainConfig, Path(tr.__file__).parent / "configs" / "bundled.yaml")
+    return replace(
+        recipe,
         model=grid.model,
         input_height_px=grid.height_px,
         input_width_px=grid.width_px,
         data=tuple(sources),
-        augment=AugmentConfig(
-            scale_range=(1.0, 1.5),
-            hflip_p=0.5,
-            rotate_deg=5.0,
-            brightness=0.25,
-            contrast=0.4,
-            saturation=0.4,
-            hue_deg=10.0,
-            blur_p=0.3,
-            noise_std=8.0,
-            jpeg_p=0.4,
-        ),
         epochs=grid.epochs,
         samples_per_epoch=grid.samples_per_epoch,
         batch_size=grid.batch_size,
-        lr=5e-4,
-        weight_decay=1e-4,
-        lr_schedule="poly",
         early_stopping_patience=0,
         seed=grid.seed,
-        device="auto",
         tensorboard=False,
         progress=False,
     )

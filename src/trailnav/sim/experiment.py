@@ -179,7 +179,11 @@ def run_grid(
     sink = None
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
-        torn = cache.is_file() and not cache.read_bytes().endswith(b"\n") and cache.stat().st_size
+        torn = False
+        if cache.is_file() and cache.stat().st_size:
+            with cache.open("rb") as fh:
+                fh.seek(-1, os.SEEK_END)
+                torn = fh.read(1) != b"\n"
         sink = cache.open("a")
         if torn:
             sink.write("\n")  # end an interrupted write, so the next record starts a line
