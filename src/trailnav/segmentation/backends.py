@@ -147,10 +147,21 @@ def postprocess(
     logits: npt.NDArray[np.float32], out_hw: tuple[int, int], stamp_s: float = 0.0
 ) -> SegmentationResult:
     """Logits (1, C, h, w) -> class map (argmax) and max softmax probability at ``out_hw``."""
-    lg = logits[0]  # (C, h, w)
-    class_map = lg.argmax(axis=0).astype(np.uint8)  # (h, w)
-    top = lg.max(axis=0)
-    conf = (1.0 / np.exp(lg - top[None]).sum(axis=0)).astype(np.float32)  # max softmax
+    lg = np.asarray(logits[0], np.float32)  # (C, h, w)
+    # One pass per class over (h, w) planes, in place: a few times faster than argmax / max /
+    # exp over the class axis for the 3 classes here (ties go to the lower id, as argmax).
+    top = lg[0].copy()
+    class_map = np.zeros(top.shape, np.uint8)
+    for k in range(1, lg.shape[0]):
+        np.copyto(class_map, np.uint8(k), where=lg[k] > top)
+        np.maximum(top, lg[k], out=top)
+    conf = np.zeros_like(top)
+    tmp = np.empty_like(top)
+    for k in range(lg.shape[0]):
+        np.subtract(lg[k], top, out=tmp)
+        np.exp(tmp, out=tmp)
+        conf += tmp
+    np.reciprocal(conf, out=conf)  # max softmax probability
     oh, ow = out_hw
     if class_map.shape != (oh, ow):
         class_map = np.asarray(

@@ -77,6 +77,10 @@ def export_onnx(
 ) -> ExportReport:
     """Write ``model`` as ONNX (input ``image`` (1, 3, H, W) float in [0, 1], output ``logits``).
 
+    The graph is that of :func:`~trailnav.segmentation.deploy.deployable` (the downsamplers'
+    batch norms folded, which int8 quantisation needs); the parity check compares it with
+    ``model`` itself.
+
     Args:
         model: an ERFNet (its ``config.input_size`` is the default input size).
         path: output ``.onnx`` file.
@@ -111,10 +115,12 @@ def export_onnx(
     if n_out != len(class_names):
         raise ModelError(f"export_onnx: model has {n_out} outputs but {len(class_names)} names")
     path.parent.mkdir(parents=True, exist_ok=True)
+    from trailnav.segmentation.deploy import deployable
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation notices
         torch.onnx.export(
-            model,
+            deployable(model),  # the same function, in a graph that quantises well
             (dummy,),
             str(path),
             input_names=["image"],
@@ -155,6 +161,19 @@ def _random_frames(n: int, h: int, w: int) -> list[npt.NDArray[np.uint8]]:
     return [rng.integers(0, 256, (h, w, 3), dtype=np.uint8) for _ in range(n)]
 
 
+def _float_nodes(path: Path) -> list[str]:
+    """Nodes left in float by :func:`quantize_int8`: the first downsampler's.
+
+    It reads the 3-channel image, where an int8 convolution gains nothing, and its max-pool
+    would run as ONNX Runtime's uint8 NCHW MaxPool, its slowest kernel here: kept in float, the
+    int8 ``erfnet_pegasus_lite`` runs at 75 instead of 64 frames/s (320x240, this machine).
+    """
+    import onnx
+
+    graph = onnx.load(str(path), load_external_data=False).graph
+    return [n.name for n in graph.node if n.name.startswith("/initial_block/")]
+
+
 class _Calibration:
     """onnxruntime CalibrationDataReader over RGB frames."""
 
@@ -178,6 +197,8 @@ def quantize_int8(
     min_agreement: float = 0.9,
 ) -> ExportReport:
     """Static int8 quantisation (QDQ, uint8 activations, int8 per-channel weights, MinMax).
+
+    The first downsampler stays in float (:func:`_float_nodes`).
 
     Args:
         fp32_path: a model written by :func:`export_onnx`.
@@ -231,6 +252,7 @@ def quantize_int8(
                 weight_type=QuantType.QInt8,
                 per_channel=per_channel,
                 calibrate_method=CalibrationMethod.MinMax,
+                nodes_to_exclude=_float_nodes(src),
             )
         finally:
             root_log.setLevel(level)
