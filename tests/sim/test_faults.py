@@ -64,3 +64,26 @@ def test_blob_episodes_persist_for_their_duration():
     assert max(areas) - min(areas) <= 0.05 * max(areas)
     rare = FaultInjector(FaultConfig(blob_rate=0.0), np.random.default_rng(3))
     assert rare.apply(labels, 0.0)[1] == []
+
+
+def test_wedge_widens_one_edge_more_with_distance():
+    # A false edge leaves the real one low in the image and widens towards the far end, on one
+    # side only; rows below its start are untouched; the trail stays one connected run.
+    inj = FaultInjector(
+        FaultConfig(wedge_rate=1.0, wedge_start_frac=(0.9, 0.9), wedge_spread_frac=(0.2, 0.2)),
+        np.random.default_rng(4),
+    )
+    labels = scene()
+    out, faults = inj.apply(labels)
+    assert faults == ["wedge"] and out is not None
+    added = (out == TRAVERSABLE) & (labels != TRAVERSABLE)
+    per_row = added.sum(axis=1)
+    assert per_row[108:].sum() == 0  # below the start row (0.9 * 120)
+    assert per_row[60] > per_row[100] > 0  # wider further away
+    cols = np.flatnonzero(added.any(axis=0))
+    assert cols.min() >= 100 or cols.max() < 60  # one side
+    for v in range(60, 120):
+        row = np.flatnonzero(out[v] == TRAVERSABLE)
+        assert row.size == row.max() - row.min() + 1  # no gap: the edge is smooth, not a blob
+    with pytest.raises(SimError, match="wedge_duration_s"):
+        FaultInjector(FaultConfig(wedge_duration_s=(1.0, 0.5)), np.random.default_rng(0))

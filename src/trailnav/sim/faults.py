@@ -8,6 +8,11 @@ The three failures a trail segmenter makes in practice, each at its own rate:
   A segmenter that mistakes a grass patch does so for as long as the patch is in view, so a
   blob is an *episode*: it starts with probability ``blob_rate`` per frame and stays, on the
   same side with the same size, for ``blob_duration_s`` (drawn per episode);
+- a *false edge* (wedge): the grass along one edge taken for trail over a growing width with
+  distance, as when the verge is the trail's colour or a side track branches off. The edge it
+  makes is smooth, so no edge-jump test catches it, and it turns the midpoints (and the heading
+  the robot sees) towards that side; an episode like the blob (``wedge_rate``,
+  ``wedge_duration_s``);
 - a *missing chunk*: part of the trail taken for grass (shadow, wet patch), per frame;
 - a *dropped frame*: no class map at all (camera hiccup, segmenter overrun), per frame.
 """
@@ -42,6 +47,12 @@ class FaultConfig:
         blob_row_frac: (min, max) image row of the blob's centre, as a fraction of the height
             from the top: the middle distance, where the trail's direction is measured and a
             patch of grass taken for trail turns the path the robot sees (the paper's Fig. 4).
+        wedge_rate: probability per frame that a false-edge episode starts.
+        wedge_spread_frac: (min, max) width the false edge adds at the farthest trail row, as
+            a fraction of the image width.
+        wedge_start_frac: (min, max) image row where the false edge leaves the real one, as a
+            fraction of the height from the top.
+        wedge_duration_s: (min, max) duration of a false-edge episode.
     """
 
     blob_rate: float = 0.0
@@ -50,28 +61,35 @@ class FaultConfig:
     blob_size_frac: tuple[float, float] = (0.2, 0.45)
     blob_duration_s: tuple[float, float] = (0.0, 0.5)
     blob_row_frac: tuple[float, float] = (0.25, 0.6)
+    wedge_rate: float = 0.0
+    wedge_spread_frac: tuple[float, float] = (0.1, 0.35)
+    wedge_start_frac: tuple[float, float] = (0.7, 0.95)
+    wedge_duration_s: tuple[float, float] = (0.0, 0.5)
 
     @classmethod
     def uniform(cls, rate: float) -> FaultConfig:
-        """Blob episodes, missing chunks and dropped frames, each at ``rate`` per frame."""
-        return cls(blob_rate=rate, missing_rate=rate, drop_rate=rate)
+        """Blob and false-edge episodes, missing chunks and dropped frames, each at ``rate``."""
+        return cls(blob_rate=rate, missing_rate=rate, drop_rate=rate, wedge_rate=rate)
 
 
 class FaultInjector:
     """Applies faults to class maps; deterministic given its generator."""
 
     def __init__(self, cfg: FaultConfig, rng: np.random.Generator) -> None:
-        for name in ("blob_rate", "missing_rate", "drop_rate"):
+        for name in ("blob_rate", "missing_rate", "drop_rate", "wedge_rate"):
             r = getattr(cfg, name)
             if not (math.isfinite(r) and 0.0 <= r <= 1.0):
                 raise SimError(f"faults.{name}: expected a probability in [0, 1], got {r!r}")
-        lo, hi = cfg.blob_duration_s
-        if not 0.0 <= lo <= hi:
-            raise SimError(f"faults.blob_duration_s: expected 0 <= min <= max, got {(lo, hi)}")
+        for name in ("blob_duration_s", "wedge_duration_s"):
+            lo, hi = getattr(cfg, name)
+            if not 0.0 <= lo <= hi:
+                raise SimError(f"faults.{name}: expected 0 <= min <= max, got {(lo, hi)}")
         self.cfg = cfg
         self._rng = rng
         self._blob_until = -math.inf
         self._blob_shape: BlobShape | None = None
+        self._wedge_until = -math.inf
+        self._wedge_shape: tuple[float, float, float] | None = None
 
     def apply(
         self, labels: npt.NDArray[np.uint8], t_s: float = 0.0
@@ -88,6 +106,13 @@ class FaultInjector:
                 rng.uniform(0.4, 0.9),  # aspect ratio
                 rng.uniform(-30.0, 30.0),  # angle (degrees)
             )
+        if c.wedge_rate > 0 and t_s > self._wedge_until and rng.random() < c.wedge_rate:
+            self._wedge_until = t_s + rng.uniform(*c.wedge_duration_s)
+            self._wedge_shape = (
+                rng.uniform(*c.wedge_start_frac),  # row where it leaves the real edge
+                1.0 if rng.random() < 0.5 else -1.0,  # side
+                rng.uniform(*c.wedge_spread_frac),  # width added at the far end
+            )
         if draws[2] < c.drop_rate:
             return None, ["drop"]
         faults: list[str] = []
@@ -96,6 +121,10 @@ class FaultInjector:
             out = out.copy()
             self._blob(out, self._blob_shape)
             faults.append("blob")
+        if t_s <= self._wedge_until and self._wedge_shape is not None:
+            out = out.copy() if out is labels else out
+            self._wedge(out, self._wedge_shape)
+            faults.append("wedge")
         if draws[1] < c.missing_rate:
             out = out.copy() if out is labels else out
             self._missing(out)
@@ -113,6 +142,32 @@ class FaultInjector:
         r = r_frac * w
         centre = (int(edge + side * 0.8 * r), v)
         cv2.ellipse(labels, centre, (int(r), int(r * aspect)), angle, 0, 360, TRAVERSABLE, -1)
+
+    @staticmethod
+    def _wedge(labels: npt.NDArray[np.uint8], shape: tuple[float, float, float]) -> None:
+        """Widen the trail outwards from one edge, linearly from the start row to the far end."""
+        h, w = labels.shape
+        v_frac, side, spread_frac = shape
+        trav = labels == TRAVERSABLE
+        rows = np.flatnonzero(trav.any(axis=1))
+        if rows.size == 0:
+            return
+        v0 = min(int(v_frac * h), int(rows.max()))
+        v_top = int(rows.min())
+        if v0 <= v_top:
+            return
+        spread = spread_frac * w
+        for v in range(v_top, v0):
+            cols = np.flatnonzero(trav[v])
+            if cols.size == 0:
+                continue
+            add = round(spread * (v0 - v) / (v0 - v_top))
+            if side > 0:
+                e = int(cols.max())
+                labels[v, e + 1 : min(w, e + 1 + add)] = TRAVERSABLE
+            else:
+                e = int(cols.min())
+                labels[v, max(0, e - add) : e] = TRAVERSABLE
 
     def _missing(self, labels: npt.NDArray[np.uint8]) -> None:
         h, w = labels.shape
