@@ -78,8 +78,12 @@ class TrailObservation:
             positive when the trail leads to the right (image convention, as in the paper).
         mid_body_m: (N, 2) midpoints on the ground plane, body frame (x forward, y left).
         weights: (N,) weight of each midpoint in fits (border rows and jumps weigh less).
-        lateral_offset_m: lateral position of the trail centre at the body origin (y, left +).
-        heading_error_rad: direction of the trail relative to the body x axis (left +).
+        lateral_offset_m: where the trail's look-ahead line crosses the body's y axis (left +):
+            the line through the fitted path at ``chord_m[0]`` and ``chord_m[1]`` ahead, carried
+            back to the body. On a straight trail it is the centre's offset at the body; in a
+            bend of curvature k it is that offset minus ``k * a * b / 2``.
+        heading_error_rad: direction of that chord relative to the body x axis (left +): the
+            trail's direction about ``(a + b) / 2`` ahead, not at the body.
         curvature_1_m: curvature of the trail centreline (left turn +).
         yaw_metric_rad: the paper's formula applied to ground-plane midpoints (left +).
         confidence: 0 (nothing) to 1 (many consistent rows with confident pixels).
@@ -112,6 +116,7 @@ class TrailObservation:
     stamp_s: float = 0.0
     ground_valid: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     width_m: float = 0.0
+    chord_m: tuple[float, float] = (1.0, 2.5)
 
 
 @dataclass(frozen=True)
@@ -120,9 +125,11 @@ class PathEstimate:
 
     Attributes:
         valid: False when there is no usable estimate (trail lost).
-        lateral_offset_m: trail centre's lateral position at the body origin (left +).
-        heading_error_rad: trail direction relative to the body x axis (left +).
-        curvature_1_m: centreline curvature (left turn +).
+        lateral_offset_m, heading_error_rad: the trail's look-ahead line, as in
+            :class:`TrailObservation`: the chord of the path between ``chord_m[0]`` and
+            ``chord_m[1]`` ahead, carried back to the body (left +).
+        curvature_1_m: centreline curvature (left turn +). Near the body the path is
+            ``y(x) = d + tan(psi) x + kappa (x - a) (x - b) / 2`` (``a, b = chord_m``).
         confidence: 0..1.
         stamp_s: time the estimate refers to.
         accepted: whether the latest observation was used (False: rejected by a gate / absent).
@@ -138,6 +145,7 @@ class PathEstimate:
     stamp_s: float
     accepted: bool = True
     coeffs: tuple[float, ...] = field(default_factory=tuple)
+    chord_m: tuple[float, float] = (1.0, 2.5)
 
 
 @dataclass(frozen=True)

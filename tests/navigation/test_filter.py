@@ -9,7 +9,14 @@ import pytest
 from trailnav.config import FilterConfig, ImprovedFilterConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.compensation import LearningOnly, PaperCompensation
-from trailnav.navigation.filter import ImprovedFilter, body_displacement, make_filter, predict_path
+from trailnav.navigation.filter import (
+    ImprovedFilter,
+    arc_from_chord,
+    body_displacement,
+    chord_measurement,
+    make_filter,
+    predict_path,
+)
 from trailnav.navigation.geometry import empty_observation
 from trailnav.types import BodyMotion, TrailObservation
 
@@ -65,6 +72,42 @@ def test_prediction_exact_on_an_arc() -> None:
     assert d1 == pytest.approx(q[i, 1], abs=1e-4)
     assert psi1 == pytest.approx(ang[i] + math.pi / 2 - dth, abs=1e-4)
     assert k1 == k
+
+
+def test_chord_measurement_inverts_and_matches_geometry() -> None:
+    # The geometry's look-ahead line of midpoints sampled on a circular trail, seen from 0.8 to
+    # 3 m ahead, is what chord_measurement predicts for that arc. (Over 0.8-4 m a quadratic
+    # fits this 5 m radius poorly: the chord is then off by 0.02 rad, the curvature by 50 %.)
+    from trailnav.navigation.geometry import fit_path, path_at_body
+
+    d, psi, k = 0.12, 0.08, 0.2
+    centre = np.array([-math.sin(psi) / k, d + math.cos(psi) / k])
+    ang = np.linspace(0.0, 1.0, 400) - math.pi / 2 + psi
+    pts = centre + np.stack([np.cos(ang), np.sin(ang)], 1) / k
+    pts = pts[(pts[:, 0] >= 0.8) & (pts[:, 0] <= 3.0)]
+    coeffs = fit_path(pts[:, 0], pts[:, 1], np.ones(len(pts)), 2)
+    offset, heading, _ = path_at_body(coeffs, 1.0, 2.5, 0.8, 3.0)
+    z, _ = chord_measurement(np.array([d, psi, k]), 1.0, 2.5)
+    assert z[:2] == pytest.approx([offset, heading], abs=0.005)
+    assert arc_from_chord(z, 1.0, 2.5) == pytest.approx([d, psi, k])
+
+
+def test_coasting_through_a_bend_stays_on_the_bend() -> None:
+    # The body drives along a circular trail (curvature k) on its centreline; observations stop
+    # after 1 s. The prediction must carry the bend: the look-ahead line it reports is still
+    # the one the camera would see, 1.5 m further on. Taking the chord heading for the tangent
+    # at the body would put the trail ~0.1 m further outwards every 0.25 s.
+    k, v = 0.3, 0.8
+    truth, _ = chord_measurement(np.array([0.0, 0.0, k]), 1.0, 2.5)
+    f = improved(max_coast_s=3.0)
+    motion = BodyMotion(v, 0.0, v * k)
+    for i in range(4):
+        est = f.update(meas(*truth), 0.25 * i, motion)
+    for i in range(4, 12):
+        est = f.update(None, 0.25 * i, motion)
+    assert est.valid and not est.accepted
+    assert est.lateral_offset_m == pytest.approx(truth[0], abs=0.01)
+    assert est.heading_error_rad == pytest.approx(truth[1], abs=0.01)
 
 
 def test_body_displacement_matches_integration() -> None:

@@ -77,11 +77,14 @@ def draw_overlay(
                 if 0 <= u < w and 0 <= v < h:
                     cv2.circle(big, (int(u * s), int(v * s)), 3, (255, 140, 0), -1)
     if estimate is not None and estimate.valid:
+        # The estimate's look-ahead line is the chord over chord_m: the path bends away from
+        # it by kappa (x - a) (x - b) / 2 (see PathEstimate).
         xs = np.linspace(0.3, 6.0, 30)
+        a, b = estimate.chord_m
         ys = (
             estimate.lateral_offset_m
             + math.tan(estimate.heading_error_rad) * xs
-            + 0.5 * estimate.curvature_1_m * xs * xs
+            + 0.5 * estimate.curvature_1_m * (xs - a) * (xs - b)
         )
         uv, ok = camera.ground_to_pixel(xs, ys)
         pts = (uv[ok] * s).astype(np.int32)

@@ -50,7 +50,7 @@ import numpy.typing as npt
 
 from trailnav.config import FilterConfig, GeometryConfig
 from trailnav.errors import ConfigError
-from trailnav.navigation.geometry import fit_path, path_at_body
+from trailnav.navigation.geometry import chord_span, fit_path, path_at_body
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
 __all__ = [
@@ -212,6 +212,7 @@ class PaperCompensation:
             return PathEstimate(False, 0.0, 0.0, 0.0, 0.0, stamp_s, accepted=False)
         c = self._coeffs
         offset, curvature = self._offset_curvature(c)
+        g = self.geometry
         return PathEstimate(
             valid=True,
             lateral_offset_m=offset,
@@ -221,6 +222,9 @@ class PaperCompensation:
             stamp_s=stamp_s,
             accepted=accepted,
             coeffs=tuple(float(v) for v in c),
+            chord_m=chord_span(g.near_m, g.far_m, *self._x_range)
+            if self.cfg.geometry_space == "metric"
+            else (g.near_m, g.far_m),
         )
 
     def _offset_curvature(self, c: npt.NDArray[np.float64]) -> tuple[float, float]:

@@ -2,8 +2,17 @@
 
 State ``x = (d, psi, kappa)``: the trail centreline relative to the body, as a constant-curvature
 arc that crosses the body's y axis at ``y = d`` (left +) with direction ``psi`` (left +) and
-curvature ``kappa`` (left turn +). Near the body it is ``y(x) ~ d + tan(psi) x + kappa x^2 / 2``,
-the quantities :class:`~trailnav.navigation.geometry.TrailGeometry` measures.
+curvature ``kappa`` (left turn +). Near the body it is ``y(x) ~ d + tan(psi) x + kappa x^2 / 2``.
+
+Measurement (:func:`chord_measurement`): the geometry does not report the arc at the body (the
+camera sees the ground from about a metre ahead) but its look-ahead line, the chord of the path
+between ``a`` and ``b`` ahead (``TrailObservation.chord_m``) carried back to the body:
+``z = (d - kappa a b / 2, atan(tan(psi) + kappa (a + b) / 2), kappa)``. The update uses this
+measurement function and its Jacobian (an extended Kalman filter); the output to the controller
+is the same look-ahead line at the geometry's nominal chord (``near_m``, ``far_m``), so every
+filter hands the controller the same quantities. Treating the chord as the arc at the body
+(as this filter did before) predicts the trail off to the outside of a bend by
+``kappa (a + b) / 2`` times the distance travelled, every frame.
 
 Prediction (:func:`predict_path`): the body moves with the constant planar velocity ``motion``
 held over the interval, integrated exactly (:func:`body_displacement`); the arc is expressed in
@@ -12,14 +21,14 @@ a constant-curvature trail). The covariance is propagated with the Jacobian of t
 lane-keeping model ``F = [[1, s, s^2/2], [0, 1, s], [0, 0, 1]]`` (``s`` the arc length travelled
 along the trail) and grows with distance travelled and with time (``Q``).
 
-Update: a Kalman update with ``H = I`` and measurement noise ``R = diag(sigma^2) / c^2`` (``c`` the
-observation's confidence, floored at 0.05, when ``use_confidence``). An observation whose
-innovation has a squared Mahalanobis distance above ``gate_chi2`` is rejected (e.g. a frame where
-grass is taken for trail); ``max_rejections`` rejected frames in a row are tolerated, the next
-rejected one re-initialises the filter from its measurement (the trail really changed). After
-``max_coast_s`` without an accepted observation the estimate is invalid and the next observation
-re-initialises it. The returned estimate is predicted forward by ``latency_s`` with the current
-motion (the command acts that much after the image was taken); the internal state is not.
+Update: measurement noise ``R = diag(sigma^2) / c^2`` (``c`` the observation's confidence,
+floored at 0.05, when ``use_confidence``). An observation whose innovation has a squared
+Mahalanobis distance above ``gate_chi2`` is rejected (e.g. a frame where grass is taken for
+trail); more than ``max_rejections`` rejected frames in a row that agree with each other
+re-initialise the filter from the latest (the trail really changed). After ``max_coast_s``
+without an accepted observation the estimate is invalid and the next observation re-initialises
+it. The returned estimate is predicted forward by ``latency_s`` with the current motion (the
+command acts that much after the image was taken); the internal state is not.
 
 :func:`make_filter` picks the filter by ``FilterConfig.kind``.
 """
@@ -40,7 +49,9 @@ from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 __all__ = [
     "ImprovedFilter",
     "PathFilter",
+    "arc_from_chord",
     "body_displacement",
+    "chord_measurement",
     "make_filter",
     "predict_path",
 ]
@@ -117,20 +128,143 @@ def predict_path(
     return d_new, psi_new, kappa, sig
 
 
+_TURN_LIMIT = 0.98  # an arc more than ~80 degrees off the x axis at the chord's end: parabola
+
+
+def _arc_point(d: float, psi: float, kappa: float, x: float) -> tuple[float, float, float, float]:
+    """The arc's ``y`` where it first crosses ``x`` ahead, and ``dy/d(d, psi, kappa)`` there.
+
+    The arc is a circle (centre ``(cx, cy)``, radius ``1 / |kappa|``) run in its forward
+    direction; the caller has checked that it reaches ``x``.
+    """
+    if abs(kappa) < 1e-9:
+        t = math.tan(psi)
+        return d + t * x, 1.0, x * (1.0 + t * t), 0.5 * x * x * (1.0 + t * t) ** 1.5
+    sgn = 1.0 if kappa > 0 else -1.0
+    r = 1.0 / abs(kappa)
+    cx = -math.sin(psi) / kappa
+    cy = d + math.cos(psi) / kappa
+    root = math.sqrt(max(r * r - (x - cx) ** 2, 1e-12))
+    y = cy - sgn * root
+    theta = math.atan2(sgn * (x - cx), root)
+    sig = (theta - psi) / kappa
+    tan_t = math.tan(theta)
+    # Moving a parameter q moves the point by (dX/dq, dY/dq); sliding back along the arc to
+    # x keeps dy = dY/dq - tan(theta) dX/dq. dX/dpsi = -(y - d), dY/dpsi = x; for kappa the
+    # integrals of tau * (-sin, cos)(psi + kappa tau) are taken at their centroid 2 sig / 3.
+    phi = psi + 2.0 * kappa * sig / 3.0
+    dy_dk = 0.5 * sig * sig * math.cos(phi - theta) / max(math.cos(theta), 1e-3)
+    return y, 1.0, x + tan_t * (y - d), dy_dk
+
+
+def _reaches(psi: float, kappa: float, x: float) -> bool:
+    """Whether the arc reaches ``x`` ahead before turning more than ~80 degrees away."""
+    return abs(psi) < 1.4 and abs(kappa) * x + math.sin(psi) * math.copysign(1.0, kappa) <= (
+        _TURN_LIMIT
+    )
+
+
+def chord_measurement(x: _F64, a: float, b: float) -> tuple[_F64, _F64]:
+    """The look-ahead measurement of the arc ``x = (d, psi, kappa)`` over the chord ``(a, b)``.
+
+    The arc's points where it crosses ``x = a`` and ``x = b`` (a circle, in closed form) give
+    the chord, as the geometry takes it from its fitted path. An arc that turns away before
+    ``b`` (more than about 80 degrees from the body's x axis there) is taken as the parabola
+    ``y = d + tan(psi) x + kappa x^2 / 2``.
+
+    Returns:
+        ``(z, H)``: ``z = (offset, heading, curvature)`` as the geometry reports them and the
+        Jacobian ``dz/dx``.
+
+    >>> z, _ = chord_measurement(np.array([0.0, 0.0, 0.2]), 1.0, 2.5)
+    >>> [round(float(v), 4) for v in z]
+    [-0.2782, 0.3625, 0.2]
+    """
+    d, psi, kappa = float(x[0]), float(x[1]), float(x[2])
+    b = max(b, a + 1e-3)
+    if not _reaches(psi, kappa, b):
+        return _parabola_measurement(d, psi, kappa, a, b)
+    ya, ja_d, ja_p, ja_k = _arc_point(d, psi, kappa, a)
+    yb, jb_d, jb_p, jb_k = _arc_point(d, psi, kappa, b)
+    m = (yb - ya) / (b - a)
+    g = 1.0 / (1.0 + m * m)
+    dm = ((jb_d - ja_d) / (b - a), (jb_p - ja_p) / (b - a), (jb_k - ja_k) / (b - a))
+    z = np.array([ya - m * a, math.atan(m), kappa])
+    h = np.array(
+        [
+            [ja_d - a * dm[0], ja_p - a * dm[1], ja_k - a * dm[2]],
+            [g * dm[0], g * dm[1], g * dm[2]],
+            [0.0, 0.0, 1.0],
+        ]
+    )
+    return z, h
+
+
+def _parabola_measurement(
+    d: float, psi: float, kappa: float, a: float, b: float
+) -> tuple[_F64, _F64]:
+    xm = 0.5 * (a + b)
+    t = math.tan(psi)
+    u = t + kappa * xm
+    g = 1.0 / (1.0 + u * u)
+    z = np.array([d - 0.5 * kappa * a * b, math.atan(u), kappa])
+    h = np.array([[1.0, 0.0, -0.5 * a * b], [0.0, (1.0 + t * t) * g, xm * g], [0.0, 0.0, 1.0]])
+    return z, h
+
+
+def arc_from_chord(z: _F64, a: float, b: float) -> _F64:
+    """The arc ``(d, psi, kappa)`` whose :func:`chord_measurement` over ``(a, b)`` is ``z``.
+
+    The circle of curvature ``kappa`` through the chord's two points, followed back to the
+    body's y axis (closed form); the parabola's inverse where that circle does not exist or
+    turns too far.
+
+    >>> x = arc_from_chord(np.array([-0.2782, 0.3625, 0.2]), 1.0, 2.5)
+    >>> [round(float(v), 3) for v in x]
+    [0.0, 0.0, 0.2]
+    """
+    off, head, kappa = float(z[0]), float(z[1]), float(z[2])
+    b = max(b, a + 1e-3)
+    parabola = np.array(
+        [off + 0.5 * kappa * a * b, math.atan(math.tan(head) - 0.5 * kappa * (a + b)), kappa]
+    )
+    if abs(kappa) < 1e-9:
+        return np.array([off, head, kappa])
+    t = math.tan(head)
+    ya, yb = off + t * a, off + t * b
+    half = 0.5 * math.hypot(b - a, yb - ya)
+    r = 1.0 / abs(kappa)
+    if r <= half:
+        return parabola
+    sgn = 1.0 if kappa > 0 else -1.0
+    hh = math.sqrt(r * r - half * half)
+    cx = 0.5 * (a + b) - sgn * math.sin(head) * hh
+    cy = 0.5 * (ya + yb) + sgn * math.cos(head) * hh
+    if r * r <= cx * cx:
+        return parabola
+    root = math.sqrt(r * r - cx * cx)
+    d, psi = cy - sgn * root, math.atan2(-sgn * cx, root)
+    return np.array([d, psi, kappa]) if _reaches(psi, kappa, b) else parabola
+
+
 class ImprovedFilter:
     """Motion-predicted, gated Kalman filter of (offset, heading, curvature).
 
     Args:
         cfg: filter settings; ``cfg.improved`` holds this filter's. It always works in metric
             space (``cfg.geometry_space`` only affects the paper's filter).
+        geometry: the geometry settings; their ``near_m, far_m`` chord is the look-ahead line
+            the output reports (default: :class:`~trailnav.config.GeometryConfig`'s).
 
     Attributes:
         last_mahalanobis2: squared Mahalanobis distance of the latest innovation (NaN: none).
         rejections: rejected observations in a row that agree with each other.
     """
 
-    def __init__(self, cfg: FilterConfig) -> None:
+    def __init__(self, cfg: FilterConfig, geometry: GeometryConfig | None = None) -> None:
         c = cfg.improved
+        g = geometry or GeometryConfig()
+        self._chord = (float(g.near_m), float(g.far_m))
         for name in (
             "sigma_offset_m",
             "sigma_heading_rad",
@@ -199,27 +333,33 @@ class ImprovedFilter:
                 predict_path(float(r[0]), float(r[1]), float(r[2]), dx, dy, dth)[:3]
             )
 
-    def _init(self, z: _F64, r: _F64, stamp_s: float, conf: float) -> None:
-        self._x = z.copy()
-        self._p = np.diag(r)
+    def _init(
+        self, z: _F64, r: _F64, chord: tuple[float, float], stamp_s: float, conf: float
+    ) -> None:
+        x = arc_from_chord(z, *chord)
+        _, h = chord_measurement(x, *chord)
+        h_inv = np.linalg.inv(h)
+        self._x = x
+        self._p = h_inv @ np.diag(r) @ h_inv.T
         self._last_accept_s = stamp_s
         self._conf = conf
         self.rejections = 0
         self._rejected = None
 
-    def _reject(self, z: _F64, r: _F64) -> bool:
+    def _reject(self, z: _F64, r: _F64, chord: tuple[float, float]) -> bool:
         """Count a rejected observation; True when the rejected ones agree and should win.
 
         Consecutive rejections count only while each agrees (within the gate, with both
-        observations' noise) with the previous rejected one moved by the body's motion.
+        observations' noise) with the previous rejected one moved by the body's motion. The
+        rejected one is kept as an arc (so that it can be moved) and compared as a measurement.
         """
         prev = self._rejected
         agree = False
         if prev is not None:
-            diff = z - prev
+            diff = z - chord_measurement(prev, *chord)[0]
             agree = float(np.sum(diff * diff / (2.0 * r))) <= self.cfg.gate_chi2
         self.rejections = self.rejections + 1 if agree else 1
-        self._rejected = z.copy()
+        self._rejected = arc_from_chord(z, *chord)
         return self.rejections > self.cfg.max_rejections
 
     @staticmethod
@@ -262,33 +402,37 @@ class ImprovedFilter:
         z = self._measurement(obs)
         if z is not None:
             assert obs is not None
+            chord = _checked_chord(obs.chord_m, self._chord)
             conf = min(1.0, max(0.0, obs.confidence))
             scale = max(conf, _MIN_CONFIDENCE) ** 2 if c.use_confidence else 1.0
             r = self._r0 / scale
             if lost:
-                self._init(z, r, stamp_s, conf)
+                self._init(z, r, chord, stamp_s, conf)
                 accepted = True
             else:
                 assert self._x is not None and self._p is not None
-                innov = z - self._x
-                s_mat = self._p + np.diag(r)
+                z_pred, h = chord_measurement(self._x, *chord)
+                innov = z - z_pred
+                s_mat = h @ self._p @ h.T + np.diag(r)
                 s_inv = np.linalg.inv(s_mat)
                 m2 = float(innov @ s_inv @ innov)
                 self.last_mahalanobis2 = m2
                 if m2 <= c.gate_chi2:
-                    gain = self._p @ s_inv  # (3, 3)
+                    gain = self._p @ h.T @ s_inv  # (3, 3)
                     self._x = self._x + gain @ innov
-                    i_k = np.eye(3) - gain
+                    i_k = np.eye(3) - gain @ h
                     self._p = i_k @ self._p @ i_k.T + gain @ np.diag(r) @ gain.T  # Joseph form
                     self._last_accept_s = stamp_s
                     self._conf = conf
                     self.rejections = 0
                     self._rejected = None
                     accepted = True
-                elif self._reject(z, r):
-                    self._init(z, r, stamp_s, conf)
+                elif self._reject(z, r, chord):
+                    self._init(z, r, chord, stamp_s, conf)
                     accepted = True
-        if self._x is not None and not np.all(np.isfinite(self._x)):
+        if self._x is not None and not (
+            np.all(np.isfinite(self._x)) and abs(float(self._x[1])) < 0.5 * math.pi
+        ):
             self.reset()
             self._t = stamp_s
         return self._output(stamp_s, motion, accepted)
@@ -303,17 +447,26 @@ class ImprovedFilter:
         if c.latency_s > 0:
             dx, dy, dth = body_displacement(motion, c.latency_s)
             d, psi, kappa, _ = predict_path(d, psi, kappa, dx, dy, dth)
+        z, _ = chord_measurement(np.array([d, psi, kappa]), *self._chord)
         conf = self._conf * max(0.0, 1.0 - age / c.max_coast_s) if valid else 0.0
         return PathEstimate(
             valid=valid,
-            lateral_offset_m=d if valid else 0.0,
-            heading_error_rad=psi if valid else 0.0,
+            lateral_offset_m=float(z[0]) if valid else 0.0,
+            heading_error_rad=float(z[1]) if valid else 0.0,
             curvature_1_m=kappa if valid else 0.0,
             confidence=conf,
             stamp_s=stamp_s + c.latency_s,
             accepted=accepted,
             coeffs=(d, math.tan(psi), 0.5 * kappa) if valid else (),
+            chord_m=self._chord,
         )
+
+
+def _checked_chord(chord: tuple[float, float], default: tuple[float, float]) -> tuple[float, float]:
+    a, b = chord
+    if math.isfinite(a) and math.isfinite(b) and b >= a >= 0.0:
+        return float(a), float(b)
+    return default
 
 
 def make_filter(cfg: FilterConfig, geometry: GeometryConfig | None = None) -> PathFilter:
@@ -326,5 +479,5 @@ def make_filter(cfg: FilterConfig, geometry: GeometryConfig | None = None) -> Pa
     if cfg.kind == "paper":
         return PaperCompensation(cfg, geometry=geometry)
     if cfg.kind == "improved":
-        return ImprovedFilter(cfg)
+        return ImprovedFilter(cfg, geometry)
     raise ConfigError(f"filter.kind: {cfg.kind!r} is not one of ['none', 'paper', 'improved']")

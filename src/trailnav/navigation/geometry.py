@@ -50,6 +50,7 @@ __all__ = [
     "TrackedTrail",
     "TrailGeometry",
     "check_geometry_config",
+    "chord_span",
     "empty_observation",
     "find_runs",
     "fit_path",
@@ -405,26 +406,43 @@ def _edge_slope(x: _F64, y: _F64) -> _F64:
     return np.clip(slope, -5.0, 5.0)
 
 
+def chord_span(x_near: float, x_far: float, x_lo: float, x_hi: float) -> tuple[float, float]:
+    """The chord ``(a, b)`` that :func:`path_at_body` uses.
+
+    ``(x_near, x_far)`` clamped into the data ``[x_lo, x_hi]``, or the whole data range when
+    less than 0.3 m of it is left.
+
+    >>> chord_span(1.0, 2.5, 1.2, 4.0)
+    (1.2, 2.5)
+    """
+    a = min(max(x_near, x_lo), x_hi)
+    b = min(max(x_far, x_lo), x_hi)
+    if b - a < 0.3:
+        a, b = x_lo, x_hi
+    return a, b
+
+
 def path_at_body(
     coeffs: _F64, x_near: float, x_far: float, x_lo: float, x_hi: float
 ) -> tuple[float, float, float]:
-    """Offset, heading and curvature at the body origin from a fitted path ``y(x)``.
+    """The look-ahead line and the curvature of a fitted path ``y(x)``.
 
     A polynomial fitted to midpoints between ``x_lo`` and ``x_hi`` (the camera sees the ground
     from about a metre ahead) is well determined inside that range and poorly outside it: its
     own value and slope at ``x = 0`` swing by decimetres and tens of degrees between frames.
-    So the heading is the chord of the fit between ``x_near`` and ``x_far`` (clamped into the
-    data), and the offset is the fit at ``x_near`` carried back to the body along that heading.
+    So the heading is the chord of the fit between ``a`` and ``b`` (:func:`chord_span` of
+    ``x_near, x_far``), and the offset is the fit at ``a`` carried back to the body along that
+    chord. For a path ``y = d + t x + k x^2 / 2`` that is heading ``atan(t + k (a + b) / 2)``
+    and offset ``d - k a b / 2``: the trail's direction mid-chord, which the controller steers
+    by (look-ahead), not the tangent at the body. The improved filter, whose state is the arc
+    at the body, converts (:class:`~trailnav.navigation.filter.ImprovedFilter`).
 
     Returns:
         ``(lateral_offset_m, heading_rad, curvature_1_m)``.
     """
     if coeffs.size == 0:
         return 0.0, 0.0, 0.0
-    a = min(max(x_near, x_lo), x_hi)
-    b = min(max(x_far, x_lo), x_hi)
-    if b - a < 0.3:
-        a, b = x_lo, x_hi
+    a, b = chord_span(x_near, x_far, x_lo, x_hi)
     if b - a < 1e-6:
         slope = float(coeffs[1]) if coeffs.size > 1 else 0.0
         heading = math.atan(slope)
@@ -688,14 +706,15 @@ def observe_trail(
     n_valid = int(np.count_nonzero(valid))
     found = n >= cfg.min_rows and n_valid >= 2
     offset = heading = curvature = yaw_m = conf = 0.0
+    chord = (cfg.near_m, cfg.far_m)
     if found:
         gxv, gyv, wv = ground[valid, 0], ground[valid, 1], weights[valid]
         coef = fit_path(gxv, gyv, wv, cfg.fit_order)
         used = wv > 0
         xs = gxv[used] if np.any(used) else gxv
-        offset, heading, curvature = path_at_body(
-            coef, cfg.near_m, cfg.far_m, float(xs.min()), float(xs.max())
-        )
+        x_lo, x_hi = float(xs.min()), float(xs.max())
+        offset, heading, curvature = path_at_body(coef, cfg.near_m, cfg.far_m, x_lo, x_hi)
+        chord = chord_span(cfg.near_m, cfg.far_m, x_lo, x_hi)
         if np.count_nonzero(used) >= 2:
             gxv, gyv = gxv[used], gyv[used]
         yaw_m = paper_yaw(gyv, gxv)
@@ -733,6 +752,7 @@ def observe_trail(
         image_height=h,
         stamp_s=stamp_s,
         ground_valid=valid,
+        chord_m=chord,
         width_m=width_m,
     )
 

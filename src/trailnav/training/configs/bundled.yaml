@@ -7,8 +7,8 @@
 #   trailnav generate --domain garden --n 2000 --seed 1 --out data/sim/garden --negative-boxes
 #   trailnav generate --domain city --n 1000 --seed 2 --out data/sim/city
 #   trailnav generate --domain garden --n 150 --seed 1000 --out data/sim/garden_val
-#   trailnav train --config bundled --out runs/bundled --stop-after-epochs 4
-# The shipped model is the 4th of the 8 scheduled epochs (the poly schedule runs over 8).
+#   trailnav train --config bundled --out runs/bundled
+# The shipped model is best.pt of the 8 epochs (epoch 7, by validation mIoU).
 model: erfnet_pegasus_lite
 input_height_px: 240
 input_width_px: 320
