@@ -67,4 +67,4 @@ num_workers: 0
 device: auto
 amp: true
 tensorboard: true
-progress: false
+progress: true
