@@ -126,4 +126,4 @@ robot:
   noise_corr_s: 0.25
   length_m: 0.4
   width_m: 0.25
-workers: 0
+workers: 2
