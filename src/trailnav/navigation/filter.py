@@ -6,8 +6,9 @@ curvature ``kappa`` (left turn +). Near the body it is ``y(x) ~ d + tan(psi) x +
 
 Measurement (:func:`chord_measurement`): the geometry does not report the arc at the body (the
 camera sees the ground from about a metre ahead) but its look-ahead line, the chord of the path
-between ``a`` and ``b`` ahead (``TrailObservation.chord_m``) carried back to the body:
-``z = (d - kappa a b / 2, atan(tan(psi) + kappa (a + b) / 2), kappa)``. The update uses this
+between ``a`` and ``b`` ahead (``TrailObservation.chord_m``) carried back to the body, computed
+for the arc as a circle in closed form (for a parabola it would be
+``z = (d - kappa a b / 2, atan(tan(psi) + kappa (a + b) / 2), kappa)``). The update uses this
 measurement function and its Jacobian (an extended Kalman filter); the output to the controller
 is the same look-ahead line at the geometry's nominal chord (``near_m``, ``far_m``), so every
 filter hands the controller the same quantities. Treating the chord as the arc at the body
