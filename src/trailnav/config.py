@@ -196,6 +196,10 @@ class ControllerConfig:
         k_heading_1_s: yaw rate per radian of heading error.
         k_offset_yaw_1_ms: yaw rate per metre of offset per m/s of speed (steers back gently).
         curvature_feedforward: fraction of vx * curvature added to the yaw rate.
+        heading_lookahead_m: where an estimate gives the path at the body (the improved
+            filter), the heading is taken this far along the arc (0: the tangent at the body).
+            0.8 m measured best of 0 / 0.4 / 0.8 on oracle trails 0-39 at 0.2 and 1.0 m/s
+            (mean lateral error 0.039 / 0.057 m against 0.058 / 0.066 m at 0).
         max_lateral_accel_m_s2: curves are taken at v <= sqrt(a / |curvature|).
         min_confidence: below this the command is marked degraded and slowed.
         lost_slow_fraction: speed fraction while searching for a lost trail.
@@ -213,6 +217,7 @@ class ControllerConfig:
     k_heading_1_s: float = 1.8
     k_offset_yaw_1_ms: float = 0.3
     curvature_feedforward: float = 1.0
+    heading_lookahead_m: float = 0.8
     max_lateral_m_s: float = 0.35
     max_yaw_rate_rad_s: float = 1.2
     max_forward_accel_m_s2: float = 1.0

@@ -135,6 +135,8 @@ class PathEstimate:
         accepted: whether the latest observation was used (False: rejected by a gate / absent).
         coeffs: polynomial coefficients (lowest order first) of the path used by the filter,
             in the filter's space (metres or pixels); for drawing and logging.
+        at_body: ``(offset_m, heading_rad)`` of the path at the body itself, where the filter
+            knows it (the improved filter's state); None where only the chord is known.
     """
 
     valid: bool
@@ -146,6 +148,7 @@ class PathEstimate:
     accepted: bool = True
     coeffs: tuple[float, ...] = field(default_factory=tuple)
     chord_m: tuple[float, float] = (1.0, 2.5)
+    at_body: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

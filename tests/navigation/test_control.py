@@ -36,6 +36,25 @@ def test_smoke_straight_reaches_speed_signs() -> None:
     assert last.yaw_rate == pytest.approx(expected)
 
 
+def test_on_the_centreline_of_a_bend_steers_by_the_arc_at_the_body() -> None:
+    # On the centreline, aligned with it, in a 0.2 1/m left bend. The chord 1.0-2.5 m ahead
+    # lies left and points left; steering by it alone would turn into the bend early (cut the
+    # corner). With the path known at the body the command is the bend's own yaw rate plus the
+    # look-ahead's share, and no lateral step.
+    kappa, (a, b) = 0.2, (1.0, 2.5)
+    chord = PathEstimate(True, -kappa * a * b / 2, math.atan(kappa * (a + b) / 2), kappa, 1.0, 0.0)
+    with_body = replace(chord, at_body=(0.0, 0.0))
+    cfg = replace(CFG, speed_m_s=0.3)  # below the curve's speed limit
+    body_cmd = run(Controller(cfg), with_body, 0.0, 12)[-1]
+    chord_cmd = run(Controller(cfg), chord, 0.0, 12)[-1]
+    assert body_cmd.vy == pytest.approx(0.0)
+    v = cfg.speed_m_s
+    expected = cfg.k_heading_1_s * kappa * cfg.heading_lookahead_m + v * kappa
+    assert body_cmd.yaw_rate == pytest.approx(expected)
+    assert chord_cmd.vy < -0.1  # the chord's offset pulls the robot to the inside
+    assert chord_cmd.yaw_rate > body_cmd.yaw_rate + 0.1
+
+
 def test_limits_and_rate_limits_hold() -> None:
     c = Controller(CFG)
     seq = [est(3.0, 1.2), est(-3.0, -1.2), est(0.0, 0.0), est(2.0, -1.0)] * 4

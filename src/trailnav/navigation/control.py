@@ -1,6 +1,13 @@
 """Velocity controller: path estimate -> (vx, vy, yaw rate), with limits and trail-lost behaviour.
 
-Tracking (valid estimate with offset ``d``, heading ``psi`` and curvature ``kappa``, all REP 103):
+Tracking (valid estimate with offset ``d``, heading ``psi`` and curvature ``kappa``, all REP 103).
+``d`` and ``psi`` are the estimate's look-ahead chord (the paper steers by its yaw to the
+midpoints ahead) unless the estimate also gives the path at the body (``at_body``, the improved
+filter): then ``d`` is the offset at the body and ``psi`` the heading ``heading_lookahead_m``
+along the arc. Steering by a chord 1.75 m ahead turns the robot into a bend before it reaches
+it and cuts the corner by about ``kappa L^2 / 2`` (half a metre at 0.35 1/m), which at low speed
+takes the robot off narrow trails in tight bends; a filter that carries the arc to the body
+can steer without that.
 
     vx       = speed, reduced to sqrt(max_lateral_accel / |kappa|) in curves (floored at
                min_speed_fraction * speed) and, below min_confidence, by confidence / min_confidence
@@ -57,6 +64,7 @@ def check_controller_config(cfg: ControllerConfig) -> None:
         "k_offset_yaw_1_ms",
         "curvature_feedforward",
         "lost_stop_after_s",
+        "heading_lookahead_m",
     )
     for name in finite:
         v = getattr(cfg, name)
@@ -158,6 +166,11 @@ class Controller:
                     if cfg.min_confidence > 0
                     else 1.0
                 )
+            if estimate.at_body is not None:
+                # The estimate knows the path at the body: steer by the offset there and the
+                # heading a short look-ahead on along the arc.
+                d = estimate.at_body[0]
+                psi = estimate.at_body[1] + kappa * cfg.heading_lookahead_m
             vy_t = cfg.k_lateral_1_s * d
             wz_t = cfg.k_heading_1_s * psi + cfg.k_offset_yaw_1_ms * v * d
             wz_t += cfg.curvature_feedforward * v * kappa

@@ -460,6 +460,7 @@ class ImprovedFilter:
             accepted=accepted,
             coeffs=(d, math.tan(psi), 0.5 * kappa) if valid else (),
             chord_m=self._chord,
+            at_body=(d, psi) if valid else None,
         )
 
 

@@ -350,10 +350,11 @@ def paper_yaw(lateral: _F64, forward: _F64) -> float:
     >>> round(paper_yaw(np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 2.0])), 4)
     0.7854
     """
-    if lateral.size < 2:
+    n = lateral.size
+    if n < 2:
         return 0.0
-    num = float(np.sum(lateral[1:] - lateral[0]))
-    den = float(np.sum(forward[1:] - forward[0]))
+    num = float(lateral.sum()) - n * float(lateral[0])
+    den = float(forward.sum()) - n * float(forward[0])
     if num == 0.0 and den == 0.0:
         return 0.0
     return math.atan2(num, den)
@@ -372,14 +373,25 @@ def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
         return np.zeros(0)
     used = min(order, n // 2)
     ws = w if float(w.sum()) > 0 else np.ones_like(w)
-    v = np.vander(x, used + 1, increasing=True)  # (N, used + 1)
-    vw = v.T * ws  # (used + 1, N)
+    # Normal equations from the weighted power sums (one pass per power; for the few dozen
+    # points of a frame this is several times faster than building a Vandermonde matrix).
+    m = used + 1
+    pw = np.empty((2 * m - 1, n))
+    pw[0] = ws
+    for k in range(1, 2 * m - 1):
+        np.multiply(pw[k - 1], x, out=pw[k])
+    sums = pw.sum(axis=1)
+    rhs = pw[:m] @ y
+    a = np.empty((m, m))
+    for i in range(m):
+        a[i] = sums[i : i + m]
     out = np.zeros(order + 1)
     try:
-        out[: used + 1] = np.linalg.solve(vw @ v, vw @ y)
+        out[:m] = np.linalg.solve(a, rhs)
     except np.linalg.LinAlgError:
+        v = np.vander(x, m, increasing=True)
         sw = np.sqrt(ws)
-        out[: used + 1] = np.linalg.lstsq(v * sw[:, None], y * sw, rcond=None)[0]
+        out[:m] = np.linalg.lstsq(v * sw[:, None], y * sw, rcond=None)[0]
     return out
 
 
@@ -391,19 +403,21 @@ def _edge_slope(x: _F64, y: _F64) -> _F64:
     """dy/dx of an edge polyline (rows ordered by distance), smoothed over a few rows."""
     if x.size < 2:
         return np.zeros_like(x)
-    order = np.argsort(x)
+    n = x.size
+    order = np.argsort(x, kind="stable")
     xs, ys = x[order], y[order]
-    k = min(3, xs.size - 1)  # difference over k rows: less sensitive to ragged edges
-    dx = np.empty_like(xs)
-    dy = np.empty_like(ys)
-    lo = np.maximum(np.arange(xs.size) - k, 0)
-    hi = np.minimum(np.arange(xs.size) + k, xs.size - 1)
+    k = min(3, n - 1)  # difference over k rows: less sensitive to ragged edges
+    idx = np.arange(n)
+    lo = np.maximum(idx - k, 0)
+    hi = np.minimum(idx + k, n - 1)
     dx = xs[hi] - xs[lo]
     dy = ys[hi] - ys[lo]
-    slope_sorted = np.where(np.abs(dx) > 1e-6, dy / np.where(np.abs(dx) > 1e-6, dx, 1.0), 0.0)
-    slope = np.empty_like(slope_sorted)
+    big = np.abs(dx) > 1e-6
+    slope_sorted = np.zeros(n)
+    np.divide(dy, dx, out=slope_sorted, where=big)
+    slope = np.empty(n)
     slope[order] = slope_sorted
-    return np.clip(slope, -5.0, 5.0)
+    return np.clip(slope, -5.0, 5.0, out=slope)
 
 
 def chord_span(x_near: float, x_far: float, x_lo: float, x_hi: float) -> tuple[float, float]:
@@ -420,6 +434,13 @@ def chord_span(x_near: float, x_far: float, x_lo: float, x_hi: float) -> tuple[f
     if b - a < 0.3:
         a, b = x_lo, x_hi
     return a, b
+
+
+def _horner(c: list[float], x: float) -> float:
+    v = 0.0
+    for ci in reversed(c):
+        v = v * x + ci
+    return v
 
 
 def path_at_body(
@@ -443,14 +464,12 @@ def path_at_body(
     if coeffs.size == 0:
         return 0.0, 0.0, 0.0
     a, b = chord_span(x_near, x_far, x_lo, x_hi)
+    c = coeffs.tolist()
+    y_a = _horner(c, a)
     if b - a < 1e-6:
-        slope = float(coeffs[1]) if coeffs.size > 1 else 0.0
-        heading = math.atan(slope)
-        y_a = float(np.polynomial.polynomial.polyval(a, coeffs))
+        heading = math.atan(c[1] if len(c) > 1 else 0.0)
     else:
-        y_a, y_b = np.polynomial.polynomial.polyval(np.array([a, b]), coeffs)
-        heading = math.atan2(float(y_b - y_a), b - a)
-        y_a = float(y_a)
+        heading = math.atan2(_horner(c, b) - y_a, b - a)
     # A trail seen running across the view (|heading| near 90 degrees) has no meaningful offset
     # "at the body": bound both so that nothing downstream sees absurd numbers.
     heading = min(max(heading, -_MAX_HEADING_RAD), _MAX_HEADING_RAD)
