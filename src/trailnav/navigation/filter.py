@@ -327,7 +327,9 @@ class ImprovedFilter:
         dist = math.hypot(dx, dy)
         q = self._q_dist * dist + self.cfg.process_per_sqrt_s**2 * dt
         self._x = np.array([d, psi, kappa])
-        self._p = f @ self._p @ f.T + np.diag(q)
+        p = f @ self._p @ f.T
+        p.flat[::4] += q
+        self._p = p
         if self._rejected is not None:
             r = self._rejected
             self._rejected = np.array(
@@ -367,10 +369,10 @@ class ImprovedFilter:
     def _measurement(obs: TrailObservation | None) -> _F64 | None:
         if obs is None or not obs.found:
             return None
-        z = np.array([obs.lateral_offset_m, obs.heading_error_rad, obs.curvature_1_m])
-        if not np.all(np.isfinite(z)) or not math.isfinite(obs.confidence):
+        v = (obs.lateral_offset_m, obs.heading_error_rad, obs.curvature_1_m, obs.confidence)
+        if not all(math.isfinite(x) for x in v):
             return None
-        return z
+        return np.array(v[:3])
 
     def update(
         self, obs: TrailObservation | None, stamp_s: float, motion: BodyMotion | None = None
@@ -414,15 +416,16 @@ class ImprovedFilter:
                 assert self._x is not None and self._p is not None
                 z_pred, h = chord_measurement(self._x, *chord)
                 innov = z - z_pred
-                s_mat = h @ self._p @ h.T + np.diag(r)
+                s_mat = h @ self._p @ h.T
+                s_mat.flat[::4] += r
                 s_inv = np.linalg.inv(s_mat)
                 m2 = float(innov @ s_inv @ innov)
                 self.last_mahalanobis2 = m2
                 if m2 <= c.gate_chi2:
                     gain = self._p @ h.T @ s_inv  # (3, 3)
                     self._x = self._x + gain @ innov
-                    i_k = np.eye(3) - gain @ h
-                    self._p = i_k @ self._p @ i_k.T + gain @ np.diag(r) @ gain.T  # Joseph form
+                    i_k = _EYE3 - gain @ h
+                    self._p = i_k @ self._p @ i_k.T + (gain * r) @ gain.T  # Joseph form
                     self._last_accept_s = stamp_s
                     self._conf = conf
                     self.rejections = 0
@@ -432,7 +435,8 @@ class ImprovedFilter:
                     self._init(z, r, chord, stamp_s, conf)
                     accepted = True
         if self._x is not None and not (
-            np.all(np.isfinite(self._x)) and abs(float(self._x[1])) < 0.5 * math.pi
+            all(math.isfinite(v) for v in self._x.tolist())
+            and abs(float(self._x[1])) < 0.5 * math.pi
         ):
             self.reset()
             self._t = stamp_s
@@ -462,6 +466,9 @@ class ImprovedFilter:
             chord_m=self._chord,
             at_body=(d, psi) if valid else None,
         )
+
+
+_EYE3 = np.eye(3)
 
 
 def _checked_chord(chord: tuple[float, float], default: tuple[float, float]) -> tuple[float, float]:

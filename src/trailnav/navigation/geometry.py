@@ -373,26 +373,60 @@ def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
         return np.zeros(0)
     used = min(order, n // 2)
     ws = w if float(w.sum()) > 0 else np.ones_like(w)
-    # Normal equations from the weighted power sums (one pass per power; for the few dozen
-    # points of a frame this is several times faster than building a Vandermonde matrix).
+    # Normal equations from the weighted power sums: a handful of numpy calls for the few dozen
+    # points of a frame, and the small system solved in closed form where it is 3x3 or less.
     m = used + 1
-    pw = np.empty((2 * m - 1, n))
-    pw[0] = ws
-    for k in range(1, 2 * m - 1):
-        np.multiply(pw[k - 1], x, out=pw[k])
-    sums = pw.sum(axis=1)
-    rhs = pw[:m] @ y
-    a = np.empty((m, m))
-    for i in range(m):
-        a[i] = sums[i : i + m]
+    pw = x[:, None] ** _POWERS[: 2 * m - 1]  # (N, 2m - 1)
+    sums = (ws @ pw).tolist()
+    rhs = ((ws * y) @ pw[:, :m]).tolist()
     out = np.zeros(order + 1)
-    try:
-        out[:m] = np.linalg.solve(a, rhs)
-    except np.linalg.LinAlgError:
+    sol = _solve_small(sums, rhs, m)
+    if sol is None:
         v = np.vander(x, m, increasing=True)
         sw = np.sqrt(ws)
         out[:m] = np.linalg.lstsq(v * sw[:, None], y * sw, rcond=None)[0]
+    else:
+        out[:m] = sol
     return out
+
+
+_POWERS = np.arange(16, dtype=np.float64)
+
+
+def _solve_small(sums: list[float], rhs: list[float], m: int) -> list[float] | np.ndarray | None:
+    """Solve the Hankel system ``A c = rhs``, ``A[i][j] = sums[i + j]``; None if singular."""
+    if m == 1:
+        return [rhs[0] / sums[0]] if sums[0] > 0 else None
+    if m == 2:
+        det = sums[0] * sums[2] - sums[1] * sums[1]
+        if abs(det) <= 1e-12 * max(1.0, sums[0] * sums[2]):
+            return None
+        return [
+            (rhs[0] * sums[2] - rhs[1] * sums[1]) / det,
+            (sums[0] * rhs[1] - sums[1] * rhs[0]) / det,
+        ]
+    if m == 3:
+        s0, s1, s2, s3, s4 = sums[:5]
+        r0, r1, r2 = rhs
+        c00 = s2 * s4 - s3 * s3
+        c01 = s2 * s3 - s1 * s4
+        c02 = s1 * s3 - s2 * s2
+        det = s0 * c00 + s1 * c01 + s2 * c02
+        if abs(det) <= 1e-12 * max(1.0, abs(s0 * s2 * s4)):
+            return None
+        c11 = s0 * s4 - s2 * s2
+        c12 = s1 * s2 - s0 * s3
+        c22 = s0 * s2 - s1 * s1
+        return [
+            (c00 * r0 + c01 * r1 + c02 * r2) / det,
+            (c01 * r0 + c11 * r1 + c12 * r2) / det,
+            (c02 * r0 + c12 * r1 + c22 * r2) / det,
+        ]
+    a = np.array([sums[i : i + m] for i in range(m)])
+    try:
+        return np.linalg.solve(a, np.array(rhs))
+    except np.linalg.LinAlgError:
+        return None
 
 
 _MAX_HEADING_RAD = math.radians(70.0)
@@ -730,7 +764,7 @@ def observe_trail(
         gxv, gyv, wv = ground[valid, 0], ground[valid, 1], weights[valid]
         coef = fit_path(gxv, gyv, wv, cfg.fit_order)
         used = wv > 0
-        xs = gxv[used] if np.any(used) else gxv
+        xs = gxv[used] if used.any() else gxv
         x_lo, x_hi = float(xs.min()), float(xs.max())
         offset, heading, curvature = path_at_body(coef, cfg.near_m, cfg.far_m, x_lo, x_hi)
         chord = chord_span(cfg.near_m, cfg.far_m, x_lo, x_hi)
