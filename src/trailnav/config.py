@@ -198,8 +198,10 @@ class ControllerConfig:
         curvature_feedforward: fraction of vx * curvature added to the yaw rate.
         heading_lookahead_m: where an estimate gives the path at the body (the improved
             filter), the heading is taken this far along the arc (0: the tangent at the body).
-            0.8 m measured best of 0 / 0.4 / 0.8 on oracle trails 0-39 at 0.2 and 1.0 m/s
-            (mean lateral error 0.039 / 0.057 m against 0.058 / 0.066 m at 0).
+            Of 0 / 0.4 / 0.8 m on oracle trails 0-39 at 0.2 and 1.0 m/s, 0.4 and 0.8 m were
+            level (mean lateral error 0.041 / 0.054 and 0.039 / 0.057 m) and both better than 0
+            (0.058 / 0.066 m); 0.8 m had the smaller largest errors (0.15 / 0.17 against
+            0.18 / 0.21 m).
         max_lateral_accel_m_s2: curves are taken at v <= sqrt(a / |curvature|).
         min_confidence: below this the command is marked degraded and slowed.
         lost_slow_fraction: speed fraction while searching for a lost trail.

@@ -55,6 +55,16 @@ def test_on_the_centreline_of_a_bend_steers_by_the_arc_at_the_body() -> None:
     assert chord_cmd.yaw_rate > body_cmd.yaw_rate + 0.1
 
 
+def test_at_body_mirrored_and_non_finite() -> None:
+    e = replace(est(0.1, 0.2, 0.15), at_body=(0.05, 0.1))
+    m = replace(est(-0.1, -0.2, -0.15), at_body=(-0.05, -0.1))
+    a, b = run(Controller(CFG), e, 0.0, 6)[-1], run(Controller(CFG), m, 0.0, 6)[-1]
+    assert (b.vy, b.yaw_rate) == pytest.approx((-a.vy, -a.yaw_rate))
+    bad = Controller(CFG).update(replace(e, at_body=(math.nan, 0.0)), 0.0)
+    assert bad.status is CommandStatus.FAULT and "at the body" in bad.reason
+    assert (bad.vx, bad.vy, bad.yaw_rate) == (0.0, 0.0, 0.0)
+
+
 def test_limits_and_rate_limits_hold() -> None:
     c = Controller(CFG)
     seq = [est(3.0, 1.2), est(-3.0, -1.2), est(0.0, 0.0), est(2.0, -1.0)] * 4

@@ -309,3 +309,28 @@ def test_paper_yaw_and_fit_path() -> None:
     c = fit_path(np.array([1.0, 2.0]), np.array([1.0, 3.0]), np.ones(2), 2)
     np.testing.assert_allclose(c, [-1.0, 2.0, 0.0], atol=1e-9)
     assert fit_path(np.zeros(0), np.zeros(0), np.zeros(0), 2).size == 0
+
+
+def test_fit_path_short_far_stretch_any_order_and_degenerate_yaw() -> None:
+    # A short stretch far ahead (a sharp bend seen over 0.2 m at 3 m) is fitted as exactly as a
+    # general least-squares solver does it.
+    rng = np.random.default_rng(3)
+    x = np.sort(rng.uniform(3.0, 3.2, 12))
+    y = 0.3 + 0.4 * x - 0.2 * x * x + rng.normal(0.0, 1e-3, x.size)
+    w = rng.uniform(0.2, 1.0, x.size)
+    ref = np.polynomial.polynomial.polyfit(x, y, 2, w=np.sqrt(w))
+    got = fit_path(x, y, w, 2)
+    xs = np.linspace(3.0, 3.2, 5)
+    np.testing.assert_allclose(
+        np.polynomial.polynomial.polyval(xs, got),
+        np.polynomial.polynomial.polyval(xs, ref),
+        atol=1e-7,
+    )
+    # Orders above the closed-form solve still work (the general path).
+    x8 = np.linspace(0.5, 4.0, 40)
+    c8 = fit_path(x8, 0.2 + 0.1 * x8, np.ones_like(x8), 8)
+    assert c8.shape == (9,)
+    np.testing.assert_allclose(np.polynomial.polynomial.polyval(x8, c8), 0.2 + 0.1 * x8, atol=1e-6)
+    # All points equal: no direction, yaw 0 (not +-pi from rounding).
+    assert paper_yaw(np.zeros(7), np.full(7, 0.1)) == 0.0
+    assert paper_yaw(np.full(7, 0.1), np.full(7, 0.1)) == 0.0

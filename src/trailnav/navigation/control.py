@@ -21,7 +21,8 @@ not wall time). Trail lost (invalid estimate): SEARCHING for ``lost_stop_after_s
 ``lost_yaw_decay_s``), then STOPPED (zero velocity) until a valid estimate returns (TRACKING).
 Non-finite input gives a zero FAULT command with the reason; the rate limiter then restarts from
 zero (the locomotion controller is told to stand still). Every command is finite and within the
-limits. The command is mirror-symmetric: negating d, psi and kappa negates vy and yaw rate.
+limits. The command is mirror-symmetric: negating d, psi and kappa (and ``at_body``) negates vy
+and yaw rate.
 """
 
 from __future__ import annotations
@@ -133,6 +134,15 @@ class Controller:
                 stamp_s,
                 "non-finite path estimate (offset, heading, curvature, confidence) = "
                 f"({values[0]!r}, {values[1]!r}, {values[2]!r}, {estimate.confidence!r})",
+            )
+        if (
+            estimate.valid
+            and estimate.at_body is not None
+            and not all(math.isfinite(v) for v in estimate.at_body)
+        ):
+            return self.fault(
+                stamp_s,
+                f"non-finite path estimate at the body (offset, heading) = {estimate.at_body!r}",
             )
         if self._stamp is None or stamp_s < self._stamp:
             dt = cfg.nominal_period_s  # first command, or the clock was restarted

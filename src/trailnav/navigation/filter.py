@@ -10,8 +10,9 @@ between ``a`` and ``b`` ahead (``TrailObservation.chord_m``) carried back to the
 for the arc as a circle in closed form (for a parabola it would be
 ``z = (d - kappa a b / 2, atan(tan(psi) + kappa (a + b) / 2), kappa)``). The update uses this
 measurement function and its Jacobian (an extended Kalman filter); the output to the controller
-is the same look-ahead line at the geometry's nominal chord (``near_m``, ``far_m``), so every
-filter hands the controller the same quantities. Treating the chord as the arc at the body
+is the same look-ahead line at the geometry's nominal chord (``near_m``, ``far_m``), as every
+filter hands it, plus the arc at the body (``PathEstimate.at_body``), by which the controller
+then steers. Treating the chord as the arc at the body
 (as this filter did before) predicts the trail off to the outside of a bend by
 ``kappa (a + b) / 2`` times the distance travelled, every frame.
 

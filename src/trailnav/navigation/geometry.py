@@ -350,11 +350,10 @@ def paper_yaw(lateral: _F64, forward: _F64) -> float:
     >>> round(paper_yaw(np.array([0.0, 1.0, 2.0]), np.array([0.0, 1.0, 2.0])), 4)
     0.7854
     """
-    n = lateral.size
-    if n < 2:
+    if lateral.size < 2:
         return 0.0
-    num = float(lateral.sum()) - n * float(lateral[0])
-    den = float(forward.sum()) - n * float(forward[0])
+    num = float(np.sum(lateral[1:] - lateral[0]))
+    den = float(np.sum(forward[1:] - forward[0]))
     if num == 0.0 and den == 0.0:
         return 0.0
     return math.atan2(num, den)
@@ -364,8 +363,10 @@ def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
     """Weighted least-squares polynomial ``y(x)``, coefficients lowest order first.
 
     The order falls back to ``min(order, N // 2)`` with few points (2-3 points: a line, 1: a
-    constant); all-zero weights fall back to equal weights. Solved by the normal equations
-    (small and well conditioned for ranges of a few metres), by SVD if they are singular.
+    constant); all-zero weights fall back to equal weights. Up to order 2 the normal equations
+    are formed in ``x - mean(x)`` and solved in closed form (a frame's fit is on its per-frame
+    path, where a general solver's call overhead dominates); higher orders by a general solve;
+    singular systems by SVD.
     Returns ``order + 1`` coefficients (zero-padded), or an empty array without points.
     """
     n = x.size
@@ -376,25 +377,40 @@ def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
     # Normal equations from the weighted power sums: a handful of numpy calls for the few dozen
     # points of a frame, and the small system solved in closed form where it is 3x3 or less.
     m = used + 1
-    pw = x[:, None] ** _POWERS[: 2 * m - 1]  # (N, 2m - 1)
-    sums = (ws @ pw).tolist()
-    rhs = ((ws * y) @ pw[:, :m]).tolist()
     out = np.zeros(order + 1)
-    sol = _solve_small(sums, rhs, m)
-    if sol is None:
-        v = np.vander(x, m, increasing=True)
+    sol: list[float] | None = None
+    if m <= 3:
+        # In x - mean(x), so that a short stretch far ahead stays well conditioned.
+        mu = float(ws @ x) / float(ws.sum())
+        pw = (x - mu)[:, None] ** _POWERS[: 2 * m - 1]  # (N, 2m - 1)
+        sol = _solve_small((ws @ pw).tolist(), ((ws * y) @ pw[:, :m]).tolist(), m)
+        if sol is not None:
+            out[:m] = _shift_poly(sol, mu)
+            return out
+    v = np.vander(x, m, increasing=True)
+    vw = v.T * ws
+    try:
+        out[:m] = np.linalg.solve(vw @ v, vw @ y)
+    except np.linalg.LinAlgError:
         sw = np.sqrt(ws)
         out[:m] = np.linalg.lstsq(v * sw[:, None], y * sw, rcond=None)[0]
-    else:
-        out[:m] = sol
     return out
 
 
-_POWERS = np.arange(16, dtype=np.float64)
+_POWERS = np.arange(5, dtype=np.float64)
 
 
-def _solve_small(sums: list[float], rhs: list[float], m: int) -> list[float] | np.ndarray | None:
-    """Solve the Hankel system ``A c = rhs``, ``A[i][j] = sums[i + j]``; None if singular."""
+def _shift_poly(c: list[float], mu: float) -> list[float]:
+    """Coefficients in ``x`` of ``sum c_k (x - mu)^k`` (up to degree 2)."""
+    if len(c) == 1:
+        return c
+    if len(c) == 2:
+        return [c[0] - c[1] * mu, c[1]]
+    return [c[0] - c[1] * mu + c[2] * mu * mu, c[1] - 2.0 * c[2] * mu, c[2]]
+
+
+def _solve_small(sums: list[float], rhs: list[float], m: int) -> list[float] | None:
+    """Solve ``A c = rhs``, ``A[i][j] = sums[i + j]``, for m <= 3; None if near singular."""
     if m == 1:
         return [rhs[0] / sums[0]] if sums[0] > 0 else None
     if m == 2:
@@ -422,11 +438,7 @@ def _solve_small(sums: list[float], rhs: list[float], m: int) -> list[float] | n
             (c01 * r0 + c11 * r1 + c12 * r2) / det,
             (c02 * r0 + c12 * r1 + c22 * r2) / det,
         ]
-    a = np.array([sums[i : i + m] for i in range(m)])
-    try:
-        return np.linalg.solve(a, np.array(rhs))
-    except np.linalg.LinAlgError:
-        return None
+    return None
 
 
 _MAX_HEADING_RAD = math.radians(70.0)
