@@ -221,3 +221,15 @@ def test_make_filter() -> None:
         make_filter(FilterConfig(kind="kalman"))  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="gate_chi2"):
         improved(gate_chi2=0.0)
+
+
+def test_closed_form_innovation_inverse_matches_a_solver() -> None:
+    from trailnav.navigation.filter import _inv_sym3
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        a = rng.normal(size=(3, 3))
+        m = a @ a.T + 1e-3 * np.eye(3)
+        np.testing.assert_allclose(_inv_sym3(m) @ m, np.eye(3), atol=1e-8)
+    with pytest.raises(np.linalg.LinAlgError):
+        _inv_sym3(np.zeros((3, 3)))  # singular: the general solver's error, not a silent inf

@@ -419,7 +419,7 @@ class ImprovedFilter:
                 innov = z - z_pred
                 s_mat = h @ self._p @ h.T
                 s_mat.flat[::4] += r
-                s_inv = np.linalg.inv(s_mat)
+                s_inv = _inv_sym3(s_mat)
                 m2 = float(innov @ s_inv @ innov)
                 self.last_mahalanobis2 = m2
                 if m2 <= c.gate_chi2:
@@ -470,6 +470,18 @@ class ImprovedFilter:
 
 
 _EYE3 = np.eye(3)
+
+
+def _inv_sym3(m: _F64) -> _F64:
+    """Inverse of a symmetric positive definite 3x3 matrix (closed form: no solver call)."""
+    (a, b, c), (_, d, e), (_, _, f) = m.tolist()
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    det = a * c00 + b * c01 + c * c02
+    if not (math.isfinite(det) and det > 0.0):
+        return np.asarray(np.linalg.inv(m), dtype=np.float64)
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    inv = [[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]
+    return np.array(inv, dtype=np.float64) * (1.0 / det)
 
 
 def _checked_chord(chord: tuple[float, float], default: tuple[float, float]) -> tuple[float, float]:

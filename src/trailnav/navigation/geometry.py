@@ -725,13 +725,14 @@ def observe_trail(
     # Trail width perpendicular to the trail: an image row cuts a trail that runs at an angle
     # to the body's x axis obliquely, over width / cos(angle).
     perp_width = np.zeros(n)
-    if np.count_nonzero(interior) >= 2:
+    n_interior = int(np.count_nonzero(interior))
+    if n_interior >= 2:
         slope = _edge_slope(ground[interior, 0], ground[interior, 1])
         perp_width[interior] = (gly[interior] - gry[interior]) / np.sqrt(1.0 + slope * slope)
     if cfg.reconstructed_weight > 0 and one_side.any():
         half = 0.0
         rebuilt_weight = cfg.reconstructed_weight
-        if np.count_nonzero(interior) >= 2:
+        if n_interior >= 2:
             widths = sorted(perp_width[interior][:5].tolist())
             m = len(widths)
             half = 0.25 * (widths[(m - 1) // 2] + widths[m // 2])  # half the median width
@@ -765,7 +766,7 @@ def observe_trail(
     weights[~valid] = 0.0
 
     width_m = 0.0
-    if np.count_nonzero(interior) >= 2:
+    if n_interior >= 2:
         wsel = np.sort(perp_width[interior])
         width_m = float(wsel[(wsel.size - 1) // 2])
     n_valid = int(np.count_nonzero(valid))
