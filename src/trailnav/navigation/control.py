@@ -127,22 +127,15 @@ class Controller:
         if not math.isfinite(stamp_s):
             return self.fault(math.nan, f"non-finite stamp {stamp_s!r}")
         values = (estimate.lateral_offset_m, estimate.heading_error_rad, estimate.curvature_1_m)
-        if estimate.valid and not (
-            all(math.isfinite(v) for v in values) and math.isfinite(estimate.confidence)
+        at_body = estimate.at_body or ()
+        if estimate.valid and not all(
+            math.isfinite(v) for v in (*values, estimate.confidence, *at_body)
         ):
             return self.fault(
                 stamp_s,
                 "non-finite path estimate (offset, heading, curvature, confidence) = "
-                f"({values[0]!r}, {values[1]!r}, {values[2]!r}, {estimate.confidence!r})",
-            )
-        if (
-            estimate.valid
-            and estimate.at_body is not None
-            and not all(math.isfinite(v) for v in estimate.at_body)
-        ):
-            return self.fault(
-                stamp_s,
-                f"non-finite path estimate at the body (offset, heading) = {estimate.at_body!r}",
+                f"({values[0]!r}, {values[1]!r}, {values[2]!r}, {estimate.confidence!r}), "
+                f"at the body (offset, heading) = {estimate.at_body!r}",
             )
         if self._stamp is None or stamp_s < self._stamp:
             dt = cfg.nominal_period_s  # first command, or the clock was restarted

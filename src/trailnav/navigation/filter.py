@@ -46,6 +46,7 @@ import numpy.typing as npt
 from trailnav.config import FilterConfig, GeometryConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.compensation import LearningOnly, PaperCompensation
+from trailnav.navigation.linalg3 import sym3_adjugate
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
 __all__ = [
@@ -60,6 +61,7 @@ __all__ = [
 
 _MIN_CONFIDENCE = 0.05
 _F64 = npt.NDArray[np.float64]
+_EYE3 = np.eye(3)
 
 
 class PathFilter(Protocol):
@@ -469,17 +471,12 @@ class ImprovedFilter:
         )
 
 
-_EYE3 = np.eye(3)
-
-
 def _inv_sym3(m: _F64) -> _F64:
     """Inverse of a symmetric positive definite 3x3 matrix (closed form: no solver call)."""
     (a, b, c), (_, d, e), (_, _, f) = m.tolist()
-    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
-    det = a * c00 + b * c01 + c * c02
+    (c00, c01, c02, c11, c12, c22), det = sym3_adjugate(a, b, c, d, e, f)
     if not (math.isfinite(det) and det > 0.0):
         return np.asarray(np.linalg.inv(m), dtype=np.float64)
-    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
     inv = [[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]
     return np.array(inv, dtype=np.float64) * (1.0 / det)
 

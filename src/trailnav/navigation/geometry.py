@@ -43,6 +43,7 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import GeometryConfig
 from trailnav.errors import GeometryError
+from trailnav.navigation.linalg3 import sym3_adjugate
 from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE, TrailObservation
 
 __all__ = [
@@ -373,15 +374,16 @@ def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
     if n == 0:
         return np.zeros(0)
     used = min(order, n // 2)
-    ws = w if float(w.sum()) > 0 else np.ones_like(w)
+    w_sum = float(w.sum())
+    ws = w if w_sum > 0 else np.ones_like(w)
+    w_sum = w_sum if w_sum > 0 else float(n)
     # Normal equations from the weighted power sums: a handful of numpy calls for the few dozen
     # points of a frame, and the small system solved in closed form where it is 3x3 or less.
     m = used + 1
     out = np.zeros(order + 1)
-    sol: list[float] | None = None
     if m <= 3:
         # In x - mean(x), so that a short stretch far ahead stays well conditioned.
-        mu = float(ws @ x) / float(ws.sum())
+        mu = float(ws @ x) / w_sum
         pw = (x - mu)[:, None] ** _POWERS[: 2 * m - 1]  # (N, 2m - 1)
         sol = _solve_small((ws @ pw).tolist(), ((ws * y) @ pw[:, :m]).tolist(), m)
         if sol is not None:
@@ -410,9 +412,12 @@ def _shift_poly(c: list[float], mu: float) -> list[float]:
 
 
 def _solve_small(sums: list[float], rhs: list[float], m: int) -> list[float] | None:
-    """Solve ``A c = rhs``, ``A[i][j] = sums[i + j]``, for m <= 3; None if near singular."""
+    """Solve ``A c = rhs``, ``A[i][j] = sums[i + j]``, for m <= 3; None if near singular.
+
+    ``sums[0]``, the sum of the weights, is positive (:func:`fit_path` ensures it).
+    """
     if m == 1:
-        return [rhs[0] / sums[0]] if sums[0] > 0 else None
+        return [rhs[0] / sums[0]]
     if m == 2:
         det = sums[0] * sums[2] - sums[1] * sums[1]
         if abs(det) <= 1e-12 * max(1.0, sums[0] * sums[2]):
@@ -424,15 +429,9 @@ def _solve_small(sums: list[float], rhs: list[float], m: int) -> list[float] | N
     if m == 3:
         s0, s1, s2, s3, s4 = sums[:5]
         r0, r1, r2 = rhs
-        c00 = s2 * s4 - s3 * s3
-        c01 = s2 * s3 - s1 * s4
-        c02 = s1 * s3 - s2 * s2
-        det = s0 * c00 + s1 * c01 + s2 * c02
+        (c00, c01, c02, c11, c12, c22), det = sym3_adjugate(s0, s1, s2, s2, s3, s4)
         if abs(det) <= 1e-12 * max(1.0, abs(s0 * s2 * s4)):
             return None
-        c11 = s0 * s4 - s2 * s2
-        c12 = s1 * s2 - s0 * s3
-        c22 = s0 * s2 - s1 * s1
         return [
             (c00 * r0 + c01 * r1 + c02 * r2) / det,
             (c01 * r0 + c11 * r1 + c12 * r2) / det,
