@@ -151,11 +151,11 @@ def paper_measurement(
     )
 
 
-def _curvature(coeffs: npt.NDArray[np.float64]) -> float:
-    if coeffs.size < 3:
-        return 0.0
-    b1, b2 = float(coeffs[1]), float(coeffs[2])
-    return 2.0 * b2 / (1.0 + b1 * b1) ** 1.5
+def _median(values: list[float]) -> float:
+    """The median of a short list (``np.median``'s call overhead is a hundred times more)."""
+    v = sorted(values)
+    m = len(v)
+    return 0.5 * (v[(m - 1) // 2] + v[m // 2])
 
 
 class PaperCompensation:
@@ -256,8 +256,8 @@ class PaperCompensation:
             if obs is not None
             else None
         )
-        if meas is not None and not (
-            np.all(np.isfinite(meas.coeffs)) and math.isfinite(meas.alpha)
+        if meas is not None and not all(
+            math.isfinite(v) for v in (*meas.coeffs.tolist(), meas.alpha)
         ):
             meas = None
         if meas is None:
@@ -289,8 +289,8 @@ class PaperCompensation:
             )
             # The reference: the median of the last N per-frame estimates (robust to the very
             # outliers it is there to catch; blended values would lock out a real change).
-            ref_off = float(np.median([h[0] for h in self._history]))
-            ref_yaw = float(np.median([h[1] for h in self._history]))
+            ref_off = _median([h[0] for h in self._history])
+            ref_yaw = _median([h[1] for h in self._history])
             att = attenuation(new_off - ref_off, sigma_off, meas.alpha - ref_yaw, p.sigma_yaw_rad)
             w1 = max(min(p.min_weight, p.w_new), p.w_new * att)
             w_hat = max(min(p.min_weight, p.yaw_w_new), p.yaw_w_new * att)

@@ -34,6 +34,7 @@ column gets the image border (``0`` or ``W - 1``) and is flagged ``*_at_border``
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -384,8 +385,16 @@ def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
     if m <= 3:
         # In x - mean(x), so that a short stretch far ahead stays well conditioned.
         mu = float(ws @ x) / w_sum
-        pw = (x - mu)[:, None] ** _POWERS[: 2 * m - 1]  # (N, 2m - 1)
-        sol = _solve_small((ws @ pw).tolist(), ((ws * y) @ pw[:, :m]).tolist(), m)
+        d = x - mu
+        pw = np.empty((2 * m - 1, n))  # powers 0 .. 2m - 2 of d, by products (no pow calls)
+        pw[0] = 1.0
+        if m > 1:
+            pw[1] = d
+            np.multiply(d, d, out=pw[2])
+        if m > 2:
+            np.multiply(pw[2], d, out=pw[3])
+            np.multiply(pw[2], pw[2], out=pw[4])
+        sol = _solve_small((pw @ ws).tolist(), (pw[:m] @ (ws * y)).tolist(), m)
         if sol is not None:
             out[:m] = _shift_poly(sol, mu)
             return out
@@ -397,9 +406,6 @@ def fit_path(x: _F64, y: _F64, w: _F64, order: int) -> _F64:
         sw = np.sqrt(ws)
         out[:m] = np.linalg.lstsq(v * sw[:, None], y * sw, rcond=None)[0]
     return out
-
-
-_POWERS = np.arange(5, dtype=np.float64)
 
 
 def _shift_poly(c: list[float], mu: float) -> list[float]:
@@ -444,24 +450,34 @@ _MAX_HEADING_RAD = math.radians(70.0)
 _MAX_OFFSET_M = 2.0
 
 
+@functools.lru_cache(maxsize=64)
+def _slope_index(n: int) -> tuple[_I64, _I64]:
+    """Indices ``k`` rows before and after each of ``n`` rows (clamped), ``k = min(3, n - 1)``."""
+    k = min(3, n - 1)
+    idx = np.arange(n)
+    return np.maximum(idx - k, 0), np.minimum(idx + k, n - 1)
+
+
 def _edge_slope(x: _F64, y: _F64) -> _F64:
     """dy/dx of an edge polyline (rows ordered by distance), smoothed over a few rows."""
-    if x.size < 2:
-        return np.zeros_like(x)
     n = x.size
-    order = np.argsort(x, kind="stable")
-    xs, ys = x[order], y[order]
-    k = min(3, n - 1)  # difference over k rows: less sensitive to ragged edges
-    idx = np.arange(n)
-    lo = np.maximum(idx - k, 0)
-    hi = np.minimum(idx + k, n - 1)
+    if n < 2:
+        return np.zeros_like(x)
+    lo, hi = _slope_index(n)  # difference over 3 rows: less sensitive to ragged edges
+    ordered = bool((x[1:] >= x[:-1]).all())  # the usual case: rows already by distance
+    if ordered:
+        xs, ys = x, y
+    else:
+        order = np.argsort(x, kind="stable")
+        xs, ys = x[order], y[order]
     dx = xs[hi] - xs[lo]
     dy = ys[hi] - ys[lo]
-    big = np.abs(dx) > 1e-6
-    slope_sorted = np.zeros(n)
-    np.divide(dy, dx, out=slope_sorted, where=big)
-    slope = np.empty(n)
-    slope[order] = slope_sorted
+    slope = np.zeros(n)
+    np.divide(dy, dx, out=slope, where=np.abs(dx) > 1e-6)
+    if not ordered:
+        unsorted = np.empty(n)
+        unsorted[order] = slope
+        slope = unsorted
     return np.clip(slope, -5.0, 5.0, out=slope)
 
 
@@ -562,9 +578,9 @@ def empty_observation(width: int, height: int, stamp_s: float = 0.0) -> TrailObs
 class _SizeTables:
     """Per-image-size tables reused from frame to frame.
 
-    The ray through pixel (u, v) of sampled row k is ``ray_a[k] + (u - cx) * ray_b`` in the body
-    frame (linear in u for a fixed row), which projects edges to the ground with a few array
-    operations; written in ``u - cx`` so that a mirrored image gives exactly negated ``y``.
+    A run's edges lie on a fixed set of pixel columns (:func:`sample_grid`), so the ground point of
+    every possible edge of every sampled row is computed once per size (:func:`_edge_ground`)
+    and a frame only looks its edges up.
     """
 
     camera: Camera
@@ -578,8 +594,10 @@ class _SizeTables:
     right_arr: _F64
     max_start_row: int
     n_expected: int
-    ray_a: _F64  # (3, R): x, y, z components per sampled row
-    ray_b: tuple[float, float, float]
+    ground_left: _F64  # (R, n, 2): ground point (x, y) of a run's left edge at [row, start]
+    ground_right: _F64  # (R, n + 1, 2): the same for a run's right edge at [row, end]
+    ok_left: _B  # (R, n): that edge's ray meets the ground ahead
+    ok_right: _B  # (R, n + 1)
 
 
 def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -> _SizeTables:
@@ -600,9 +618,8 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
     rows_f = rows.astype(np.float64)
     pts, valid = cam.pixel_to_ground(np.full(rows.size, cam.cx), rows_f)
     in_range = valid & (np.nan_to_num(pts[:, 0], nan=np.inf) <= cfg.max_range_m)
-    rot = cam.rotation
-    ray_b = rot[:, 0] / cam.fx
-    ray_a = rot[:, 1:2] * ((rows_f - cam.cy) / cam.fy)[None, :] + rot[:, 2:3]  # (3, R)
+    ground_left, ok_left = _edge_ground(cam, rows_f, left)
+    ground_right, ok_right = _edge_ground(cam, rows_f, right)
     return _SizeTables(
         camera=cam,
         cols=cols,
@@ -615,9 +632,31 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
         right_arr=right,
         max_start_row=max_start_row,
         n_expected=int(np.count_nonzero(in_range)),
-        ray_a=ray_a,
-        ray_b=(float(ray_b[0]), float(ray_b[1]), float(ray_b[2])),
+        ground_left=ground_left,
+        ground_right=ground_right,
+        ok_left=ok_left,
+        ok_right=ok_right,
     )
+
+
+def _edge_ground(cam: Camera, rows_f: _F64, u: _F64) -> tuple[_F64, _B]:
+    """Ground points (R, U, 2) of pixel columns ``u`` in sampled rows ``rows_f``, and validity.
+
+    The ray through pixel (u, v) is ``a(v) + (u - cx) b`` in the body frame (linear in u for a
+    fixed row); written in ``u - cx`` so that a mirrored image gives exactly negated ``y``.
+    Invalid points (at or above the horizon) hold finite placeholders.
+    """
+    rot = cam.rotation
+    bx, by, bz = (float(v) for v in rot[:, 0] / cam.fx)
+    ra = rot[:, 1:2] * ((rows_f - cam.cy) / cam.fy)[None, :] + rot[:, 2:3]  # (3, R)
+    uc = (u - cam.cx)[None, :]  # (1, U)
+    dz = ra[2][:, None] + bz * uc
+    ok = dz < -1e-9
+    t = cam.height_m / -np.minimum(dz, -1e-9)
+    ground = np.empty((rows_f.size, u.size, 2))
+    ground[..., 0] = cam.forward_offset_m + t * (ra[0][:, None] + bx * uc)
+    ground[..., 1] = t * (ra[1][:, None] + by * uc)
+    return ground, ok
 
 
 def observe_trail(
@@ -698,18 +737,11 @@ def observe_trail(
         yaw_px = math.atan2(num, den)
 
     # Ground plane: project both edges (rays linear in u - cx per row), midpoint on the ground.
-    cam = tab.camera
-    uc = np.concatenate([left, right]) - cam.cx  # (2N,)
-    k2 = np.concatenate([ks, ks])
-    ra = tab.ray_a[:, k2]  # (3, 2N)
-    bx, by, bz = tab.ray_b
-    dz = ra[2] + bz * uc
-    ok = dz < -1e-9
-    t = cam.height_m / -np.minimum(dz, -1e-9)
-    gx = cam.forward_offset_m + t * (ra[0] + bx * uc)
-    gy = t * (ra[1] + by * uc)
-    valid = ok[:n] & ok[n:]
-    glx, grx, gly, gry = gx[:n], gx[n:], gy[:n], gy[n:]
+    # Looked up: every (sampled row, run boundary) pair has its ground point in the tables.
+    gl = tab.ground_left[ks, s]  # (N, 2)
+    gr = tab.ground_right[ks, e]
+    valid = tab.ok_left[ks, s] & tab.ok_right[ks, e]
+    glx, gly, grx, gry = gl[:, 0], gl[:, 1], gr[:, 0], gr[:, 1]
     ground = np.empty((n, 2))
     ground[:, 0] = 0.5 * (glx + grx)
     ground[:, 1] = 0.5 * (gly + gry)
