@@ -39,6 +39,8 @@ def test_sim_bad_arguments_exit_with_a_message(tmp_path, capsys):
     assert main(["sim", "--trails", "0", "--out", str(tmp_path)]) == 1
     assert "--trails" in capsys.readouterr().err
     assert main(["sim", "--fault-rate", "2", "--out", str(tmp_path)]) == 1
+    assert main(["sim", "--fault-duration", "2", "1", "--out", str(tmp_path)]) == 1
+    assert "--fault-duration" in capsys.readouterr().err
 
 
 def test_bench_planner_json(tmp_path):

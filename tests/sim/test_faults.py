@@ -87,3 +87,19 @@ def test_wedge_widens_one_edge_more_with_distance():
         assert row.size == row.max() - row.min() + 1  # no gap: the edge is smooth, not a blob
     with pytest.raises(SimError, match="wedge_duration_s"):
         FaultInjector(FaultConfig(wedge_duration_s=(1.0, 0.5)), np.random.default_rng(0))
+
+
+def test_uniform_long_episodes_cover_more_frames_than_short_ones():
+    # Long episodes (a grass patch that stays in view) keep a fault on many consecutive frames;
+    # the default short ones last at most two frames at 4 Hz.
+    def longest_run(duration: tuple[float, float]) -> int:
+        inj = FaultInjector(FaultConfig.uniform(0.1, duration), np.random.default_rng(7))
+        best = run = 0
+        for i in range(400):
+            out, faults = inj.apply(scene(), 0.25 * i)
+            run = run + 1 if out is not None and ("blob" in faults or "wedge" in faults) else 0
+            best = max(best, run)
+        return best
+
+    assert longest_run((0.0, 0.5)) <= 8
+    assert longest_run((1.0, 2.0)) >= 10

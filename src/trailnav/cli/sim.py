@@ -16,6 +16,7 @@ EPILOG = """\
 examples:
   trailnav sim --trails 20 --out runs/sim
   trailnav sim --trails 200 --perception oracle oracle+faults --fault-rate 0.2 --json summary.json
+  trailnav sim --perception oracle+faults --fault-rate 0.15 --fault-duration 1 2 --trails 100
   trailnav sim --speeds 0.6 --filters paper improved --trails 50 --out runs/filters
   trailnav sim --video run.mp4 --seed 3 --speeds 0.6 --filters improved --perception oracle+faults
   trailnav sim --perception model --speeds 0.6 1.0 --trails 200 --out runs/model   # bundled model
@@ -66,6 +67,13 @@ def add_parser(sub: Any) -> None:
         help="ONNX model of the model perception mode (default: the bundled fp32 model)",
     )
     p.add_argument("--fault-rate", type=float, help="rate of each fault in oracle+faults")
+    p.add_argument(
+        "--fault-duration",
+        type=float,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        help="length range of the false-trail and false-edge episodes, s (default 0 0.5)",
+    )
     p.add_argument("--length", type=_positive_float, help="trail length per run, m (default 40)")
     p.add_argument("--hz", type=_positive_float, help="perception rate (default 4)")
     p.add_argument("--latency", type=float, help="perception-to-command latency, s (default 0.1)")
@@ -103,6 +111,11 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
         if not 0.0 <= args.fault_rate <= 1.0:
             raise ConfigError(f"--fault-rate: expected 0..1, got {args.fault_rate}")
         top["fault_rate"] = args.fault_rate
+    if args.fault_duration is not None:
+        lo, hi = args.fault_duration
+        if not 0.0 <= lo <= hi:
+            raise ConfigError(f"--fault-duration: expected 0 <= MIN <= MAX, got {lo} {hi}")
+        top["fault_duration_s"] = (lo, hi)
     if args.workers is not None:
         top["workers"] = args.workers
     if args.model is not None:

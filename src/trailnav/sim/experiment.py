@@ -48,6 +48,7 @@ class ExperimentConfig:
             in every cell, so cells differ only in what the grid varies).
         speeds_m_s, filters, perceptions: the grid axes.
         fault_rate: rate of each injected fault in ``oracle+faults`` (see FaultConfig.uniform).
+        fault_duration_s: (min, max) length of the false-trail-blob and false-edge episodes.
         model_path: the ONNX model of the ``model`` perception mode (None: the bundled fp32
             model). Frames are rendered at the model's input size and segmented by ONNX
             Runtime with one thread per worker process.
@@ -61,6 +62,7 @@ class ExperimentConfig:
     filters: tuple[str, ...] = ("none", "paper", "improved")
     perceptions: tuple[str, ...] = ("oracle",)
     fault_rate: float = 0.2
+    fault_duration_s: tuple[float, float] = (0.0, 0.5)
     model_path: str | None = None
     loop: ClosedLoopConfig = field(default_factory=ClosedLoopConfig)
     scene: SceneConfig = field(default_factory=SceneConfig)
@@ -111,7 +113,11 @@ def _run_cell(args: tuple[ExperimentConfig, Cell]) -> tuple[Cell, RunResult]:
     cfg, cell = args
     loop = loop_for(cfg, cell.perception, cell.speed_m_s)
     nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cell.filter))  # type: ignore[arg-type]
-    faults = FaultConfig.uniform(cfg.fault_rate) if cell.perception == "oracle+faults" else None
+    faults = (
+        FaultConfig.uniform(cfg.fault_rate, cfg.fault_duration_s)
+        if cell.perception == "oracle+faults"
+        else None
+    )
     segment = model_segmenter(cfg.model_path).segment if cell.perception == "model" else None
     res = run_closed_loop(
         cell.seed,

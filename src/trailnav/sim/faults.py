@@ -67,9 +67,26 @@ class FaultConfig:
     wedge_duration_s: tuple[float, float] = (0.0, 0.5)
 
     @classmethod
-    def uniform(cls, rate: float) -> FaultConfig:
-        """Blob and false-edge episodes, missing chunks and dropped frames, each at ``rate``."""
-        return cls(blob_rate=rate, missing_rate=rate, drop_rate=rate, wedge_rate=rate)
+    def uniform(cls, rate: float, duration_s: tuple[float, float] = (0.0, 0.5)) -> FaultConfig:
+        """Blob and false-edge episodes, missing chunks and dropped frames, each at ``rate``.
+
+        ``duration_s`` is the (min, max) length of the blob and false-edge episodes. Short
+        episodes (the default, up to two frames at 4 Hz) are the sporadic bad frames that
+        temporal smoothing averages out; episodes of a second or two are a grass patch that
+        stays in view while the robot walks past it, which a memoryless planner follows.
+
+        >>> FaultConfig.uniform(0.1, (1.0, 2.0)).wedge_duration_s
+        (1.0, 2.0)
+        """
+        d = (float(duration_s[0]), float(duration_s[1]))
+        return cls(
+            blob_rate=rate,
+            missing_rate=rate,
+            drop_rate=rate,
+            wedge_rate=rate,
+            blob_duration_s=d,
+            wedge_duration_s=d,
+        )
 
 
 class FaultInjector:

@@ -68,7 +68,11 @@ def record_run(cfg: Any, path: Path) -> Any:
     if loop.render_width_px < 320:  # a watchable video: 320x240 frames shown at 640x480
         loop = replace(loop, render_width_px=320, render_height_px=240)
     nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cfg.filters[0]))
-    faults = FaultConfig.uniform(cfg.fault_rate) if perception == "oracle+faults" else None
+    faults = (
+        FaultConfig.uniform(cfg.fault_rate, cfg.fault_duration_s)
+        if perception == "oracle+faults"
+        else None
+    )
     scale = 2 if loop.render_width_px <= 400 else 1
     size = (loop.render_width_px * scale, loop.render_height_px * scale)
     writer = open_video(path, loop.perception_hz, size)
