@@ -135,16 +135,24 @@ class CompensationConfig:
     A Gaussian fall-off (``exp(-q2 / 2)``) was tried first: it attenuates the ordinary changes
     of a curving trail as well (the history is not moved by the robot's own motion) and makes
     the filter lag until the robot leaves the trail, at 1 m/s even with perfect perception.
+
+    The paper gives no magnitudes. Strong attenuation hurts here: the blended estimate is in
+    the body frame and is not moved by the robot's motion, so weighting new frames down holds
+    a stale estimate while the robot walks on. Until session 5 the sigmas were 0.2 m / 0.25 rad
+    with a floor of 0.05; the defaults below (twice the sigmas, floor 0.3) were chosen on
+    probes (``docs/results.md``, "The paper's attenuation, softened"): with the bundled model at
+    1.0 m/s on tuning trails 200-229 they raised the filter from 22 / 30 to 27 / 30 trails, and
+    under short faults at rate 0.3 from about 17 % of trails to 38 / 40.
     """
 
     poly_order: int = 2
     w_new: float = 0.7  # w1 (coefficients)
     yaw_w_new: float = 0.7  # w_hat (yaw)
     history: int = 3  # N: estimates the deviation is measured against
-    sigma_yaw_rad: float = 0.25
-    sigma_offset_m: float = 0.2
-    sigma_offset_px: float = 12.0  # the same, in pixel space (per 160 px of width)
-    min_weight: float = 0.05
+    sigma_yaw_rad: float = 0.5
+    sigma_offset_m: float = 0.4
+    sigma_offset_px: float = 24.0  # the same, in pixel space (per 160 px of width)
+    min_weight: float = 0.3
     max_hold_s: float = 1.0
 
 

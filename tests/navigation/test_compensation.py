@@ -40,9 +40,10 @@ def test_single_outlier_moves_paper_estimate_much_less(camera: Camera, space: st
     good = observe(camera, 0.0)
     for i in range(6):
         a, b = paper.update(good, 0.25 * i), learn.update(good, 0.25 * i)
-    # One frame whose trail is 0.35 m off and turned 12 degrees (far outside a normal frame's
-    # deviation: the attenuation's dead zone is 0.2 m / 0.25 rad).
-    bad = observe(camera, 0.35, -12.0) if space == "metric" else observe(camera, 0.3, -25.0)
+    # One frame whose trail is 0.6 m off (and turned 20 degrees in metric space): far outside a
+    # normal frame's deviation (the attenuation's dead zone is 0.4 m / 0.5 rad; in pixels, 24 px
+    # of the bottom row's midpoint per 160 px of width).
+    bad = observe(camera, 0.6, -20.0) if space == "metric" else observe(camera, 0.6, 0.0)
     pa, la = paper.update(bad, 1.5), learn.update(bad, 1.5)
 
     def jump(x: PathEstimate, y: PathEstimate) -> float:
@@ -51,9 +52,8 @@ def test_single_outlier_moves_paper_estimate_much_less(camera: Camera, space: st
         )
 
     assert jump(la, b) > 0.1  # the outlier really is an outlier
-    # Blending alone would give w_new = 0.7; the attenuation cuts it further (pixel space
-    # deviations are measured in pixels, where this outlier is nearer the dead zone).
-    assert jump(pa, a) < (0.45 if space == "metric" else 0.68) * jump(la, b)
+    # Blending alone would give w_new = 0.7; the attenuation cuts it down to the floor.
+    assert jump(pa, a) < 0.45 * jump(la, b)
     w1, w2, w_hat, w = paper.last_weights
     assert w1 + w2 == pytest.approx(1.0) and w_hat + w == pytest.approx(1.0)
     assert w1 < cfg.paper.w_new  # attenuated
