@@ -156,3 +156,24 @@ def test_an_outlier_first_after_a_reset_does_not_lock_out_the_trail(camera: Came
         est = paper.update(good, 0.25 * i)
     # plain blending while there is no history to judge by: 0.3 ** 5 of the outlier is left
     assert abs(est.lateral_offset_m) < 0.02 and abs(est.heading_error_rad) < 0.02
+
+
+def test_a_real_jump_moves_the_estimate_on_its_first_frame(camera: Camera) -> None:
+    # Without the robot's motion in its prediction, an estimate the attenuation holds still goes
+    # stale while the robot walks on; so even a frame far outside the dead zone keeps at least
+    # min_weight of the weight, and a persistent change is taken over in a few frames.
+    cfg = FilterConfig(kind="paper")
+    paper = PaperCompensation(cfg)
+    before = observe(camera, 0.0)
+    for i in range(6):
+        est0 = paper.update(before, 0.25 * i)
+    after = observe(camera, 0.7)  # the trail really is 0.7 m to the left now
+    target = LearningOnly(cfg).update(after, 0.0).lateral_offset_m
+    step = target - est0.lateral_offset_m
+    est1 = paper.update(after, 1.5)
+    assert paper.last_weights[0] == pytest.approx(cfg.paper.min_weight)  # attenuated to the floor
+    moved = (est1.lateral_offset_m - est0.lateral_offset_m) / step
+    assert cfg.paper.min_weight - 0.02 <= moved < cfg.paper.w_new
+    for i in range(2, 6):
+        est = paper.update(after, 1.25 + 0.25 * i)
+    assert abs(est.lateral_offset_m - target) < 0.05 * abs(step)
