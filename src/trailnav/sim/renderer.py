@@ -490,15 +490,19 @@ class Renderer:
         bd = self.scene.backdrop
         look = self.scene.look
         assert bd is not None and bd.colours is not None and look is not None
+        rows = np.flatnonzero(mask.any(1))
+        if rows.size == 0:
+            return
+        r0, r1 = int(rows[0]), int(rows[-1]) + 1  # the band the tree line covers
         col = bd.colours[self._bd_idx]  # (W, 3)
         hz = 1.0 - math.exp(-bd.distance_m / (2.0 * self.scene.cfg.haze_distance_m))
         col = col.astype(np.float32) * (1.0 - hz) + np.asarray(look.haze_rgb, np.float32) * hz
         # foliage texture indexed by azimuth bin and row (turns with the camera)
         tex = tx.tileable_noise(256, 40, 3, seed=5)
-        fol = tex[np.arange(n_max)[:, None] % 256, (self._bd_idx * 3)[None, :] % 256]
+        fol = tex[np.arange(r0, r1)[:, None] % 256, (self._bd_idx * 3)[None, :] % 256]
         shade = (0.65 + 0.6 * fol)[..., None]
         strip = np.clip(col[None, :, :] * shade, 0, 255).astype(np.uint8)
-        np.copyto(img[:n_max], strip, where=mask[..., None])
+        _copy_masked(strip, mask[r0:r1], img[r0:r1])
 
     # --------------------------------------------------------------------------- sky
     def _sky(
@@ -546,7 +550,7 @@ class Renderer:
         )[:n_max]
         k8 = cv2.multiply(k8, fade8, scale=1.0 / 255.0)
         sky = _lerp_u8(self._cloud_img()[:n_max], sky, cv2.cvtColor(k8, cv2.COLOR_GRAY2RGB))
-        np.copyto(img[:n_max], sky, where=mask[..., None])
+        _copy_masked(sky, mask, img[:n_max])
 
     # --------------------------------------------------------------------------- objects
     def _draw_occluders(
@@ -736,7 +740,7 @@ class Renderer:
                 col = cv2.addWeighted(
                     col, 1.0 - hz, self._haze_img()[: size[1], : size[0]], hz, 0.0
                 )
-            np.copyto(image[y0:y1, x0:x1], col, where=mask[..., None])
+            _copy_masked(col, mask, image[y0:y1, x0:x1])
 
     def _sprite_rgba(self, oi: int) -> U8:
         got = self._rgba.get(oi)
@@ -804,6 +808,15 @@ class Renderer:
                 np.clip(np.round(-n), 0, 255).astype(np.uint8),
             )
         return self._noise
+
+
+def _copy_masked(src: U8, mask: npt.NDArray[np.bool_], dst: U8) -> None:
+    """``dst[mask] = src[mask]`` for (H, W, 3) images and an (H, W) mask, in place.
+
+    ``np.copyto(dst, src, where=mask[..., None])`` gives the same pixels, dozens of times slower
+    (a broadcast boolean mask per channel).
+    """
+    cv2.copyTo(src, np.ascontiguousarray(mask).view(np.uint8), dst)
 
 
 def _mix64(x: int) -> int:
