@@ -405,10 +405,11 @@ class Renderer:
                     r1 = h - v0 if j == len(lvl) - 1 else (j + 1) * step
                     tex = pyramid[int(lvl[i])]
                     band = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, r0], [0.0, 0.0, 1.0]])
-                    pair[r0:r1] = cv2.warpPerspective(
+                    cv2.warpPerspective(
                         tex.image,
                         tex.map_from_world(*cam_w) @ m_img @ band,
                         (w, r1 - r0),
+                        dst=pair[r0:r1],  # in place: no band-sized copy
                         flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                         borderMode=cv2.BORDER_CONSTANT,
                         borderValue=(128, 128, 128, 128),
@@ -417,9 +418,8 @@ class Renderer:
                 det_t, det = cv2.extractChannel(pair, 0), cv2.extractChannel(pair, 1)
                 cv2.copyTo(det_t, (labels[v0:] == 0).view(np.uint8), det)
                 # img *= det / 128 (the pyramid's coarser levels carry less contrast)
-                img[v0:] = cv2.multiply(
-                    img[v0:], cv2.cvtColor(det, cv2.COLOR_GRAY2RGB), scale=1.0 / 128.0
-                )
+                roi = img[v0:]
+                cv2.multiply(roi, cv2.cvtColor(det, cv2.COLOR_GRAY2RGB), dst=roi, scale=1.0 / 128.0)
         dist_lo = depth_lo / self._lo_invnorm
         haze_lo = np.where(
             ground,
@@ -435,7 +435,7 @@ class Renderer:
                 )[:v1],
                 cv2.COLOR_GRAY2RGB,
             )
-            img[:v1] = _lerp_u8(self._haze_img()[:v1], img[:v1], a8)
+            _lerp_u8(self._haze_img()[:v1], img[:v1], a8, out=img[:v1])
         return img
 
     def _camera_world_xy(
@@ -827,11 +827,15 @@ def _mix64(x: int) -> int:
     return x ^ (x >> 31)
 
 
-def _lerp_u8(a: U8, b: U8, w8: U8) -> U8:
-    """``a * w + b * (1 - w)`` for uint8 images with weights ``w8 / 255`` (same shape)."""
+def _lerp_u8(a: U8, b: U8, w8: U8, out: U8 | None = None) -> U8:
+    """``a * w + b * (1 - w)`` for uint8 images with weights ``w8 / 255`` (same shape).
+
+    ``out`` (which may be ``a`` or ``b``) receives the result in place.
+    """
     return cv2.add(
         cv2.multiply(a, w8, scale=1.0 / 255.0),
         cv2.multiply(b, cv2.bitwise_not(w8), scale=1.0 / 255.0),
+        dst=out,
     )
 
 
