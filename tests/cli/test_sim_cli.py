@@ -41,6 +41,8 @@ def test_sim_bad_arguments_exit_with_a_message(tmp_path, capsys):
     assert main(["sim", "--fault-rate", "2", "--out", str(tmp_path)]) == 1
     assert main(["sim", "--fault-duration", "2", "1", "--out", str(tmp_path)]) == 1
     assert "--fault-duration" in capsys.readouterr().err
+    assert main(["demo", "--fault-duration", "-1", "1", "--out", str(tmp_path / "d")]) == 1
+    assert "--fault-duration" in capsys.readouterr().err
 
 
 def test_bench_planner_json(tmp_path):

@@ -16,6 +16,7 @@ examples:
   trailnav demo                      # writes demo_out/demo.mp4, summary.md, summary.json
   trailnav demo --out /tmp/d --seed 4 --speed 0.8 --trails 4
   trailnav demo --perception oracle+faults --fault-rate 0.3   # ground truth with faults
+  trailnav demo --perception oracle+faults --fault-rate 0.1 --fault-duration 1 2   # persistent ones
   trailnav demo --model runs/site/model_fp32.onnx             # your own model
 """
 
@@ -51,6 +52,14 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--fault-rate", type=float, default=0.25, help="fault rate of --perception oracle+faults"
     )
+    p.add_argument(
+        "--fault-duration",
+        type=float,
+        nargs=2,
+        default=(0.0, 0.5),
+        metavar=("MIN", "MAX"),
+        help="length range of the false-trail and false-edge episodes, s (default 0 0.5)",
+    )
     p.set_defaults(func=cmd_demo)
 
 
@@ -67,6 +76,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
         raise ConfigError(f"--length: expected a positive length in m, got {args.length}")
     if args.trails < 1:
         raise ConfigError(f"--trails: expected at least 1, got {args.trails}")
+    lo, hi = args.fault_duration
+    if not 0.0 <= lo <= hi:
+        raise ConfigError(f"--fault-duration: expected 0 <= MIN <= MAX, got {lo} {hi}")
     t0 = time.perf_counter()
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
@@ -77,6 +89,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         filters=("improved",),
         perceptions=(args.perception,),
         fault_rate=args.fault_rate,
+        fault_duration_s=(lo, hi),
         model_path=str(args.model) if args.model else None,
         loop=replace(ClosedLoopConfig(), run_length_m=args.length),
     )
@@ -97,6 +110,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             "perception": args.perception,
             "model": str(args.model) if args.model else "bundled fp32",
             "fault_rate": args.fault_rate if args.perception == "oracle+faults" else 0.0,
+            "fault_duration_s": [lo, hi],
             **res.row(),
         },
         "comparison": rows,
@@ -107,7 +121,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     what = {
         "model": f"the {'model ' + str(args.model) if args.model else 'bundled model'}",
         "oracle": "ground-truth labels",
-        "oracle+faults": f"ground-truth labels with faults at rate {args.fault_rate}",
+        "oracle+faults": f"ground-truth labels with faults at rate {args.fault_rate} "
+        f"(episodes of {lo:g}-{hi:g} s)",
     }[args.perception]
     text = (
         "# trailnav demo\n\n"
