@@ -167,6 +167,14 @@ class ImprovedFilterConfig:
     more than ``max_rejections`` rejected frames in a row, each within the gate of the one
     before it (moved by the robot's motion), mean the trail really is elsewhere (the estimate
     diverged); rejected frames that disagree with each other are faults and are ignored.
+
+    ``robust_update`` (off by default; session 5, not yet run through the reported grids): beyond
+    the gate the observation is fused with its noise inflated by ``(m2 / gate_chi2) ** 2``
+    instead of being rejected, and it counts as support for the estimate; the estimate then
+    follows a persistent disagreement gradually and is never re-initialised onto it
+    (``max_rejections`` is unused). A segmenter's false edge, smooth and persistent, agrees
+    with itself from frame to frame, so the rejection rule adopts it after ``max_rejections``
+    frames and jumps back when it ends; probes in docs/results.md ("Persistent faults").
     """
 
     sigma_offset_m: float = 0.05  # observation noise at confidence 1
@@ -181,6 +189,7 @@ class ImprovedFilterConfig:
     use_confidence: bool = True
     latency_s: float = 0.0  # predict the estimate forward by this much for the controller
     max_coast_s: float = 1.5  # without accepted observations for longer, the estimate is lost
+    robust_update: bool = False  # inflate the noise beyond the gate instead of rejecting
 
 
 @dataclass(frozen=True)

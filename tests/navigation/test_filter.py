@@ -162,6 +162,34 @@ def test_outliers_that_disagree_with_each_other_never_take_over() -> None:
     assert f.update(meas(0.02), t).accepted  # the trail itself is still accepted
 
 
+def test_robust_update_follows_a_persistent_false_edge_only_partly() -> None:
+    """A smooth false edge agrees with itself: the rejection rule adopts it, the robust one not."""
+    results = {}
+    for robust in (False, True):
+        f = improved(max_rejections=3, robust_update=robust)
+        for i in range(8):
+            f.update(meas(0.0), 0.25 * i)
+        t = 2.0
+        for _ in range(6):  # 1.5 s of the same fault
+            est = f.update(meas(0.6, 0.3), t)
+            t += 0.25
+        results[robust] = est
+        assert est.valid
+    assert results[False].lateral_offset_m == pytest.approx(0.6)  # re-initialised onto it
+    assert 0.0 < results[True].lateral_offset_m < 0.3  # moved towards it, far from adopting it
+    assert not results[True].accepted  # each frame was beyond the gate
+
+
+def test_robust_update_is_the_plain_update_inside_the_gate() -> None:
+    a, b = improved(), improved(robust_update=True)
+    for i, z in enumerate((0.0, 0.02, -0.01, 0.03, 0.01)):
+        ea, eb = a.update(meas(z, 0.01 * i), 0.25 * i), b.update(meas(z, 0.01 * i), 0.25 * i)
+        assert ea.lateral_offset_m == eb.lateral_offset_m
+        assert ea.heading_error_rad == eb.heading_error_rad and eb.accepted
+    with pytest.raises(ConfigError, match="robust_update"):
+        improved(robust_update=1)
+
+
 def test_lost_after_max_coast() -> None:
     f = improved(max_coast_s=1.0)
     f.update(meas(0.2), 0.0)

@@ -289,6 +289,10 @@ class ImprovedFilter:
             v = getattr(c, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"filter.improved.{name}: expected a number >= 0, got {v!r}")
+        if not isinstance(c.robust_update, bool):
+            raise ConfigError(
+                f"filter.improved.robust_update: expected true or false, got {c.robust_update!r}"
+            )
         if not isinstance(c.max_rejections, int) or c.max_rejections < 0:
             raise ConfigError(
                 "filter.improved.max_rejections: expected an integer >= 0, "
@@ -424,7 +428,16 @@ class ImprovedFilter:
                 s_inv = _inv_sym3(s_mat)
                 m2 = float(innov @ s_inv @ innov)
                 self.last_mahalanobis2 = m2
-                if m2 <= c.gate_chi2:
+                inside = m2 <= c.gate_chi2
+                if not inside and c.robust_update:
+                    # Fused, but weighted down: the inflation puts the innovation back on the
+                    # gate's surface and beyond (a Cauchy-like influence), so a persistent
+                    # disagreement moves the estimate gradually instead of replacing it.
+                    r = r * (m2 / c.gate_chi2) ** 2
+                    s_mat = h @ self._p @ h.T
+                    s_mat.flat[::4] += r
+                    s_inv = _inv_sym3(s_mat)
+                if inside or c.robust_update:
                     gain = self._p @ h.T @ s_inv  # (3, 3)
                     self._x = self._x + gain @ innov
                     i_k = _EYE3 - gain @ h
@@ -433,7 +446,7 @@ class ImprovedFilter:
                     self._conf = conf
                     self.rejections = 0
                     self._rejected = None
-                    accepted = True
+                    accepted = inside
                 elif self._reject(z, r, chord):
                     self._init(z, r, chord, stamp_s, conf)
                     accepted = True
