@@ -1,0 +1,4 @@
+navigation:
+  filter:
+    improved:
+      robust_update: true
