@@ -65,6 +65,7 @@ def add_parser(sub: Any) -> None:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """Record one run, run the small comparison, write a summary."""
+    from trailnav.cli.sim import fault_duration
     from trailnav.errors import ConfigError
     from trailnav.sim.experiment import ExperimentConfig, markdown_table, run_grid, write_outputs
     from trailnav.sim.video import record_run
@@ -76,9 +77,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         raise ConfigError(f"--length: expected a positive length in m, got {args.length}")
     if args.trails < 1:
         raise ConfigError(f"--trails: expected at least 1, got {args.trails}")
-    lo, hi = args.fault_duration
-    if not 0.0 <= lo <= hi:
-        raise ConfigError(f"--fault-duration: expected 0 <= MIN <= MAX, got {lo} {hi}")
+    lo, hi = fault_duration(args.fault_duration)
     t0 = time.perf_counter()
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)

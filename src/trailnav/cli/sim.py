@@ -10,7 +10,7 @@ from typing import Any
 
 from trailnav.errors import ConfigError
 
-__all__ = ["add_parser", "cmd_sim"]
+__all__ = ["add_parser", "cmd_sim", "fault_duration"]
 
 EPILOG = """\
 examples:
@@ -36,6 +36,14 @@ def _positive_float(text: str) -> float:
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return v
+
+
+def fault_duration(values: Any) -> tuple[float, float]:
+    """``--fault-duration MIN MAX`` checked: 0 <= MIN <= MAX seconds."""
+    lo, hi = (float(v) for v in values)
+    if not 0.0 <= lo <= hi:
+        raise ConfigError(f"--fault-duration: expected 0 <= MIN <= MAX, got {lo:g} {hi:g}")
+    return lo, hi
 
 
 def add_parser(sub: Any) -> None:
@@ -112,10 +120,7 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
             raise ConfigError(f"--fault-rate: expected 0..1, got {args.fault_rate}")
         top["fault_rate"] = args.fault_rate
     if args.fault_duration is not None:
-        lo, hi = args.fault_duration
-        if not 0.0 <= lo <= hi:
-            raise ConfigError(f"--fault-duration: expected 0 <= MIN <= MAX, got {lo} {hi}")
-        top["fault_duration_s"] = (lo, hi)
+        top["fault_duration_s"] = fault_duration(args.fault_duration)
     if args.workers is not None:
         top["workers"] = args.workers
     if args.model is not None:

@@ -424,6 +424,7 @@ class ImprovedFilter:
                 z_pred, h = chord_measurement(self._x, *chord)
                 innov = z - z_pred
                 s_mat = h @ self._p @ h.T
+                hph = s_mat.copy() if c.robust_update else s_mat  # kept for a reweighting
                 s_mat.flat[::4] += r
                 s_inv = _inv_sym3(s_mat)
                 m2 = float(innov @ s_inv @ innov)
@@ -434,7 +435,7 @@ class ImprovedFilter:
                     # gate's surface and beyond (a Cauchy-like influence), so a persistent
                     # disagreement moves the estimate gradually instead of replacing it.
                     r = r * (m2 / c.gate_chi2) ** 2
-                    s_mat = h @ self._p @ h.T
+                    s_mat = hph
                     s_mat.flat[::4] += r
                     s_inv = _inv_sym3(s_mat)
                 if inside or c.robust_update:
