@@ -175,6 +175,15 @@ class ImprovedFilterConfig:
     (``max_rejections`` is unused). A segmenter's false edge, smooth and persistent, agrees
     with itself from frame to frame, so the rejection rule adopts it after ``max_rejections``
     frames and jumps back when it ends; probes in docs/results.md ("Persistent faults").
+
+    ``edge_hypotheses`` (off by default; session 6, probes in docs/results.md): when the
+    midline measurement falls beyond the gate, the trail is measured again from its left edge
+    alone and from its right edge alone, with the width remembered from accepted midline frames
+    (``width_memory`` weighs each new one); the one nearer the prediction is fused instead of
+    the midline, with its noise scaled by ``edge_sigma_scale`` squared, if it passes the gate.
+    Grass taken for trail on one side (a patch against the edge, the verge along it) widens the
+    trail and leaves the other edge in place; this is data association between the
+    explanations of a too-wide trail, not a looser gate.
     """
 
     sigma_offset_m: float = 0.05  # observation noise at confidence 1
@@ -190,6 +199,9 @@ class ImprovedFilterConfig:
     latency_s: float = 0.0  # predict the estimate forward by this much for the controller
     max_coast_s: float = 1.5  # without accepted observations for longer, the estimate is lost
     robust_update: bool = False  # inflate the noise beyond the gate instead of rejecting
+    edge_hypotheses: bool = False  # a midline beyond the gate: try each edge alone
+    edge_sigma_scale: float = 1.5  # one edge measures the trail this much less precisely
+    width_memory: float = 0.3  # weight of a new frame's width in the remembered width
 
 
 @dataclass(frozen=True)

@@ -92,6 +92,12 @@ class TrailObservation:
         width_m: median edge-to-edge width on the ground of rows showing both edges (0: none).
         ground_valid: (N,) the row's midpoint is on the ground within range (used in metric
             fits); ``mid_body_m`` and ``weights`` are 0 where it is False (never NaN).
+        edges_body_m: (N, 4) the left and right edge of each row on the ground, body frame
+            (x_left, y_left, x_right, y_right); 0 where ``edge_valid`` is False.
+        edge_valid: (N, 2) the left / right edge is the trail's (not the image border), on
+            the ground within range and without a jump from the row below. With a remembered
+            width, one edge alone measures the trail (:func:`~trailnav.navigation.geometry.
+            one_edge_measurement`): a grass patch taken for trail moves one edge only.
     """
 
     found: bool
@@ -117,6 +123,8 @@ class TrailObservation:
     ground_valid: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     width_m: float = 0.0
     chord_m: tuple[float, float] = (1.0, 2.5)
+    edges_body_m: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 4)))
+    edge_valid: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 2), dtype=bool))
 
 
 @dataclass(frozen=True)

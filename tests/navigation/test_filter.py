@@ -261,3 +261,39 @@ def test_closed_form_innovation_inverse_matches_a_solver() -> None:
         np.testing.assert_allclose(_inv_sym3(m) @ m, np.eye(3), atol=1e-8)
     with pytest.raises(np.linalg.LinAlgError):
         _inv_sym3(np.zeros((3, 3)))  # singular: the general solver's error, not a silent inf
+
+
+def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it() -> None:
+    """A confident, persistent false edge on the right: the untouched left edge keeps the trail."""
+    from trailnav.camera import Camera
+    from trailnav.config import CameraConfig, GeometryConfig
+    from trailnav.navigation.geometry import TrailGeometry
+
+    from .conftest import draw_ground_trail
+    from .test_geometry import widened_right
+
+    cam = Camera.from_config(CameraConfig())
+    clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)
+    faulty = widened_right(cam)
+    results = {}
+    for edges in (False, True):
+        geo = TrailGeometry(GeometryConfig(), cam)
+        f = improved(edge_hypotheses=edges)
+        t = 0.0
+        for _ in range(6):
+            est = f.update(geo.observe(clean, t), t)
+            t += 0.25
+        assert f.width_m == pytest.approx(1.0, abs=0.05)
+        for i in range(7):  # 1.75 s of the same fault, seen with full confidence
+            est = f.update(replace(geo.observe(faulty, t), confidence=1.0), t)
+            t += 0.25
+            if i == 0:
+                assert est.accepted == edges
+                assert f.last_source == ("left" if edges else "")
+        results[edges] = est
+    assert results[True].lateral_offset_m == pytest.approx(0.1, abs=0.03)
+    assert results[False].lateral_offset_m == pytest.approx(-0.3, abs=0.05)  # adopted it
+    with pytest.raises(ConfigError, match="edge_sigma_scale"):
+        improved(edge_sigma_scale=0.5)
+    with pytest.raises(ConfigError, match="width_memory"):
+        improved(width_memory=0.0)

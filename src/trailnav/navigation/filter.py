@@ -46,6 +46,7 @@ import numpy.typing as npt
 from trailnav.config import FilterConfig, GeometryConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.compensation import LearningOnly, PaperCompensation
+from trailnav.navigation.geometry import one_edge_measurement
 from trailnav.navigation.linalg3 import sym3_adjugate
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
@@ -289,9 +290,19 @@ class ImprovedFilter:
             v = getattr(c, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"filter.improved.{name}: expected a number >= 0, got {v!r}")
-        if not isinstance(c.robust_update, bool):
+        for name in ("robust_update", "edge_hypotheses"):
+            if not isinstance(getattr(c, name), bool):
+                raise ConfigError(
+                    f"filter.improved.{name}: expected true or false, got {getattr(c, name)!r}"
+                )
+        if not (math.isfinite(c.edge_sigma_scale) and c.edge_sigma_scale >= 1.0):
             raise ConfigError(
-                f"filter.improved.robust_update: expected true or false, got {c.robust_update!r}"
+                "filter.improved.edge_sigma_scale: expected a number >= 1, "
+                f"got {c.edge_sigma_scale!r}"
+            )
+        if not (math.isfinite(c.width_memory) and 0.0 < c.width_memory <= 1.0):
+            raise ConfigError(
+                f"filter.improved.width_memory: expected a number in (0, 1], got {c.width_memory!r}"
             )
         if not isinstance(c.max_rejections, int) or c.max_rejections < 0:
             raise ConfigError(
@@ -299,6 +310,7 @@ class ImprovedFilter:
                 f"got {c.max_rejections!r}"
             )
         self.cfg = c
+        self._geometry = g
         self._r0 = np.array([c.sigma_offset_m, c.sigma_heading_rad, c.sigma_curvature_1_m]) ** 2
         self._q_dist = (
             np.array(
@@ -322,6 +334,8 @@ class ImprovedFilter:
         self.rejections = 0
         self._rejected: _F64 | None = None  # the last rejected observation, moved with the body
         self.last_mahalanobis2 = math.nan
+        self.width_m = 0.0  # remembered trail width (0: none yet)
+        self.last_source = ""  # what the latest fused measurement was: midline, left or right
 
     # ------------------------------------------------------------------------------ steps
     def _predict(self, motion: BodyMotion, dt: float) -> None:
@@ -416,8 +430,10 @@ class ImprovedFilter:
             conf = min(1.0, max(0.0, obs.confidence))
             scale = max(conf, _MIN_CONFIDENCE) ** 2 if c.use_confidence else 1.0
             r = self._r0 / scale
+            self.last_source = ""
             if lost:
                 self._init(z, r, chord, stamp_s, conf)
+                self._remember_width(obs.width_m)
                 accepted = True
             else:
                 assert self._x is not None and self._p is not None
@@ -430,6 +446,12 @@ class ImprovedFilter:
                 m2 = float(innov @ s_inv @ innov)
                 self.last_mahalanobis2 = m2
                 inside = m2 <= c.gate_chi2
+                source = "midline"
+                if not inside and c.edge_hypotheses:
+                    alt = self._edge_alternative(obs, r)
+                    if alt is not None:
+                        z, h, r, s_inv, innov, m2, chord, source = alt
+                        inside = True
                 if not inside and c.robust_update:
                     # Fused, but weighted down: the inflation puts the innovation back on the
                     # gate's surface and beyond (a Cauchy-like influence), so a persistent
@@ -448,8 +470,12 @@ class ImprovedFilter:
                     self.rejections = 0
                     self._rejected = None
                     accepted = inside
+                    self.last_source = source
+                    if source == "midline":
+                        self._remember_width(obs.width_m)
                 elif self._reject(z, r, chord):
                     self._init(z, r, chord, stamp_s, conf)
+                    self._remember_width(obs.width_m)
                     accepted = True
         if self._x is not None and not (
             all(math.isfinite(v) for v in self._x.tolist())
@@ -458,6 +484,38 @@ class ImprovedFilter:
             self.reset()
             self._t = stamp_s
         return self._output(stamp_s, motion, accepted)
+
+    def _remember_width(self, width_m: float) -> None:
+        # Kept across re-initialisations (the trail's width does not change because the
+        # estimate was lost); forgotten only by reset().
+        if math.isfinite(width_m) and width_m > 0.0:
+            a = 1.0 if self.width_m <= 0.0 else self.cfg.width_memory
+            self.width_m += a * (width_m - self.width_m)
+
+    def _edge_alternative(
+        self, obs: TrailObservation, r: _F64
+    ) -> tuple[_F64, _F64, _F64, _F64, _F64, float, tuple[float, float], str] | None:
+        """The better of the two one-edge measurements, if it passes the gate."""
+        if self.width_m <= 0.0:
+            return None
+        assert self._x is not None and self._p is not None
+        r_edge = r * self.cfg.edge_sigma_scale**2
+        best = None
+        for side in ("left", "right"):
+            meas = one_edge_measurement(obs, side, self.width_m, self._geometry)
+            if meas is None:
+                continue
+            z = np.array(meas[0])
+            chord = _checked_chord(meas[1], self._chord)
+            z_pred, h = chord_measurement(self._x, *chord)
+            innov = z - z_pred
+            s_mat = h @ self._p @ h.T
+            s_mat.flat[::4] += r_edge
+            s_inv = _inv_sym3(s_mat)
+            m2 = float(innov @ s_inv @ innov)
+            if m2 <= self.cfg.gate_chi2 and (best is None or m2 < best[5]):
+                best = (z, h, r_edge, s_inv, innov, m2, chord, side)
+        return best
 
     def _output(self, stamp_s: float, motion: BodyMotion, accepted: bool) -> PathEstimate:
         c = self.cfg

@@ -57,6 +57,7 @@ __all__ = [
     "find_runs",
     "fit_path",
     "observe_trail",
+    "one_edge_measurement",
     "paper_yaw",
     "sample_grid",
     "subsample",
@@ -723,11 +724,13 @@ def observe_trail(
 
     # Edge jumps between consecutive tracked rows (tolerance: a fraction of the width + 1 stride).
     consistent = np.ones(n, dtype=bool)
+    left_steady = np.ones(n, dtype=bool)
+    right_steady = np.ones(n, dtype=bool)
     if n > 1:
         tol = cfg.max_edge_jump_frac * (right[:-1] - left[:-1]) + tab.stride
-        consistent[1:] = (np.abs(left[1:] - left[:-1]) <= tol) & (
-            np.abs(right[1:] - right[:-1]) <= tol
-        )
+        left_steady[1:] = np.abs(left[1:] - left[:-1]) <= tol
+        right_steady[1:] = np.abs(right[1:] - right[:-1]) <= tol
+        consistent = left_steady & right_steady
 
     # The paper's yaw in the image: x right, y counted upwards from the start point.
     yaw_px = 0.0
@@ -740,7 +743,16 @@ def observe_trail(
     # Looked up: every (sampled row, run boundary) pair has its ground point in the tables.
     gl = tab.ground_left[ks, s]  # (N, 2)
     gr = tab.ground_right[ks, e]
-    valid = tab.ok_left[ks, s] & tab.ok_right[ks, e]
+    ok_l = tab.ok_left[ks, s]
+    ok_r = tab.ok_right[ks, e]
+    valid = ok_l & ok_r
+    # Each edge on its own (one_edge_measurement): the trail's, on the ground, in range, steady.
+    edge_valid = np.empty((n, 2), dtype=bool)
+    edge_valid[:, 0] = ok_l & ~lb & left_steady & (gl[:, 0] <= cfg.max_range_m)
+    edge_valid[:, 1] = ok_r & ~rb & right_steady & (gr[:, 0] <= cfg.max_range_m)
+    edges = np.concatenate((gl, gr), axis=1)
+    edges[~edge_valid[:, 0], :2] = 0.0
+    edges[~edge_valid[:, 1], 2:] = 0.0
     glx, gly, grx, gry = gl[:, 0], gl[:, 1], gr[:, 0], gr[:, 1]
     ground = np.empty((n, 2))
     ground[:, 0] = 0.5 * (glx + grx)
@@ -851,7 +863,49 @@ def observe_trail(
         ground_valid=valid,
         chord_m=chord,
         width_m=width_m,
+        edges_body_m=edges,
+        edge_valid=edge_valid,
     )
+
+
+def one_edge_measurement(
+    obs: TrailObservation, side: str, width_m: float, cfg: GeometryConfig
+) -> tuple[tuple[float, float, float], tuple[float, float]] | None:
+    """The trail measured from one of its edges alone, given its width.
+
+    The centreline is rebuilt half of ``width_m`` inside the ``side`` ("left" or "right") edge,
+    perpendicular to it, on every row where that edge is the trail's (``edge_valid``), then
+    fitted and measured as :func:`observe_trail` does. A patch of grass or a verge taken for
+    trail widens the trail on one side and leaves the other edge where it was, so when the
+    midline disagrees with a tracked estimate, the untouched edge still agrees with it
+    (:class:`~trailnav.navigation.filter.ImprovedFilter` tries both).
+
+    Returns:
+        ``((offset, heading, curvature), chord_m)``, or None when the edge shows on fewer than
+        ``cfg.min_rows`` rows or the width is not positive.
+    """
+    if side not in ("left", "right"):
+        raise GeometryError(f"one_edge_measurement.side: expected 'left' or 'right', got {side!r}")
+    if not (obs.found and math.isfinite(width_m) and width_m > 0.0) or obs.edge_valid.size == 0:
+        return None
+    k = 0 if side == "left" else 1
+    sel = obs.edge_valid[:, k]
+    if int(np.count_nonzero(sel)) < max(cfg.min_rows, 2):
+        return None
+    xs = obs.edges_body_m[sel, 2 * k]
+    ys = obs.edges_body_m[sel, 2 * k + 1]
+    slope = _edge_slope(xs, ys)
+    norm = np.sqrt(1.0 + slope * slope)
+    # The centre lies right of the left edge (y smaller) and left of the right one.
+    inward = -0.5 * width_m if side == "left" else 0.5 * width_m
+    cx = xs - inward * slope / norm
+    cy = ys + inward / norm
+    coef = fit_path(cx, cy, np.ones(cx.size), cfg.fit_order)
+    x_lo, x_hi = float(cx.min()), float(cx.max())
+    z = path_at_body(coef, cfg.near_m, cfg.far_m, x_lo, x_hi)
+    if not all(math.isfinite(v) for v in z):
+        return None
+    return z, chord_span(cfg.near_m, cfg.far_m, x_lo, x_hi)
 
 
 class TrailGeometry:
