@@ -239,6 +239,13 @@ class ControllerConfig:
         nominal_period_s: time step assumed for the rate limits of the first command (and after
             the clock goes backwards); 0.25 s is the paper's 4 Hz perception.
         max_lateral_m_s, max_yaw_rate_rad_s: command limits.
+        max_lateral_per_forward: while tracking, |vy| is also at most this times the forward
+            speed asked for (0: no such limit). Without it, at 0.2 m/s the lateral term (up to
+            0.35 m/s) outruns the forward motion, and fed a look-ahead offset (learning only,
+            the paper's filter: the chord's offset, 0.3-0.4 m outwards in a 0.3 1/m bend)
+            steps the body off the outside of S-bends: both failed the same 8 of 200 oracle
+            trails at 0.2 m/s. With 0.5 they pass all 8, and 40 / 40 of trails 0-39 at 0.2 and
+            0.4 m/s for all three filters (session 6). It binds only below 0.7 m/s.
         max_forward_accel_m_s2, max_lateral_accel_cmd_m_s2, max_yaw_accel_rad_s2: rate limits
             of the vx, vy and yaw-rate commands (per second of frame time).
     """
@@ -254,6 +261,7 @@ class ControllerConfig:
     max_forward_accel_m_s2: float = 1.0
     max_lateral_accel_cmd_m_s2: float = 2.0  # rate limit of the vy command
     max_yaw_accel_rad_s2: float = 4.0  # rate limit of the yaw-rate command
+    max_lateral_per_forward: float = 0.5  # |vy| <= this * speed while tracking (0: off)
     max_lateral_accel_m_s2: float = 0.6
     min_speed_fraction: float = 0.3
     min_confidence: float = 0.3

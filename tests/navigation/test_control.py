@@ -165,3 +165,19 @@ def test_property_bounded_and_mirrored(
         assert 0 <= ca.vx <= CFG.speed_m_s
         assert abs(ca.vy) <= CFG.max_lateral_m_s and abs(ca.yaw_rate) <= CFG.max_yaw_rate_rad_s
         assert cb.vx == ca.vx and cb.vy == -ca.vy and cb.yaw_rate == -ca.yaw_rate
+
+
+def test_lateral_velocity_stays_below_half_the_forward_speed_at_low_speed() -> None:
+    """At 0.2 m/s a 0.4 m offset asks 0.32 m/s sideways: capped at 0.1 m/s (0.5 x speed)."""
+    est = PathEstimate(True, 0.4, 0.0, 0.0, 1.0, 0.0)
+    slow = Controller(ControllerConfig(speed_m_s=0.2))
+    cmds = [slow.update(replace(est, stamp_s=0.25 * i), 0.25 * i) for i in range(8)]
+    assert cmds[-1].vy == pytest.approx(0.1)
+    off = Controller(ControllerConfig(speed_m_s=0.2, max_lateral_per_forward=0.0))
+    cmds = [off.update(replace(est, stamp_s=0.25 * i), 0.25 * i) for i in range(8)]
+    assert cmds[-1].vy == pytest.approx(0.32)
+    fast = Controller(ControllerConfig(speed_m_s=1.0))  # binds only below 0.7 m/s
+    cmds = [fast.update(replace(est, stamp_s=0.25 * i), 0.25 * i) for i in range(8)]
+    assert cmds[-1].vy == pytest.approx(0.32)
+    with pytest.raises(ConfigError, match="max_lateral_per_forward"):
+        Controller(ControllerConfig(max_lateral_per_forward=-1.0))

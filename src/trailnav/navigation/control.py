@@ -12,7 +12,7 @@ can steer without that.
     vx       = speed, reduced to sqrt(max_lateral_accel / |kappa|) in curves (floored at
                min_speed_fraction * speed) and, below min_confidence, by confidence / min_confidence
                (same floor; status DEGRADED)
-    vy       = k_lateral * d
+    vy       = k_lateral * d, at most max_lateral_per_forward * speed
     yaw_rate = k_heading * psi + k_offset_yaw * vx * d + curvature_feedforward * vx * kappa
 
 then clipped to the limits and rate-limited per axis with the time between stamps (frame time,
@@ -66,6 +66,7 @@ def check_controller_config(cfg: ControllerConfig) -> None:
         "curvature_feedforward",
         "lost_stop_after_s",
         "heading_lookahead_m",
+        "max_lateral_per_forward",
     )
     for name in finite:
         v = getattr(cfg, name)
@@ -175,6 +176,8 @@ class Controller:
                 d = estimate.at_body[0]
                 psi = estimate.at_body[1] + kappa * cfg.heading_lookahead_m
             vy_t = cfg.k_lateral_1_s * d
+            if cfg.max_lateral_per_forward > 0:
+                vy_t = _clip(vy_t, cfg.max_lateral_per_forward * speed)
             wz_t = cfg.k_heading_1_s * psi + cfg.k_offset_yaw_1_ms * v * d
             wz_t += cfg.curvature_feedforward * v * kappa
             vx_t = v
