@@ -276,3 +276,48 @@ def test_presets_load():
     weights = [d.weight for d in cfg.data if d.use == "train"]
     assert weights == [2.0, 1.0]  # the paper's garden : city
     assert any(d.use == "val" and d.kind == "masks" for d in cfg.data)  # full-label held-out
+
+
+def test_skip_bad_reports_and_skips_an_undecodable_image(data, tmp_path, capsys):
+    import shutil
+
+    from trailnav.segmentation.backends import bundled_model_path
+
+    val = tmp_path / "val"
+    shutil.copytree(data / "val", val)
+    broken = sorted((val / "images").iterdir())[0]
+    broken.write_bytes(b"not an image")
+    model = str(bundled_model_path("fp32"))
+    assert main(["eval", "--model", model, "--data", str(val)]) == 1
+    err = capsys.readouterr().err
+    assert broken.name in err  # the error names the file
+    out_json = tmp_path / "eval.json"
+    assert (
+        main(["eval", "--model", model, "--data", str(val), "--skip-bad", "--json", str(out_json)])
+        == 0
+    )
+    assert f"skipped 1 bad item(s): {broken}" in capsys.readouterr().out
+    got = json.loads(out_json.read_text())
+    assert got["images"] == 1 and [s["name"] for s in got["skipped"]] == [str(broken)]
+
+    # Training: the same with --skip-bad, which sets skip_bad on every source.
+    garden = tmp_path / "garden"
+    shutil.copytree(data / "garden", garden)
+    broken = sorted((garden / "images").iterdir())[0]
+    broken.write_bytes(b"not an image")
+    cfg = yaml.safe_load((data / "tiny.yaml").read_text())
+    cfg["data"][0]["root"] = str(garden / "images")
+    cfg["data"][0]["annotations"] = str(garden / "annotations")
+    for src in cfg["data"][1:]:
+        src["root"] = str(data / src["root"])
+        if src.get("annotations"):
+            src["annotations"] = str(data / src["annotations"])
+        if src.get("mapping"):
+            src["mapping"] = str(data / src["mapping"])
+    (tmp_path / "cfg.yaml").write_text(yaml.safe_dump(cfg))
+    args = ["train", "--config", str(tmp_path / "cfg.yaml"), "--out", str(tmp_path / "run")]
+    args += ["--samples-per-epoch", "4", "--quiet"]
+    assert main(args) == 1
+    assert broken.name in capsys.readouterr().err
+    assert main([*args, "--skip-bad"]) == 0
+    assert (tmp_path / "run" / "last.pt").is_file()

@@ -11,3 +11,34 @@ def test_no_torch_at_import_time():
         "assert 'onnxruntime' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_the_runtime_segments_and_plans_with_torch_unimportable():
+    """ONNX Runtime segmenter + planner on a rendered frame, with ``import torch`` made to fail."""
+    code = "\n".join(
+        [
+            "import sys",
+            "sys.modules['torch'] = None  # any 'import torch' now raises ImportError",
+            "from trailnav.navigation.pipeline import NavigationPipeline",
+            "from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path",
+            "from trailnav.config import NavigationConfig",
+            "from trailnav.sim import Trail, TrailConfig, build_scene",
+            "from trailnav.sim.renderer import Renderer",
+            "from trailnav.sim.config import RenderConfig",
+            "from trailnav.camera import Camera",
+            "trail = Trail(TrailConfig(length_m=20.0), seed=2)",
+            "cam = Camera.from_config(NavigationConfig().camera)",
+            "size = RenderConfig(width_px=320, height_px=240)",
+            "r = Renderer(build_scene(trail, seed=2), cam, size)",
+            "frame = r.render(trail.start_pose(), 0.0, 0.5, rgb=True).image",
+            "seg = OnnxSegmenter(bundled_model_path('int8'))",
+            "pipe = NavigationPipeline(seg, NavigationConfig())",
+            "from trailnav.types import Frame",
+            "cmd = pipe.step(Frame(frame, 0.0, 0)).command",
+            "assert cmd.vx > 0, cmd",
+            "assert 'torch' not in [m.split('.')[0] for m in sys.modules if sys.modules[m]]",
+            "print('ok', cmd.status)",
+        ]
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    assert out.stdout.startswith("ok")

@@ -96,3 +96,31 @@ def test_exception(tmp_path):
     torch.save({"weights": torch.zeros(2)}, tmp_path / "other.pt")
     with pytest.raises(ModelError, match="not a trailnav checkpoint"):
         load_checkpoint(tmp_path / "other.pt")
+
+
+class _Payload:
+    """An arbitrary class: unpickling it would run code of the file's choosing."""
+
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        return (print, ("unpickled!",))
+
+
+def test_checkpoints_load_with_weights_only(tmp_path, capsys):
+    """A checkpoint carrying a pickled object is refused, not executed."""
+    from trailnav.training.checkpoint import CHECKPOINT_FORMAT
+
+    path = tmp_path / "evil.pt"
+    torch.save({"format": CHECKPOINT_FORMAT, "model": _Payload()}, path)
+    with pytest.raises(ModelError, match=r"evil\.pt: cannot read checkpoint"):
+        load_checkpoint(path)
+    assert "unpickled!" not in capsys.readouterr().out
+
+
+def test_early_stopping_ends_the_run(tiny_data, tmp_path, make_cfg):
+    """With a learning rate of zero nothing improves: patience 1 stops after epoch 2 of 6."""
+    cfg = make_cfg(tiny_data, epochs=6, lr=0.0, early_stopping_patience=1, samples_per_epoch=2)
+    summary = train(cfg, tmp_path)
+    assert summary["stopped_early"] and summary["epochs_run"] == 2
+    assert summary["best_epoch"] == 1
+    hist = json.loads((tmp_path / "history.json").read_text())
+    assert [h["epoch"] for h in hist] == [1, 2]

@@ -52,6 +52,11 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--stop-after-epochs", type=int, help="end after this many epochs (resume later)"
     )
+    p.add_argument(
+        "--skip-bad",
+        action="store_true",
+        help="report and skip bad files in every data source (as skip_bad: true in each)",
+    )
     p.add_argument("--threads", type=int, help="torch CPU threads (default: torch's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", type=Path, help="write the run summary as JSON here")
@@ -90,6 +95,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         over["device"] = args.device
     if args.quiet:
         over["progress"] = False
+    if args.skip_bad:
+        over["data"] = tuple(dataclasses.replace(d, skip_bad=True) for d in cfg.data)
     cfg = dataclasses.replace(cfg, **over)
     if args.threads:
         import torch

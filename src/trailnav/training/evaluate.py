@@ -16,7 +16,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from trailnav.data.base import SegmentationDataset
+from trailnav.data.base import BadItem, SegmentationDataset
+from trailnav.data.errors import DatasetError
 from trailnav.segmentation.backends import Segmenter
 from trailnav.training.metrics import ConfusionMatrix, SegmentationMetrics
 from trailnav.types import CLASS_COLORS_RGB, IGNORE
@@ -33,10 +34,17 @@ class EvalResult:
     metrics: SegmentationMetrics
     images: int
     model: str
+    skipped: tuple[BadItem, ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data for ``--json``."""
-        return {"model": self.model, "images": self.images, **self.metrics.as_dict()}
+        bad = [{"name": b.name, "reason": b.reason} for b in self.skipped]
+        return {
+            "model": self.model,
+            "images": self.images,
+            **self.metrics.as_dict(),
+            "skipped": bad,
+        }
 
 
 def evaluate(
@@ -49,6 +57,10 @@ def evaluate(
     overlay_count: int = 6,
 ) -> EvalResult:
     """Segment every item of ``dataset`` and compare with its labels.
+
+    With ``dataset.skip_bad``, an item that cannot be loaded is reported (``skipped``) and left
+    out of the metrics; without it, it raises :class:`~trailnav.errors.DatasetError` naming the
+    file.
 
     Args:
         segmenter: any backend (ONNX Runtime fp32 / int8, torch).
@@ -64,13 +76,25 @@ def evaluate(
     n = len(dataset) if limit is None else min(limit, len(dataset))
     shown = set(np.linspace(0, n - 1, min(overlay_count, n)).round().astype(int).tolist())
     panels: list[tuple[U8, U8, U8]] = []
+    skipped: list[BadItem] = []
     for i in range(n):
-        s = dataset[i]
+        try:
+            s = dataset.load(i)
+        except DatasetError as err:
+            if not dataset.skip_bad:
+                raise
+            dataset.report(dataset.item_name(i), err)
+            skipped.append(BadItem(dataset.item_name(i), str(err)))
+            continue
         pred = segmenter.segment(s.image).class_map
         cm.update(pred, s.label)
         if overlay_path is not None and i in shown:
             panels.append((s.image, pred, s.label))
-    result = EvalResult(cm.compute(names), n, segmenter.info.model_name)
+    if len(skipped) == n:
+        raise DatasetError(f"evaluate: none of the {n} items could be loaded")
+    result = EvalResult(
+        cm.compute(names), n - len(skipped), segmenter.info.model_name, tuple(skipped)
+    )
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         Path(json_path).write_text(json.dumps(result.as_dict(), indent=1))
