@@ -64,6 +64,33 @@ def test_bad_inputs_fail_before_any_command(tmp_path, frame_folder, tiny_onnx_mo
         == 1
     )
     assert "cut.onnx" in capsys.readouterr().err
+    # A model of the wrong kind: an ONNX file that is not a trailnav segmenter.
+    import onnx
+    from onnx import TensorProto, helper
+
+    graph = helper.make_graph(
+        [helper.make_node("Relu", ["x"], ["y"])],
+        "not_a_segmenter",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 4])],
+        [helper.make_tensor_value_info("y", TensorProto.FLOAT, [1, 4])],
+    )
+    other = tmp_path / "relu.onnx"
+    onnx.save(helper.make_model(graph), str(other))
+    args = ["run", "--source", str(frame_folder), "--out", str(out)]
+    assert main([*args, "--model", str(other)]) == 1
+    assert "relu.onnx" in capsys.readouterr().err
+    # An execution provider that is not installed (TensorRT on this CPU machine).
+    assert (
+        main([*args, "--model", str(tiny_onnx_model), "--providers", "TensorrtExecutionProvider"])
+        == 1
+    )
+    assert "TensorrtExecutionProvider" in capsys.readouterr().err
+    from trailnav.cli.run import load_segmenter, parse_providers
+
+    assert parse_providers("cpu") is None and parse_providers("auto") == "auto"
+    assert parse_providers("A, B") == ["A", "B"]
+    # auto takes what is installed: here only the CPU.
+    assert load_segmenter(str(tiny_onnx_model), "auto").providers == ["CPUExecutionProvider"]
     assert not (out / "commands.csv").exists()  # nothing was sent
 
 

@@ -25,12 +25,16 @@ def add_parser(sub: Any) -> None:
         description="Subscribe to a camera topic (newest frame only), publish Twist commands, "
         "an overlay image (~overlay) and a JSON status (~status). Settings come from, in "
         "increasing priority: defaults, --config YAML (NodeConfig), private parameters "
-        "(~image_topic, ~cmd_topic, ~model, ~watchdog_s, ~max_frame_age_s, ~compressed), flags.",
+        "(~image_topic, ~cmd_topic, ~model, ~providers, ~watchdog_s, ~max_frame_age_s, "
+        "~compressed), flags.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--config", type=Path, help="YAML filling NodeConfig")
     p.add_argument("--model", help="ONNX model (default: the bundled int8 model)")
+    p.add_argument(
+        "--providers", help="ONNX Runtime execution providers: cpu (default), auto, or a list"
+    )
     p.add_argument("--image-topic", help="camera topic")
     p.add_argument("--cmd-topic", help="Twist output topic")
     p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
@@ -48,6 +52,7 @@ def cmd_ros(args: argparse.Namespace) -> int:
     cfg = load_yaml(NodeConfig, args.config) if args.config else NodeConfig()
     flags = {
         "model": args.model,
+        "providers": args.providers,
         "image_topic": args.image_topic,
         "cmd_topic": args.cmd_topic,
         "compressed": args.compressed,

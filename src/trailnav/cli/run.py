@@ -46,6 +46,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--topic", default=None, help="image topic in a bag")
     p.add_argument("--fps", type=float, default=4.0, help="frame rate of an image folder")
     p.add_argument("--model", default="", help="ONNX model (default: the bundled int8 model)")
+    p.add_argument("--providers", default="cpu", help=PROVIDERS_HELP)
     p.add_argument("--config", type=Path, help="YAML filling NavigationConfig")
     p.add_argument("--out", type=Path, default=Path("runs/run"), help="output folder")
     p.add_argument("--no-video", action="store_true", help="do not write overlay.mp4")
@@ -61,11 +62,34 @@ def load_navigation_config(path: Path | None) -> Any:
     return load_yaml(NavigationConfig, path) if path else NavigationConfig()
 
 
-def load_segmenter(model: str) -> Any:
-    """The ONNX Runtime segmenter for ``model`` (empty: the bundled int8 model)."""
+PROVIDERS_HELP = (
+    "ONNX Runtime execution providers: cpu (default), auto (TensorRT, CUDA, CPU: those "
+    "installed, e.g. onnxruntime-gpu on a Jetson), or a comma-separated list such as "
+    "TensorrtExecutionProvider,CPUExecutionProvider"
+)
+
+
+def parse_providers(text: str) -> str | list[str] | None:
+    """``--providers`` as :class:`OnnxSegmenter` takes it: None (CPU), "auto" or a list."""
+    text = text.strip()
+    if text in ("", "cpu"):
+        return None
+    if text == "auto":
+        return "auto"
+    return [p.strip() for p in text.split(",") if p.strip()]
+
+
+def load_segmenter(model: str, providers: str = "cpu") -> Any:
+    """The ONNX Runtime segmenter for ``model`` (empty: the bundled int8 model).
+
+    Raises:
+        ModelError: the model file is missing, truncated or not a trailnav model, or a named
+            execution provider is not installed.
+    """
     from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
 
-    return OnnxSegmenter(Path(model) if model else bundled_model_path("int8"))
+    path = Path(model) if model else bundled_model_path("int8")
+    return OnnxSegmenter(path, providers=parse_providers(providers))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -81,7 +105,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     # Everything that can be wrong with the inputs fails here, before any command is sent.
     nav = load_navigation_config(args.config)
     source = open_source(args.source, topic=args.topic, fps=args.fps)
-    segmenter = load_segmenter(args.model)
+    segmenter = load_segmenter(args.model, args.providers)
     pipeline = NavigationPipeline(segmenter, nav)
 
     out: Path = args.out

@@ -22,6 +22,8 @@ class NodeConfig:
         overlay_topic: sensor_msgs/Image rgb8 overlay (published only while subscribed).
         status_topic: std_msgs/String with a JSON status per frame.
         model: ONNX model file; empty for the bundled model.
+        providers: ONNX Runtime execution providers: ``cpu``, ``auto`` (TensorRT, CUDA, CPU:
+            those installed) or a comma-separated list of provider names.
         watchdog_s: no frame for this long -> zero Twist, repeated until frames return.
         max_frame_age_s: frames older than this when processing starts are dropped.
         buff_size_bytes: receive buffer; must hold at least one frame or rospy drops data.
@@ -33,6 +35,7 @@ class NodeConfig:
     overlay_topic: str = "~overlay"
     status_topic: str = "~status"
     model: str = ""
+    providers: str = "cpu"
     watchdog_s: float = 0.5
     max_frame_age_s: float = 0.25
     watchdog_rate_hz: float = 20.0

@@ -183,6 +183,7 @@ _PARAMS = {
     "image_topic": str,
     "cmd_topic": str,
     "model": str,
+    "providers": str,
     "watchdog_s": float,
     "max_frame_age_s": float,
     "compressed": bool,
@@ -215,7 +216,7 @@ def run_node(cfg: NodeConfig, flags: dict[str, Any], name: str = "trailnav") -> 
     rospy.init_node(name, anonymous=False)
     try:
         cfg = resolve_config(cfg, flags)
-        pipeline = NavigationPipeline(load_segmenter(cfg.model), cfg.navigation)
+        pipeline = NavigationPipeline(load_segmenter(cfg.model, cfg.providers), cfg.navigation)
     except TrailnavError as err:
         rospy.logfatal("trailnav: %s", err)
         return 1
