@@ -2,6 +2,7 @@ import csv
 import json
 
 import cv2
+import numpy as np
 import pytest
 
 from trailnav.cli.main import main
@@ -109,3 +110,30 @@ def test_source_dying_midway_ends_with_zero_velocity(tmp_path, frame_folder, tin
         0,
     )
     assert last["status"] == "fault" and "0005.png" in last["reason"]
+
+
+def test_a_truncated_video_ends_with_zero_velocity_in_the_csv_and_the_bag(
+    tmp_path, tiny_onnx_model
+):
+    import cv2
+    from rosbags.highlevel import AnyReader
+
+    clip = tmp_path / "cut.avi"
+    writer = cv2.VideoWriter(str(clip), cv2.VideoWriter_fourcc(*"MJPG"), 4.0, (64, 48))
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        writer.write(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8))
+    writer.release()
+    clip.write_bytes(clip.read_bytes()[: clip.stat().st_size // 2])
+    out = tmp_path / "out"
+    args = ["run", "--source", str(clip), "--model", str(tiny_onnx_model), "--out", str(out)]
+    assert main([*args, "--quiet", "--bag"]) == 1
+    rows = list(csv.DictReader((out / "commands.csv").open()))
+    assert 1 < len(rows) < 21 and rows[-1]["status"] == "fault"
+    assert "cut.avi" in rows[-1]["reason"] and float(rows[-1]["vx_m_s"]) == 0.0
+    with AnyReader([out / "out.bag"]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/cmd_vel"]
+        twists = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conns)]
+    assert len(twists) == len(rows)  # every command, the final zero one included
+    assert twists[-1].linear.x == 0.0 and twists[-1].angular.z == 0.0
+    assert (out / "summary.json").is_file()

@@ -165,3 +165,35 @@ def test_realsense_without_pyrealsense2_says_what_to_install():
             open_source("realsense")
     else:  # pragma: no cover - a machine with the driver: opening needs no camera yet
         assert open_source("realsense:123").name == "realsense:123"
+
+
+def test_bag_with_an_encoding_we_do_not_handle_fails_when_opened(tmp_path):
+    img = frames(1)[0]
+    msg = image_msg(img, 1.0)
+    msg.encoding = "yuv422"  # the bytes are there, the encoding is not one we decode
+    bag = write_ros1_bag(
+        tmp_path / "yuv.bag", "/camera/color/image_raw", [msg], "sensor_msgs/msg/Image"
+    )
+    with pytest.raises(SourceError, match=r"yuv\.bag.*encoding 'yuv422' is not handled"):
+        BagSource(bag)
+
+
+def truncated_video(tmp_path, n=20):
+    path = tmp_path / "cut.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (32, 24))
+    for img in frames(n):
+        writer.write(img)
+    writer.release()
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])  # cut off halfway, as a failed copy leaves it
+    return path
+
+
+def test_truncated_video_raises_after_its_last_good_frame(tmp_path):
+    src = VideoSource(truncated_video(tmp_path))
+    assert len(src) == 20  # what the header announces
+    got = []
+    with pytest.raises(SourceError, match=r"cut\.avi: the video ended after \d+ of the 20 frames"):
+        for f in src:
+            got.append(f)
+    assert 0 < len(got) < 20

@@ -111,7 +111,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     log_ = CommandLog(out / "commands.csv", out / "commands.json")
-    video = None if args.no_video else VideoSink(out / "overlay.mp4", fps=args.fps)
+    # The overlay plays at the source's own rate where it has one (a video file), else --fps.
+    video_fps = float(getattr(source, "fps", args.fps) or args.fps)
+    video = None if args.no_video else VideoSink(out / "overlay.mp4", fps=video_fps)
     bag = BagSink(out / "out.bag") if args.bag else None
     statuses: Counter[str] = Counter()
     seg_ms: list[float] = []
@@ -119,6 +121,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     n = 0
     last_stamp = 0.0
     error: str | None = None
+    rc = 0
     t0 = time.perf_counter()
     try:
         for frame in tqdm(source, total=len(source) or None, disable=args.quiet, unit="frame"):
@@ -134,10 +137,20 @@ def cmd_run(args: argparse.Namespace) -> int:
                 video.write(annotate(frame.image, res, pipeline.planner.camera))
             if bag is not None:
                 bag.write(frame.image, frame.stamp_s, cmd)
-    except (TrailnavError, OSError) as err:
-        error = f"source {source.name} failed after {n} frames: {err}"
+    except (Exception, KeyboardInterrupt) as err:
+        # Fail safe, whatever went wrong (the source, a sink, a bug): the last command is a
+        # zero one with the reason, and what was written so far is kept.
+        if isinstance(err, KeyboardInterrupt):
+            error, rc = f"interrupted after {n} frames", 130
+        elif isinstance(err, TrailnavError | OSError):
+            error, rc = f"source {source.name} failed after {n} frames: {err}", 1
+        else:
+            error, rc = f"failed after {n} frames: {type(err).__name__}: {err}", 1
+            log.exception("unexpected error")
         stop = VelocityCommand.zero(last_stamp, CommandStatus.FAULT, error)
         log_.write(-1, stop)
+        if bag is not None:
+            bag.write_command(last_stamp, stop)
         log.error("%s -> zero velocity", error)
     finally:
         log_.close()
@@ -158,4 +171,4 @@ def cmd_run(args: argparse.Namespace) -> int:
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary, indent=2))
-    return 1 if error else 0
+    return rc if error else 0

@@ -138,14 +138,20 @@ class BagSink:
             step=w * 3,
             data=np.ascontiguousarray(image_rgb).reshape(-1),
         )
+        t_ns = max(int(stamp_s * 1e9), 1)
+        self._writer.write(self._img, t_ns, self._ts.serialize_ros1(img, img.__msgtype__))
+        self.write_command(stamp_s, cmd)
+        self._seq += 1
+
+    def write_command(self, stamp_s: float, cmd: VelocityCommand) -> None:
+        """Write a Twist alone (the zero command that ends a run whose source failed)."""
+        t = self._ts.types
         vec = t["geometry_msgs/msg/Vector3"]
         twist = t["geometry_msgs/msg/Twist"](
             linear=vec(x=cmd.vx, y=cmd.vy, z=0.0), angular=vec(x=0.0, y=0.0, z=cmd.yaw_rate)
         )
         t_ns = max(int(stamp_s * 1e9), 1)
-        self._writer.write(self._img, t_ns, self._ts.serialize_ros1(img, img.__msgtype__))
         self._writer.write(self._cmd, t_ns, self._ts.serialize_ros1(twist, twist.__msgtype__))
-        self._seq += 1
 
     def close(self) -> None:
         """Finish the bag (its index is written here)."""

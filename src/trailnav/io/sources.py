@@ -54,7 +54,11 @@ class ImageFolderSource:
         if not fps > 0:
             raise SourceError(f"{self.path}: fps must be positive, got {fps}")
         self.fps = fps
-        self.files = sorted(p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        try:
+            names = list(self.path.iterdir())
+        except OSError as err:
+            raise SourceError(f"{self.path}: cannot list this image folder ({err})") from err
+        self.files = sorted(p for p in names if p.suffix.lower() in IMAGE_SUFFIXES)
         if not self.files:
             raise SourceError(
                 f"{self.path}: no images ({', '.join(IMAGE_SUFFIXES)}) in this folder"
@@ -91,6 +95,11 @@ class VideoSource:
         return max(self._count, 0)
 
     def __iter__(self) -> Iterator[Frame]:
+        """The frames.
+
+        A file that ends well short of the frame count in its header (cut off while copying
+        or recording) raises :class:`SourceError` after its last good frame.
+        """
         cap = cv2.VideoCapture(str(self.path))
         try:
             i = 0
@@ -104,6 +113,12 @@ class VideoSource:
                 i += 1
         finally:
             cap.release()
+        # Containers' counts are estimates for some codecs: only a clear shortfall is an error.
+        if self._count > 0 and i < 0.9 * self._count - 1:
+            raise SourceError(
+                f"{self.path}: the video ended after {i} of the {self._count} frames its header "
+                "announces (truncated file?)"
+            )
 
 
 class BagSource:
@@ -142,14 +157,30 @@ class BagSource:
             raise SourceError(
                 f"{self.path}: topic {topic!r} carries {bad[0]}, expected one of {IMAGE_TYPES}"
             )
+        for _ in self._frames(limit=1):  # an encoding we cannot decode fails here, not later
+            pass
 
     def __len__(self) -> int:
         return self._count
 
     def __iter__(self) -> Iterator[Frame]:
+        """The frames; a message that cannot be read or decoded raises :class:`SourceError`."""
+        return self._frames()
+
+    def _frames(self, limit: int | None = None) -> Iterator[Frame]:
+        try:
+            yield from self._read(limit)
+        except SourceError:
+            raise
+        except Exception as err:  # rosbags' own hierarchy: a torn chunk, a bad message
+            raise SourceError(f"{self.path}:{self.topic}: cannot read the bag ({err})") from err
+
+    def _read(self, limit: int | None) -> Iterator[Frame]:
         with self._reader_cls([self.path]) as reader:
             conns = [c for c in reader.connections if c.topic == self.topic]
             for i, (conn, t_ns, raw) in enumerate(reader.messages(connections=conns)):
+                if limit is not None and i >= limit:
+                    return
                 msg: Any = reader.deserialize(raw, conn.msgtype)
                 where = f"{self.path}:{self.topic} message {i}"
                 if conn.msgtype.endswith("CompressedImage"):
