@@ -227,3 +227,90 @@ def test_overlay_is_published_while_subscribed(node, frames) -> None:
         assert len(img.data) == img.height * img.step
     finally:
         sub.unregister()
+
+
+def start_node(env: dict[str, str], args: list[str]) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "trailnav", "ros", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+
+
+def stop_node(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+def compressed_msg(img: np.ndarray, age_s: float = 0.0):  # type: ignore[no-untyped-def]
+    import cv2
+    from sensor_msgs.msg import CompressedImage
+
+    m = CompressedImage()
+    m.header.stamp = rospy.Time.now() - rospy.Duration.from_sec(age_s)
+    m.format = "jpeg"
+    m.data = cv2.imencode(".jpg", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))[1].tobytes()
+    return m
+
+
+def test_yaml_config_compressed_topic_and_old_frames_dropped(
+    ros_env, tiny_onnx_model, frames, tmp_path
+):
+    """NodeConfig from --config YAML: a CompressedImage topic; a frame older than the YAML's
+    max_frame_age_s is dropped (counted in ~status) and the next fresh one processed."""
+    from sensor_msgs.msg import CompressedImage
+
+    cfg = tmp_path / "node.yaml"
+    cfg.write_text(
+        f"image_topic: /cam/image/compressed\nmodel: {tiny_onnx_model}\nmax_frame_age_s: 0.3\n"
+    )
+    name = "trailnav_yaml"
+    proc = start_node(ros_env, ["--config", str(cfg), "--name", name])
+    pub = rospy.Publisher("/cam/image/compressed", CompressedImage, queue_size=1)
+    try:
+        wait_for(lambda: pub.get_num_connections() > 0 or proc.poll() is not None, 60.0, "node")
+        assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
+        lis = Listener(name)
+        try:
+            publish_until(
+                pub,
+                lambda: compressed_msg(frames[0]),
+                lambda: any("segment_ms" in s for s in lis.status),
+                "a processed compressed frame",
+            )
+            ok = next(s for s in lis.status if "segment_ms" in s)
+            assert ok["status"] != "fault" and ok["dropped_old"] == 0  # untrained: may search
+            # Frames two seconds late, for a second: the idle worker picks each up and drops
+            # it (a fresh frame right behind one would replace it in the one-frame slot).
+            deadline = time.monotonic() + 1.0
+            while time.monotonic() < deadline:
+                pub.publish(compressed_msg(frames[1], age_s=2.0))
+                time.sleep(0.05)
+            publish_until(
+                pub,
+                lambda: compressed_msg(frames[2]),
+                lambda: any(s.get("dropped_old", 0) >= 1 for s in lis.status),
+                "the old frame counted as dropped",
+            )
+        finally:
+            lis.close()
+    finally:
+        stop_node(proc)
+
+
+def test_node_with_a_truncated_model_exits_with_the_reason(ros_env, tiny_onnx_model, tmp_path):
+    cut = tmp_path / "cut.onnx"
+    cut.write_bytes(tiny_onnx_model.read_bytes()[:2000])
+    proc = start_node(ros_env, ["--model", str(cut), "--name", "trailnav_badmodel"])
+    try:
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        stop_node(proc)
+    assert proc.returncode == 1
+    assert "cut.onnx" in out.decode()
