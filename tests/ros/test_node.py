@@ -169,14 +169,18 @@ def test_watchdog_publishes_zero_when_frames_stop(node, frames) -> None:
             lambda: any("segment_ms" in s for s in lis.status),
             "a processed frame",
         )
-        t_last = time.monotonic()
         wait_for(lambda: any(s["status"] == "stopped" for s in lis.status), 5, "the watchdog")
-        stop = next(s for s in lis.status if s["status"] == "stopped")
-        assert "no frame" in stop["reason"]
-        assert time.monotonic() - t_last >= 0.45  # not before the watchdog time
         with lis.lock:
-            last = lis.twists[-1][1]
-        assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
+            i_stop = next(i for i, s in enumerate(lis.status) if s["status"] == "stopped")
+            stop = lis.status[i_stop]
+            last = [s for s in lis.status[:i_stop] if "segment_ms" in s][-1]
+        assert "no frame" in stop["reason"]
+        # Not before the watchdog time, by the node's own clock: the frame's capture stamp
+        # precedes its processing, after which the watchdog waits 0.5 s.
+        assert stop["stamp"] - last["stamp"] >= 0.5 - 1e-3
+        with lis.lock:
+            twist = lis.twists[-1][1]
+        assert (twist.linear.x, twist.linear.y, twist.angular.z) == (0.0, 0.0, 0.0)
     finally:
         lis.close()
 
