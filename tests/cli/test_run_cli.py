@@ -80,18 +80,21 @@ def test_bad_inputs_fail_before_any_command(tmp_path, frame_folder, tiny_onnx_mo
     args = ["run", "--source", str(frame_folder), "--out", str(out)]
     assert main([*args, "--model", str(other)]) == 1
     assert "relu.onnx" in capsys.readouterr().err
-    # An execution provider that is not installed (TensorRT on this CPU machine).
-    assert (
-        main([*args, "--model", str(tiny_onnx_model), "--providers", "TensorrtExecutionProvider"])
-        == 1
-    )
-    assert "TensorrtExecutionProvider" in capsys.readouterr().err
+    # An execution provider that is not installed.
+    assert main([*args, "--model", str(tiny_onnx_model), "--providers", "NoSuchProvider"]) == 1
+    assert "NoSuchProvider" in capsys.readouterr().err
+    import onnxruntime as ort
+
     from trailnav.cli.run import load_segmenter, parse_providers
 
     assert parse_providers("cpu") is None and parse_providers("auto") == "auto"
     assert parse_providers("A, B") == ["A", "B"]
-    # auto takes what is installed: here only the CPU.
-    assert load_segmenter(str(tiny_onnx_model), "auto").providers == ["CPUExecutionProvider"]
+    # auto takes what is installed, best first (on a CPU-only machine: the CPU alone).
+    wanted = ["TensorrtExecutionProvider", "CUDAExecutionProvider", "CPUExecutionProvider"]
+    installed = [p for p in wanted if p in ort.get_available_providers()]
+    seg = load_segmenter(str(tiny_onnx_model), "auto")
+    assert seg.providers[-1] == "CPUExecutionProvider"
+    assert set(seg.providers) <= set(installed)
     assert not (out / "commands.csv").exists()  # nothing was sent
 
 

@@ -117,10 +117,14 @@ def test_checkpoints_load_with_weights_only(tmp_path, capsys):
 
 
 def test_early_stopping_ends_the_run(tiny_data, tmp_path, make_cfg):
-    """With a learning rate of zero nothing improves: patience 1 stops after epoch 2 of 6."""
-    cfg = make_cfg(tiny_data, epochs=6, lr=0.0, early_stopping_patience=1, samples_per_epoch=2)
+    """Patience 1: the run ends one epoch after its best, before the 8 epochs it was given.
+
+    With a learning rate of zero the weights never change (only the batch-norm statistics
+    drift), so the validation mIoU stops improving within a few epochs.
+    """
+    cfg = make_cfg(tiny_data, epochs=8, lr=0.0, early_stopping_patience=1, samples_per_epoch=2)
     summary = train(cfg, tmp_path)
-    assert summary["stopped_early"] and summary["epochs_run"] == 2
-    assert summary["best_epoch"] == 1
+    assert summary["stopped_early"] and summary["epochs_run"] < 8
+    assert summary["epochs_run"] == summary["best_epoch"] + 1
     hist = json.loads((tmp_path / "history.json").read_text())
-    assert [h["epoch"] for h in hist] == [1, 2]
+    assert len(hist) == summary["epochs_run"]

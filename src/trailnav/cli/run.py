@@ -96,7 +96,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Run the pipeline over the source; 0 when every frame was processed."""
     from tqdm import tqdm
 
-    from trailnav.io import open_source
+    from trailnav.io import SourceError, open_source
     from trailnav.io.overlay import annotate
     from trailnav.io.sinks import BagSink, CommandLog, VideoSink
     from trailnav.navigation.pipeline import NavigationPipeline
@@ -110,11 +110,12 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    log_ = CommandLog(out / "commands.csv", out / "commands.json")
+    # The bag first: a folder where no bag can be written fails before commands.csv exists.
+    bag = BagSink(out / "out.bag") if args.bag else None
     # The overlay plays at the source's own rate where it has one (a video file), else --fps.
     video_fps = float(getattr(source, "fps", args.fps) or args.fps)
     video = None if args.no_video else VideoSink(out / "overlay.mp4", fps=video_fps)
-    bag = BagSink(out / "out.bag") if args.bag else None
+    log_ = CommandLog(out / "commands.csv", out / "commands.json")
     statuses: Counter[str] = Counter()
     seg_ms: list[float] = []
     plan_ms: list[float] = []
@@ -142,22 +143,34 @@ def cmd_run(args: argparse.Namespace) -> int:
         # zero one with the reason, and what was written so far is kept.
         if isinstance(err, KeyboardInterrupt):
             error, rc = f"interrupted after {n} frames", 130
-        elif isinstance(err, TrailnavError | OSError):
+        elif isinstance(err, SourceError):
             error, rc = f"source {source.name} failed after {n} frames: {err}", 1
+        elif isinstance(err, TrailnavError | OSError):
+            error, rc = f"failed after {n} frames: {err}", 1
         else:
             error, rc = f"failed after {n} frames: {type(err).__name__}: {err}", 1
             log.exception("unexpected error")
-        stop = VelocityCommand.zero(last_stamp, CommandStatus.FAULT, error)
-        log_.write(-1, stop)
-        if bag is not None:
-            bag.write_command(last_stamp, stop)
         log.error("%s -> zero velocity", error)
+        stop = VelocityCommand.zero(last_stamp, CommandStatus.FAULT, error)
+        # Each fail-safe write on its own: a sink that just failed may fail again.
+        for what, write in (
+            ("commands", lambda: log_.write(-1, stop)),
+            ("bag", lambda: bag.write_command(last_stamp, stop) if bag is not None else None),
+        ):
+            try:
+                write()
+            except Exception as err2:  # reported; the other outputs are still written
+                log.error("could not write the zero command to the %s: %s", what, err2)
     finally:
-        log_.close()
-        if video is not None:
-            video.close()
-        if bag is not None:
-            bag.close()
+        for sink in (log_, video, bag):
+            if sink is None:
+                continue
+            try:
+                sink.close()
+            except Exception as err3:  # reported; the other sinks are still closed
+                log.error("could not close %s: %s", type(sink).__name__, err3)
+                error = error or f"could not close {type(sink).__name__}: {err3}"
+                rc = rc or 1
     wall = time.perf_counter() - t0
     summary = {
         "source": source.name,

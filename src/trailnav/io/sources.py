@@ -113,8 +113,9 @@ class VideoSource:
                 i += 1
         finally:
             cap.release()
-        # Containers' counts are estimates for some codecs: only a clear shortfall is an error.
-        if self._count > 0 and i < 0.9 * self._count - 1:
+        # Some containers' counts are estimates (variable frame rate, MKV / WebM): only a clear
+        # shortfall, a fifth of the file or more, is taken for a cut-off file.
+        if self._count > 0 and i < 0.8 * self._count - 1:
             raise SourceError(
                 f"{self.path}: the video ended after {i} of the {self._count} frames its header "
                 "announces (truncated file?)"
@@ -179,8 +180,6 @@ class BagSource:
         with self._reader_cls([self.path]) as reader:
             conns = [c for c in reader.connections if c.topic == self.topic]
             for i, (conn, t_ns, raw) in enumerate(reader.messages(connections=conns)):
-                if limit is not None and i >= limit:
-                    return
                 msg: Any = reader.deserialize(raw, conn.msgtype)
                 where = f"{self.path}:{self.topic} message {i}"
                 if conn.msgtype.endswith("CompressedImage"):
@@ -192,6 +191,8 @@ class BagSource:
                 st = msg.header.stamp
                 stamp = st.sec + st.nanosec * 1e-9
                 yield Frame(img, stamp if stamp > 0 else t_ns * 1e-9, i)
+                if limit is not None and i + 1 >= limit:
+                    return
 
 
 class SimSource:

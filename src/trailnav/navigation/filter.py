@@ -262,8 +262,12 @@ class ImprovedFilter:
             the output reports (default: :class:`~trailnav.config.GeometryConfig`'s).
 
     Attributes:
-        last_mahalanobis2: squared Mahalanobis distance of the latest innovation (NaN: none).
+        last_mahalanobis2: squared Mahalanobis distance of the latest midline innovation (NaN:
+            none).
         rejections: rejected observations in a row that agree with each other.
+        width_m: the trail width remembered from accepted midline frames (0: none yet).
+        last_source: what the latest frame's fused measurement was: ``midline``, ``left`` or
+            ``right`` (an edge hypothesis), or ``""`` when nothing was fused.
     """
 
     def __init__(self, cfg: FilterConfig, geometry: GeometryConfig | None = None) -> None:
@@ -423,6 +427,7 @@ class ImprovedFilter:
         )
         accepted = False
         self.last_mahalanobis2 = math.nan
+        self.last_source = ""
         z = self._measurement(obs)
         if z is not None:
             assert obs is not None
@@ -430,9 +435,9 @@ class ImprovedFilter:
             conf = min(1.0, max(0.0, obs.confidence))
             scale = max(conf, _MIN_CONFIDENCE) ** 2 if c.use_confidence else 1.0
             r = self._r0 / scale
-            self.last_source = ""
             if lost:
                 self._init(z, r, chord, stamp_s, conf)
+                self.last_source = "midline"
                 self._remember_width(obs.width_m)
                 accepted = True
             else:
@@ -471,11 +476,12 @@ class ImprovedFilter:
                     self._rejected = None
                     accepted = inside
                     self.last_source = source
-                    if source == "midline":
+                    if inside and source == "midline":
                         self._remember_width(obs.width_m)
                 elif self._reject(z, r, chord):
                     self._init(z, r, chord, stamp_s, conf)
                     self._remember_width(obs.width_m)
+                    self.last_source = "midline"
                     accepted = True
         if self._x is not None and not (
             all(math.isfinite(v) for v in self._x.tolist())

@@ -90,7 +90,7 @@ def evaluate(
         cm.update(pred, s.label)
         if overlay_path is not None and i in shown:
             panels.append((s.image, pred, s.label))
-    if len(skipped) == n:
+    if n and len(skipped) == n:
         raise DatasetError(f"evaluate: none of the {n} items could be loaded")
     result = EvalResult(
         cm.compute(names), n - len(skipped), segmenter.info.model_name, tuple(skipped)
