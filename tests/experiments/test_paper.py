@@ -39,7 +39,7 @@ TINY = replace(
 @pytest.fixture(scope="module")
 def experiment(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("paper")
-    docs = out / "docs" / "results.md"
+    docs = out / "docs" / "paper" / "report.md"
     run_paper_experiment(TINY, out / "run", progress=False, docs_copy=docs)
     return out
 
@@ -61,9 +61,12 @@ def test_report_has_every_section_and_its_figures(experiment: Path) -> None:
         assert (run / "figures" / fig).stat().st_size > 1000, fig
         assert f"figures/{fig}" in text
     assert "What differs from the paper" in text and "trailnav experiment paper" in text
-    # The docs copy links into the run folder.
-    copy = (experiment / "docs" / "results.md").read_text()
-    assert "](../run/figures/losses.png)" in copy
+    # The docs copy is self-contained: its figures and per-step results beside it.
+    docs = experiment / "docs" / "paper"
+    assert (docs / "report.md").read_text() == text
+    assert (docs / "figures" / "losses.png").is_file() and (docs / "grid.json").is_file()
+    assert (docs / "results" / "navigation.json").is_file()
+    assert not (docs / "runs").exists() and not (docs / "models").exists()
 
 
 def test_every_model_and_cell_is_measured(experiment: Path) -> None:

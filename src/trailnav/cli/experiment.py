@@ -12,7 +12,7 @@ __all__ = ["add_parser", "cmd_experiment"]
 EPILOG = """\
 examples:
   trailnav experiment paper --quick --out runs/paper_quick     # the small grid, minutes
-  trailnav experiment paper --out runs/paper --docs-copy docs/results.md   # the full grid
+  trailnav experiment paper --out runs/paper --docs-copy docs/results/paper/report.md  # full
   trailnav experiment paper --out runs/paper                   # again: resumes, reruns nothing
 
 steps: data (generated garden / city / held-out sets) -> train (C, G, CG by one recipe, ONNX)
@@ -40,7 +40,9 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--quick", action="store_true", help="the small grid (minutes, not hours)")
     p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument(
-        "--docs-copy", type=Path, help="also write a copy of report.md here (links rewritten)"
+        "--docs-copy",
+        type=Path,
+        help="also write report.md here, with its figures and results beside it (to commit)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_experiment)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import platform
-import re
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -355,8 +355,15 @@ def write_report(
     path = out_dir / "report.md"
     path.write_text(text)
     if docs_copy is not None:
-        rel = os.path.relpath(out_dir.resolve(), docs_copy.resolve().parent)
-        copy = re.sub(r"\]\((figures/[^)]+)\)", lambda m: f"]({rel}/{m.group(1)})", text)
-        docs_copy.parent.mkdir(parents=True, exist_ok=True)
-        docs_copy.write_text(copy)
+        # A self-contained copy to commit: the report with its figures, per-step results and
+        # grid beside it (not the models, data or per-run logs of the run folder).
+        dest = docs_copy.parent
+        dest.mkdir(parents=True, exist_ok=True)
+        if dest.resolve() != out_dir.resolve():
+            for sub in ("figures", "results"):
+                if (out_dir / sub).is_dir():
+                    shutil.copytree(out_dir / sub, dest / sub, dirs_exist_ok=True)
+            if (out_dir / "grid.json").is_file():
+                shutil.copy2(out_dir / "grid.json", dest / "grid.json")
+        docs_copy.write_text(text)
     return path
