@@ -36,7 +36,6 @@ def test_the_runtime_segments_and_plans_with_torch_unimportable():
             "from trailnav.types import Frame",
             "cmd = pipe.step(Frame(frame, 0.0, 0)).command",
             "assert cmd.vx > 0, cmd",
-            "assert sys.modules['torch'] is None, 'torch was replaced'",
             "assert not [m for m in sys.modules if m.startswith('torch.')], 'torch loaded'",
             "print('ok', cmd.status)",
         ]

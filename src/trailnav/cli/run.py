@@ -153,10 +153,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         log.error("%s -> zero velocity", error)
         stop = VelocityCommand.zero(last_stamp, CommandStatus.FAULT, error)
         # Each fail-safe write on its own: a sink that just failed may fail again.
-        for what, write in (
-            ("commands", lambda: log_.write(-1, stop)),
-            ("bag", lambda: bag.write_command(last_stamp, stop) if bag is not None else None),
-        ):
+        writes = [("commands", lambda: log_.write(-1, stop))]
+        if bag is not None:
+            writes.append(("bag", lambda: bag.write_command(last_stamp, stop)))
+        for what, write in writes:
             try:
                 write()
             except Exception as err2:  # reported; the other outputs are still written

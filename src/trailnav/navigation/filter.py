@@ -442,13 +442,7 @@ class ImprovedFilter:
                 accepted = True
             else:
                 assert self._x is not None and self._p is not None
-                z_pred, h = chord_measurement(self._x, *chord)
-                innov = z - z_pred
-                s_mat = h @ self._p @ h.T
-                hph = s_mat.copy() if c.robust_update else s_mat  # kept for a reweighting
-                s_mat.flat[::4] += r
-                s_inv = _inv_sym3(s_mat)
-                m2 = float(innov @ s_inv @ innov)
+                h, innov, hph, s_inv, m2 = self._innovation(z, chord, r)
                 self.last_mahalanobis2 = m2
                 inside = m2 <= c.gate_chi2
                 source = "midline"
@@ -491,6 +485,23 @@ class ImprovedFilter:
             self._t = stamp_s
         return self._output(stamp_s, motion, accepted)
 
+    def _innovation(
+        self, z: _F64, chord: tuple[float, float], r: _F64
+    ) -> tuple[_F64, _F64, _F64, _F64, float]:
+        """Gate terms of measurement ``z`` (noise variances ``r``) at ``chord``.
+
+        Returns the Jacobian, the innovation, H P H^T, the inverse innovation covariance and
+        the squared Mahalanobis distance.
+        """
+        assert self._x is not None and self._p is not None
+        z_pred, h = chord_measurement(self._x, *chord)
+        innov = z - z_pred
+        hph = h @ self._p @ h.T
+        s_mat = hph.copy()
+        s_mat.flat[::4] += r
+        s_inv = _inv_sym3(s_mat)
+        return h, innov, hph, s_inv, float(innov @ s_inv @ innov)
+
     def _remember_width(self, width_m: float) -> None:
         # Kept across re-initialisations (the trail's width does not change because the
         # estimate was lost); forgotten only by reset().
@@ -513,12 +524,7 @@ class ImprovedFilter:
                 continue
             z = np.array(meas[0])
             chord = _checked_chord(meas[1], self._chord)
-            z_pred, h = chord_measurement(self._x, *chord)
-            innov = z - z_pred
-            s_mat = h @ self._p @ h.T
-            s_mat.flat[::4] += r_edge
-            s_inv = _inv_sym3(s_mat)
-            m2 = float(innov @ s_inv @ innov)
+            h, innov, _, s_inv, m2 = self._innovation(z, chord, r_edge)
             if m2 <= self.cfg.gate_chi2 and (best is None or m2 < best[5]):
                 best = (z, h, r_edge, s_inv, innov, m2, chord, side)
         return best

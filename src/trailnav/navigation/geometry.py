@@ -459,6 +459,16 @@ def _slope_index(n: int) -> tuple[_I64, _I64]:
     return np.maximum(idx - k, 0), np.minimum(idx + k, n - 1)
 
 
+def _beside_edge(xs: _F64, ys: _F64, offset: float) -> tuple[_F64, _F64]:
+    """Points ``offset`` metres to the left (y +) of an edge through ``(xs, ys)``.
+
+    Measured perpendicular to the edge: a centreline rebuilt from one edge and half the width.
+    """
+    slope = _edge_slope(xs, ys)
+    norm = np.sqrt(1.0 + slope * slope)
+    return xs - offset * slope / norm, ys + offset / norm
+
+
 def _edge_slope(x: _F64, y: _F64) -> _F64:
     """dy/dx of an edge polyline (rows ordered by distance), smoothed over a few rows."""
     n = x.size
@@ -723,14 +733,13 @@ def observe_trail(
     rb = e == tab.cols.size
 
     # Edge jumps between consecutive tracked rows (tolerance: a fraction of the width + 1 stride).
-    consistent = np.ones(n, dtype=bool)
     left_steady = np.ones(n, dtype=bool)
     right_steady = np.ones(n, dtype=bool)
     if n > 1:
         tol = cfg.max_edge_jump_frac * (right[:-1] - left[:-1]) + tab.stride
         left_steady[1:] = np.abs(left[1:] - left[:-1]) <= tol
         right_steady[1:] = np.abs(right[1:] - right[:-1]) <= tol
-        consistent = left_steady & right_steady
+    consistent = left_steady & right_steady
 
     # The paper's yaw in the image: x right, y counted upwards from the start point.
     yaw_px = 0.0
@@ -791,13 +800,8 @@ def observe_trail(
             sel_l = one_side & lb  # left edge unknown: centre is left of the right edge
             sel_r = one_side & rb
             for sel, ex, ey, side in ((sel_l, grx, gry, 1.0), (sel_r, glx, gly, -1.0)):
-                if not sel.any():
-                    continue
-                xs, ys = ex[sel], ey[sel]
-                slope = _edge_slope(xs, ys)
-                norm = np.sqrt(1.0 + slope * slope)
-                ground[sel, 0] = xs - side * half * slope / norm
-                ground[sel, 1] = ys + side * half / norm
+                if sel.any():
+                    ground[sel, 0], ground[sel, 1] = _beside_edge(ex[sel], ey[sel], side * half)
             weights[one_side] = rebuilt_weight
     weights[~consistent] *= cfg.inconsistent_weight
     valid &= ground[:, 0] <= cfg.max_range_m
@@ -892,14 +896,9 @@ def one_edge_measurement(
     sel = obs.edge_valid[:, k]
     if int(np.count_nonzero(sel)) < max(cfg.min_rows, 2):
         return None
-    xs = obs.edges_body_m[sel, 2 * k]
-    ys = obs.edges_body_m[sel, 2 * k + 1]
-    slope = _edge_slope(xs, ys)
-    norm = np.sqrt(1.0 + slope * slope)
     # The centre lies right of the left edge (y smaller) and left of the right one.
     inward = -0.5 * width_m if side == "left" else 0.5 * width_m
-    cx = xs - inward * slope / norm
-    cy = ys + inward / norm
+    cx, cy = _beside_edge(obs.edges_body_m[sel, 2 * k], obs.edges_body_m[sel, 2 * k + 1], inward)
     coef = fit_path(cx, cy, np.ones(cx.size), cfg.fit_order)
     x_lo, x_hi = float(cx.min()), float(cx.max())
     z = path_at_body(coef, cfg.near_m, cfg.far_m, x_lo, x_hi)

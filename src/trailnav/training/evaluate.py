@@ -84,7 +84,7 @@ def evaluate(
             if not dataset.skip_bad:
                 raise
             dataset.report(dataset.item_name(i), err)
-            skipped.append(BadItem(dataset.item_name(i), str(err)))
+            skipped.append(dataset.bad[-1])
             continue
         pred = segmenter.segment(s.image).class_map
         cm.update(pred, s.label)
