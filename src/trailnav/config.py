@@ -66,6 +66,8 @@ class GeometryConfig:
             as the paper does, to bound the cost whatever the input resolution.
         row_step_px: distance between sampled rows in the downsampled map.
         min_run_width_px: narrower traversable runs (downsampled px) are noise.
+        fill_gap_px: non-traversable gaps of at most this many samples between two
+            traversable runs of a row are filled (a segmenter's speckle inside the trail).
         join_tolerance_px: a run continues the run below if it overlaps it widened by this.
         max_edge_jump_frac: an edge moving by more than this fraction of the run width between
             sampled rows is flagged inconsistent (a blob touching the trail, a gap).
@@ -96,6 +98,7 @@ class GeometryConfig:
     downsample_width_px: int = 160
     row_step_px: int = 2
     min_run_width_px: int = 2
+    fill_gap_px: int = 4
     join_tolerance_px: int = 1
     max_edge_jump_frac: float = 0.35
     min_rows: int = 5
@@ -176,7 +179,7 @@ class ImprovedFilterConfig:
     with itself from frame to frame, so the rejection rule adopts it after ``max_rejections``
     frames and jumps back when it ends; probes in docs/results.md ("Persistent faults").
 
-    ``edge_hypotheses`` (off by default; session 6, probes in docs/results.md): when the
+    ``edge_hypotheses`` (session 6, on by default since session 7; docs/results.md): when the
     midline measurement falls beyond the gate, the trail is measured again from its left edge
     alone and from its right edge alone, with the width remembered from accepted midline frames
     (``width_memory`` weighs each new one); the one nearer the prediction is fused instead of
@@ -184,6 +187,20 @@ class ImprovedFilterConfig:
     Grass taken for trail on one side (a patch against the edge, the verge along it) widens the
     trail and leaves the other edge in place; this is data association between the
     explanations of a too-wide trail, not a looser gate.
+
+    ``rival_votes`` (session 7): the rejected observations that agree with each other form a
+    rival estimate, and an accepted frame takes one vote from it instead of clearing it, so the
+    rival wins when it has ``max_rejections`` more votes than the estimate, not only when it has
+    that many frames in a row. Seen in closed loop with the bundled model: in a bend it saw
+    the turned trail in two frames of three and the old heading in the third, which the gate
+    accepted each time, so rejections in a row never reached the limit and the estimate stayed
+    on the old heading until the robot left the trail. Alternating frames (one vote each way)
+    never flip the estimate.
+
+    ``curvature_prior_1_m`` (session 7): at (re)initialisation the frame's curvature, whose
+    noise is scaled by ``(chord / span seen) ** 4``, is combined with a zero-mean prior of this
+    standard deviation. Seen in closed loop: a frame that saw half a metre of trail fitted the
+    2 1/m bound, the filter re-initialised on it and steered off at a 1.15 rad heading.
     """
 
     sigma_offset_m: float = 0.05  # observation noise at confidence 1
@@ -199,9 +216,11 @@ class ImprovedFilterConfig:
     latency_s: float = 0.0  # predict the estimate forward by this much for the controller
     max_coast_s: float = 1.5  # without accepted observations for longer, the estimate is lost
     robust_update: bool = False  # inflate the noise beyond the gate instead of rejecting
-    edge_hypotheses: bool = False  # a midline beyond the gate: try each edge alone
+    edge_hypotheses: bool = True  # a midline beyond the gate: try each edge alone
     edge_sigma_scale: float = 1.5  # one edge measures the trail this much less precisely
     width_memory: float = 0.3  # weight of a new frame's width in the remembered width
+    rival_votes: bool = True  # accepted frames vote against a rival instead of clearing it
+    curvature_prior_1_m: float = 0.5  # prior std of the curvature at (re)initialisation (0: none)
 
 
 @dataclass(frozen=True)

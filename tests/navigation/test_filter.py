@@ -99,7 +99,7 @@ def test_coasting_through_a_bend_stays_on_the_bend() -> None:
     # at the body would put the trail ~0.1 m further outwards every 0.25 s.
     k, v = 0.3, 0.8
     truth, _ = chord_measurement(np.array([0.0, 0.0, k]), 1.0, 2.5)
-    f = improved(max_coast_s=3.0)
+    f = improved(max_coast_s=3.0, curvature_prior_1_m=0.0)  # the prediction alone, unbiased
     motion = BodyMotion(v, 0.0, v * k)
     for i in range(4):
         est = f.update(meas(*truth), 0.25 * i, motion)
@@ -160,6 +160,54 @@ def test_outliers_that_disagree_with_each_other_never_take_over() -> None:
         assert not est.accepted and est.lateral_offset_m == pytest.approx(0.0, abs=1e-6)
     assert f.rejections == 1
     assert f.update(meas(0.02), t).accepted  # the trail itself is still accepted
+
+
+@pytest.mark.parametrize("rival_votes", [False, True])
+def test_rival_votes_let_a_majority_of_rejected_frames_take_over(rival_votes: bool) -> None:
+    """A segmenter that sees the turned trail in two frames of three (seen in closed loop).
+
+    The odd frame, near the old estimate, is accepted; counting only rejections in a row, the
+    estimate never leaves the old trail. With rival votes it does, within eight frames.
+    """
+    f = improved(max_rejections=3, rival_votes=rival_votes)
+    for i in range(5):
+        f.update(meas(0.0), 0.25 * i)
+    t = 1.25
+    switched_at = None
+    for k in range(12):
+        z = meas(0.02) if k % 3 == 2 else meas(0.8, -0.4)
+        est = f.update(z, t)
+        t += 0.25
+        if switched_at is None and est.lateral_offset_m > 0.5:
+            switched_at = k
+    if rival_votes:
+        assert switched_at is not None and switched_at <= 7
+    else:
+        assert switched_at is None
+
+
+def test_rival_votes_alternating_frames_do_not_flip_the_estimate() -> None:
+    f = improved(max_rejections=3, rival_votes=True)
+    for i in range(5):
+        f.update(meas(0.0), 0.25 * i)
+    t = 1.25
+    for k in range(12):
+        est = f.update(meas(0.8, -0.4) if k % 2 == 0 else meas(0.01), t)
+        t += 0.25
+        assert est.lateral_offset_m == pytest.approx(0.0, abs=0.05)
+
+
+def test_curvature_prior_tames_a_first_frame_that_saw_a_short_sharp_bend() -> None:
+    """Seen in closed loop: one frame fitted 2 1/m over half a metre of trail, and the filter,
+    initialised on it, steered the robot off at a 1.15 rad heading."""
+    z = replace(meas(0.12, -0.07, 2.0, conf=0.8), chord_m=(0.46, 1.03))
+    raw = improved(curvature_prior_1_m=0.0).update(z, 0.0)
+    tamed = improved(curvature_prior_1_m=0.5).update(z, 0.0)
+    assert raw.curvature_1_m == pytest.approx(2.0)
+    assert abs(tamed.curvature_1_m) < 0.25 * abs(raw.curvature_1_m)
+    # The measured chord itself is kept: same offset and heading over it.
+    assert tamed.at_body is not None and raw.at_body is not None
+    assert abs(tamed.heading_error_rad) < abs(raw.heading_error_rad)
 
 
 def test_robust_update_follows_a_persistent_false_edge_only_partly() -> None:

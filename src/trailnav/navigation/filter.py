@@ -285,6 +285,7 @@ class ImprovedFilter:
             if not (math.isfinite(v) and v > 0):
                 raise ConfigError(f"filter.improved.{name}: expected a number > 0, got {v!r}")
         for name in (
+            "curvature_prior_1_m",
             "process_offset_m_per_sqrt_m",
             "process_heading_rad_per_sqrt_m",
             "process_curvature_1_m_per_sqrt_m",
@@ -294,7 +295,7 @@ class ImprovedFilter:
             v = getattr(c, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"filter.improved.{name}: expected a number >= 0, got {v!r}")
-        for name in ("robust_update", "edge_hypotheses"):
+        for name in ("robust_update", "edge_hypotheses", "rival_votes"):
             if not isinstance(getattr(c, name), bool):
                 raise ConfigError(
                     f"filter.improved.{name}: expected true or false, got {getattr(c, name)!r}"
@@ -364,6 +365,18 @@ class ImprovedFilter:
     def _init(
         self, z: _F64, r: _F64, chord: tuple[float, float], stamp_s: float, conf: float
     ) -> None:
+        sp = self.cfg.curvature_prior_1_m
+        if sp > 0:
+            # One frame's curvature is the least determined of the three, the more so the
+            # shorter the stretch it saw (a bend leaving the view, a chunk misread): its noise
+            # grows as (chord / span seen) ** 4, as a fitted second derivative's does. It is
+            # combined with the prior N(0, sp^2) of the trail's curvature (a Kalman update of
+            # that component), so a first frame cannot start the estimate on a hairpin.
+            ref = self._chord[1] - self._chord[0]
+            r2 = float(r[2]) * max(1.0, ref / max(chord[1] - chord[0], 1e-3)) ** 4
+            k = sp * sp / (sp * sp + r2)
+            z = np.array([z[0], z[1], k * z[2]])
+            r = np.array([r[0], r[1], k * r2])
         x = arc_from_chord(z, *chord)
         _, h = chord_measurement(x, *chord)
         h_inv = np.linalg.inv(h)
@@ -387,7 +400,11 @@ class ImprovedFilter:
             diff = z - chord_measurement(prev, *chord)[0]
             agree = float(np.sum(diff * diff / (2.0 * r))) <= self.cfg.gate_chi2
         self.rejections = self.rejections + 1 if agree else 1
-        self._rejected = arc_from_chord(z, *chord)
+        if agree and self.cfg.rival_votes and prev is not None:
+            # The rival follows its own observations (an average, as the estimate would).
+            self._rejected = 0.5 * (prev + arc_from_chord(z, *chord))
+        else:
+            self._rejected = arc_from_chord(z, *chord)
         return self.rejections > self.cfg.max_rejections
 
     @staticmethod
@@ -466,8 +483,11 @@ class ImprovedFilter:
                     self._p = i_k @ self._p @ i_k.T + (gain * r) @ gain.T  # Joseph form
                     self._last_accept_s = stamp_s
                     self._conf = conf
-                    self.rejections = 0
-                    self._rejected = None
+                    if c.rival_votes and self.rejections > 1:
+                        self.rejections -= 1  # one vote for the estimate against the rival
+                    else:
+                        self.rejections = 0
+                        self._rejected = None
                     accepted = inside
                     self.last_source = source
                     if inside and source == "midline":
