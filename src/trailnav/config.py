@@ -66,8 +66,6 @@ class GeometryConfig:
             as the paper does, to bound the cost whatever the input resolution.
         row_step_px: distance between sampled rows in the downsampled map.
         min_run_width_px: narrower traversable runs (downsampled px) are noise.
-        fill_gap_px: non-traversable gaps of at most this many samples between two
-            traversable runs of a row are filled (a segmenter's speckle inside the trail).
         join_tolerance_px: a run continues the run below if it overlaps it widened by this.
         max_edge_jump_frac: an edge moving by more than this fraction of the run width between
             sampled rows is flagged inconsistent (a blob touching the trail, a gap).
@@ -98,7 +96,6 @@ class GeometryConfig:
     downsample_width_px: int = 160
     row_step_px: int = 2
     min_run_width_px: int = 2
-    fill_gap_px: int = 4
     join_tolerance_px: int = 1
     max_edge_jump_frac: float = 0.35
     min_rows: int = 5

@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -25,12 +24,7 @@ from .conftest import draw_ground_trail
 
 # Tiny maps: every column and every row sampled, single-pixel runs allowed.
 TINY = GeometryConfig(
-    downsample_width_px=160,
-    row_step_px=1,
-    min_run_width_px=1,
-    join_tolerance_px=1,
-    min_rows=2,
-    fill_gap_px=0,
+    downsample_width_px=160, row_step_px=1, min_run_width_px=1, join_tolerance_px=1, min_rows=2
 )
 
 
@@ -78,29 +72,6 @@ def test_blob_beside_trail_is_not_picked(camera: Camera) -> None:
     assert obs.rows_v.size == 6
     assert np.all(obs.right_u < 4.0)
     np.testing.assert_allclose(obs.mid_u, 1.5)
-
-
-def test_speckle_inside_the_trail_is_filled(camera: Camera) -> None:
-    # A segmenter's speckle: single grass samples inside the trail in rows 1-3. Unfilled, the
-    # tracker keeps the larger piece of each split row and the midline jumps right.
-    m = tiny(
-        [
-            "g......g",
-            "g.g....g",
-            "g..g...g",
-            "g.g....g",
-            "g......g",
-            "g......g",
-        ]
-    )
-    split = TrailGeometry(TINY, camera).observe(m)
-    assert np.any(split.mid_u > 4.0)
-    filled = TrailGeometry(replace(TINY, fill_gap_px=1), camera).observe(m)
-    np.testing.assert_allclose(filled.mid_u, 3.5)
-    # A real grass strip wider than the fill is kept: the blob beside it is not joined.
-    m2 = tiny(["g..gg..g"] * 6)
-    beside = TrailGeometry(replace(TINY, fill_gap_px=1), camera).observe(m2)
-    np.testing.assert_allclose(beside.mid_u, 1.5)
 
 
 def test_start_run_nearest_centre_and_largest_overlap(camera: Camera) -> None:

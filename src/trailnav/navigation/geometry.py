@@ -80,7 +80,6 @@ def check_geometry_config(cfg: GeometryConfig) -> None:
         "downsample_width_px": (cfg.downsample_width_px, 2),
         "row_step_px": (cfg.row_step_px, 1),
         "min_run_width_px": (cfg.min_run_width_px, 1),
-        "fill_gap_px": (cfg.fill_gap_px, 0),
         "join_tolerance_px": (cfg.join_tolerance_px, 0),
         "min_rows": (cfg.min_rows, 1),
         "fit_order": (cfg.fit_order, 0),
@@ -203,35 +202,18 @@ class Runs:
     end: list[int]
 
 
-def find_runs(trav: _B, min_width: int, fill_gap: int = 0) -> Runs:
+def find_runs(trav: _B, min_width: int) -> Runs:
     """All runs of True in each row of ``trav`` (R, n), at least ``min_width`` samples wide.
-
-    Runs of one row separated by at most ``fill_gap`` False samples are merged first (a
-    segmenter's speckle inside the trail must not split a row into two runs); the width test
-    applies to the merged runs.
 
     Vectorised over the whole sampled map: one difference and one nonzero over all rows. Each
     padded row starts and ends with False, so in the flattened differences run starts and run
     ends strictly alternate.
-
-    >>> r = find_runs(np.array([[1, 1, 0, 1, 1, 0, 0, 0, 1, 1]], dtype=bool), 2, fill_gap=1)
-    >>> r.start, r.end
-    ([0, 8], [5, 10])
     """
     r, n = trav.shape
     padded = np.zeros((r, n + 2), dtype=np.int8)
     padded[:, 1:-1] = trav
     idx = np.flatnonzero(padded[:, 1:] != padded[:, :-1])  # (2 * runs,) in the (R, n + 1) diff
     starts, ends = idx[0::2], idx[1::2]
-    if fill_gap > 0 and starts.size > 1:
-        # Flattened indices: a gap between runs of different rows is at least 1 + the row's
-        # padding apart, so compare rows explicitly.
-        join = (starts[1:] - ends[:-1] <= fill_gap) & (
-            starts[1:] // (n + 1) == ends[:-1] // (n + 1)
-        )
-        if join.any():
-            starts = starts[np.concatenate(([True], ~join))]
-            ends = ends[np.concatenate((~join, [True]))]
     keep = (ends - starts) >= min_width
     starts, ends = starts[keep], ends[keep]
     rows = starts // (n + 1)
@@ -731,7 +713,7 @@ def observe_trail(
     tab = _tables if _tables is not None else _size_tables(cfg, camera, w, h)
     row_step = tab.stride * cfg.row_step_px
     grid = subsample(cm, tab.cols, row_step)  # (R, n) bottom row first
-    runs = find_runs(grid == TRAVERSABLE, cfg.min_run_width_px, cfg.fill_gap_px)
+    runs = find_runs(grid == TRAVERSABLE, cfg.min_run_width_px)
     centre = (w - 1) / 2.0
     tr = track_trail(
         runs, tab.left_px, tab.right_px, centre, cfg.join_tolerance_px, tab.max_start_row
