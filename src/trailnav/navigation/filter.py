@@ -264,7 +264,8 @@ class ImprovedFilter:
     Attributes:
         last_mahalanobis2: squared Mahalanobis distance of the latest midline innovation (NaN:
             none).
-        rejections: rejected observations in a row that agree with each other.
+        rejections: the rival's votes: rejected observations that agree with each other, in a
+            row, or (``rival_votes``) less one for each accepted frame since the rival appeared.
         width_m: the trail width remembered from accepted midline frames (0: none yet).
         last_source: what the latest frame's fused measurement was: ``midline``, ``left`` or
             ``right`` (an edge hypothesis), or ``""`` when nothing was fused.
