@@ -164,7 +164,8 @@ class ImprovedFilterConfig:
     Between frames the estimate is moved by the robot's own motion; a new observation is fused
     (Kalman update) unless its innovation's Mahalanobis distance exceeds the chi-square gate.
     Rejected observations re-initialise the estimate only when they agree with each other:
-    more than ``max_rejections`` rejected frames in a row, each within the gate of the one
+    more than ``max_rejections`` rejected frames in a row (net of accepted ones with
+    ``rival_votes``, below), each within the gate of the one
     before it (moved by the robot's motion), mean the trail really is elsewhere (the estimate
     diverged); rejected frames that disagree with each other are faults and are ignored.
 
@@ -187,12 +188,12 @@ class ImprovedFilterConfig:
 
     ``rival_votes`` (session 7): the rejected observations that agree with each other form a
     rival estimate, and an accepted frame takes one vote from it instead of clearing it, so the
-    rival wins when it has ``max_rejections`` more votes than the estimate, not only when it has
-    that many frames in a row. Seen in closed loop with the bundled model: in a bend it saw
-    the turned trail in two frames of three and the old heading in the third, which the gate
-    accepted each time, so rejections in a row never reached the limit and the estimate stayed
-    on the old heading until the robot left the trail. Alternating frames (one vote each way)
-    never flip the estimate.
+    rival wins when its votes, net of the accepted frames since it appeared, exceed
+    ``max_rejections``, not only after more than that many rejected frames in a row. Seen in
+    closed loop with the bundled model: in a bend it saw the turned trail in two frames of three
+    and the old heading in the third, which the gate accepted each time, so rejections in a row
+    never reached the limit and the estimate stayed on the old heading until the robot left the
+    trail. Alternating frames (one vote each way) never flip the estimate.
 
     ``curvature_prior_1_m`` (session 7): at (re)initialisation the frame's curvature, whose
     noise is scaled by ``(chord / span seen) ** 4``, is combined with a zero-mean prior of this

@@ -205,8 +205,11 @@ def test_curvature_prior_tames_a_first_frame_that_saw_a_short_sharp_bend() -> No
     tamed = improved(curvature_prior_1_m=0.5).update(z, 0.0)
     assert raw.curvature_1_m == pytest.approx(2.0)
     assert abs(tamed.curvature_1_m) < 0.25 * abs(raw.curvature_1_m)
-    # The measured chord itself is kept: same offset and heading over it.
+    # Only the curvature is tamed: over the chord the frame saw, the arc the filter starts
+    # from still gives the frame's offset and heading; over the nominal chord it turns less.
     assert tamed.at_body is not None and raw.at_body is not None
+    arc = np.array([*tamed.at_body, tamed.curvature_1_m])
+    np.testing.assert_allclose(chord_measurement(arc, 0.46, 1.03)[0][:2], [0.12, -0.07], atol=1e-6)
     assert abs(tamed.heading_error_rad) < abs(raw.heading_error_rad)
 
 

@@ -401,11 +401,11 @@ class ImprovedFilter:
             diff = z - chord_measurement(prev, *chord)[0]
             agree = float(np.sum(diff * diff / (2.0 * r))) <= self.cfg.gate_chi2
         self.rejections = self.rejections + 1 if agree else 1
-        if agree and self.cfg.rival_votes and prev is not None:
-            # The rival follows its own observations (an average, as the estimate would).
-            self._rejected = 0.5 * (prev + arc_from_chord(z, *chord))
-        else:
-            self._rejected = arc_from_chord(z, *chord)
+        arc = arc_from_chord(z, *chord)
+        # With rival votes the rival averages its agreeing observations, as the estimate would.
+        self._rejected = (
+            0.5 * (prev + arc) if agree and prev is not None and self.cfg.rival_votes else arc
+        )
         return self.rejections > self.cfg.max_rejections
 
     @staticmethod
