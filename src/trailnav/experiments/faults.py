@@ -269,7 +269,9 @@ def _plot(grid: FaultMapGrid, result: dict[str, Any], path: Path) -> None:
     if not others:
         return
     speed = grid.speeds_m_s[0]
-    fig, axes = plt.subplots(1, len(others), figsize=(4.2 * len(others), 3.6), dpi=120)
+    fig, axes = plt.subplots(
+        1, len(others), figsize=(4.6 * len(others), 3.8), dpi=120, constrained_layout=True
+    )
     axes = np.atleast_1d(axes)
     vmax = 50.0
     for ax, filt in zip(axes, others, strict=True):
@@ -283,11 +285,11 @@ def _plot(grid: FaultMapGrid, result: dict[str, Any], path: Path) -> None:
         for i in range(gain.shape[0]):
             for j in range(gain.shape[1]):
                 ax.text(j, i, f"{gain[i, j]:+.0f}", ha="center", va="center", fontsize=8)
-        ax.set_xticks(range(len(grid.durations_s)), [_duration_tag(d) for d in grid.durations_s])
+        ax.set_xticks(range(len(grid.durations_s)), [f"{a:g}-{b:g}" for a, b in grid.durations_s])
         ax.set_yticks(range(len(grid.rates)), [f"{r:g}" for r in grid.rates])
-        ax.set_xlabel("episode length")
+        ax.set_xlabel("blob / false-edge episode length (s)")
         ax.set_ylabel("fault rate")
-        ax.set_title(f"{filt} - {grid.baseline}, {speed:g} m/s (points)", fontsize=9)
-    fig.colorbar(im, ax=list(axes), shrink=0.8)
+        ax.set_title(f"{filt} minus {grid.baseline}, {speed:g} m/s", fontsize=9)
+    fig.colorbar(im, ax=list(axes), shrink=0.8, label="success gain (points)")
     fig.savefig(path)
     plt.close(fig)
