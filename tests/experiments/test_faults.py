@@ -73,6 +73,8 @@ def test_rerun_reads_every_run_from_the_cache(tiny_map, monkeypatch):
 
     monkeypatch.setattr(ex, "_run_cell", no_runs)
     assert fm.run_fault_map(TINY, out, base=SHORT, progress=False) == result
+    # The number of processes is not part of what was run.
+    assert fm.run_fault_map(replace(TINY, workers=2), out, base=SHORT, progress=False) == result
 
 
 def test_verdict_separates_only_when_the_intervals_do():

@@ -137,7 +137,9 @@ def run_fault_map(
                 fault_duration_s=dur,
                 workers=grid.workers,
             )
-            key = hashlib.sha1(json.dumps(to_dict(cfg), sort_keys=True, default=str).encode())
+            # The runs, not how many processes made them, name the cache.
+            canon = json.dumps(to_dict(replace(cfg, workers=0)), sort_keys=True, default=str)
+            key = hashlib.sha1(canon.encode())
             cache = (
                 out / "runs" / f"rate{rate:g}_dur{dur[0]:g}-{dur[1]:g}-{key.hexdigest()[:10]}.jsonl"
             )
@@ -242,7 +244,7 @@ def fault_map_markdown(grid: FaultMapGrid, result: dict[str, Any]) -> str:
             f"in {len(wins)}"
             + (
                 " ("
-                + ", ".join(
+                + "; ".join(
                     f"rate {v['rate']:g}, {_duration_tag(tuple(v['duration_s']))}, "
                     f"{v['speed_m_s']:g} m/s"
                     for v in wins
