@@ -254,7 +254,7 @@ def fault_map_markdown(grid: FaultMapGrid, result: dict[str, Any]) -> str:
                 else ""
             )
             + f"; it is below `{grid.baseline}` by separated intervals in "
-            f"{sum(v['separated_below'] for v in vs)} cells of {len(vs)}."
+            f"{sum(v['separated_below'] for v in vs)} of {len(vs)} cells."
         )
     return "\n".join(lines) + "\n"
 
