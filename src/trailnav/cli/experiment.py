@@ -95,23 +95,17 @@ def cmd_faults(args: argparse.Namespace) -> int:
     from trailnav.sim.experiment import ExperimentConfig
 
     grid = QUICK_FAULT_MAP if args.quick else FaultMapGrid()
-    over: dict[str, Any] = {}
-    if args.trails is not None:
-        over["trails"] = args.trails
-    if args.seed is not None:
-        over["seed0"] = args.seed
-    if args.speeds:
-        over["speeds_m_s"] = tuple(args.speeds)
-    if args.rates:
-        over["rates"] = tuple(args.rates)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers: expected at least 1, got {args.workers}")
+    flags = {"trails": "trails", "seed": "seed0", "speeds": "speeds_m_s", "rates": "rates"}
+    flags |= {"filters": "filters", "workers": "workers"}
+    over: dict[str, Any] = {
+        name: tuple(v) if isinstance(v, list) else v
+        for flag, name in flags.items()
+        if (v := getattr(args, flag)) is not None
+    }
     if args.durations:
         over["durations_s"] = _durations(args.durations)
-    if args.filters:
-        over["filters"] = tuple(args.filters)
-    if args.workers is not None:
-        if args.workers < 1:
-            raise ConfigError(f"--workers: expected at least 1, got {args.workers}")
-        over["workers"] = args.workers
     grid = replace(grid, **over)
     base = load_yaml(ExperimentConfig, args.config) if args.config else ExperimentConfig()
     t0 = time.monotonic()
