@@ -142,3 +142,5 @@ def test_cli_runs_a_map_from_a_config_and_rejects_bad_flags(tmp_path, capsys):
     assert "MIN:MAX" in capsys.readouterr().err
     assert main(["experiment", "paper", "--out", str(out), "--rates", "0.2"]) == 1
     assert "only apply to 'faults'" in capsys.readouterr().err
+    assert main(["experiment", "faults", "--out", str(out), "--docs-copy", str(out / "r.md")]) == 1
+    assert "only applies to 'paper'" in capsys.readouterr().err

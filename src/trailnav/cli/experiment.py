@@ -94,6 +94,8 @@ def cmd_faults(args: argparse.Namespace) -> int:
     from trailnav.experiments.faults import QUICK_FAULT_MAP, FaultMapGrid, run_fault_map
     from trailnav.sim.experiment import ExperimentConfig
 
+    if args.docs_copy is not None:
+        raise ConfigError("experiment faults: --docs-copy only applies to 'paper'")
     grid = QUICK_FAULT_MAP if args.quick else FaultMapGrid()
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers: expected at least 1, got {args.workers}")
