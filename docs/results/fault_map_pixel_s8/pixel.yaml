@@ -1,0 +1,3 @@
+navigation:
+  filter:
+    geometry_space: pixel
