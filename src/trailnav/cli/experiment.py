@@ -72,6 +72,18 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=cmd_experiment)
 
 
+# The faults experiment's own flags, and the FaultMapGrid field each sets ("": set otherwise).
+_FAULT_FLAGS = {
+    "trails": "trails",
+    "seed": "seed0",
+    "speeds": "speeds_m_s",
+    "rates": "rates",
+    "filters": "filters",
+    "durations": "",
+    "config": "",
+}
+
+
 def _durations(values: list[str]) -> tuple[tuple[float, float], ...]:
     from trailnav.errors import ConfigError
 
@@ -99,12 +111,10 @@ def cmd_faults(args: argparse.Namespace) -> int:
     grid = QUICK_FAULT_MAP if args.quick else FaultMapGrid()
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers: expected at least 1, got {args.workers}")
-    flags = {"trails": "trails", "seed": "seed0", "speeds": "speeds_m_s", "rates": "rates"}
-    flags |= {"filters": "filters", "workers": "workers"}
     over: dict[str, Any] = {
         name: tuple(v) if isinstance(v, list) else v
-        for flag, name in flags.items()
-        if (v := getattr(args, flag)) is not None
+        for flag, name in (*_FAULT_FLAGS.items(), ("workers", "workers"))
+        if name and (v := getattr(args, flag)) is not None
     }
     if args.durations:
         over["durations_s"] = _durations(args.durations)
@@ -128,11 +138,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
     if args.which == "faults":
         return cmd_faults(args)
-    extra = [
-        f"--{k}"
-        for k in ("config", "trails", "seed", "speeds", "rates", "durations", "filters")
-        if getattr(args, k) is not None
-    ]
+    extra = [f"--{k}" for k in _FAULT_FLAGS if getattr(args, k) is not None]
     if extra:
         raise ConfigError(f"experiment paper: {', '.join(extra)} only apply to 'faults'")
 

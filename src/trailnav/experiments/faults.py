@@ -164,8 +164,13 @@ def run_fault_map(
     return result
 
 
+def _key(d: dict[str, Any]) -> tuple[float, tuple[float, ...], float, str]:
+    """(rate, duration, speed, filter) of a cell or a verdict."""
+    return (d["rate"], tuple(d["duration_s"]), d["speed_m_s"], d["filter"])
+
+
 def _verdicts(grid: FaultMapGrid, cells: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    by = {(c["rate"], tuple(c["duration_s"]), c["speed_m_s"], c["filter"]): c for c in cells}
+    by = {_key(c): c for c in cells}
     out = []
     for (rate, dur, speed, filt), c in by.items():
         if filt == grid.baseline:
@@ -189,9 +194,8 @@ def _verdicts(grid: FaultMapGrid, cells: list[dict[str, Any]]) -> list[dict[str,
 
 def fault_map_markdown(grid: FaultMapGrid, result: dict[str, Any]) -> str:
     """Tables of success per (rate, duration), one per speed, and the verdict in words."""
-    cells = {
-        (c["rate"], tuple(c["duration_s"]), c["speed_m_s"], c["filter"]): c for c in result["cells"]
-    }
+    cells = {_key(c): c for c in result["cells"]}
+    verdicts = {_key(v): v for v in result["verdicts"]}
     lines = [
         "# Fault map",
         "",
@@ -217,16 +221,16 @@ def fault_map_markdown(grid: FaultMapGrid, result: dict[str, Any]) -> str:
                 row = []
                 for d in durs:
                     c = cells[(rate, d, speed, filt)]
-                    b = cells[(rate, d, speed, grid.baseline)]
+                    v = verdicts.get((rate, d, speed, filt))  # None: the baseline's own cell
                     txt = (
                         f"{100 * c['success_rate']:.0f} % "
                         f"({100 * c['ci95'][0]:.0f}-{100 * c['ci95'][1]:.0f})"
                     )
-                    if filt != grid.baseline and c["ci95"][0] > b["ci95"][1]:
+                    if v is not None and v["separated_above"]:
                         txt = f"**{txt}**"
-                    elif filt != grid.baseline and c["ci95"][1] < b["ci95"][0]:
+                    elif v is not None and v["separated_below"]:
                         txt = f"_{txt}_"
-                    if filt == grid.baseline and c["success_rate"] < grid.regime_below:
+                    if v is None and c["success_rate"] < grid.regime_below:
                         txt += " *"
                     row.append(txt)
                 lines.append(f"| {rate:g} | {filt} | " + " | ".join(row) + " |")
