@@ -210,16 +210,57 @@ def find_runs(trav: _B, min_width: int) -> Runs:
     ends strictly alternate.
     """
     r, n = trav.shape
-    padded = np.zeros((r, n + 2), dtype=np.int8)
+    padded = np.zeros((r, n + 2), dtype=np.bool_)
     padded[:, 1:-1] = trav
-    idx = np.flatnonzero(padded[:, 1:] != padded[:, :-1])  # (2 * runs,) in the (R, n + 1) diff
+    return _padded_runs(padded, min_width)
+
+
+def _padded_runs(padded: _B, min_width: int) -> Runs:
+    """:func:`find_runs` of ``padded[:, 1:-1]``, given with its False first and last columns.
+
+    The differences are taken over the flattened array: the padding makes every row begin and
+    end with False, so no transition crosses from one row into the next.
+    """
+    r, n2 = padded.shape
+    flat = padded.reshape(-1)
+    idx = np.flatnonzero(flat[1:] != flat[:-1])  # (2 * runs,): a run is [start, end) in samples
     starts, ends = idx[0::2], idx[1::2]
-    keep = (ends - starts) >= min_width
-    starts, ends = starts[keep], ends[keep]
-    rows = starts // (n + 1)
-    off = rows * (n + 1)
+    if min_width > 1:
+        keep = (ends - starts) >= min_width
+        starts, ends = starts[keep], ends[keep]
+    rows, first = np.divmod(starts, n2)
     row_start = np.searchsorted(rows, np.arange(r + 1))
-    return Runs(row_start.tolist(), (starts - off).tolist(), (ends - off).tolist())
+    return Runs(row_start.tolist(), first.tolist(), (ends - (starts - first)).tolist())
+
+
+def _column_slices(cols: _I64) -> tuple[slice, slice] | None:
+    """The sampled columns as two regular slices (left and right half), if they are."""
+    n = cols.size
+    nl = (n + 1) // 2
+    if nl == n or n < 2:
+        return None
+    step = int(cols[1] - cols[0]) if nl > 1 else 1
+    rstep = int(cols[nl + 1] - cols[nl]) if n - nl > 1 else 1
+    return (
+        slice(int(cols[0]), int(cols[nl - 1]) + 1, step),
+        slice(int(cols[nl]), int(cols[-1]) + 1, rstep),
+    )
+
+
+def _sample_columns(
+    rows: npt.NDArray[np.generic],
+    cols: _I64,
+    slices: tuple[slice, slice] | None,
+    dtype: npt.DTypeLike | None = None,
+) -> npt.NDArray[np.generic]:
+    """``rows[:, cols]``, optionally converted to ``dtype``.
+
+    By two strided slices where the columns allow it: several times faster than fancy indexing.
+    """
+    if slices is None:
+        picked = rows[:, cols]
+        return picked if dtype is None else picked.astype(dtype)
+    return np.concatenate((rows[:, slices[0]], rows[:, slices[1]]), axis=1, dtype=dtype)
 
 
 def subsample(image: npt.NDArray[np.generic], cols: _I64, row_step: int) -> npt.NDArray[np.generic]:
@@ -228,16 +269,30 @@ def subsample(image: npt.NDArray[np.generic], cols: _I64, row_step: int) -> npt.
     Uses two strided slices (the left and right halves of the symmetric column set are each
     regular), which is several times faster than fancy indexing.
     """
-    rows = image[::-1][::row_step]  # (R, W) bottom row first
+    return _sample_columns(image[::-1][::row_step], cols, _column_slices(cols))
+
+
+def _trail_runs(
+    class_map: npt.NDArray[np.uint8],
+    cols: _I64,
+    slices: tuple[slice, slice] | None,
+    row_step: int,
+    min_width: int,
+) -> Runs:
+    """:func:`find_runs` of ``subsample(class_map, ...) == TRAVERSABLE``.
+
+    The comparison is written straight into the padded buffer: one pass fewer over the grid.
+    """
+    rows = class_map[::-1][::row_step]
     n = cols.size
-    nl = (n + 1) // 2
-    if nl == n or n < 2:
-        return rows[:, cols]
-    step = int(cols[1] - cols[0]) if nl > 1 else 1
-    left = rows[:, int(cols[0]) : int(cols[nl - 1]) + 1 : step]
-    rstep = int(cols[nl + 1] - cols[nl]) if n - nl > 1 else 1
-    right = rows[:, int(cols[nl]) : int(cols[-1]) + 1 : rstep]
-    return np.concatenate([left, right], axis=1)
+    padded = np.zeros((rows.shape[0], n + 2), dtype=np.bool_)
+    if slices is None:
+        np.equal(rows[:, cols], TRAVERSABLE, out=padded[:, 1:-1])
+    else:
+        nl = (n + 1) // 2
+        np.equal(rows[:, slices[0]], TRAVERSABLE, out=padded[:, 1 : 1 + nl])
+        np.equal(rows[:, slices[1]], TRAVERSABLE, out=padded[:, 1 + nl : -1])
+    return _padded_runs(padded, min_width)
 
 
 @dataclass(frozen=True)
@@ -596,6 +651,7 @@ class _SizeTables:
 
     camera: Camera
     cols: _I64
+    col_slices: tuple[slice, slice] | None
     rows: _I64
     rows_f: _F64
     stride: int
@@ -609,6 +665,7 @@ class _SizeTables:
     ground_right: _F64  # (R, n + 1, 2): the same for a run's right edge at [row, end]
     ok_left: _B  # (R, n): that edge's ray meets the ground ahead
     ok_right: _B  # (R, n + 1)
+    sample_index: _I64  # (1, n): 0 .. n - 1
 
 
 def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -> _SizeTables:
@@ -634,6 +691,7 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
     return _SizeTables(
         camera=cam,
         cols=cols,
+        col_slices=_column_slices(cols),
         rows=rows,
         rows_f=rows_f,
         stride=stride,
@@ -647,6 +705,7 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
         ground_right=ground_right,
         ok_left=ok_left,
         ok_right=ok_right,
+        sample_index=np.arange(n)[None, :],
     )
 
 
@@ -712,8 +771,7 @@ def observe_trail(
             )
     tab = _tables if _tables is not None else _size_tables(cfg, camera, w, h)
     row_step = tab.stride * cfg.row_step_px
-    grid = subsample(cm, tab.cols, row_step)  # (R, n) bottom row first
-    runs = find_runs(grid == TRAVERSABLE, cfg.min_run_width_px)
+    runs = _trail_runs(cm, tab.cols, tab.col_slices, row_step, cfg.min_run_width_px)
     centre = (w - 1) / 2.0
     tr = track_trail(
         runs, tab.left_px, tab.right_px, centre, cfg.join_tolerance_px, tab.max_start_row
@@ -837,11 +895,15 @@ def observe_trail(
         border_term = 1.0 - 0.5 * (np.count_nonzero(lb) + np.count_nonzero(rb)) / n
         pix_term = 1.0
         if confidence is not None:
-            cg = subsample(confidence, tab.cols, row_step)[ks].astype(np.float64)  # (N, n)
-            cg = np.clip(np.nan_to_num(cg, nan=0.0), 0.0, 1.0)
-            idx = np.arange(tab.cols.size)
-            inside = (idx[None, :] >= s[:, None]) & (idx[None, :] < e[:, None])
-            pix_term = float(np.sum(cg * inside) / max(1, int(np.count_nonzero(inside))))
+            # (N, n): the tracked rows only; NaN counts as 0 (fmax), then clipped into [0, 1].
+            cg = _sample_columns(confidence[tab.rows[ks]], tab.cols, tab.col_slices, np.float64)
+            np.minimum(np.fmax(cg, 0.0, out=cg), 1.0, out=cg)
+            idx = tab.sample_index
+            inside = idx >= s[:, None]
+            inside &= idx < e[:, None]
+            np.multiply(cg, inside, out=cg)
+            n_inside = sum(tr.end) - sum(tr.start)
+            pix_term = float(np.sum(cg) / max(1, n_inside))
         conf = min(1.0, max(0.0, row_term * consistency_term * border_term * pix_term))
     return TrailObservation(
         found=found,
