@@ -20,6 +20,8 @@ Pipeline (all pure functions; :class:`TrailGeometry` only caches per-size tables
 5. Edges, midpoints, border and edge-jump flags, the paper's pixel yaw (:func:`paper_yaw`), the
    midpoints on the ground plane and a weighted polynomial fit ``y(x)`` in the body frame
    (:func:`fit_path`), which gives lateral offset, heading error and curvature in SI units.
+   The per-row work is a plain Python loop over the few dozen tracked rows (``_measure_rows``):
+   at that size numpy's fixed cost per call, not arithmetic, is what a frame pays.
 
 Conventions: image ``u`` right, ``v`` down. The paper's formula is evaluated with image x to the
 right and y counted *upwards* from the start point (rows above it are positive), so
@@ -34,7 +36,7 @@ column gets the image border (``0`` or ``W - 1``) and is flagged ``*_at_border``
 
 from __future__ import annotations
 
-import functools
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -215,11 +217,13 @@ def find_runs(trav: _B, min_width: int) -> Runs:
     return _padded_runs(padded, min_width)
 
 
-def _padded_runs(padded: _B, min_width: int) -> Runs:
+def _padded_runs(padded: _B, min_width: int, row_range: _I64 | None = None) -> Runs:
     """:func:`find_runs` of ``padded[:, 1:-1]``, given with its False first and last columns.
 
     The differences are taken over the flattened array: the padding makes every row begin and
-    end with False, so no transition crosses from one row into the next.
+    end with False, so no transition crosses from one row into the next, and a run's start and
+    end are their flat positions modulo the padded width. ``row_range`` is
+    ``np.arange(R + 1)`` (passed in by callers that keep it).
     """
     r, n2 = padded.shape
     flat = padded.reshape(-1)
@@ -229,8 +233,9 @@ def _padded_runs(padded: _B, min_width: int) -> Runs:
         keep = (ends - starts) >= min_width
         starts, ends = starts[keep], ends[keep]
     rows, first = np.divmod(starts, n2)
-    row_start = np.searchsorted(rows, np.arange(r + 1))
-    return Runs(row_start.tolist(), first.tolist(), (ends - (starts - first)).tolist())
+    bounds = np.arange(r + 1) if row_range is None else row_range
+    row_start = np.searchsorted(rows, bounds)
+    return Runs(row_start.tolist(), first.tolist(), (ends % n2).tolist())
 
 
 def _column_slices(cols: _I64) -> tuple[slice, slice] | None:
@@ -278,6 +283,7 @@ def _trail_runs(
     slices: tuple[slice, slice] | None,
     row_step: int,
     min_width: int,
+    row_range: _I64,
 ) -> Runs:
     """:func:`find_runs` of ``subsample(class_map, ...) == TRAVERSABLE``.
 
@@ -292,7 +298,7 @@ def _trail_runs(
         nl = (n + 1) // 2
         np.equal(rows[:, slices[0]], TRAVERSABLE, out=padded[:, 1 : 1 + nl])
         np.equal(rows[:, slices[1]], TRAVERSABLE, out=padded[:, 1 + nl : -1])
-    return _padded_runs(padded, min_width)
+    return _padded_runs(padded, min_width, row_range)
 
 
 @dataclass(frozen=True)
@@ -506,45 +512,44 @@ _MAX_HEADING_RAD = math.radians(70.0)
 _MAX_OFFSET_M = 2.0
 
 
-@functools.lru_cache(maxsize=64)
-def _slope_index(n: int) -> tuple[_I64, _I64]:
-    """Indices ``k`` rows before and after each of ``n`` rows (clamped), ``k = min(3, n - 1)``."""
-    k = min(3, n - 1)
-    idx = np.arange(n)
-    return np.maximum(idx - k, 0), np.minimum(idx + k, n - 1)
-
-
-def _beside_edge(xs: _F64, ys: _F64, offset: float) -> tuple[_F64, _F64]:
+def _beside_edge(
+    xs: list[float], ys: list[float], offset: float
+) -> tuple[list[float], list[float]]:
     """Points ``offset`` metres to the left (y +) of an edge through ``(xs, ys)``.
 
     Measured perpendicular to the edge: a centreline rebuilt from one edge and half the width.
     """
-    slope = _edge_slope(xs, ys)
-    norm = np.sqrt(1.0 + slope * slope)
-    return xs - offset * slope / norm, ys + offset / norm
+    xo, yo = [], []
+    for x, y, slope in zip(xs, ys, _edge_slope(xs, ys), strict=True):
+        norm = math.sqrt(1.0 + slope * slope)
+        xo.append(x - offset * slope / norm)
+        yo.append(y + offset / norm)
+    return xo, yo
 
 
-def _edge_slope(x: _F64, y: _F64) -> _F64:
-    """dy/dx of an edge polyline (rows ordered by distance), smoothed over a few rows."""
-    n = x.size
+def _edge_slope(x: list[float], y: list[float]) -> list[float]:
+    """dy/dx of an edge polyline (rows ordered by distance), smoothed over a few rows.
+
+    The difference is taken over ``k = min(3, n - 1)`` rows either side (clamped at the ends):
+    less sensitive to ragged edges than neighbours. Points are put in order of ``x`` first if
+    they are not (a stable sort); the slopes come back in the given order, clipped to +-5.
+    Pure Python: a frame has a few dozen rows, fewer than pay for numpy's per-call cost.
+    """
+    n = len(x)
     if n < 2:
-        return np.zeros_like(x)
-    lo, hi = _slope_index(n)  # difference over 3 rows: less sensitive to ragged edges
-    ordered = bool((x[1:] >= x[:-1]).all())  # the usual case: rows already by distance
-    if ordered:
-        xs, ys = x, y
-    else:
-        order = np.argsort(x, kind="stable")
-        xs, ys = x[order], y[order]
-    dx = xs[hi] - xs[lo]
-    dy = ys[hi] - ys[lo]
-    slope = np.zeros(n)
-    np.divide(dy, dx, out=slope, where=np.abs(dx) > 1e-6)
-    if not ordered:
-        unsorted = np.empty(n)
-        unsorted[order] = slope
-        slope = unsorted
-    return np.clip(slope, -5.0, 5.0, out=slope)
+        return [0.0] * n
+    k = min(3, n - 1)
+    ordered = all(b >= a for a, b in itertools.pairwise(x))  # usual: rows by distance
+    order = list(range(n)) if ordered else sorted(range(n), key=x.__getitem__)
+    xs = x if ordered else [x[j] for j in order]
+    ys = y if ordered else [y[j] for j in order]
+    slope = [0.0] * n
+    for i in range(n):
+        lo, hi = (i - k if i > k else 0), (i + k if i + k < n else n - 1)
+        dx = xs[hi] - xs[lo]
+        v = (ys[hi] - ys[lo]) / dx if abs(dx) > 1e-6 else 0.0
+        slope[order[i]] = -5.0 if v < -5.0 else (5.0 if v > 5.0 else v)
+    return slope
 
 
 def chord_span(x_near: float, x_far: float, x_lo: float, x_hi: float) -> tuple[float, float]:
@@ -654,6 +659,8 @@ class _SizeTables:
     col_slices: tuple[slice, slice] | None
     rows: _I64
     rows_f: _F64
+    rows_px: list[float]
+    rows_int: list[int]
     stride: int
     left_px: list[float]
     right_px: list[float]
@@ -661,11 +668,13 @@ class _SizeTables:
     right_arr: _F64
     max_start_row: int
     n_expected: int
-    ground_left: _F64  # (R, n, 2): ground point (x, y) of a run's left edge at [row, start]
-    ground_right: _F64  # (R, n + 1, 2): the same for a run's right edge at [row, end]
-    ok_left: _B  # (R, n): that edge's ray meets the ground ahead
-    ok_right: _B  # (R, n + 1)
-    sample_index: _I64  # (1, n): 0 .. n - 1
+    # [row][start]: (x, y, ok) of a run's left edge on the ground (ok: the ray meets the ground
+    # ahead); right edges are looked up by [row][end]. Python lists: a frame reads a few dozen.
+    ground_left: list[list[tuple[float, float, bool]]]
+    ground_right: list[list[tuple[float, float, bool]]]
+    from_sample: _B  # (n + 1, n): from_sample[s, j] = j >= s
+    before_sample: _B  # (n + 1, n): before_sample[e, j] = j < e
+    row_range: _I64  # 0 .. R
 
 
 def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -> _SizeTables:
@@ -686,14 +695,16 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
     rows_f = rows.astype(np.float64)
     pts, valid = cam.pixel_to_ground(np.full(rows.size, cam.cx), rows_f)
     in_range = valid & (np.nan_to_num(pts[:, 0], nan=np.inf) <= cfg.max_range_m)
-    ground_left, ok_left = _edge_ground(cam, rows_f, left)
-    ground_right, ok_right = _edge_ground(cam, rows_f, right)
+    ground_left = _edge_ground(cam, rows_f, left)
+    ground_right = _edge_ground(cam, rows_f, right)
     return _SizeTables(
         camera=cam,
         cols=cols,
         col_slices=_column_slices(cols),
         rows=rows,
         rows_f=rows_f,
+        rows_px=rows_f.tolist(),
+        rows_int=rows.tolist(),
         stride=stride,
         left_px=left.tolist(),
         right_px=right.tolist(),
@@ -703,14 +714,14 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
         n_expected=int(np.count_nonzero(in_range)),
         ground_left=ground_left,
         ground_right=ground_right,
-        ok_left=ok_left,
-        ok_right=ok_right,
-        sample_index=np.arange(n)[None, :],
+        from_sample=np.arange(n)[None, :] >= np.arange(n + 1)[:, None],
+        before_sample=np.arange(n)[None, :] < np.arange(n + 1)[:, None],
+        row_range=np.arange(rows.size + 1),
     )
 
 
-def _edge_ground(cam: Camera, rows_f: _F64, u: _F64) -> tuple[_F64, _B]:
-    """Ground points (R, U, 2) of pixel columns ``u`` in sampled rows ``rows_f``, and validity.
+def _edge_ground(cam: Camera, rows_f: _F64, u: _F64) -> list[list[tuple[float, float, bool]]]:
+    """Ground points ``[row][column] = (x, y, ok)`` of pixel columns ``u`` in rows ``rows_f``.
 
     The ray through pixel (u, v) is ``a(v) + (u - cx) b`` in the body frame (linear in u for a
     fixed row); written in ``u - cx`` so that a mirrored image gives exactly negated ``y``.
@@ -723,10 +734,162 @@ def _edge_ground(cam: Camera, rows_f: _F64, u: _F64) -> tuple[_F64, _B]:
     dz = ra[2][:, None] + bz * uc
     ok = dz < -1e-9
     t = cam.height_m / -np.minimum(dz, -1e-9)
-    ground = np.empty((rows_f.size, u.size, 2))
-    ground[..., 0] = cam.forward_offset_m + t * (ra[0][:, None] + bx * uc)
-    ground[..., 1] = t * (ra[1][:, None] + by * uc)
-    return ground, ok
+    gx = cam.forward_offset_m + t * (ra[0][:, None] + bx * uc)
+    gy = t * (ra[1][:, None] + by * uc)
+    return [
+        list(zip(x, y, o, strict=True))
+        for x, y, o in zip(gx.tolist(), gy.tolist(), ok.tolist(), strict=True)
+    ]
+
+
+@dataclass
+class _Rows:
+    """Per tracked row (bottom first), what :func:`observe_trail` measures, as Python lists."""
+
+    rows_v: list[float]
+    left: list[float]
+    right: list[float]
+    mid: list[float]
+    left_at_border: list[bool]
+    right_at_border: list[bool]
+    consistent: list[bool]
+    gx: list[float]  # the midpoint on the ground (0 where not valid)
+    gy: list[float]
+    weights: list[float]
+    valid: list[bool]
+    n_valid: int
+    edges: list[tuple[float, float, float, float]]
+    edge_valid: list[tuple[bool, bool]]
+    width_m: float
+
+
+def _measure_rows(
+    tr: TrackedTrail, tab: _SizeTables, cfg: GeometryConfig, prior_width_m: float | None
+) -> _Rows:
+    """Edges, midpoints on the ground, flags and weights of the tracked rows.
+
+    A loop over the few dozen tracked rows in pure Python: numpy's fixed cost per call, paid
+    some sixty times a frame, was most of the geometry's time.
+    """
+    n = len(tr.row_index)
+    n_cols = tab.cols.size
+    frac, stride, max_range = cfg.max_edge_jump_frac, tab.stride, cfg.max_range_m
+    lpx, rpx, gl_tab, gr_tab = tab.left_px, tab.right_px, tab.ground_left, tab.ground_right
+    rows_v = [tab.rows_px[k] for k in tr.row_index]
+    left = [lpx[j] for j in tr.start]
+    right = [rpx[j] for j in tr.end]
+    lb = [j == 0 for j in tr.start]
+    rb = [j == n_cols for j in tr.end]
+    gl = [gl_tab[k][j] for k, j in zip(tr.row_index, tr.start, strict=True)]
+    gr = [gr_tab[k][j] for k, j in zip(tr.row_index, tr.end, strict=True)]
+    mid, consistent, valid, gx, gy, weights = [], [], [], [], [], []
+    edges: list[tuple[float, float, float, float]] = []
+    edge_valid: list[tuple[bool, bool]] = []
+    bw = cfg.border_weight
+    for i in range(n):
+        lo, hi = left[i], right[i]
+        # Edge jumps from the row below (tolerance: a fraction of the width + 1 stride).
+        steady_l = steady_r = True
+        if i:
+            tol = frac * (right[i - 1] - left[i - 1]) + stride
+            steady_l = abs(lo - left[i - 1]) <= tol
+            steady_r = abs(hi - right[i - 1]) <= tol
+        mid.append(0.5 * (lo + hi))
+        consistent.append(steady_l and steady_r)
+        # Ground plane: both edges looked up (every (row, run boundary) pair is in the tables).
+        xl, yl, ok_l = gl[i]
+        xr, yr, ok_r = gr[i]
+        valid.append(ok_l and ok_r)
+        # Each edge on its own (one_edge_measurement): the trail's, on the ground, in range,
+        # steady.
+        ev_l = ok_l and not lb[i] and steady_l and xl <= max_range
+        ev_r = ok_r and not rb[i] and steady_r and xr <= max_range
+        edge_valid.append((ev_l, ev_r))
+        edges.append(
+            (xl if ev_l else 0.0, yl if ev_l else 0.0, xr if ev_r else 0.0, yr if ev_r else 0.0)
+        )
+        gx.append(0.5 * (xl + xr))
+        gy.append(0.5 * (yl + yr))
+        w = 1.0
+        if lb[i]:
+            w *= bw
+        if rb[i]:
+            w *= bw
+        weights.append(w)
+    # A row cut by one image border: its midpoint is biased towards the image centre. Rebuild it
+    # on the ground from the visible edge and the trail width of the nearest fully visible rows.
+    both = [a and b for a, b in zip(lb, rb, strict=True)]
+    one_side = [v and (a != b) for v, a, b in zip(valid, lb, rb, strict=True)]
+    interior = [i for i in range(n) if valid[i] and not (lb[i] or rb[i]) and consistent[i]]
+    # Trail width perpendicular to the trail: an image row cuts a trail that runs at an angle
+    # to the body's x axis obliquely, over width / cos(angle).
+    perp_width: list[float] = []
+    if len(interior) >= 2:
+        slope = _edge_slope([gx[i] for i in interior], [gy[i] for i in interior])
+        perp_width = [
+            (gl[i][1] - gr[i][1]) / math.sqrt(1.0 + sl * sl)
+            for i, sl in zip(interior, slope, strict=True)
+        ]
+    if cfg.reconstructed_weight > 0 and any(one_side):
+        half = 0.0
+        rebuilt_weight = cfg.reconstructed_weight
+        if perp_width:
+            widths = sorted(perp_width[:5])
+            m = len(widths)
+            half = 0.25 * (widths[(m - 1) // 2] + widths[m // 2])  # half the median width
+        elif prior_width_m is not None and prior_width_m > 0:
+            half = 0.5 * prior_width_m
+        elif cfg.fallback_width_m > 0:
+            half = 0.5 * cfg.fallback_width_m  # no row shows both edges: assume a width
+            rebuilt_weight = min(rebuilt_weight, cfg.border_weight)
+        if half > 0:
+            # The centre lies half a width from the visible edge, perpendicular to that edge
+            # (not along the body's y axis: a trail curving across the view would be off by
+            # half * (1 / cos(angle) - 1), decimetres at 40 degrees). Left edge unknown: the
+            # centre is left of the right edge.
+            for cut, edge, side in ((lb, gr, 1.0), (rb, gl, -1.0)):
+                sel = [i for i in range(n) if one_side[i] and cut[i]]
+                if sel:
+                    bx, by = _beside_edge(
+                        [edge[i][0] for i in sel], [edge[i][1] for i in sel], side * half
+                    )
+                    for i, x, y in zip(sel, bx, by, strict=True):
+                        gx[i], gy[i] = x, y
+            for i in range(n):
+                if one_side[i]:
+                    weights[i] = rebuilt_weight
+    iw = cfg.inconsistent_weight
+    for i in range(n):
+        if not consistent[i]:
+            weights[i] *= iw
+        valid[i] = valid[i] and gx[i] <= max_range
+    n_valid = sum(valid)
+    drop_both = n_valid - sum(v and b for v, b in zip(valid, both, strict=True)) >= 2
+    for i in range(n):
+        if drop_both and both[i]:
+            # Cut by both borders, a row says nothing about where the centre is; drop it
+            # unless nothing else was seen (an all-trail view: found, centred, low confidence).
+            weights[i] = 0.0
+        if not valid[i]:
+            gx[i] = gy[i] = weights[i] = 0.0
+    width_m = sorted(perp_width)[(len(perp_width) - 1) // 2] if perp_width else 0.0
+    return _Rows(
+        rows_v=rows_v,
+        left=left,
+        right=right,
+        mid=mid,
+        left_at_border=lb,
+        right_at_border=rb,
+        consistent=consistent,
+        gx=gx,
+        gy=gy,
+        weights=weights,
+        valid=valid,
+        n_valid=n_valid,
+        edges=edges,
+        edge_valid=edge_valid,
+        width_m=width_m,
+    )
 
 
 def observe_trail(
@@ -771,7 +934,7 @@ def observe_trail(
             )
     tab = _tables if _tables is not None else _size_tables(cfg, camera, w, h)
     row_step = tab.stride * cfg.row_step_px
-    runs = _trail_runs(cm, tab.cols, tab.col_slices, row_step, cfg.min_run_width_px)
+    runs = _trail_runs(cm, tab.cols, tab.col_slices, row_step, cfg.min_run_width_px, tab.row_range)
     centre = (w - 1) / 2.0
     tr = track_trail(
         runs, tab.left_px, tab.right_px, centre, cfg.join_tolerance_px, tab.max_start_row
@@ -780,131 +943,58 @@ def observe_trail(
     if n == 0:
         return empty_observation(w, h, stamp_s)
 
-    ks = np.array(tr.row_index)
-    s = np.array(tr.start)
-    e = np.array(tr.end)
-    left = tab.left_arr[s]
-    right = tab.right_arr[e]
-    mid = 0.5 * (left + right)
-    rows_v = tab.rows_f[ks]
-    lb = s == 0
-    rb = e == tab.cols.size
-
-    # Edge jumps between consecutive tracked rows (tolerance: a fraction of the width + 1 stride).
-    left_steady = np.ones(n, dtype=bool)
-    right_steady = np.ones(n, dtype=bool)
-    if n > 1:
-        tol = cfg.max_edge_jump_frac * (right[:-1] - left[:-1]) + tab.stride
-        left_steady[1:] = np.abs(left[1:] - left[:-1]) <= tol
-        right_steady[1:] = np.abs(right[1:] - right[:-1]) <= tol
-    consistent = left_steady & right_steady
-
-    # The paper's yaw in the image: x right, y counted upwards from the start point.
-    yaw_px = 0.0
-    if n > 1:
-        num = float(mid.sum()) - n * float(mid[0])
-        den = n * float(rows_v[0]) - float(rows_v.sum())
-        yaw_px = math.atan2(num, den)
-
-    # Ground plane: project both edges (rays linear in u - cx per row), midpoint on the ground.
-    # Looked up: every (sampled row, run boundary) pair has its ground point in the tables.
-    gl = tab.ground_left[ks, s]  # (N, 2)
-    gr = tab.ground_right[ks, e]
-    ok_l = tab.ok_left[ks, s]
-    ok_r = tab.ok_right[ks, e]
-    valid = ok_l & ok_r
-    # Each edge on its own (one_edge_measurement): the trail's, on the ground, in range, steady.
-    edge_valid = np.empty((n, 2), dtype=bool)
-    edge_valid[:, 0] = ok_l & ~lb & left_steady & (gl[:, 0] <= cfg.max_range_m)
-    edge_valid[:, 1] = ok_r & ~rb & right_steady & (gr[:, 0] <= cfg.max_range_m)
-    edges = np.concatenate((gl, gr), axis=1)
-    edges[~edge_valid[:, 0], :2] = 0.0
-    edges[~edge_valid[:, 1], 2:] = 0.0
-    glx, gly, grx, gry = gl[:, 0], gl[:, 1], gr[:, 0], gr[:, 1]
-    ground = np.empty((n, 2))
-    ground[:, 0] = 0.5 * (glx + grx)
-    ground[:, 1] = 0.5 * (gly + gry)
-    weights = np.ones(n)
-    weights[lb] *= cfg.border_weight
-    weights[rb] *= cfg.border_weight
-    # A row cut by one image border: its midpoint is biased towards the image centre. Rebuild it
-    # on the ground from the visible edge and the trail width of the nearest fully visible rows.
-    both = lb & rb
-    one_side = valid & (lb ^ rb)
-    interior = valid & ~(lb | rb) & consistent
-    # Trail width perpendicular to the trail: an image row cuts a trail that runs at an angle
-    # to the body's x axis obliquely, over width / cos(angle).
-    perp_width = np.zeros(n)
-    n_interior = int(np.count_nonzero(interior))
-    if n_interior >= 2:
-        slope = _edge_slope(ground[interior, 0], ground[interior, 1])
-        perp_width[interior] = (gly[interior] - gry[interior]) / np.sqrt(1.0 + slope * slope)
-    if cfg.reconstructed_weight > 0 and one_side.any():
-        half = 0.0
-        rebuilt_weight = cfg.reconstructed_weight
-        if n_interior >= 2:
-            widths = sorted(perp_width[interior][:5].tolist())
-            m = len(widths)
-            half = 0.25 * (widths[(m - 1) // 2] + widths[m // 2])  # half the median width
-        elif prior_width_m is not None and prior_width_m > 0:
-            half = 0.5 * prior_width_m
-        elif cfg.fallback_width_m > 0:
-            half = 0.5 * cfg.fallback_width_m  # no row shows both edges: assume a width
-            rebuilt_weight = min(rebuilt_weight, cfg.border_weight)
-        if half > 0:
-            # The centre lies half a width from the visible edge, perpendicular to that edge
-            # (not along the body's y axis: a trail curving across the view would be off by
-            # half * (1 / cos(angle) - 1), decimetres at 40 degrees).
-            sel_l = one_side & lb  # left edge unknown: centre is left of the right edge
-            sel_r = one_side & rb
-            for sel, ex, ey, side in ((sel_l, grx, gry, 1.0), (sel_r, glx, gly, -1.0)):
-                if sel.any():
-                    ground[sel, 0], ground[sel, 1] = _beside_edge(ex[sel], ey[sel], side * half)
-            weights[one_side] = rebuilt_weight
-    weights[~consistent] *= cfg.inconsistent_weight
-    valid &= ground[:, 0] <= cfg.max_range_m
-    if np.count_nonzero(valid & ~both) >= 2:
-        # Cut by both borders, a row says nothing about where the centre is; drop it unless
-        # nothing else was seen (an all-trail view: found, centred, low confidence).
-        weights[both] = 0.0
-    ground[~valid] = 0.0
-    weights[~valid] = 0.0
-
-    width_m = 0.0
-    if n_interior >= 2:
-        wsel = np.sort(perp_width[interior])
-        width_m = float(wsel[(wsel.size - 1) // 2])
-    n_valid = int(np.count_nonzero(valid))
+    rows = _measure_rows(tr, tab, cfg, prior_width_m)
+    valid = rows.valid
+    n_valid = rows.n_valid
     found = n >= cfg.min_rows and n_valid >= 2
     offset = heading = curvature = yaw_m = conf = 0.0
     chord = (cfg.near_m, cfg.far_m)
+    # Few numpy calls from here on: each costs microseconds, more right after an inference.
     if found:
-        gxv, gyv, wv = ground[valid, 0], ground[valid, 1], weights[valid]
-        coef = fit_path(gxv, gyv, wv, cfg.fit_order)
-        used = wv > 0
-        xs = gxv[used] if used.any() else gxv
-        x_lo, x_hi = float(xs.min()), float(xs.max())
+        gxl = [x for x, v in zip(rows.gx, valid, strict=True) if v]
+        gyl = [y for y, v in zip(rows.gy, valid, strict=True) if v]
+        wl = [x for x, v in zip(rows.weights, valid, strict=True) if v]
+        gxv, gyv = np.array(gxl), np.array(gyl)
+        coef = fit_path(gxv, gyv, np.array(wl), cfg.fit_order)
+        used = [x > 0 for x in wl]
+        n_used = sum(used)
+        xs = [x for x, u in zip(gxl, used, strict=True) if u] if n_used else gxl
+        x_lo, x_hi = min(xs), max(xs)
         offset, heading, curvature = path_at_body(coef, cfg.near_m, cfg.far_m, x_lo, x_hi)
         chord = chord_span(cfg.near_m, cfg.far_m, x_lo, x_hi)
-        if np.count_nonzero(used) >= 2:
-            gxv, gyv = gxv[used], gyv[used]
+        if 2 <= n_used < len(wl):
+            gxv = np.array(xs)
+            gyv = np.array([y for y, u in zip(gyl, used, strict=True) if u])
         yaw_m = paper_yaw(gyv, gxv)
         expected = max(float(cfg.min_rows), cfg.expected_rows_fraction * tab.n_expected)
         row_term = min(1.0, n_valid / expected)
-        consistency_term = np.count_nonzero(consistent) / n
-        border_term = 1.0 - 0.5 * (np.count_nonzero(lb) + np.count_nonzero(rb)) / n
+        consistency_term = sum(rows.consistent) / n
+        border_term = 1.0 - 0.5 * (sum(rows.left_at_border) + sum(rows.right_at_border)) / n
         pix_term = 1.0
         if confidence is not None:
             # (N, n): the tracked rows only; NaN counts as 0 (fmax), then clipped into [0, 1].
-            cg = _sample_columns(confidence[tab.rows[ks]], tab.cols, tab.col_slices, np.float64)
+            picked = confidence[[tab.rows_int[k] for k in tr.row_index]]
+            cg = _sample_columns(picked, tab.cols, tab.col_slices, np.float64)
             np.minimum(np.fmax(cg, 0.0, out=cg), 1.0, out=cg)
-            idx = tab.sample_index
-            inside = idx >= s[:, None]
-            inside &= idx < e[:, None]
+            inside = tab.from_sample[tr.start]  # the samples of each tracked run
+            inside &= tab.before_sample[tr.end]
             np.multiply(cg, inside, out=cg)
             n_inside = sum(tr.end) - sum(tr.start)
             pix_term = float(np.sum(cg) / max(1, n_inside))
         conf = min(1.0, max(0.0, row_term * consistency_term * border_term * pix_term))
+    # Per-row fields in two arrays (their rows are the fields): two conversions instead of nine.
+    rows_v, left, right, mid, weights = np.array(
+        [rows.rows_v, rows.left, rows.right, rows.mid, rows.weights]
+    )
+    lb, rb, consistent, ground_valid = np.array(
+        [rows.left_at_border, rows.right_at_border, rows.consistent, valid]
+    )
+    # The paper's yaw in the image: x right, y counted upwards from the start point.
+    yaw_px = 0.0
+    if n > 1:
+        num = float(mid.sum()) - n * rows.mid[0]
+        den = n * rows.rows_v[0] - float(rows_v.sum())
+        yaw_px = math.atan2(num, den)
     return TrailObservation(
         found=found,
         rows_v=rows_v,
@@ -914,9 +1004,9 @@ def observe_trail(
         left_at_border=lb,
         right_at_border=rb,
         edge_consistent=consistent,
-        start_px=(float(mid[0]), float(rows_v[0])),
+        start_px=(rows.mid[0], rows.rows_v[0]),
         yaw_pixel_rad=yaw_px,
-        mid_body_m=ground,
+        mid_body_m=np.array(list(zip(rows.gx, rows.gy, strict=True))),
         weights=weights,
         lateral_offset_m=offset,
         heading_error_rad=heading,
@@ -926,11 +1016,11 @@ def observe_trail(
         image_width=w,
         image_height=h,
         stamp_s=stamp_s,
-        ground_valid=valid,
+        ground_valid=ground_valid,
         chord_m=chord,
-        width_m=width_m,
-        edges_body_m=edges,
-        edge_valid=edge_valid,
+        width_m=rows.width_m,
+        edges_body_m=np.array(rows.edges),
+        edge_valid=np.array(rows.edge_valid),
     )
 
 
@@ -960,9 +1050,12 @@ def one_edge_measurement(
         return None
     # The centre lies right of the left edge (y smaller) and left of the right one.
     inward = -0.5 * width_m if side == "left" else 0.5 * width_m
-    cx, cy = _beside_edge(obs.edges_body_m[sel, 2 * k], obs.edges_body_m[sel, 2 * k + 1], inward)
+    bx, by = _beside_edge(
+        obs.edges_body_m[sel, 2 * k].tolist(), obs.edges_body_m[sel, 2 * k + 1].tolist(), inward
+    )
+    cx, cy = np.array(bx), np.array(by)
     coef = fit_path(cx, cy, np.ones(cx.size), cfg.fit_order)
-    x_lo, x_hi = float(cx.min()), float(cx.max())
+    x_lo, x_hi = min(bx), max(bx)
     z = path_at_body(coef, cfg.near_m, cfg.far_m, x_lo, x_hi)
     if not all(math.isfinite(v) for v in z):
         return None
