@@ -185,7 +185,14 @@ def chord_measurement(x: _F64, a: float, b: float) -> tuple[_F64, _F64]:
     >>> [round(float(v), 4) for v in z]
     [-0.2782, 0.3625, 0.2]
     """
-    d, psi, kappa = float(x[0]), float(x[1]), float(x[2])
+    z, h = _chord_terms(float(x[0]), float(x[1]), float(x[2]), a, b)
+    return np.array(z), np.array(h)
+
+
+def _chord_terms(
+    d: float, psi: float, kappa: float, a: float, b: float
+) -> tuple[list[float], list[list[float]]]:
+    """:func:`chord_measurement` in plain floats: ``z`` and the rows of ``H``."""
     b = max(b, a + 1e-3)
     if not _reaches(psi, kappa, b):
         return _parabola_measurement(d, psi, kappa, a, b)
@@ -194,26 +201,24 @@ def chord_measurement(x: _F64, a: float, b: float) -> tuple[_F64, _F64]:
     m = (yb - ya) / (b - a)
     g = 1.0 / (1.0 + m * m)
     dm = ((jb_d - ja_d) / (b - a), (jb_p - ja_p) / (b - a), (jb_k - ja_k) / (b - a))
-    z = np.array([ya - m * a, math.atan(m), kappa])
-    h = np.array(
-        [
-            [ja_d - a * dm[0], ja_p - a * dm[1], ja_k - a * dm[2]],
-            [g * dm[0], g * dm[1], g * dm[2]],
-            [0.0, 0.0, 1.0],
-        ]
-    )
+    z = [ya - m * a, math.atan(m), kappa]
+    h = [
+        [ja_d - a * dm[0], ja_p - a * dm[1], ja_k - a * dm[2]],
+        [g * dm[0], g * dm[1], g * dm[2]],
+        [0.0, 0.0, 1.0],
+    ]
     return z, h
 
 
 def _parabola_measurement(
     d: float, psi: float, kappa: float, a: float, b: float
-) -> tuple[_F64, _F64]:
+) -> tuple[list[float], list[list[float]]]:
     xm = 0.5 * (a + b)
     t = math.tan(psi)
     u = t + kappa * xm
     g = 1.0 / (1.0 + u * u)
-    z = np.array([d - 0.5 * kappa * a * b, math.atan(u), kappa])
-    h = np.array([[1.0, 0.0, -0.5 * a * b], [0.0, (1.0 + t * t) * g, xm * g], [0.0, 0.0, 1.0]])
+    z = [d - 0.5 * kappa * a * b, math.atan(u), kappa]
+    h = [[1.0, 0.0, -0.5 * a * b], [0.0, (1.0 + t * t) * g, xm * g], [0.0, 0.0, 1.0]]
     return z, h
 
 
@@ -355,7 +360,7 @@ class ImprovedFilter:
         q = self._q_dist * dist + self.cfg.process_per_sqrt_s**2 * dt
         self._x = np.array([d, psi, kappa])
         p = f @ self._p @ f.T
-        p.flat[::4] += q
+        p.ravel()[::4] += q  # the diagonal (p is a fresh C-ordered array)
         self._p = p
         if self._rejected is not None:
             r = self._rejected
@@ -475,7 +480,7 @@ class ImprovedFilter:
                     # disagreement moves the estimate gradually instead of replacing it.
                     r = r * (m2 / c.gate_chi2) ** 2
                     s_mat = hph
-                    s_mat.flat[::4] += r
+                    s_mat.ravel()[::4] += r
                     s_inv = _inv_sym3(s_mat)
                 if inside or c.robust_update:
                     gain = self._p @ h.T @ s_inv  # (3, 3)
@@ -519,7 +524,7 @@ class ImprovedFilter:
         innov = z - z_pred
         hph = h @ self._p @ h.T
         s_mat = hph.copy()
-        s_mat.flat[::4] += r
+        s_mat.ravel()[::4] += r
         s_inv = _inv_sym3(s_mat)
         return h, innov, hph, s_inv, float(innov @ s_inv @ innov)
 
@@ -560,12 +565,12 @@ class ImprovedFilter:
         if c.latency_s > 0:
             dx, dy, dth = body_displacement(motion, c.latency_s)
             d, psi, kappa, _ = predict_path(d, psi, kappa, dx, dy, dth)
-        z, _ = chord_measurement(np.array([d, psi, kappa]), *self._chord)
+        z, _ = _chord_terms(d, psi, kappa, *self._chord)
         conf = self._conf * max(0.0, 1.0 - age / c.max_coast_s) if valid else 0.0
         return PathEstimate(
             valid=valid,
-            lateral_offset_m=float(z[0]) if valid else 0.0,
-            heading_error_rad=float(z[1]) if valid else 0.0,
+            lateral_offset_m=z[0] if valid else 0.0,
+            heading_error_rad=z[1] if valid else 0.0,
             curvature_1_m=kappa if valid else 0.0,
             confidence=conf,
             stamp_s=stamp_s + c.latency_s,
@@ -582,8 +587,9 @@ def _inv_sym3(m: _F64) -> _F64:
     (c00, c01, c02, c11, c12, c22), det = sym3_adjugate(a, b, c, d, e, f)
     if not (math.isfinite(det) and det > 0.0):
         return np.asarray(np.linalg.inv(m), dtype=np.float64)
-    inv = [[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]
-    return np.array(inv, dtype=np.float64) * (1.0 / det)
+    k = 1.0 / det
+    a00, a01, a02, a11, a12, a22 = c00 * k, c01 * k, c02 * k, c11 * k, c12 * k, c22 * k
+    return np.array([[a00, a01, a02], [a01, a11, a12], [a02, a12, a22]], dtype=np.float64)
 
 
 def _checked_chord(chord: tuple[float, float], default: tuple[float, float]) -> tuple[float, float]:
