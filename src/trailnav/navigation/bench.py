@@ -26,6 +26,7 @@ from trailnav.types import SKY, TRAVERSABLE, UNTRAVERSABLE, BodyMotion
 __all__ = ["bench_pipeline", "bench_planner", "garden_camera_frames", "synthetic_class_map"]
 
 _KINDS = ("none", "paper", "improved")
+_PIPELINE_ROUNDS = 7
 
 
 def synthetic_class_map(
@@ -183,12 +184,18 @@ def _bench_pipeline_size(
     full(0)
     t_seg: list[float] = []
     t_full: list[float] = []
-    for _ in range(5):
-        for fn, acc in ((seg_only, t_seg), (full, t_full)):
-            t0 = time.perf_counter()
-            for i in range(frames):
+    for _ in range(_PIPELINE_ROUNDS):
+        acc = [0.0, 0.0]
+        for i in range(frames):
+            # Frame by frame, in alternating order: a drift in the machine's speed (other
+            # tenants, clock changes) falls on both alike, which blocks of frames did not do.
+            order = ((seg_only, 0), (full, 1)) if i % 2 == 0 else ((full, 1), (seg_only, 0))
+            for fn, k in order:
+                t0 = time.perf_counter()
                 fn(i)
-            acc.append((time.perf_counter() - t0) / frames)
+                acc[k] += time.perf_counter() - t0
+        t_seg.append(acc[0] / frames)
+        t_full.append(acc[1] / frames)
     fps_seg = 1.0 / float(np.median(t_seg))
     fps_full = 1.0 / float(np.median(t_full))
     return [
@@ -210,8 +217,8 @@ def bench_pipeline(
     For each camera size, rendered garden frames go through ``segmenter.segment`` alone (the
     baseline: preprocessing, inference, class map and confidence at the camera size) and
     through :meth:`NavigationPipeline.step` (the same plus geometry, filter and controller).
-    The two are interleaved over 5 rounds and the medians reported, so a machine's load
-    drifts into both alike.
+    The two alternate frame by frame (in alternating order) over 7 rounds and the medians of
+    the rounds are reported, so a machine's load drifts into both alike.
 
     Args:
         model: ONNX file (None: the bundled int8 model).
