@@ -11,11 +11,13 @@ from trailnav.errors import ConfigError, GeometryError
 from trailnav.navigation.geometry import (
     TrailGeometry,
     empty_observation,
+    find_runs,
     fit_path,
     one_edge_measurement,
     paper_yaw,
     path_at_body,
     sample_grid,
+    subsample,
     validate_class_map,
 )
 from trailnav.types import TRAVERSABLE
@@ -300,6 +302,35 @@ def test_sample_grid_symmetric() -> None:
         assert rows[0] == 9 and np.all(np.diff(rows) == -2 * stride)
         assert abs(cols.size - w / stride) <= 2.0
     assert sample_grid(640, 480, 160, 2)[2] == 4
+
+
+def test_subsample_and_find_runs_agree_with_a_plain_scan() -> None:
+    rng = np.random.default_rng(3)
+    for w, h in ((2, 5), (9, 7), (64, 48), (321, 40), (640, 480)):
+        m = rng.choice(np.array([0, 1, 2], np.uint8), size=(h, w), p=[0.6, 0.3, 0.1])
+        cols, _, stride = sample_grid(w, h, 160, 2)
+        step = 2 * stride
+        grid = subsample(m, cols, step)
+        np.testing.assert_array_equal(grid, m[::-1][::step][:, cols])
+        trav = grid == TRAVERSABLE
+        for min_width in (1, 2, 3):
+            runs = find_runs(trav, min_width)
+            for k, row in enumerate(trav.tolist()):
+                expected, j = [], 0
+                while j < len(row):
+                    if row[j]:
+                        start = j
+                        while j < len(row) and row[j]:
+                            j += 1
+                        if j - start >= min_width:
+                            expected.append((start, j))
+                    else:
+                        j += 1
+                lo, hi = runs.row_start[k], runs.row_start[k + 1]
+                assert list(zip(runs.start[lo:hi], runs.end[lo:hi], strict=True)) == expected
+    # Columns that are not two regular halves (here: one column) fall back to indexing.
+    m = rng.integers(0, 3, (6, 5)).astype(np.uint8)
+    np.testing.assert_array_equal(subsample(m, np.array([2]), 1), m[::-1][:, [2]])
 
 
 def test_paper_yaw_and_fit_path() -> None:
