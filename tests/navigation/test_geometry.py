@@ -225,6 +225,32 @@ def test_mirrored_map_gives_mirrored_observation(camera: Camera) -> None:
     assert b.confidence == a.confidence
 
 
+def test_views_and_read_only_maps_measure_like_the_plain_map(camera: Camera) -> None:
+    # A strided view, a read-only buffer (as a bag message decodes to) and an int64 argmax are
+    # what callers hand in; each must give exactly the plain map's observation.
+    m = draw_ground_trail(camera, 640, 480, 0.3, math.radians(-12), 0.2, trail_width_m=1.0)
+    conf = np.random.default_rng(0).random(m.shape).astype(np.float32)
+    geo = TrailGeometry(GeometryConfig(), camera)
+    ref = geo.observe(m, confidence=conf)
+    frozen = m.copy()
+    frozen.flags.writeable = False
+    wide = np.zeros((480, 1280), np.uint8)
+    wide[:, ::2] = m
+    strided = wide[:, ::2]  # a view, not contiguous
+    wide_conf = np.zeros((480, 1280), np.float32)
+    wide_conf[:, 1::2] = conf
+    assert not strided.flags.c_contiguous
+    for other in (frozen, strided, m.astype(np.int64)):
+        got = geo.observe(other, confidence=wide_conf[:, 1::2])
+        for name in ("mid_u", "weights", "mid_body_m", "edges_body_m", "edge_valid"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(ref, name))
+        assert (got.lateral_offset_m, got.heading_error_rad, got.confidence) == (
+            ref.lateral_offset_m,
+            ref.heading_error_rad,
+            ref.confidence,
+        )
+
+
 def test_confidence_map_lowers_confidence(camera: Camera) -> None:
     m = draw_ground_trail(camera, 320, 240, 0.0, 0.0, trail_width_m=0.6)
     geo = TrailGeometry(GeometryConfig(), camera)
