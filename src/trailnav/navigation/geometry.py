@@ -280,7 +280,7 @@ def subsample(image: npt.NDArray[np.generic], cols: _I64, row_step: int) -> npt.
 def _trail_runs(
     class_map: npt.NDArray[np.uint8],
     cols: _I64,
-    slices: tuple[slice, slice] | None,
+    slices: tuple[slice, slice],
     row_step: int,
     min_width: int,
     row_range: _I64,
@@ -291,13 +291,10 @@ def _trail_runs(
     """
     rows = class_map[::-1][::row_step]
     n = cols.size
+    nl = (n + 1) // 2
     padded = np.zeros((rows.shape[0], n + 2), dtype=np.bool_)
-    if slices is None:
-        np.equal(rows[:, cols], TRAVERSABLE, out=padded[:, 1:-1])
-    else:
-        nl = (n + 1) // 2
-        np.equal(rows[:, slices[0]], TRAVERSABLE, out=padded[:, 1 : 1 + nl])
-        np.equal(rows[:, slices[1]], TRAVERSABLE, out=padded[:, 1 + nl : -1])
+    np.equal(rows[:, slices[0]], TRAVERSABLE, out=padded[:, 1 : 1 + nl])
+    np.equal(rows[:, slices[1]], TRAVERSABLE, out=padded[:, 1 + nl : -1])
     return _padded_runs(padded, min_width, row_range)
 
 
@@ -654,18 +651,13 @@ class _SizeTables:
     and a frame only looks its edges up.
     """
 
-    camera: Camera
     cols: _I64
-    col_slices: tuple[slice, slice] | None
-    rows: _I64
-    rows_f: _F64
+    col_slices: tuple[slice, slice]  # cols as two strided slices (sample_grid's are)
     rows_px: list[float]
     rows_int: list[int]
     stride: int
     left_px: list[float]
     right_px: list[float]
-    left_arr: _F64
-    right_arr: _F64
     max_start_row: int
     n_expected: int
     # [row][start]: (x, y, ok) of a run's left edge on the ground (ok: the ray meets the ground
@@ -681,6 +673,8 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
     cam = camera.scaled_to(width, height)
     cols, rows, stride = sample_grid(width, height, cfg.downsample_width_px, cfg.row_step_px)
     n = cols.size
+    slices = _column_slices(cols)
+    assert slices is not None  # sample_grid gives at least 2 columns, in two regular halves
     colsf = cols.astype(np.float64)
     # left_px[s]: run starting at sample s; right_px[e]: run ending before sample e.
     left = np.empty(n)
@@ -698,18 +692,13 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
     ground_left = _edge_ground(cam, rows_f, left)
     ground_right = _edge_ground(cam, rows_f, right)
     return _SizeTables(
-        camera=cam,
         cols=cols,
-        col_slices=_column_slices(cols),
-        rows=rows,
-        rows_f=rows_f,
+        col_slices=slices,
         rows_px=rows_f.tolist(),
         rows_int=rows.tolist(),
         stride=stride,
         left_px=left.tolist(),
         right_px=right.tolist(),
-        left_arr=left,
-        right_arr=right,
         max_start_row=max_start_row,
         n_expected=int(np.count_nonzero(in_range)),
         ground_left=ground_left,
