@@ -78,7 +78,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     from trailnav.segmentation.export import export_onnx, quantize_int8
     from trailnav.training.checkpoint import model_from_checkpoint
 
-    model = model_from_checkpoint(args.checkpoint)
+    model: Any = model_from_checkpoint(args.checkpoint)
     h0, w0 = model.config.input_size
     size = (args.height or h0, args.width or w0)
     if args.calibration is not None and not args.int8:

@@ -13,6 +13,9 @@ colour, for colour-coded masks such as RUGD's) becomes::
     mask_suffix: ""  # mask file = <image stem><mask_suffix>.png
 
 or, for colour masks, ``colors:`` with ``"R,G,B": class`` entries instead of ``ids:``.
+
+Mapping files shipped with trailnav are named without a path: ``camvid`` (CamVid in the SegNet
+11-class ids; see ``trailnav/data/mappings/``).
 """
 
 from __future__ import annotations
@@ -31,7 +34,14 @@ from trailnav.data.errors import DatasetError
 from trailnav.data.io import IMAGE_EXTENSIONS, read_label, read_rgb
 from trailnav.data.taxonomy import INVALID, apply_lut, class_id
 
-__all__ = ["MaskDataset", "MaskMapping", "load_mapping"]
+__all__ = ["MaskDataset", "MaskMapping", "load_mapping", "packaged_mappings"]
+
+_PACKAGED = Path(__file__).with_name("mappings")
+
+
+def packaged_mappings() -> list[str]:
+    """Names of the mapping files shipped with trailnav (usable as ``mapping: NAME``)."""
+    return sorted(p.stem for p in _PACKAGED.glob("*.yaml"))
 
 
 @dataclass(frozen=True)
@@ -90,14 +100,18 @@ def _parse_mapping(data: Any, where: str) -> MaskMapping:
 
 
 def load_mapping(mapping: str | Path | Mapping[str, Any]) -> MaskMapping:
-    """Read a mapping from a YAML file or from already-parsed data."""
+    """Read a mapping from a YAML file, a shipped mapping's name, or already-parsed data."""
     if isinstance(mapping, Mapping):
         return _parse_mapping(dict(mapping), "mapping")
     path = Path(mapping)
+    if not path.exists() and str(mapping) in packaged_mappings():
+        path = _PACKAGED / f"{mapping}.yaml"
     try:
         data = yaml.safe_load(path.read_text())
     except FileNotFoundError as err:
-        raise DatasetError(f"{path}: mapping file not found") from err
+        raise DatasetError(
+            f"{path}: mapping file not found (shipped mappings: {', '.join(packaged_mappings())})"
+        ) from err
     except (OSError, yaml.YAMLError) as err:
         raise DatasetError(f"{path}: cannot read the mapping YAML ({err})") from err
     return _parse_mapping(data, str(path))

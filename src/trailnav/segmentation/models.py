@@ -215,6 +215,8 @@ def count_parameters(model: nn.Module) -> int:
 
 
 def _build(name: str, num_classes: int, **kwargs: Any) -> ERFNet:
+    if kwargs.pop("pretrained", False):
+        raise ModelError(f"{name}: no pretrained weights exist for the ERFNets; train from scratch")
     for key in ("input_size", "dilations", "decoder_blocks", "channels"):
         if key in kwargs:
             kwargs[key] = tuple(kwargs[key])

@@ -17,7 +17,7 @@ __all__ = ["create_model", "list_models", "register_model"]
 F = TypeVar("F", bound=Callable[..., Any])
 
 _REGISTRY: dict[str, Callable[..., Any]] = {}
-_ENTRYPOINT_MODULES = ("trailnav.segmentation.models",)
+_ENTRYPOINT_MODULES = ("trailnav.segmentation.models", "trailnav.segmentation.efficientnet")
 
 
 def register_model(fn: F) -> F:

@@ -16,7 +16,6 @@ from typing import Any
 import torch
 
 from trailnav.segmentation.errors import ModelError
-from trailnav.segmentation.models import ERFNet, ERFNetConfig
 from trailnav.segmentation.registry import create_model
 
 __all__ = ["CHECKPOINT_FORMAT", "load_checkpoint", "model_from_checkpoint", "save_checkpoint"]
@@ -62,14 +61,12 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     return state
 
 
-def model_from_checkpoint(path: str | Path, map_location: str = "cpu") -> ERFNet:
+def model_from_checkpoint(path: str | Path, map_location: str = "cpu") -> torch.nn.Module:
     """Rebuild the model of a checkpoint with its weights, in eval mode."""
     state = load_checkpoint(path, map_location)
     cfg = dict(state["model_config"])
     name = cfg.pop("name")
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()}
     model = create_model(name, **kwargs)
-    if not isinstance(model, ERFNet) or not isinstance(model.config, ERFNetConfig):
-        raise ModelError(f"{path}: model {name!r} is not an ERFNet")  # pragma: no cover
     model.load_state_dict(state["model"])
     return model.eval()

@@ -30,7 +30,9 @@ class DataSourceConfig:
     Attributes:
         kind: ``cityscapes`` (root = the Cityscapes root), ``voc`` / ``coco`` / ``yolo`` (root =
             the image folder, annotations = XML folder / JSON file / txt folder), ``masks``
-            (root = images, annotations = masks, mapping = the YAML mapping file).
+            (root = images, annotations = masks, mapping = the YAML mapping file or a shipped
+            mapping's name such as ``camvid``), ``labelme`` (root = images, annotations = the
+            LabelMe JSON folder, default the image folder).
         root: see ``kind``.
         annotations: see ``kind``.
         split: Cityscapes split folder.
@@ -45,7 +47,7 @@ class DataSourceConfig:
             augmentation, e.g. 0.25 for 2048x1024 Cityscapes frames with a 320x240 model.
     """
 
-    kind: Literal["cityscapes", "voc", "coco", "yolo", "masks"]
+    kind: Literal["cityscapes", "voc", "coco", "yolo", "masks", "labelme"]
     root: str
     annotations: str = ""
     split: str = "train"
@@ -63,7 +65,10 @@ class TrainConfig:
     """Everything a training run depends on; saved next to its checkpoints.
 
     Attributes:
-        model: registry name (``erfnet``, ``erfnet_pegasus``, ``erfnet_pegasus_fast``).
+        model: registry name (``erfnet``, ``erfnet_pegasus``, ``erfnet_pegasus_lite``,
+            ``efficientnet_lite0_fpn``, ...: ``trailnav.segmentation.list_models()``).
+        pretrained: start the encoder from ImageNet weights (models that have them, such as
+            ``efficientnet_lite0_fpn``; an error for the ERFNets).
         input_height_px, input_width_px: training crop = model input size (multiples of 8).
         data: the datasets.
         augment: training augmentation.
@@ -85,6 +90,7 @@ class TrainConfig:
     """
 
     model: str = "erfnet_pegasus"
+    pretrained: bool = False
     input_height_px: int = 240
     input_width_px: int = 320
     data: tuple[DataSourceConfig, ...] = ()

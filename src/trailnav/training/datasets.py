@@ -8,8 +8,9 @@ from trailnav.data.base import Sample, SegmentationDataset
 from trailnav.data.boxes import BoxDataset
 from trailnav.data.cityscapes import CityscapesDataset
 from trailnav.data.errors import DatasetError
-from trailnav.data.masks import MaskDataset
+from trailnav.data.masks import MaskDataset, packaged_mappings
 from trailnav.data.mixing import MixedDataset, split_first
+from trailnav.data.polygons import PolygonDataset
 from trailnav.data.transforms import resize_pair
 from trailnav.training.config import DataSourceConfig, TrainConfig
 
@@ -62,7 +63,12 @@ def open_source(src: DataSourceConfig, base_dir: Path | None = None) -> Segmenta
     elif src.kind == "masks":
         if ann is None or not src.mapping:
             raise DatasetError(f"masks dataset at {root}: 'annotations' and 'mapping' are required")
-        ds = MaskDataset(root, ann, _resolve(src.mapping, base_dir), skip_bad=src.skip_bad)
+        mapping = (
+            src.mapping if src.mapping in packaged_mappings() else _resolve(src.mapping, base_dir)
+        )
+        ds = MaskDataset(root, ann, mapping, skip_bad=src.skip_bad)
+    elif src.kind == "labelme":
+        ds = PolygonDataset(root, ann, skip_bad=src.skip_bad)
     else:  # pragma: no cover - Literal checked by the config loader
         raise DatasetError(f"unknown dataset kind {src.kind!r}")
     return ds if src.pre_scale == 1.0 else Rescaled(ds, src.pre_scale)

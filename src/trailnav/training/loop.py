@@ -34,7 +34,6 @@ from trailnav.config import to_dict
 from trailnav.data.base import SegmentationDataset
 from trailnav.data.mixing import MixedDataset, weighted_indices
 from trailnav.data.transforms import augment, resize_pair, to_chw_float
-from trailnav.segmentation.models import ERFNet
 from trailnav.segmentation.registry import create_model
 from trailnav.training.checkpoint import load_checkpoint, save_checkpoint
 from trailnav.training.config import TrainConfig
@@ -187,10 +186,9 @@ def train(
 
     train_set, val_set = build_datasets(cfg, Path(base_dir) if base_dir else None)
     torch.manual_seed(cfg.seed)
-    model = create_model(
-        cfg.model, num_classes=NUM_CLASSES, input_size=(cfg.input_height_px, cfg.input_width_px)
-    )
-    assert isinstance(model, ERFNet)
+    size = (cfg.input_height_px, cfg.input_width_px)
+    extra = {"pretrained": True} if cfg.pretrained else {}
+    model = create_model(cfg.model, num_classes=NUM_CLASSES, input_size=size, **extra)
     model.to(device)
     net: nn.Module = model
     if distributed:

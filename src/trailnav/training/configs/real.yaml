@@ -1,0 +1,43 @@
+# Real-world perception: an ImageNet-pretrained EfficientNet-Lite0 + FPN trained on CamVid
+# (real urban frames, relabelled by the shipped `camvid` mapping) and the simulator's garden
+# frames with box labels, weighted 2:1 (garden : real) as in the paper. Relative paths start at
+# `trailnav train --data-root`, which holds `camvid/` (the SegNet tutorial's CamVid: train/ val/
+# with images/ and labels/) and `sim/` (made by `trailnav generate`):
+#
+#   trailnav generate --domain garden --n 1200 --seed 1 --out DIR/sim/garden --negative-boxes
+#   trailnav generate --domain garden --n 150 --seed 1000 --out DIR/sim/garden_val
+#   trailnav train --config real --data-root DIR --out runs/real
+model: efficientnet_lite0_fpn
+pretrained: true
+input_height_px: 240
+input_width_px: 320
+data:
+  - {kind: voc, root: sim/garden/images, annotations: sim/garden/annotations, weight: 2.0}
+  - {kind: masks, root: camvid/train/images, annotations: camvid/train/labels, mapping: camvid,
+     weight: 1.0, pre_scale: 0.6667}
+  - {kind: masks, root: camvid/val/images, annotations: camvid/val/labels, mapping: camvid,
+     use: val, pre_scale: 0.6667}
+  - {kind: masks, root: sim/garden_val/images, annotations: sim/garden_val/labels,
+     mapping: sim/garden_val/mapping.yaml, use: val}
+augment:
+  scale_range: [1.0, 1.6]
+  hflip_p: 0.5
+  rotate_deg: 5.0
+  brightness: 0.3
+  contrast: 0.5
+  saturation: 0.5
+  hue_deg: 12.0
+  blur_p: 0.3
+  noise_std: 8.0
+  jpeg_p: 0.4
+epochs: 6
+samples_per_epoch: 800
+batch_size: 8
+lr: 1.0e-3
+weight_decay: 1.0e-4
+lr_schedule: poly
+early_stopping_patience: 0
+early_stopping_metric: miou
+seed: 0
+num_workers: 0
+device: auto
