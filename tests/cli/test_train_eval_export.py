@@ -273,9 +273,14 @@ def test_presets_load():
 
     cfg = load_yaml(TrainConfig, resolve_config_path("bundled"))
     assert (cfg.input_height_px, cfg.input_width_px) == (240, 320)
-    weights = [d.weight for d in cfg.data if d.use == "train"]
-    assert weights == [2.0, 1.0]  # the paper's garden : city
-    assert any(d.use == "val" and d.kind == "masks" for d in cfg.data)  # full-label held-out
+    assert cfg.model == "efficientnet_lite0_fpn" and cfg.pretrained
+    garden = sum(d.weight for d in cfg.data if d.use == "train" and d.kind == "voc")
+    real = sum(d.weight for d in cfg.data if d.use == "train" and d.kind == "masks")
+    assert garden == pytest.approx(2.0) and real == pytest.approx(1.0)  # the paper's 2 : 1
+    assert any(d.use == "val" and d.mapping == "camvid" for d in cfg.data)  # real held-out
+    sim = load_yaml(TrainConfig, resolve_config_path("sim"))
+    assert sim.model == "erfnet_pegasus_lite" and not sim.pretrained
+    assert [d.weight for d in sim.data if d.use == "train"] == [2.0, 1.0]  # garden : city
 
 
 def test_skip_bad_reports_and_skips_an_undecodable_image(data, tmp_path, capsys):

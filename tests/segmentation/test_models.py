@@ -45,7 +45,7 @@ def test_smoke(name):
 @pytest.mark.parametrize("name", list_models())
 def test_gradients_flow(name):
     m = create_model(name, num_classes=4)
-    y = m(torch.rand(1, 3, 16, 24))
+    y = m(torch.rand(1, 3, 32, 48))  # the EfficientNet has a 1/32 level: 1x2 there
     y.mean().backward()
     assert all(p.grad is not None for p in m.parameters())
 

@@ -26,10 +26,11 @@ examples:
 
 --kind auto looks at --data: leftImg8bit/ -> cityscapes; images/ + labels/ + mapping.yaml (a
 `trailnav generate` garden set) -> masks (full labels; --labels boxes: its box annotations);
-annotations/*.xml -> voc; annotations.json -> coco; labels_yolo/ -> yolo.
+annotations/*.xml -> voc; annotations.json -> coco; labels_yolo/ -> yolo; *.json in labels/ or
+beside the images -> labelme (LabelMe polygons).
 """
 
-KINDS = ("auto", "cityscapes", "voc", "coco", "yolo", "masks")
+KINDS = ("auto", "cityscapes", "voc", "coco", "yolo", "masks", "labelme")
 
 
 def add_parser(sub: Any) -> None:
@@ -83,6 +84,9 @@ def _detect(args: argparse.Namespace) -> tuple[str, Path, Path | None, Path | No
         return "coco", images, d / "annotations.json", None
     if (d / "labels_yolo").is_dir():
         return "yolo", images, d / "labels_yolo", None
+    for ann in (d / "labels", images):
+        if ann.is_dir() and any(ann.glob("*.json")):
+            return "labelme", images, ann, None
     raise ConfigError(
         f"{d}: cannot tell the dataset format (no leftImg8bit/, labels/ + mapping.yaml, "
         "annotations/*.xml, annotations.json or labels_yolo/); give --kind and --annotations"
@@ -142,6 +146,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     for name, iou in zip(m.class_names, m.iou, strict=True):
         print(f"  IoU {name:<14} {iou:.4f}")
     print(f"  mIoU               {m.miou:.4f}")
+    trav = res.mean_image_iou(m.class_names[0])
+    if trav is not None:
+        print(f"  mean traversable IoU over images {trav:.4f}")
     print(f"  pixel accuracy     {m.pixel_accuracy:.4f}  ({m.pixels} labelled pixels)")
     if dataset.bad:
         print(

@@ -51,6 +51,12 @@ def add_parser(sub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--domain", choices=("garden", "city"), required=True, help="which world")
+    p.add_argument(
+        "--look",
+        choices=("procedural", "photo"),
+        default="procedural",
+        help="garden: procedural textures, or real ground photographs and panorama skies",
+    )
     p.add_argument("--n", type=int, required=True, help="number of frames")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seed of everything (default 0)")
@@ -89,6 +95,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
     cfg = GenerateConfig(
         domain=args.domain,
+        look=args.look,
         n=args.n,
         seed=args.seed,
         width_px=args.width,

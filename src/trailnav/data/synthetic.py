@@ -67,6 +67,9 @@ class GenerateConfig:
 
     Attributes:
         domain: ``garden`` (images + box labels + full labels) or ``city`` (Cityscapes tree).
+        look: the garden's look, ``procedural`` or ``photo`` (real ground photographs and
+            panorama skies; cameras from 0.25 to 1.5 m high, pitched 0-25 deg, as robots and
+            hand-held photos see trails). See :class:`~trailnav.sim.config.SceneConfig`.
         n: number of frames.
         seed: the seed everything follows from.
         width_px, height_px: image size.
@@ -87,6 +90,7 @@ class GenerateConfig:
     """
 
     domain: Literal["garden", "city"] = "garden"
+    look: Literal["procedural", "photo"] = "procedural"
     n: int = 100
     seed: int = 0
     width_px: int = 320
@@ -302,7 +306,7 @@ def _scene_plan(cfg: GenerateConfig, k: int) -> dict[str, Any]:
     r = cfg.randomize
     if cfg.domain == "garden":
         trail = TrailConfig(length_m=30.0)
-        scene = SceneConfig(domain="garden")
+        scene = SceneConfig(domain="garden", look=cfg.look)
         if r:
             wmin = _u(rng, 0.5, 1.1)
             trail = dataclasses.replace(
@@ -358,6 +362,15 @@ def _scene_plan(cfg: GenerateConfig, k: int) -> dict[str, Any]:
     for _ in range(cfg.cameras_per_scene):
         if not r:
             cameras.append({"hfov_deg": 69.0, "height_m": 0.30, "pitch_deg": 20.0, "roll_deg": 0.0})
+        elif cfg.domain == "garden" and cfg.look == "photo":
+            cameras.append(
+                {
+                    "hfov_deg": _u(rng, 58.0, 90.0),
+                    "height_m": _u(rng, 0.25, 1.5),
+                    "pitch_deg": _u(rng, 0.0, 25.0),
+                    "roll_deg": _u(rng, -4.0, 4.0),
+                }
+            )
         elif cfg.domain == "garden":
             cameras.append(
                 {

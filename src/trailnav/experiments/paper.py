@@ -191,8 +191,8 @@ def _masks_source(root: Path, use: str = "val") -> Any:
 def train_config(grid: PaperGrid, which: str, data: dict[str, str]) -> Any:
     """The one recipe, for model ``which`` (C, G or CG).
 
-    The bundled model's (``training/configs/bundled.yaml``: optimiser, schedule, augmentation)
-    with the grid's model, size and epochs, and the datasets of ``which``.
+    The simulator-only ERFNet recipe (``training/configs/sim.yaml``: optimiser, schedule,
+    augmentation) with the grid's model, size and epochs, and the datasets of ``which``.
     """
     import trailnav.training as tr
     from trailnav.config import load_yaml
@@ -212,7 +212,7 @@ def train_config(grid: PaperGrid, which: str, data: dict[str, str]) -> Any:
             )
         )
     sources.append(_masks_source(Path(data["garden_val"])))
-    recipe = load_yaml(TrainConfig, Path(tr.__file__).parent / "configs" / "bundled.yaml")
+    recipe = load_yaml(TrainConfig, Path(tr.__file__).parent / "configs" / "sim.yaml")
     return replace(
         recipe,
         model=grid.model,

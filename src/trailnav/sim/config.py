@@ -67,6 +67,9 @@ class SceneConfig:
 
     Attributes:
         domain: "garden" (trail in grass) or "city" (street: a stand-in for Cityscapes).
+        look: "procedural" (colours from noise, scikit-image detail) or "photo" (garden: real
+            ground photographs on the grass and the trail, a real panorama as the sky and the
+            distant scenery, and a camera exposure that can blow out the sky).
         resolution_m_px: ground raster cell size.
         margin_m: the ground raster extends this far beyond the trail.
         max_raster_px: upper bound of raster cells; coarser cells are used beyond it.
@@ -90,6 +93,7 @@ class SceneConfig:
     """
 
     domain: Literal["garden", "city"] = "garden"
+    look: Literal["procedural", "photo"] = "procedural"
     resolution_m_px: float = 0.025
     margin_m: float = 10.0
     max_raster_px: int = 16_000_000

@@ -25,6 +25,7 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig
 from trailnav.errors import SimError
+from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
 from trailnav.sim.config import RenderConfig, TrotConfig, check_config
 from trailnav.sim.scene import CITYSCAPES_IDS, CITYSCAPES_TO_CLASS, Scene
@@ -307,9 +308,18 @@ class Renderer:
         n_max = int(n_sky.max())
         sky_mask: npt.NDArray[np.bool_] | None = None
         tree_mask: npt.NDArray[np.bool_] | None = None
+        above: npt.NDArray[np.bool_] | None = None
+        pano_rgb: U8 | None = None
         if n_max > 0:
             sky_mask = self._v[:n_max, None] < n_sky[None, :]
-            if sc.backdrop is not None:
+            if sc.panorama is not None:
+                above = sky_mask.copy()
+                pano_sky, pano_rgb = self._panorama(cam, pose3, n_max, want_rgb)
+                tree_mask = sky_mask & ~pano_sky
+                sky_mask &= pano_sky
+                labels[:n_max][tree_mask] = UNTRAVERSABLE
+                tree_mask = None  # drawn with the sky, from the panorama
+            elif sc.backdrop is not None:
                 tree_mask = self._backdrop_mask(cam, pose3, (a, b, c), n_max, sky_mask)
                 sky_mask &= ~tree_mask
                 labels[:n_max][tree_mask] = UNTRAVERSABLE
@@ -343,7 +353,9 @@ class Renderer:
                 depth_m[:n_max][tree_mask] = dd[tree_mask]
         if ground is not None:
             image = self._ground_rgb(ground, cam, pose3, hg_inv, labels, (a, b, c))
-            if sky_mask is not None:
+            if above is not None and pano_rgb is not None:
+                _copy_masked(pano_rgb, above, image[:n_max])
+            elif sky_mask is not None:
                 self._sky(image, cam, t_bw, pose3, n_max, sky_mask, (a, b, c))
             if tree_mask is not None:
                 self._draw_backdrop(image, n_max, tree_mask)
@@ -505,6 +517,37 @@ class Renderer:
         _copy_masked(strip, mask[r0:r1], img[r0:r1])
 
     # --------------------------------------------------------------------------- sky
+    def _panorama(
+        self, cam: Camera, pose: tuple[float, float, float], n_max: int, rgb: bool
+    ) -> tuple[npt.NDArray[np.bool_], U8 | None]:
+        """The scene's panorama over rows [0, n_max): (sky mask, RGB or None), by ray direction."""
+        name = self.scene.panorama
+        assert name is not None
+        pano = ph.panorama(name)
+        rot = cam.rotation
+        xn = ((self._u - cam.cx) / cam.fx)[None, :]
+        yn = ((self._v[:n_max] - cam.cy) / cam.fy)[:, None]
+        dx = rot[0, 0] * xn + rot[0, 1] * yn + rot[0, 2]  # (n_max, W): body-frame ray
+        dy = rot[1, 0] * xn + rot[1, 1] * yn + rot[1, 2]
+        dz = rot[2, 0] * xn + rot[2, 1] * yn + rot[2, 2]
+        az = np.arctan2(dy, dx) + pose[2]
+        el = np.arctan2(dz, np.hypot(dx, dy))
+        hp, wp = pano.sky.shape
+        mx = ((-az / (2.0 * math.pi)) % 1.0 * wp).astype(np.float32)
+        my = np.clip((1.0 - el / (0.5 * math.pi)) * hp, 0.0, hp - 1.0).astype(np.float32)
+        sky = cv2.remap(
+            pano.sky.view(np.uint8), mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_WRAP
+        ).astype(bool)
+        if not rgb:
+            return sky, None
+        img = cv2.remap(pano.rgb, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+        look = self.scene.look
+        assert look is not None
+        # the camera's exposure: the scene's light, and sometimes a sky that blows out
+        boost = 1.0 + 0.6 * ((self.scene.seed * 0.6180339887) % 1.0)
+        gain = np.asarray(look.white_balance, np.float32) * np.float32(look.gain * boost)
+        return sky, np.clip(img.astype(np.float32) * gain, 0, 255).astype(np.uint8)
+
     def _sky(
         self,
         img: U8,

@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.errors import SimError
+from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
 from trailnav.sim.config import SceneConfig, TrailConfig, check_config
 from trailnav.sim.trail import Trail
@@ -245,6 +246,8 @@ class Scene:
         look: sky, detail textures and lighting, None for label-only scenes.
         sections: surface name of each trail section (garden).
         backdrop: the distant tree line (garden), or None.
+        panorama: the real panorama that is the sky and distant scenery (the ``photo`` look;
+            see :mod:`trailnav.sim.photo`), or None.
     """
 
     trail: Trail
@@ -260,6 +263,7 @@ class Scene:
     look: SceneLook | None
     sections: tuple[str, ...] = field(default_factory=tuple)
     backdrop: Backdrop | None = None
+    panorama: str | None = None
 
     @property
     def domain(self) -> str:
@@ -700,6 +704,35 @@ def _lighting(rng: np.random.Generator, lv: float) -> tuple[float, tuple[float, 
     return gain, (1.0 + warm, 1.0, 1.0 - warm)
 
 
+_PHOTO_COVER_M = 2.0  # ground extent of one shipped ground photograph
+
+
+def _photo_tiles(name: str, shape: tuple[int, int], res: float, rng: np.random.Generator) -> F32:
+    """A ground photograph tiled (mirrored, so no seams) over a raster of cell size ``res``."""
+    img = ph.ground_photo(name)
+    side = max(round(_PHOTO_COVER_M * rng.uniform(0.7, 1.4) / res), 8)
+    p = cv2.resize(img, (side, side), interpolation=cv2.INTER_AREA).astype(np.float32)
+    p = np.rot90(p, int(rng.integers(0, 4)))
+    block = np.concatenate(
+        [np.concatenate([p, p[:, ::-1]], 1), np.concatenate([p[::-1], p[::-1, ::-1]], 1)], 0
+    )  # (2 side, 2 side, 3)
+    h, w = shape
+    oy, ox = (int(v) for v in rng.integers(0, 2 * side, 2))
+    reps = (math.ceil((h + oy) / (2 * side)), math.ceil((w + ox) / (2 * side)), 1)
+    tiled = np.tile(block, reps)[oy : oy + h, ox : ox + w]
+    gain = rng.uniform(0.85, 1.15, 3).astype(np.float32)  # white balance of that photo
+    return np.ascontiguousarray(tiled * gain * np.float32(rng.uniform(0.8, 1.2)))
+
+
+def _photo_grass(rng: np.random.Generator, shape: tuple[int, int], res: float) -> F32:
+    """Untraversable ground from two real photographs mixed by large-scale noise."""
+    names = ph.ground_names("grass")
+    a, b = (names[int(i)] for i in rng.integers(0, len(names), 2))
+    mix = tx.value_noise(rng, shape, 4.0 / res, 2)
+    t = np.clip((mix - 0.5) * 3.0 + 0.5, 0, 1)[..., None]
+    return _photo_tiles(a, shape, res, rng) * (1 - t) + _photo_tiles(b, shape, res, rng) * t
+
+
 def _garden_rgb(
     trail: Trail,
     cfg: SceneConfig,
@@ -731,6 +764,9 @@ def _garden_rgb(
             [(235, 235, 225), (240, 210, 60), (170, 120, 200), (60, 95, 40)], np.float32
         )
         grass[fy, fx] = pal[rng.integers(0, len(pal), n_fl)]
+    prng = _rng(seed, 52)
+    if cfg.look == "photo":
+        grass = _photo_grass(prng, (h, w), res)
     border_rgb = tuple(float(v) for v in grass.reshape(-1, 3).mean(0))
 
     # trail surface per section
@@ -755,6 +791,19 @@ def _garden_rgb(
     n_f = tx.value_noise(rng, (h, w), 0.08 / res, 1)
     t = np.clip(0.7 * n_t + 0.3 * n_f, 0, 1)[..., None]
     surf = dark[sec] + t * (light[sec] - dark[sec])
+    if cfg.look == "photo":
+        # each section a real surface photo; sometimes tinted towards the grass beside it
+        names = ph.ground_names("trail")
+        g_mean = np.asarray(border_rgb, np.float32)
+        for k in range(len(ends)):
+            tex = _photo_tiles(names[int(prng.integers(0, len(names)))], (h, w), res, prng)
+            m = sec == k + 1
+            if prng.random() < 0.35:
+                t_mean = tex[m].mean(0) if m.any() else g_mean
+                blend = prng.uniform(0.3, 0.8)
+                tex *= 1.0 + blend * (g_mean / np.maximum(t_mean, 1.0) - 1.0)
+            surf[m] = tex[m]
+            light[k + 1] = tex[m].mean(0) if m.any() else light[k + 1]
     # pebbles / stones
     n_st = int(rng.uniform(20, 80) * h * w * res * res)
     if n_st:
@@ -1073,6 +1122,13 @@ def build_scene(
     look_rng = _rng(seed, 70)
     gain, wb = _lighting(look_rng, cfg.lighting_variation)
     sky = _sky_look(look_rng, cfg.lighting_variation) if rgb else {}
+    pano: str | None = None
+    if cfg.look == "photo" and cfg.domain == "garden":
+        names = ph.panorama_names()
+        pano = names[int(_rng(seed, 90).integers(0, len(names)))]
+        if rgb:  # haze towards the panorama's own horizon colour
+            band = ph.panorama(pano).rgb[-8:].reshape(-1, 3).mean(0)
+            sky["hor"] = tuple(float(v) for v in band)
 
     if cfg.domain == "garden":
         trav, pmask, _ = _garden_geometry(trail, cfg, seed, geo, (h, w))
@@ -1086,7 +1142,14 @@ def build_scene(
             ground_rgb, border = _garden_rgb(
                 trail, cfg, seed, geo, trail_mask, pmask, sections, ends, occ
             )
-            details = tuple(tx.detail_pair(_SURFACE_DETAIL[n], ("grass", 1.0)) for n in sections)
+            # the photo look's ground already has real texture: less synthetic detail on top
+            k_det = 0.4 if cfg.look == "photo" else 1.0
+            details = tuple(
+                tx.detail_pair(
+                    (_SURFACE_DETAIL[n][0], _SURFACE_DETAIL[n][1] * k_det), ("grass", k_det)
+                )
+                for n in sections
+            )
             look = _make_look(sky, border, details, ends, gain, wb)
             ground_rgb = np.dstack([_apply_light(ground_rgb, gain, wb), trav])
             occ = [_lit(o, gain, wb) for o in occ]
@@ -1103,7 +1166,8 @@ def build_scene(
             tuple(occ),
             look,
             sections,
-            _backdrop(seed, rgb) if cfg.backdrop else None,
+            _backdrop(seed, rgb) if cfg.backdrop and pano is None else None,
+            pano,
         )
 
     ids, ground_rgb, occ, border = _city(trail, cfg, seed, rgb, geo, (h, w))

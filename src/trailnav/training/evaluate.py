@@ -35,16 +35,39 @@ class EvalResult:
     images: int
     model: str
     skipped: tuple[BadItem, ...] = ()
+    per_image: tuple[dict[str, Any], ...] = ()
+
+    def mean_image_iou(self, class_name: str) -> float | None:
+        """Mean over images of one class's IoU, over the images whose labels hold that class."""
+        vals = [r["iou"][class_name] for r in self.per_image if r["iou"][class_name] is not None]
+        return float(np.mean(vals)) if vals else None
 
     def as_dict(self) -> dict[str, Any]:
         """Plain data for ``--json``."""
         bad = [{"name": b.name, "reason": b.reason} for b in self.skipped]
+        names = self.metrics.class_names
         return {
             "model": self.model,
             "images": self.images,
             **self.metrics.as_dict(),
+            "mean_image_iou": {c: self.mean_image_iou(c) for c in names},
+            "per_image": list(self.per_image),
             "skipped": bad,
         }
+
+
+def image_iou(pred: U8, label: U8, names: Sequence[str]) -> dict[str, float | None]:
+    """Per-class IoU of one image; None for a class absent from the (non-ignored) labels."""
+    valid = label != IGNORE
+    out: dict[str, float | None] = {}
+    for k, name in enumerate(names):
+        gt = (label == k) & valid
+        if not gt.any():
+            out[name] = None
+            continue
+        pr = (pred == k) & valid
+        out[name] = float((gt & pr).sum() / (gt | pr).sum())
+    return out
 
 
 def evaluate(
@@ -77,6 +100,7 @@ def evaluate(
     shown = set(np.linspace(0, n - 1, min(overlay_count, n)).round().astype(int).tolist())
     panels: list[tuple[U8, U8, U8]] = []
     skipped: list[BadItem] = []
+    per_image: list[dict[str, Any]] = []
     for i in range(n):
         try:
             s = dataset.load(i)
@@ -88,12 +112,17 @@ def evaluate(
             continue
         pred = segmenter.segment(s.image).class_map
         cm.update(pred, s.label)
+        per_image.append({"name": s.name, "iou": image_iou(pred, s.label, names)})
         if overlay_path is not None and i in shown:
             panels.append((s.image, pred, s.label))
     if n and len(skipped) == n:
         raise DatasetError(f"evaluate: none of the {n} items could be loaded")
     result = EvalResult(
-        cm.compute(names), n - len(skipped), segmenter.info.model_name, tuple(skipped)
+        cm.compute(names),
+        n - len(skipped),
+        segmenter.info.model_name,
+        tuple(skipped),
+        tuple(per_image),
     )
     if json_path is not None:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)

@@ -1,38 +1,44 @@
-# The bundled model (trailnav/models/bundled_{fp32,int8}.onnx): the paper's CG recipe on
-# simulator data. Garden frames with box labels (path boxes inside the trail + a few grass and
-# sky boxes) and city frames with full Cityscapes labels, weighted 2:1; a held-out garden set
-# (another seed) with full labels validates. 320x240 for the robot loop. Data and commands:
-# trailnav/models/MODEL_CARD.md. Relative paths start at `trailnav train --data-root`.
+# The bundled model (trailnav/models/bundled_{fp32,int8}.onnx): an ImageNet-pretrained
+# EfficientNet-Lite0 + FPN trained on real urban frames (CamVid, relabelled by the shipped
+# `camvid` mapping) and the simulator's garden frames with box labels, garden : real = 2 : 1 as
+# in the paper; two thirds of the garden frames have the photographic look (real ground
+# photographs, real panorama skies). CamVid val and a full-label garden set validate.
+# Relative paths start at `trailnav train --data-root DIR`; DIR holds `camvid/` (the SegNet
+# tutorial's CamVid: train/ val/ test/, each images/ + labels/) and the `sim/` sets:
 #
-#   trailnav generate --domain garden --n 2000 --seed 1 --out data/sim/garden --negative-boxes
-#   trailnav generate --domain city --n 1000 --seed 2 --out data/sim/city
-#   trailnav generate --domain garden --n 150 --seed 1000 --out data/sim/garden_val
-#   trailnav train --config bundled --out runs/bundled
-# The shipped model is best.pt of the 8 epochs (epoch 7, by validation mIoU).
-model: erfnet_pegasus_lite
+#   trailnav generate --domain garden --n 1200 --seed 1 --out DIR/sim/garden --negative-boxes
+#   trailnav generate --domain garden --look photo --n 1200 --seed 3 --out DIR/sim/photo \
+#       --negative-boxes
+#   trailnav generate --domain garden --n 150 --seed 1000 --out DIR/sim/garden_val
+#   trailnav train --config bundled --data-root DIR --out runs/bundled
+model: efficientnet_lite0_fpn
+pretrained: true
 input_height_px: 240
 input_width_px: 320
 data:
-  - {kind: voc, root: data/sim/garden/images, annotations: data/sim/garden/annotations,
-     weight: 2.0}
-  - {kind: cityscapes, root: data/sim/city, split: train, weight: 1.0}
-  - {kind: masks, root: data/sim/garden_val/images, annotations: data/sim/garden_val/labels,
-     mapping: data/sim/garden_val/mapping.yaml, use: val}
+  - {kind: voc, root: sim/photo/images, annotations: sim/photo/annotations, weight: 1.35}
+  - {kind: voc, root: sim/garden/images, annotations: sim/garden/annotations, weight: 0.65}
+  - {kind: masks, root: camvid/train/images, annotations: camvid/train/labels, mapping: camvid,
+     weight: 1.0, pre_scale: 0.6667}
+  - {kind: masks, root: camvid/val/images, annotations: camvid/val/labels, mapping: camvid,
+     use: val, pre_scale: 0.6667}
+  - {kind: masks, root: sim/garden_val/images, annotations: sim/garden_val/labels,
+     mapping: sim/garden_val/mapping.yaml, use: val}
 augment:
-  scale_range: [1.0, 1.5]   # frames are rendered at the model size: zoom in, never pad
+  scale_range: [1.0, 1.6]
   hflip_p: 0.5
   rotate_deg: 5.0
-  brightness: 0.25
-  contrast: 0.4
-  saturation: 0.4
-  hue_deg: 10.0
+  brightness: 0.3
+  contrast: 0.5
+  saturation: 0.5
+  hue_deg: 12.0
   blur_p: 0.3
   noise_std: 8.0
   jpeg_p: 0.4
 epochs: 8
-samples_per_epoch: 2000
+samples_per_epoch: 1000
 batch_size: 8
-lr: 5.0e-4
+lr: 1.0e-3
 weight_decay: 1.0e-4
 lr_schedule: poly
 early_stopping_patience: 0
