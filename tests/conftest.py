@@ -35,3 +35,19 @@ def garden_frames() -> list[np.ndarray]:
         build_scene(trail, None, 2, rgb=True), cam, RenderConfig(width_px=320, height_px=240)
     )
     return [r.render(trail.pose_at(2.0 + 0.15 * i), 0.25 * i, 0.6).image for i in range(8)]
+
+
+SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def camvid_root() -> Path:
+    """CamVid (the SegNet tutorial copy) beside the checkout: ``../shared/data/camvid``.
+
+    It cannot ship with trailnav (research-only terms); the development machines and CI have
+    it there. Elsewhere the tests that need it are skipped with this reason.
+    """
+    root = SHARED_DATA / "camvid"
+    if not (root / "train" / "images").is_dir():
+        pytest.skip(f"CamVid not found at {root} (it is not redistributable)")
+    return root

@@ -328,25 +328,21 @@ def test_skip_bad_reports_and_skips_an_undecodable_image(data, tmp_path, capsys)
     assert (tmp_path / "run" / "last.pt").is_file()
 
 
-def test_site_preset_opens_the_layout_its_header_describes(data, tmp_path):
-    """``--config site`` with --data-root: your VOC boxes in site/, Cityscapes in cityscapes/."""
-    import dataclasses
-
+def test_site_preset_opens_the_layout_its_header_describes(data, tmp_path, camvid_root):
+    """``--config site`` with --data-root: your boxes in site/, sim/photo/, camvid/."""
     from trailnav.cli.train import resolve_config_path
     from trailnav.config import load_yaml
     from trailnav.training import TrainConfig
     from trailnav.training.datasets import build_datasets
 
-    (tmp_path / "site").mkdir()
-    (tmp_path / "site" / "images").symlink_to(data / "garden" / "images")
-    (tmp_path / "site" / "annotations").symlink_to(data / "garden" / "annotations")
-    (tmp_path / "cityscapes").symlink_to(data / "city")
+    for sub in ("site", "sim/photo"):
+        (tmp_path / sub).mkdir(parents=True)
+        (tmp_path / sub / "images").symlink_to(data / "garden" / "images")
+        (tmp_path / sub / "annotations").symlink_to(data / "garden" / "annotations")
+    (tmp_path / "camvid").symlink_to(camvid_root)
     cfg = load_yaml(TrainConfig, resolve_config_path("site"))
-    assert [(d.kind, d.weight) for d in cfg.data] == [("voc", 2.0), ("cityscapes", 1.0)]
-    assert cfg.data[0].use == "split" and cfg.data[0].val_first == 100  # the paper's split
-    # Four photos here instead of hundreds: the first one validates.
-    site = dataclasses.replace(cfg.data[0], val_first=1)
-    cfg = dataclasses.replace(cfg, data=(site, *cfg.data[1:]))
+    assert cfg.init == "bundled" and cfg.model == "efficientnet_lite0_fpn"
+    assert [(d.kind, d.weight) for d in cfg.data] == [("voc", 2.0), ("voc", 0.5), ("masks", 0.5)]
     train_set, val_set = build_datasets(cfg, tmp_path)
-    assert val_set is not None and len(val_set) == 1
-    assert len(train_set) == 3 + 2  # three photos and the two Cityscapes frames
+    assert val_set is None
+    assert len(train_set) == 4 + 4 + 367  # four photos, four sim frames, CamVid train

@@ -72,3 +72,19 @@ def test_exception(tmp_path):
     cv2.imwrite(str(root / "ann/frame0.png"), np.zeros((H, W), np.uint16))
     with pytest.raises(DatasetError, match="16-bit"):
         MaskDataset(root / "img", root / "ann", root / "map.yaml", skip_bad=True).load(0)
+
+
+def test_shipped_camvid_mapping_relabels_camvid(camvid_root):
+    """`mapping: camvid` (shipped) reads CamVid's 11-class ids: road traversable, sky sky."""
+    import cv2
+
+    from trailnav.data.masks import MaskDataset, packaged_mappings
+
+    assert "camvid" in packaged_mappings()
+    ds = MaskDataset(camvid_root / "test" / "images", camvid_root / "test" / "labels", "camvid")
+    assert len(ds) == 233
+    s = ds[0]
+    raw = cv2.imread(str(ds.items[0][1]), cv2.IMREAD_GRAYSCALE)
+    assert np.array_equal(s.label == 0, np.isin(raw, (3, 4)))  # road, pavement
+    assert np.array_equal(s.label == 2, raw == 0)  # sky
+    assert np.array_equal(s.label == 255, raw == 11)  # unlabelled

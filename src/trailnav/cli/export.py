@@ -45,6 +45,12 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--int8-out", type=Path, help="the int8 file (default OUT stem + _int8)")
     p.add_argument("--calibration", type=Path, help="folder of calibration images")
     p.add_argument(
+        "--weights-out",
+        type=Path,
+        help="also write the model weights alone (float16 .pt) to start fine-tuning from "
+        "(TrainConfig.init); the bundled model's are trailnav/models/bundled_weights.pt",
+    )
+    p.add_argument(
         "--calibration-frames", type=int, default=64, help="calibration images used (default 64)"
     )
     p.set_defaults(func=cmd_export)
@@ -103,4 +109,9 @@ def cmd_export(args: argparse.Namespace) -> int:
             f"wrote {q.path} ({q.size_bytes / 1e6:.1f} MB, static int8, {len(frames)} "
             f"calibration frames from {src}): class agreement with fp32 {q.argmax_agreement:.2%}"
         )
+    if args.weights_out is not None:
+        from trailnav.training.checkpoint import save_weights
+
+        w = save_weights(args.checkpoint, args.weights_out)
+        print(f"wrote {w} ({w.stat().st_size / 1e6:.1f} MB, float16 weights for fine-tuning)")
     return 0

@@ -26,7 +26,13 @@ import numpy.typing as npt
 __all__ = ["BACKENDS", "bench_segment", "rendered_frames"]
 
 BACKENDS = ("onnx_fp32", "onnx_int8", "torch")
-DEFAULT_MODELS = ("erfnet", "erfnet_pegasus", "erfnet_pegasus_fast", "erfnet_pegasus_lite")
+DEFAULT_MODELS = (
+    "erfnet",
+    "erfnet_pegasus",
+    "erfnet_pegasus_fast",
+    "erfnet_pegasus_lite",
+    "efficientnet_lite0_fpn",
+)
 DEFAULT_SIZES = ((320, 240), (640, 480))  # (width, height)
 
 

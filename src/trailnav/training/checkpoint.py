@@ -18,9 +18,69 @@ import torch
 from trailnav.segmentation.errors import ModelError
 from trailnav.segmentation.registry import create_model
 
-__all__ = ["CHECKPOINT_FORMAT", "load_checkpoint", "model_from_checkpoint", "save_checkpoint"]
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "WEIGHTS_FORMAT",
+    "bundled_weights_path",
+    "load_checkpoint",
+    "load_init_weights",
+    "model_from_checkpoint",
+    "save_checkpoint",
+    "save_weights",
+]
 
 CHECKPOINT_FORMAT = "trailnav-checkpoint-1"
+WEIGHTS_FORMAT = "trailnav-weights-1"
+
+
+def bundled_weights_path() -> Path:
+    """The bundled model's weights for fine-tuning: ``trailnav/models/bundled_weights.pt``."""
+    return Path(__file__).resolve().parents[1] / "models" / "bundled_weights.pt"
+
+
+def save_weights(checkpoint: str | Path, out: str | Path) -> Path:
+    """Write a checkpoint's model weights alone, in half precision (a file to start fine-tuning).
+
+    The file holds ``format``, ``model_config`` and ``model`` (float16 tensors); it is what
+    ``trailnav/models/bundled_weights.pt`` is, made from the bundled model's ``best.pt``.
+    """
+    state = load_checkpoint(checkpoint)
+    model = {k: v.half() if v.is_floating_point() else v for k, v in state["model"].items()}
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(
+        {"format": WEIGHTS_FORMAT, "model_config": state["model_config"], "model": model}, out
+    )
+    return out
+
+
+def load_init_weights(source: str | Path, model: torch.nn.Module) -> None:
+    """Load start weights into ``model``: a checkpoint, a weights file, or ``bundled``.
+
+    Raises:
+        ModelError: a missing or foreign file, or weights of another architecture.
+    """
+    path = bundled_weights_path() if str(source) == "bundled" else Path(source)
+    if not path.is_file():
+        raise ModelError(f"{path}: init weights not found (a checkpoint .pt, or 'bundled')")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # torch raises many types for corrupt files
+        raise ModelError(f"{path}: cannot read init weights ({type(err).__name__}: {err})") from err
+    if not isinstance(state, dict) or state.get("format") not in (
+        CHECKPOINT_FORMAT,
+        WEIGHTS_FORMAT,
+    ):
+        raise ModelError(f"{path}: not a trailnav checkpoint or weights file")
+    want = getattr(model, "config", None)
+    name = state["model_config"].get("name")
+    if want is not None and name != want.name:
+        raise ModelError(f"{path}: holds {name!r} weights, but the config trains {want.name!r}")
+    weights = {k: v.float() if v.is_floating_point() else v for k, v in state["model"].items()}
+    try:
+        model.load_state_dict(weights)
+    except RuntimeError as err:
+        raise ModelError(f"{path}: weights do not fit the model ({err})") from err
 
 
 def save_checkpoint(state: dict[str, Any], path: str | Path) -> Path:

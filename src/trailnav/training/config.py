@@ -69,6 +69,8 @@ class TrainConfig:
             ``efficientnet_lite0_fpn``, ...: ``trailnav.segmentation.list_models()``).
         pretrained: start the encoder from ImageNet weights (models that have them, such as
             ``efficientnet_lite0_fpn``; an error for the ERFNets).
+        init: start from these weights instead: a checkpoint (``best.pt``), a weights file,
+            or ``bundled`` (the bundled model's weights, to adapt it to a site).
         input_height_px, input_width_px: training crop = model input size (multiples of 8).
         data: the datasets.
         augment: training augmentation.
@@ -91,6 +93,7 @@ class TrainConfig:
 
     model: str = "erfnet_pegasus"
     pretrained: bool = False
+    init: str = ""
     input_height_px: int = 240
     input_width_px: int = 320
     data: tuple[DataSourceConfig, ...] = ()

@@ -35,7 +35,7 @@ from trailnav.data.base import SegmentationDataset
 from trailnav.data.mixing import MixedDataset, weighted_indices
 from trailnav.data.transforms import augment, resize_pair, to_chw_float
 from trailnav.segmentation.registry import create_model
-from trailnav.training.checkpoint import load_checkpoint, save_checkpoint
+from trailnav.training.checkpoint import load_checkpoint, load_init_weights, save_checkpoint
 from trailnav.training.config import TrainConfig
 from trailnav.training.datasets import build_datasets
 from trailnav.training.metrics import ConfusionMatrix, metrics_from_confusion
@@ -189,6 +189,8 @@ def train(
     size = (cfg.input_height_px, cfg.input_width_px)
     extra = {"pretrained": True} if cfg.pretrained else {}
     model = create_model(cfg.model, num_classes=NUM_CLASSES, input_size=size, **extra)
+    if cfg.init and not resume:
+        load_init_weights(cfg.init, model)
     model.to(device)
     net: nn.Module = model
     if distributed:

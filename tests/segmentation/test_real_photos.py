@@ -1,0 +1,59 @@
+"""The bundled model on real photos: the committed development set (tests/data/real_photos).
+
+These are the numbers a user sees on the first day outside: the model that ships must segment
+real trails, and the planner must turn the way the trail goes.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trailnav.data.polygons import PolygonDataset
+from trailnav.navigation.pipeline import NavigationPipeline
+from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
+from trailnav.training.evaluate import evaluate
+from trailnav.types import IGNORE, TRAVERSABLE, Frame
+
+REAL = Path(__file__).parents[1] / "data" / "real_photos"
+
+
+@pytest.fixture(scope="module")
+def photos():
+    return PolygonDataset(REAL / "images", REAL / "labels")
+
+
+@pytest.mark.parametrize("precision", ["fp32", "int8"])
+def test_bundled_model_segments_real_trails(photos, precision):
+    res = evaluate(OnnxSegmenter(bundled_model_path(precision)), photos)
+    trav = res.mean_image_iou("traversable")
+    assert trav is not None and trav >= 0.75, res.per_image
+    assert res.metrics.iou[0] >= 0.6  # pooled over all pixels, too
+
+
+def labelled_direction(label):
+    """Where the labelled trail sits in the lower image: mean midpoint offset, -0.5 .. 0.5."""
+    h, w = label.shape
+    offs = []
+    for v in range(int(0.55 * h), int(0.9 * h)):
+        cols = np.flatnonzero(label[v] == TRAVERSABLE)
+        if cols.size and not (label[v] == IGNORE).all():
+            offs.append((cols.min() + cols.max()) / 2.0 / (w - 1) - 0.5)
+    return float(np.mean(offs)) if offs else 0.0
+
+
+def test_commanded_turn_follows_the_labelled_trail(photos):
+    """On every photo whose trail clearly sits left or right, the robot turns that way."""
+    seg = OnnxSegmenter(bundled_model_path("int8"))
+    checked = 0
+    for i in range(len(photos)):
+        s = photos[i]
+        offset = labelled_direction(s.label)
+        if abs(offset) < 0.08:  # straight ahead (or no trail): no clear direction to check
+            continue
+        pipe = NavigationPipeline(seg)
+        out = [pipe.step(Frame(s.image, 0.25 * k, k)).command for k in range(6)]
+        yaw = out[-1].yaw_rate
+        assert np.sign(yaw) == -np.sign(offset), (s.name, offset, out[-1])
+        checked += 1
+    assert checked >= 3
