@@ -19,6 +19,9 @@ examples:
   trailnav eval --model model_int8.onnx --data data/garden_val --labels boxes --json e8.json
   # Cityscapes (or a generated city tree), the val split
   trailnav eval --model model.onnx --data /data/cityscapes --split val --json city.json
+  # CamVid's test split through the shipped mapping; the real-photo development set (LabelMe)
+  trailnav eval --model model.onnx --data camvid/test --mapping camvid --json camvid.json
+  trailnav eval --model model.onnx --data tests/data/real_photos --json real.json
   # any loader explicitly: COCO boxes, or masks + a mapping file (RELLIS-3D, RUGD, ...)
   trailnav eval --model model.onnx --data site/images --kind coco --annotations site/ann.json
   trailnav eval --model model.onnx --data rellis/img --kind masks --annotations rellis/ids \\
@@ -26,6 +29,7 @@ examples:
 
 --kind auto looks at --data: leftImg8bit/ -> cityscapes; images/ + labels/ + mapping.yaml (a
 `trailnav generate` garden set) -> masks (full labels; --labels boxes: its box annotations);
+images/ + labels/ with --mapping (CamVid: --mapping camvid) -> masks;
 annotations/*.xml -> voc; annotations.json -> coco; labels_yolo/ -> yolo; *.json in labels/ or
 beside the images -> labelme (LabelMe polygons).
 """
@@ -78,6 +82,8 @@ def _detect(args: argparse.Namespace) -> tuple[str, Path, Path | None, Path | No
     generated = (d / "mapping.yaml").is_file() and (d / "labels").is_dir()
     if generated and args.labels == "full":
         return "masks", images, d / "labels", d / "mapping.yaml"
+    if args.mapping is not None and (d / "labels").is_dir():  # e.g. CamVid with --mapping camvid
+        return "masks", images, d / "labels", args.mapping
     if (d / "annotations").is_dir() and any((d / "annotations").glob("*.xml")):
         return "voc", images, d / "annotations", None
     if (d / "annotations.json").is_file():

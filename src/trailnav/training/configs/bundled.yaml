@@ -35,7 +35,7 @@ augment:
   blur_p: 0.3
   noise_std: 8.0
   jpeg_p: 0.4
-epochs: 8
+epochs: 4
 samples_per_epoch: 1000
 batch_size: 8
 lr: 1.0e-3
