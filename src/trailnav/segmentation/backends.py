@@ -6,13 +6,18 @@
 
 Both resize the frame to the model's input size, normalise it the way the model was trained
 (RGB / 255), and return the class map (argmax) and the confidence (max softmax probability)
-at the frame's own size.
+at the frame's own size. The model's declared class names must be trailnav's three classes, in
+any order: the output channels are reordered to trailnav's class ids (logged at load); other
+names or counts are refused at load. An output with non-finite values (an fp16 overflow on a
+GPU execution provider, a broken export) raises :class:`ModelError` instead of a class map.
 """
 
 from __future__ import annotations
 
 import abc
 import json
+import logging
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +40,8 @@ __all__ = [
     "postprocess",
     "preprocess",
 ]
+
+log = logging.getLogger(__name__)
 
 METADATA_PREFIX = "trailnav."
 BUNDLED_MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -71,6 +78,27 @@ class ModelInfo:
     std: tuple[float, float, float] = (1.0, 1.0, 1.0)
     model_name: str = ""
     precision: str = "fp32"
+
+    def check(self, where: str) -> tuple[int, ...]:
+        """Check the class names and input size; the output channel of each trailnav class id.
+
+        Raises:
+            ModelError: the names are not trailnav's three classes (in any order), or the input
+                size is not positive.
+        """
+        h, w = self.input_size
+        if h < 1 or w < 1:
+            raise ModelError(
+                f"{where}: input_size {h}x{w} (height x width): expected positive sizes"
+            )
+        names = tuple(str(n).strip().lower() for n in self.class_names)
+        if len(names) != len(CLASS_NAMES) or set(names) != set(CLASS_NAMES):
+            raise ModelError(
+                f"{where}: the model's classes {list(self.class_names)} are not trailnav's "
+                f"{list(CLASS_NAMES)}; expected these {len(CLASS_NAMES)} names, in any order "
+                "(retrain or relabel a model made for other classes)"
+            )
+        return tuple(names.index(n) for n in CLASS_NAMES)
 
     def metadata(self) -> dict[str, str]:
         """ONNX ``metadata_props`` entries."""
@@ -175,11 +203,23 @@ class Segmenter(abc.ABC):
     """Turns an RGB frame into a class map and a per-pixel confidence."""
 
     info: ModelInfo
+    _channels: tuple[int, ...] | None = None  # output channel of each trailnav id; None: same
 
     @property
     def class_names(self) -> tuple[str, ...]:
-        """Names of the class ids."""
-        return self.info.class_names
+        """Names of the class ids in :meth:`segment`'s class map (trailnav's classes)."""
+        return CLASS_NAMES
+
+    def _set_channel_order(self, where: str) -> None:
+        order = self.info.check(where)
+        self._channels = None if order == tuple(range(len(order))) else order
+        if self._channels is not None:
+            log.info(
+                "%s: output channels %s mapped to trailnav's class ids %s",
+                where,
+                list(self.info.class_names),
+                list(CLASS_NAMES),
+            )
 
     @property
     def input_size(self) -> tuple[int, int]:
@@ -203,10 +243,27 @@ class Segmenter(abc.ABC):
             Class map (H, W) uint8 and confidence (H, W) float32 in [0, 1].
 
         Raises:
-            ModelError: the image is not RGB uint8 (H, W, 3).
+            ModelError: the image is not RGB uint8 (H, W, 3), or the model's output is not
+                (1, C, h, w) with one channel per class, or holds non-finite values.
         """
         image = _check_image(image_rgb_uint8)
         out = self.logits(preprocess(image, self.info))
+        n = len(self.info.class_names)
+        if not (isinstance(out, np.ndarray) and out.ndim == 4 and out.shape[:2] == (1, n)):
+            got = getattr(out, "shape", type(out).__name__)
+            raise ModelError(
+                f"{self.info.model_name or 'model'}: output {got}, expected (1, {n}, h, w)"
+            )
+        if not math.isfinite(float(out.sum(dtype=np.float64))):
+            bad = int(np.count_nonzero(~np.isfinite(out)))
+            if bad:
+                raise ModelError(
+                    f"{self.info.model_name or 'model'}: {bad} of {out.size} output values are "
+                    "not finite (NaN or inf; an fp16 overflow on a GPU execution provider?); "
+                    "no class map from this frame"
+                )
+        if self._channels is not None:
+            out = out[:, self._channels]  # (1, C, h, w) in trailnav's class order
         return postprocess(out, image.shape[:2], stamp_s)
 
 
@@ -263,6 +320,7 @@ class OnnxSegmenter(Segmenter):
             ) from err
         meta = self.session.get_modelmeta().custom_metadata_map
         self.info = ModelInfo.from_metadata(dict(meta), str(self.path))
+        self._set_channel_order(str(self.path))
         inputs, outputs = self.session.get_inputs(), self.session.get_outputs()
         shape = inputs[0].shape if len(inputs) == 1 else None
         h, w = self.info.input_size
@@ -317,6 +375,7 @@ class TorchSegmenter(Segmenter):
             input_size=(int(size[0]), int(size[1])),
             model_name=getattr(cfg, "name", type(model).__name__),
         )
+        self._set_channel_order(f"TorchSegmenter({self.info.model_name})")
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> TorchSegmenter:
