@@ -9,11 +9,11 @@ import pytest
 
 pytest.importorskip("onnxruntime")
 
-from helpers.onnxtools import conv_model  # noqa: E402
-from trailnav.navigation.pipeline import NavigationPipeline  # noqa: E402
-from trailnav.segmentation.backends import OnnxSegmenter  # noqa: E402
-from trailnav.segmentation.errors import ModelError  # noqa: E402
-from trailnav.types import SKY, TRAVERSABLE, CommandStatus, Frame  # noqa: E402
+from helpers.onnxtools import conv_model
+from trailnav.navigation.pipeline import NavigationPipeline
+from trailnav.segmentation.backends import OnnxSegmenter
+from trailnav.segmentation.errors import ModelError
+from trailnav.types import SKY, TRAVERSABLE, CommandStatus, Frame
 
 EYE = np.eye(3, dtype=np.float32)  # logits = the RGB channels: a red pixel is channel 0
 

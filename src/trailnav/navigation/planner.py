@@ -76,6 +76,15 @@ class Planner:
         """The trail geometry of ``class_map``; raises GeometryError on bad input."""
         return self.geometry.observe(class_map, stamp_s, confidence)
 
+    def fault(self, stamp_s: float, reason: str) -> VelocityCommand:
+        """A zero FAULT command decided outside the planner (a bad frame, a failed segmenter).
+
+        The next command ramps up from standstill, and the motion held until then is zero.
+        """
+        cmd = self.controller.fault(stamp_s, reason)
+        self._last_command = cmd
+        return cmd
+
     def _fault(self, stamp_s: float, reason: str) -> PlannerOutput:
         log.warning("planner fault at t=%.3f: %s", stamp_s, reason)
         cmd = self.controller.fault(stamp_s, reason)
