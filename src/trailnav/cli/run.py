@@ -44,11 +44,21 @@ def add_parser(sub: Any) -> None:
         help="video file, image folder, bag, sim:SEED (simulated camera) or realsense[:SERIAL]",
     )
     p.add_argument("--topic", default=None, help="image topic in a bag")
-    p.add_argument("--fps", type=float, default=4.0, help="frame rate of an image folder")
+    p.add_argument(
+        "--fps",
+        type=float,
+        default=4.0,
+        help="frame rate of an image folder or sim: source (above 0, at most 1000)",
+    )
     p.add_argument("--model", default="", help="ONNX model (default: the bundled int8 model)")
     p.add_argument("--providers", default="cpu", help=PROVIDERS_HELP)
     p.add_argument("--config", type=Path, help="YAML filling NavigationConfig")
-    p.add_argument("--out", type=Path, default=Path("runs/run"), help="output folder")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs/run"),
+        help="output folder (a previous run's outputs there are replaced or removed)",
+    )
     p.add_argument("--no-video", action="store_true", help="do not write overlay.mp4")
     p.add_argument("--bag", action="store_true", help="also write out.bag (images + Twists)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -92,6 +102,47 @@ def load_segmenter(model: str, providers: str = "cpu") -> Any:
     return OnnxSegmenter(path, providers=parse_providers(providers))
 
 
+OUTPUTS = ("commands.csv", "commands.json", "summary.json", "overlay.mp4", "out.bag")
+
+
+def prepare_out(out: Path, video: bool, bag: bool) -> None:
+    """Create the output folder; remove a previous run's outputs that this run does not write.
+
+    Raises:
+        SinkError: the folder cannot be created (an existing file, a read-only parent).
+    """
+    from trailnav.io.images import SinkError
+
+    if out.exists() and not out.is_dir():
+        raise SinkError(f"--out {out}: exists and is not a folder; choose another --out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise SinkError(
+            f"--out {out}: cannot create the output folder ({err.strerror or err}); "
+            "choose a writable --out"
+        ) from err
+    writes = {"commands.csv", "commands.json", "summary.json"}
+    writes |= {"overlay.mp4"} if video else set()
+    writes |= {"out.bag"} if bag else set()
+    old = [name for name in OUTPUTS if (out / name).exists()]
+    stale = [name for name in old if name not in writes]
+    for name in stale:
+        try:
+            (out / name).unlink()
+        except OSError as err:
+            raise SinkError(
+                f"{out / name}: cannot remove this output of a previous run ({err.strerror})"
+            ) from err
+    if old:
+        log.warning(
+            "--out %s holds a previous run's outputs: %s%s",
+            out,
+            "replacing " + ", ".join(n for n in old if n in writes) if set(old) & writes else "",
+            ("; removed " + ", ".join(stale) + " (this run does not write them)") if stale else "",
+        )
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Run the pipeline over the source; 0 when every frame was processed."""
     from tqdm import tqdm
@@ -99,21 +150,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     from trailnav.io import SourceError, open_source
     from trailnav.io.overlay import annotate
     from trailnav.io.sinks import BagSink, CommandLog, VideoSink
+    from trailnav.io.sources import check_fps
     from trailnav.navigation.pipeline import NavigationPipeline
     from trailnav.types import CommandStatus, VelocityCommand
 
     # Everything that can be wrong with the inputs fails here, before any command is sent.
+    check_fps(args.fps, "--fps")
     nav = load_navigation_config(args.config)
     source = open_source(args.source, topic=args.topic, fps=args.fps)
     segmenter = load_segmenter(args.model, args.providers)
     pipeline = NavigationPipeline(segmenter, nav)
 
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_out(out, video=not args.no_video, bag=args.bag)
     # The bag first: a folder where no bag can be written fails before commands.csv exists.
     bag = BagSink(out / "out.bag") if args.bag else None
     # The overlay plays at the source's own rate where it has one (a video file), else --fps.
     video_fps = float(getattr(source, "fps", args.fps) or args.fps)
+    try:
+        video_fps = check_fps(video_fps, f"{source.name}: frame rate")
+    except SourceError as err:
+        log.warning("%s; the overlay video plays at --fps %g", err, args.fps)
+        video_fps = args.fps
     video = None if args.no_video else VideoSink(out / "overlay.mp4", fps=video_fps)
     log_ = CommandLog(out / "commands.csv", out / "commands.json")
     statuses: Counter[str] = Counter()
@@ -134,7 +192,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             seg_ms.append(res.segment_ms)
             plan_ms.append(res.plan_ms)
             n += 1
-            if video is not None and res.segmentation is not None:
+            if video is not None:  # every frame, faults included (dimmed, with the reason)
                 video.write(annotate(frame.image, res, pipeline.planner.camera))
             if bag is not None:
                 bag.write(frame.image, frame.stamp_s, cmd)
@@ -182,6 +240,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         "statuses": dict(statuses),
         "error": error,
     }
+    if video is not None:
+        summary["video_frames"] = video.frames
+        summary["video_frames_resized"] = video.resized
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(json.dumps(summary, indent=2))
     return rc if error else 0

@@ -111,7 +111,8 @@ def annotate(image: npt.NDArray[np.uint8], output: Any, camera: Camera) -> npt.N
     seg = output.segmentation
     if seg is None:  # a fault before segmentation: the frame, dimmed, and the reason
         cam = camera.scaled_to(image.shape[1], image.shape[0])
-        return draw_overlay(image, None, cam, None, None, [*text, cmd.reason[:80]], scale=1)
+        scale = 2 if image.shape[1] <= 400 else 1  # as below: the same size as other frames
+        return draw_overlay(image, None, cam, None, None, [*text, cmd.reason[:80]], scale=scale)
     h, w = seg.class_map.shape
     small = image if image.shape[:2] == (h, w) else cv2.resize(image, (w, h))
     planner = output.planner

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
+import math
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -21,6 +23,8 @@ from trailnav.io.overlay import open_video
 from trailnav.types import VelocityCommand
 
 __all__ = ["BagSink", "CommandLog", "VideoSink"]
+
+log = logging.getLogger(__name__)
 
 
 class CommandLog:
@@ -71,19 +75,52 @@ class CommandLog:
 
 
 class VideoSink:
-    """An mp4 of annotated frames (RGB in), opened on the first frame's size."""
+    """An mp4 of annotated frames (RGB in), opened on the first frame's size.
+
+    A frame of another size (a source whose frame size changes) is resized to the video's and
+    counted in ``resized``, with a warning at the first: OpenCV's writer would drop it silently.
+
+    Raises:
+        SinkError: ``fps`` is not a positive finite rate of at most 1000 frames/s.
+    """
+
+    MAX_FPS = 1000.0
 
     def __init__(self, path: Path, fps: float) -> None:
+        if not (math.isfinite(fps) and 0 < fps <= self.MAX_FPS):
+            raise SinkError(
+                f"{path}: video frame rate {fps!r}: expected above 0 and at most "
+                f"{self.MAX_FPS:g} frames/s"
+            )
         self.path = path
         self.fps = fps
         self._writer: cv2.VideoWriter | None = None
+        self._size: tuple[int, int] | None = None  # (width, height)
         self.frames = 0
+        self.resized = 0
 
     def write(self, image_rgb: npt.NDArray[np.uint8]) -> None:
-        """Append one frame."""
+        """Append one frame (resized to the video's size where it differs)."""
+        h, w = image_rgb.shape[:2]
         if self._writer is None:
-            h, w = image_rgb.shape[:2]
             self._writer = open_video(self.path, self.fps, (w, h))
+            self._size = (w, h)
+        elif (w, h) != self._size:
+            assert self._size is not None
+            if not self.resized:
+                log.warning(
+                    "%s: frame %d is %dx%d, the video is %dx%d; resizing such frames to fit "
+                    "(the source changes frame size)",
+                    self.path,
+                    self.frames,
+                    w,
+                    h,
+                    *self._size,
+                )
+            image_rgb = np.asarray(
+                cv2.resize(image_rgb, self._size, interpolation=cv2.INTER_AREA), np.uint8
+            )
+            self.resized += 1
         self._writer.write(np.ascontiguousarray(image_rgb[:, :, ::-1]))
         self.frames += 1
 

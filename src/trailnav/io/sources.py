@@ -9,6 +9,7 @@ reported before the first frame where they can be (missing file, unknown topic) 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, Protocol
@@ -20,6 +21,7 @@ from trailnav.types import Frame
 
 __all__ = [
     "IMAGE_SUFFIXES",
+    "MAX_FPS",
     "BagSource",
     "FrameSource",
     "ImageFolderSource",
@@ -31,6 +33,16 @@ __all__ = [
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
+MAX_FPS = 1000.0  # nominal frame rates above this are typos (and hang OpenCV's video writer)
+
+
+def check_fps(fps: float, what: str) -> float:
+    """``fps`` when it is a usable nominal frame rate, 0 < fps <= MAX_FPS; else SourceError."""
+    if not (isinstance(fps, int | float) and math.isfinite(fps) and 0 < fps <= MAX_FPS):
+        raise SourceError(
+            f"{what}: expected a frame rate above 0 and at most {MAX_FPS:g} frames/s, got {fps!r}"
+        )
+    return float(fps)
 
 
 class FrameSource(Protocol):
@@ -51,9 +63,7 @@ class ImageFolderSource:
         self.name = str(self.path)
         if not self.path.is_dir():
             raise SourceError(f"{self.path}: no such image folder")
-        if not fps > 0:
-            raise SourceError(f"{self.path}: fps must be positive, got {fps}")
-        self.fps = fps
+        self.fps = check_fps(fps, f"{self.path}: fps")
         try:
             names = list(self.path.iterdir())
         except OSError as err:
@@ -210,7 +220,8 @@ class SimSource:
         fps: float = 4.0,
         size: tuple[int, int] = (640, 480),
     ) -> None:
-        if not (length_m > 0 and speed_m_s > 0 and fps > 0):
+        check_fps(fps, f"sim:{seed}: fps")
+        if not (length_m > 0 and speed_m_s > 0):
             raise SourceError(
                 f"sim:{seed}: length, speed and fps must be positive, got "
                 f"{length_m}, {speed_m_s}, {fps}"
