@@ -318,3 +318,137 @@ def test_node_with_a_truncated_model_exits_with_the_reason(ros_env, tiny_onnx_mo
         stop_node(proc)
     assert proc.returncode == 1
     assert "cut.onnx" in out.decode()
+
+
+def aged_msg(img: np.ndarray, age_s: float) -> Image:
+    m = frame_msg(img)
+    m.header.stamp = rospy.Time.now() - rospy.Duration.from_sec(age_s)
+    return m
+
+
+def test_stale_frames_are_reported_as_stale_with_their_age(node, frames) -> None:
+    """Frames that arrive but are 2 s old (a clock offset between camera and computer): the
+    watchdog's zero command says so, and by how much, not only "no frame"."""
+    lis = Listener(node.ns)
+    try:
+        publish_until(
+            node.pub,
+            lambda: aged_msg(frames[4], 2.0),
+            lambda: any("stale" in s["reason"] for s in lis.status),
+            "a stale-frame status",
+        )
+        with lis.lock:
+            st = next(s for s in lis.status if "stale" in s["reason"])
+        assert st["status"] == "stopped" and (st["vx"], st["vy"], st["yaw_rate"]) == (0, 0, 0)
+        assert "frames arrive on /camera/color/image_raw" in st["reason"]
+        age = float(st["reason"].split("stale: ")[1].split(" s old")[0])
+        assert 2.0 <= age < 3.0 and "clocks" in st["reason"]
+    finally:
+        lis.close()
+
+
+class Streamer:
+    """Publishes fresh frames at 10 Hz on a thread until closed (a camera that keeps going)."""
+
+    def __init__(self, pub: rospy.Publisher, img: np.ndarray) -> None:
+        self.pub, self.img = pub, img
+        self.done = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while not self.done.wait(0.1):
+            self.pub.publish(frame_msg(self.img))
+
+    def close(self) -> None:
+        self.done.set()
+        self.thread.join(timeout=5)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_stopped_node_sends_a_zero_twist_last(ros_env, frames, sig) -> None:
+    name = f"trailnav_sig{int(sig)}"
+    proc = start_node(ros_env, ["--name", name])  # the bundled model follows the garden trail
+    pub = rospy.Publisher("/camera/color/image_raw", Image, queue_size=1)
+    try:
+        wait_for(lambda: pub.get_num_connections() > 0 or proc.poll() is not None, 60.0, "node")
+        assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
+        lis = Listener(name)
+        streamer = Streamer(pub, frames[2])
+        try:
+
+            def walking() -> bool:
+                with lis.lock:
+                    return bool(lis.twists) and lis.twists[-1][1].linear.x > 0.05
+
+            wait_for(walking, 30.0, "a walking command")
+            os.killpg(proc.pid, sig)  # frames keep coming: the watchdog never fires
+            out, _ = proc.communicate(timeout=20)
+        finally:
+            streamer.close()
+        wait_for(lambda: any("shutdown" in s["reason"] for s in lis.status), 5, "the status")
+        with lis.lock:
+            last = lis.twists[-1][1]
+            final = lis.status[-1]
+        lis.close()
+        assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
+        assert final["reason"] == f"shutdown ({sig.name})" and final["vx"] == 0.0
+        assert proc.returncode == 0
+        assert f"{sig.name} -> zero velocity" in out.decode()
+    finally:
+        stop_node(proc)
+
+
+def test_a_restarted_master_makes_the_node_exit_with_the_reason(tmp_path, tiny_onnx_model):
+    """The master restarts at the same address: the node, whose registrations are lost, says
+    so and exits non-zero (for roslaunch respawn / systemd), after a zero Twist."""
+    import rosgraph
+
+    from trailnav.ros.bench import _free_port
+
+    port = _free_port()
+    env = dict(os.environ)
+    env.update(
+        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
+        ROS_IP="127.0.0.1",
+        ROS_HOSTNAME="127.0.0.1",
+        ROS_HOME=str(tmp_path),
+        ROS_LOG_DIR=str(tmp_path / "log"),
+    )
+    master = rosgraph.Master("/trailnav_probe", master_uri=env["ROS_MASTER_URI"])
+
+    def start_core() -> subprocess.Popen:
+        core = subprocess.Popen(
+            ["roscore", "-p", str(port)],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
+        wait_for(master.is_online, 30.0, "roscore")
+        return core
+
+    def stop_core(core: subprocess.Popen) -> None:
+        os.killpg(core.pid, signal.SIGTERM)
+        core.wait(timeout=20)
+
+    core = start_core()
+    proc = start_node(env, ["--model", str(tiny_onnx_model), "--name", "trailnav_mr"])
+    try:
+
+        def registered() -> bool:
+            pubs = master.getSystemState()[0]
+            return any(t == "/cmd_vel" and "/trailnav_mr" in n for t, n in pubs)
+
+        wait_for(lambda: registered() or proc.poll() is not None, 60.0, "the node registered")
+        assert proc.poll() is None
+        stop_core(core)
+        core = start_core()
+        out, _ = proc.communicate(timeout=30)
+        text = out.decode()
+        assert proc.returncode == 3, text
+        assert "the ROS master at" in text and "restarted (pid" in text
+        assert "no longer registered" in text and "zero velocity published" in text
+    finally:
+        stop_node(proc)
+        stop_core(core)

@@ -26,7 +26,10 @@ def add_parser(sub: Any) -> None:
         "an overlay image (~overlay) and a JSON status (~status). Settings come from, in "
         "increasing priority: defaults, --config YAML (NodeConfig), private parameters "
         "(~image_topic, ~cmd_topic, ~model, ~providers, ~watchdog_s, ~max_frame_age_s, "
-        "~compressed), flags.",
+        "~compressed), flags. On SIGINT / SIGTERM a zero Twist goes out before the node stops "
+        "(exit status 0); when the ROS master restarts, the node publishes a zero Twist, logs "
+        "why and exits with status 3 so that a supervisor (roslaunch respawn, systemd) "
+        "restarts it.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

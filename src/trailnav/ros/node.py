@@ -4,20 +4,30 @@ Design for bounded latency: the subscriber has a queue of one and a receive buff
 for a whole frame; the callback only stores the newest message and wakes the worker thread, so
 when frames arrive faster than they can be processed the old ones are replaced, never queued.
 Frames older than ``max_frame_age_s`` when the worker picks them up are dropped. A watchdog
-publishes a zero Twist whenever no frame has been processed for ``watchdog_s``. A message that
-cannot be decoded (wrong encoding, wrong size, empty data) gives a zero Twist and a logged
-reason; the node stays up.
+publishes a zero Twist whenever no frame has been processed for ``watchdog_s``, saying whether
+no frame arrived or frames arrive but are stale (and by how much: usually the camera's and the
+computer's clocks disagree). A message that cannot be decoded (wrong encoding, wrong size, empty
+data) gives a zero Twist and a logged reason; the node stays up.
+
+On SIGINT or SIGTERM the node publishes a zero Twist (and waits, at most a second, until it has
+gone out on every connection) before it shuts down. It watches the ROS master: when the master
+restarts (a new process answers at the same address), this node's registrations are gone and no
+new subscriber could reach it, so it publishes a zero Twist, logs why and exits with status 3
+for a supervisor (roslaunch ``respawn``, systemd) to restart it.
 """
 
 from __future__ import annotations
 
 import json
+import signal
 import threading
 import time
+import xmlrpc.client
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
+import rosgraph
 import rospy
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import CompressedImage, Image
@@ -30,7 +40,30 @@ from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.ros.config import NodeConfig
 from trailnav.types import CommandStatus, Frame, VelocityCommand
 
-__all__ = ["TrailnavNode", "run_node"]
+__all__ = ["EXIT_MASTER_RESTARTED", "TrailnavNode", "run_node"]
+
+EXIT_MASTER_RESTARTED = 3
+MASTER_CHECK_S = 1.0
+
+
+class _TimeoutTransport(xmlrpc.client.Transport):
+    """XML-RPC over HTTP with a socket timeout (an unreachable master must not hang a check)."""
+
+    def make_connection(self, host: Any) -> Any:
+        conn = super().make_connection(host)
+        conn.timeout = 2.0
+        return conn
+
+
+def master_pid(uri: str, caller_id: str) -> int | None:
+    """The process id of the ROS master at ``uri``; None when it does not answer."""
+    try:
+        proxy = xmlrpc.client.ServerProxy(uri, transport=_TimeoutTransport())
+        reply: Any = proxy.getPid(caller_id)
+        code, _msg, pid = reply
+    except (OSError, xmlrpc.client.Error, ValueError, TypeError):
+        return None
+    return int(pid) if code == 1 else None
 
 
 def _twist(cmd: VelocityCommand) -> Twist:
@@ -53,7 +86,12 @@ class TrailnavNode:
         self._wake = threading.Event()
         self._newest: tuple[Any, float] | None = None
         self._last_processed = time.monotonic()
-        self._stale = False
+        self._stale: str | None = None  # the watchdog's reason while it is zeroing
+        self._last_old: tuple[float, float] | None = None  # (age s, monotonic) of a dropped frame
+        self._stopping = False
+        self._master_lost = False
+        self.exit_code: int | None = None
+        self.exit_reason = ""
         self.processed = 0
         self.dropped_old = 0
         self.cmd_pub = rospy.Publisher(cfg.cmd_topic, Twist, queue_size=1)
@@ -86,17 +124,22 @@ class TrailnavNode:
         self._wake.set()
 
     def _watchdog(self, _event: Any) -> None:
-        if time.monotonic() - self._last_processed > self.cfg.watchdog_s:
-            if not self._stale:
-                rospy.logwarn(
-                    "trailnav: no frame for %.2f s on %s -> zero velocity",
-                    self.cfg.watchdog_s,
-                    self.cfg.image_topic,
+        now = time.monotonic()
+        if now - self._last_processed > self.cfg.watchdog_s:
+            old = self._last_old
+            if old is not None and now - old[1] <= self.cfg.watchdog_s:
+                reason = (
+                    f"frames arrive on {self.cfg.image_topic} but are stale: {old[0]:.2f} s old "
+                    f"when picked up, more than max_frame_age_s {self.cfg.max_frame_age_s:g} s, "
+                    "so they are dropped; are the camera's and this computer's clocks in step "
+                    "(NTP, chrony)?"
                 )
-                self._stale = True
-            cmd = VelocityCommand.zero(
-                rospy.get_time(), CommandStatus.STOPPED, f"no frame for {self.cfg.watchdog_s} s"
-            )
+            else:
+                reason = f"no frame for {self.cfg.watchdog_s} s on {self.cfg.image_topic}"
+            if self._stale is None or self._stale.split(":")[0] != reason.split(":")[0]:
+                rospy.logwarn("trailnav: %s -> zero velocity", reason)
+            self._stale = reason
+            cmd = VelocityCommand.zero(rospy.get_time(), CommandStatus.STOPPED, reason)
             self._publish(cmd, None)
 
     # ------------------------------------------------------------------------ worker
@@ -126,6 +169,7 @@ class TrailnavNode:
         age = now - stamp
         if age > self.cfg.max_frame_age_s:
             self.dropped_old += 1
+            self._last_old = (age, time.monotonic())
             rospy.logdebug("trailnav: dropped a frame %.3f s old", age)
             return
         where = self.cfg.image_topic
@@ -144,12 +188,69 @@ class TrailnavNode:
         out = self.pipeline.step(Frame(img, stamp, self.processed))
         self.processed += 1
         self._last_processed = time.monotonic()
-        if self._stale:
+        if self._stale is not None:
             rospy.loginfo("trailnav: frames are back")
-            self._stale = False
+            self._stale = None
         self._publish(out.command, (img, out))
 
+    # ------------------------------------------------------------------------ stopping
+    def stop(self, reason: str, exit_code: int = 0) -> None:
+        """Publish a zero Twist with ``reason``, wait until it is out, stop publishing."""
+        if self._stopping:
+            return
+        self.exit_code, self.exit_reason = exit_code, reason
+        before = self._sent_counts()
+        self._publish(VelocityCommand.zero(rospy.get_time(), CommandStatus.STOPPED, reason), None)
+        self._stopping = True  # nothing after the zero command
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            now = self._sent_counts()
+            if all(now.get(k, n + 1) > n for k, n in before.items()):
+                break
+            time.sleep(0.01)
+        rospy.loginfo("trailnav: zero velocity published on %s", self.cfg.cmd_topic)
+
+    def _sent_counts(self) -> dict[Any, int]:
+        """Messages written to each live connection of the command publisher."""
+        try:
+            conns = self.cmd_pub.impl.get_stats()[1]
+            return {c[0]: int(c[2]) for c in conns if c[-1]}
+        except Exception:  # rospy internals; without them the wait is skipped
+            return {}
+
+    def check_master(self, expected_pid: int | None) -> int | None:
+        """One look at the master; returns the pid to expect next time.
+
+        A master that answers with another pid than before has restarted: :meth:`stop` with
+        exit code :data:`EXIT_MASTER_RESTARTED`.
+        """
+        uri = rosgraph.get_master_uri()
+        pid = master_pid(uri, rospy.get_caller_id())
+        if pid is None:
+            if not self._master_lost:
+                rospy.logwarn(
+                    "trailnav: the ROS master at %s does not answer; existing connections carry "
+                    "on, new ones cannot be made",
+                    uri,
+                )
+                self._master_lost = True
+            return expected_pid
+        if self._master_lost:
+            self._master_lost = False
+            rospy.loginfo("trailnav: the ROS master at %s answers again", uri)
+        if expected_pid is not None and pid != expected_pid:
+            reason = (
+                f"the ROS master at {uri} restarted (pid {expected_pid} -> {pid}): this node's "
+                "publishers and subscribers are no longer registered and no new connection can "
+                "reach it; exiting so that a supervisor (roslaunch respawn, systemd) restarts it"
+            )
+            rospy.logfatal("trailnav: %s", reason)
+            self.stop(reason, EXIT_MASTER_RESTARTED)
+        return pid
+
     def _publish(self, cmd: VelocityCommand, detail: Any) -> None:
+        if self._stopping:
+            return
         self.cmd_pub.publish(_twist(cmd))
         status = {
             "stamp": cmd.stamp,
@@ -213,13 +314,36 @@ def run_node(cfg: NodeConfig, flags: dict[str, Any], name: str = "trailnav") -> 
     """Start the node, load the model (before any command is sent), spin; the exit code."""
     from trailnav.cli.run import load_segmenter
 
-    rospy.init_node(name, anonymous=False)
+    # Signals are handled here, not by rospy: the zero Twist must go out before shutdown.
+    rospy.init_node(name, anonymous=False, disable_signals=True)
     try:
         cfg = resolve_config(cfg, flags)
-        pipeline = NavigationPipeline(load_segmenter(cfg.model, cfg.providers), cfg.navigation)
+        pipeline = NavigationPipeline(
+            load_segmenter(cfg.model, cfg.providers), cfg.navigation, watchdog_s=cfg.watchdog_s
+        )
     except TrailnavError as err:
         rospy.logfatal("trailnav: %s", err)
+        rospy.signal_shutdown(str(err))
         return 1
-    TrailnavNode(cfg, pipeline)
-    rospy.spin()
-    return 0
+    stop = threading.Event()
+    signals: list[str] = []
+
+    def on_signal(sig: int, _frame: Any) -> None:
+        signals.append(signal.Signals(sig).name)
+        stop.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
+    node = TrailnavNode(cfg, pipeline)
+    pid: int | None = None
+    while not rospy.is_shutdown() and node.exit_code is None:
+        pid = node.check_master(pid)
+        if stop.wait(MASTER_CHECK_S):
+            break
+    if signals:
+        rospy.loginfo("trailnav: %s -> zero velocity, shutting down", signals[0])
+        node.stop(f"shutdown ({signals[0]})")
+    elif node.exit_code is None:
+        node.stop("shutdown")
+    rospy.signal_shutdown(node.exit_reason)
+    return node.exit_code or 0
