@@ -1,6 +1,7 @@
 import json
 
 import cv2
+import pytest
 
 from trailnav.cli.main import main
 
@@ -107,3 +108,38 @@ def test_bench_pipeline_reports_both_rates_and_their_ratio(tmp_path, tiny_onnx_m
     ratio = res["pipeline_320x240"] / res["segment_only_320x240"]
     assert abs(res["pipeline_ratio_320x240"] - ratio) < 1e-9
     assert res["plan_ms_320x240"] > 0 and doc["model"] == str(tiny_onnx_model)
+
+
+@pytest.mark.parametrize(
+    "yaml_text, words",
+    [
+        ("perceptions: [lidar]\n", "perceptions: 'lidar' is not one of"),
+        ("filters: [kalman]\n", "filters: 'kalman' is not one of"),
+        ("trails: 0\n", "trails: expected an integer of at least 1, got 0"),
+        ("trails: -3\n", "trails: expected an integer of at least 1, got -3"),
+        ("workers: -2\n", "workers: expected an integer >= 0"),
+        ("loop:\n  perception_hz: -4.0\n", "loop.perception_hz: expected a positive finite"),
+    ],
+)
+def test_yaml_that_would_do_nothing_or_the_wrong_thing_is_refused(
+    tmp_path, capsys, yaml_text, words
+):
+    cfg = tmp_path / "exp.yaml"
+    cfg.write_text(yaml_text)
+    out = tmp_path / "out"
+    assert main(["sim", "--config", str(cfg), "--out", str(out), "--quiet"]) == 1
+    assert words in capsys.readouterr().err
+    assert not (out / "runs.csv").exists()
+
+
+@pytest.mark.parametrize("hz", ["inf", "nan", "0"])
+def test_hz_must_be_positive_and_finite(tmp_path, capsys, hz):
+    with pytest.raises(SystemExit) as err:
+        main(["sim", "--hz", hz, "--trails", "1", "--out", str(tmp_path / "o")])
+    assert err.value.code == 2
+    assert "positive finite" in capsys.readouterr().err
+
+
+def test_negative_workers_flag_is_refused(tmp_path, capsys):
+    assert main(["sim", "--workers", "-1", "--trails", "1", "--out", str(tmp_path / "o")]) == 1
+    assert "workers: expected an integer >= 0" in capsys.readouterr().err

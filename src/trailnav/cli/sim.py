@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -33,8 +34,8 @@ def _positive_float(text: str) -> float:
         v = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
     return v
 
 
@@ -137,7 +138,11 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
     nav = cfg.navigation
     if args.geometry:
         nav = replace(nav, filter=replace(nav.filter, geometry_space=args.geometry))
-    return replace(cfg, loop=loop, navigation=nav, **top)
+    from trailnav.sim.experiment import check_experiment
+
+    out = replace(cfg, loop=loop, navigation=nav, **top)
+    check_experiment(out)
+    return out
 
 
 def cmd_sim(args: argparse.Namespace) -> int:

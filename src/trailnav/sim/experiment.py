@@ -22,14 +22,18 @@ import yaml
 from tqdm import tqdm
 
 from trailnav.config import NavigationConfig, to_dict
+from trailnav.errors import ConfigError
 from trailnav.sim.config import SceneConfig
 from trailnav.sim.faults import FaultConfig
 from trailnav.sim.robot import RobotConfig
 from trailnav.sim.world import ClosedLoopConfig, RunResult, run_closed_loop
 
 __all__ = [
+    "FILTERS",
+    "PERCEPTIONS",
     "Cell",
     "ExperimentConfig",
+    "check_experiment",
     "loop_for",
     "model_segmenter",
     "run_grid",
@@ -69,6 +73,41 @@ class ExperimentConfig:
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
     workers: int = 0
+
+
+FILTERS = ("none", "paper", "improved")
+PERCEPTIONS = ("oracle", "oracle+faults", "model")
+
+
+def check_experiment(cfg: ExperimentConfig) -> None:
+    """Refuse a grid that would do nothing or the wrong thing.
+
+    Raises:
+        ConfigError: an unknown perception mode or filter, no trails, negative workers, or a
+            speed or rate that is not a positive finite number.
+    """
+    for field_name, allowed in (("perceptions", PERCEPTIONS), ("filters", FILTERS)):
+        values = getattr(cfg, field_name)
+        if not values:
+            raise ConfigError(f"{field_name}: expected at least one of {list(allowed)}")
+        for v in values:
+            if v not in allowed:
+                raise ConfigError(f"{field_name}: {v!r} is not one of {list(allowed)}")
+    if not (isinstance(cfg.trails, int) and cfg.trails >= 1):
+        raise ConfigError(f"trails: expected an integer of at least 1, got {cfg.trails!r}")
+    if not (isinstance(cfg.workers, int) and cfg.workers >= 0):
+        raise ConfigError(f"workers: expected an integer >= 0 (0: all cores), got {cfg.workers!r}")
+    if not cfg.speeds_m_s or not all(math.isfinite(v) and v > 0 for v in cfg.speeds_m_s):
+        raise ConfigError(f"speeds_m_s: expected positive finite speeds, got {cfg.speeds_m_s}")
+    if not 0.0 <= cfg.fault_rate <= 1.0:
+        raise ConfigError(f"fault_rate: expected 0..1, got {cfg.fault_rate!r}")
+    loop = cfg.loop
+    for name in ("perception_hz", "dt_s", "run_length_m"):
+        v = getattr(loop, name)
+        if not (math.isfinite(v) and v > 0):
+            raise ConfigError(f"loop.{name}: expected a positive finite number, got {v!r}")
+    if not (math.isfinite(loop.latency_s) and loop.latency_s >= 0):
+        raise ConfigError(f"loop.latency_s: expected a finite number >= 0, got {loop.latency_s!r}")
 
 
 @dataclass(frozen=True)
@@ -171,6 +210,7 @@ def run_grid(
             stopped. One cache belongs to one configuration (the caller names it so).
         desc: the progress bar's label.
     """
+    check_experiment(cfg)
     cells = cells_of(cfg)
     results: dict[Cell, RunResult] = {}
     if cache is not None:
