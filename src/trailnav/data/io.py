@@ -43,8 +43,30 @@ def read_rgb(path: str | Path) -> npt.NDArray[np.uint8]:
     return np.ascontiguousarray(img[:, :, ::-1])  # BGR -> RGB, (H, W, 3)
 
 
+def _is_palette_png(buf: npt.NDArray[np.uint8]) -> bool:
+    """A PNG whose IHDR colour type is 3 (palette): its pixels are indices, i.e. ids."""
+    return bool(buf.size > 25 and buf[:8].tobytes() == b"\x89PNG\r\n\x1a\n" and buf[25] == 3)
+
+
+def _read_palette_indices(path: Path, buf: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    import io
+
+    from PIL import Image  # matplotlib's dependency; OpenCV expands palettes to colours
+
+    try:
+        with Image.open(io.BytesIO(buf.tobytes())) as im:
+            if im.mode != "P":
+                raise DatasetError(f"{path}: expected a palette PNG, PIL reads mode {im.mode}")
+            return np.ascontiguousarray(np.asarray(im, dtype=np.uint8))
+    except (OSError, ValueError) as err:
+        raise DatasetError(f"{path}: cannot decode this palette PNG ({err})") from err
+
+
 def read_label(path: str | Path, *, color: bool = False) -> npt.NDArray[np.uint8]:
     """Read a label PNG without any conversion.
+
+    Palette PNGs (Pascal VOC's ``SegmentationClass``, LabelMe and CVAT exports) hold ids as
+    palette indices: they are read as those ids, or, with ``color``, as the palette's colours.
 
     Args:
         path: the label file.
@@ -56,6 +78,8 @@ def read_label(path: str | Path, *, color: bool = False) -> npt.NDArray[np.uint8
     """
     path = Path(path)
     buf = _read_bytes(path, "label")
+    if not color and _is_palette_png(buf):
+        return _read_palette_indices(path, buf)
     lab = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
     if lab is None:
         raise DatasetError(f"{path}: cannot decode label image; expected a PNG of class ids")
