@@ -28,7 +28,8 @@ def test_resume_is_exact(tiny_data, tmp_path, make_cfg):
     first = train(cfg, tmp_path / "b", stop_after_epochs=1)
     assert first["epochs_run"] == 1
     b = train(cfg, tmp_path / "b", resume=True)
-    assert a["epochs_run"] == b["epochs_run"] == 2
+    assert a["epochs_run"] == a["epochs_total"] == b["epochs_total"] == 2
+    assert b["epochs_run"] == 1  # only what ran in this call
     sa = load_checkpoint(tmp_path / "a/last.pt")
     sb = load_checkpoint(tmp_path / "b/last.pt")
     for k, v in sa["model"].items():
@@ -128,3 +129,41 @@ def test_early_stopping_ends_the_run(tiny_data, tmp_path, make_cfg):
     assert summary["epochs_run"] == summary["best_epoch"] + 1
     hist = json.loads((tmp_path / "history.json").read_text())
     assert len(hist) == summary["epochs_run"]
+
+
+class Killed(BaseException):
+    """Stands in for SIGKILL inside the training process."""
+
+
+def test_a_run_killed_between_checkpoint_writes_resumes_consistently(
+    tiny_data, tmp_path, make_cfg, monkeypatch
+):
+    """Killed right after the first checkpoint write of epoch 2: whichever file that was, the
+    resumed run's summary names the epoch best.pt holds, a killed write's temporary file is
+    removed, and the summary counts only the epochs run after the resume."""
+    import trailnav.training.loop as loop
+
+    cfg = make_cfg(tiny_data, epochs=3)
+    out = tmp_path / "run"
+    real_save = loop.save_checkpoint
+
+    def save_then_die(state, path):  # type: ignore[no-untyped-def]
+        real_save(state, path)
+        if state["epoch"] == 1:
+            raise Killed
+
+    monkeypatch.setattr(loop, "save_checkpoint", save_then_die)
+    monkeypatch.setattr(loop, "_improved", lambda metric, value, best: True)  # every epoch best
+    with pytest.raises(Killed):
+        train(cfg, out)
+    (out / ".last.pt.k1ll3d.tmp").write_bytes(b"half a checkpoint")  # as mkstemp names it
+    monkeypatch.setattr(loop, "save_checkpoint", real_save)
+    monkeypatch.setattr(loop, "_improved", lambda metric, value, best: best is None)
+    summary = train(cfg, out, resume=True)
+    best = load_checkpoint(out / "best.pt")
+    assert summary["best_epoch"] == best["epoch"] + 1
+    assert best["early_stopping"]["best_epoch"] == summary["best_epoch"]
+    assert not list(out.glob("*.tmp")) and not list(out.glob(".*.tmp"))
+    done_before = summary["epochs_total"] - summary["epochs_run"]
+    assert summary["epochs_total"] == 3 and summary["epochs_run"] == 3 - done_before
+    assert done_before in (1, 2)

@@ -117,7 +117,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     best = summary.get("best_" + metric)
     best_txt = f"{best:.4f}" if isinstance(best, float) else str(best)
     print(
-        f"trained {cfg.model} for {summary['epochs_run']} epoch(s) in {summary['time_s']:.0f} s; "
+        f"trained {cfg.model} for {summary['epochs_run']} epoch(s) in {summary['time_s']:.0f} s"
+        + (
+            f" ({summary['epochs_total']} in all, with the resumed ones)"
+            if summary["epochs_total"] != summary["epochs_run"]
+            else ""
+        )
+        + "; "
         f"best {metric} {best_txt} at epoch {summary['best_epoch']}"
         + (" (stopped early)" if summary["stopped_early"] else "")
     )

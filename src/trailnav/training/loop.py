@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import math
 import os
 import time
@@ -34,6 +35,7 @@ from trailnav.config import to_dict
 from trailnav.data.base import SegmentationDataset
 from trailnav.data.mixing import MixedDataset, weighted_indices
 from trailnav.data.transforms import augment, resize_pair, to_chw_float
+from trailnav.segmentation.errors import ModelError
 from trailnav.segmentation.registry import create_model
 from trailnav.training.checkpoint import load_checkpoint, save_checkpoint
 from trailnav.training.config import TrainConfig
@@ -43,6 +45,8 @@ from trailnav.training.plots import plot_losses
 from trailnav.types import CLASS_NAMES, IGNORE
 
 __all__ = ["EpochSampler", "train"]
+
+log = logging.getLogger(__name__)
 
 NUM_CLASSES = len(CLASS_NAMES)
 
@@ -219,6 +223,8 @@ def train(
         best, best_epoch, bad_epochs = es["best"], es["best_epoch"], es["bad_epochs"]
         first_epoch = int(state["epoch"]) + 1
         _set_rng_state(state["rng"])
+        if is_main:
+            _repair_best(out, state, best_epoch)
 
     n_draws = cfg.samples_per_epoch or len(train_set)
     sampler = EpochSampler(train_set, n_draws, cfg.seed, rank, world)
@@ -244,6 +250,9 @@ def train(
     writer = None
     if is_main:
         out.mkdir(parents=True, exist_ok=True)
+        for tmp in sorted(out.glob(".*.pt.*.tmp")):  # a checkpoint write that was killed
+            log.warning("%s: removing an unfinished checkpoint write of an earlier run", tmp)
+            tmp.unlink(missing_ok=True)
         (out / "config.yaml").write_text(yaml.safe_dump(_plain(to_dict(cfg)), sort_keys=False))
         if cfg.tensorboard:
             from torch.utils.tensorboard import SummaryWriter
@@ -318,9 +327,11 @@ def train(
                     },
                     "config": _plain(to_dict(cfg)),
                 }
-                save_checkpoint(state, out / "last.pt")
+                # best.pt first: a run killed between the two writes resumes from the older
+                # last.pt and redoes this epoch, so best.pt never lags behind what last.pt says.
                 if is_best:
                     save_checkpoint(state, out / "best.pt")
+                save_checkpoint(state, out / "last.pt")
                 (out / "history.json").write_text(json.dumps(history, indent=1))
                 plot_losses({"run": history}, out / "loss.png")
                 if writer is not None:
@@ -335,7 +346,8 @@ def train(
             dist.destroy_process_group()
     return {
         "out_dir": str(out),
-        "epochs_run": len(history),
+        "epochs_run": len(history) - first_epoch,  # in this call
+        "epochs_total": len(history),
         "best_epoch": best_epoch,
         "best_" + cfg.early_stopping_metric: best,
         "last": history[-1] if history else {},
@@ -345,6 +357,41 @@ def train(
         "time_s": time.monotonic() - start,
         "world_size": world,
     }
+
+
+def _repair_best(out: Path, state: dict[str, Any], best_epoch: int) -> None:
+    """Make ``best.pt`` hold the epoch ``last.pt`` names as best, where it can.
+
+    A run killed after writing ``last.pt`` and before ``best.pt`` (the order of older versions)
+    leaves ``best.pt`` an epoch behind; when the best epoch is ``last.pt``'s own, it is
+    rewritten from it. Otherwise the mismatch is logged.
+    """
+    path = out / "best.pt"
+    have = None
+    if path.is_file():
+        try:
+            have = int(load_checkpoint(path)["epoch"]) + 1
+        except ModelError as err:
+            log.warning("%s: unreadable (%s)", path, err)
+    if have == best_epoch or best_epoch < 1:
+        return
+    if int(state["epoch"]) + 1 == best_epoch:
+        log.warning(
+            "%s holds epoch %s, but the best epoch is %d (a run killed between the two "
+            "checkpoint writes): rewriting it from last.pt",
+            path,
+            have,
+            best_epoch,
+        )
+        save_checkpoint(state, path)
+    else:
+        log.warning(
+            "%s holds epoch %s, but last.pt names epoch %d as the best; that epoch's weights "
+            "are lost",
+            path,
+            have,
+            best_epoch,
+        )
 
 
 @torch.no_grad()
