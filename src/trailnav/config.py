@@ -91,6 +91,36 @@ class GeometryConfig:
         expected_rows_fraction: confidence is full when at least this fraction of the sampled
             rows between the bottom and ``max_range_m`` hold trail (a trail narrows and bends
             out of view before the range limit, so 1.0 would be too strict).
+        min_trail_width_m: plausibility terms follow (their product, 1 for a frame that looks
+            like a trail, multiplies the command's confidence in the planner; each falls
+            linearly to 0; ``TrailObservation.implausible`` names the ones that fell). A trail
+            narrower than this (the median width of the rows that show both edges) is not
+            walkable (the robot's footprint is 0.25 m wide); 0 at half of it.
+        max_trail_width_m: wider than this it is a meadow, a yard or a floor called traversable,
+            not a trail; 0 at 1.5 times it. The simulator's trails are 0.6-2.0 m wide.
+        max_width_change_ratio: the width against the one remembered from earlier frames
+            (``width_memory_weight``): a ratio (either way) above this falls to 0 at twice it.
+        min_width_rows_fraction: the width is judged too narrow, or changed, only when at least
+            this fraction of the tracked rows show both edges: a few rows at the far end, where
+            the trail narrows behind an occluder or into the distance, do not measure it (with
+            the bundled model in closed loop, such frames measured 0.1-0.3 m on trails of
+            0.6-2.0 m). Too wide is judged on any rows.
+        max_ground_fill_fraction: the traversable fraction of the ground in view, judged on
+            the sampled rows within ``max_range_m`` whose view is wider than
+            ``max_trail_width_m`` (all rows in range if none is), averaged over the distance
+            ahead; above this it falls to 0 at ``zero_ground_fill_fraction``. In the
+            simulator's closed loop (oracle, 1.0 m/s) trails fill 0.22-0.69 (median 0.51); a
+            meadow called traversable, with a few bushes in the distance, 0.7-0.97.
+        min_seen_length_m: trail seen over less ground than this (nearest to farthest midpoint
+            on the ground) is a patch, not a path to follow; 0 at none. In the simulator's
+            closed loop (oracle) a trail is seen over 2.2-2.9 m.
+        min_pixel_confidence, full_pixel_confidence: the segmenter's mean per-pixel confidence
+            (max softmax probability; 1/3 is chance for 3 classes) inside the tracked trail;
+            the term is 0 below the first, 1 above the second (no confidence map: 1).
+        start_rows_weight: weight of the start term, ``1 - start_rows_weight * k / K``, where the
+            trail starts ``k`` sampled rows above the bottom row and the start is looked for in
+            ``K`` rows (``start_search_fraction``): a blob that does not reach the bottom rows is
+            not the trail the robot stands on.
     """
 
     downsample_width_px: int = 160
@@ -110,6 +140,16 @@ class GeometryConfig:
     far_m: float = 2.5
     start_search_fraction: float = 0.25
     expected_rows_fraction: float = 0.5
+    min_trail_width_m: float = 0.35
+    max_trail_width_m: float = 3.0
+    max_width_change_ratio: float = 2.0
+    min_width_rows_fraction: float = 0.25
+    max_ground_fill_fraction: float = 0.7
+    zero_ground_fill_fraction: float = 0.85
+    min_seen_length_m: float = 1.0
+    min_pixel_confidence: float = 0.5
+    full_pixel_confidence: float = 0.7
+    start_rows_weight: float = 1.0
 
 
 @dataclass(frozen=True)

@@ -98,6 +98,12 @@ class TrailObservation:
             the ground within range and without a jump from the row below. With a remembered
             width, one edge alone measures the trail (:func:`~trailnav.navigation.geometry.
             one_edge_measurement`): a grass patch taken for trail moves one edge only.
+        plausibility: 0 (does not look like a trail) to 1 (nothing implausible): how far the
+            frame's segmentation looks like a walkable trail (pixel confidence, width, fill of
+            the ground, length seen, start at the bottom rows). Not a factor of ``confidence``
+            (which weighs the measurement in the filters); the planner multiplies the command's
+            confidence by it.
+        implausible: what lowered ``plausibility`` (empty when it is 1), for logs and commands.
     """
 
     found: bool
@@ -125,6 +131,8 @@ class TrailObservation:
     chord_m: tuple[float, float] = (1.0, 2.5)
     edges_body_m: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 4)))
     edge_valid: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 2), dtype=bool))
+    plausibility: float = 1.0
+    implausible: str = ""
 
 
 @dataclass(frozen=True)

@@ -255,8 +255,15 @@ def test_confidence_map_lowers_confidence(camera: Camera) -> None:
     m = draw_ground_trail(camera, 320, 240, 0.0, 0.0, trail_width_m=0.6)
     geo = TrailGeometry(GeometryConfig(), camera)
     full = geo.observe(m, confidence=np.ones(m.shape, np.float32)).confidence
-    half = geo.observe(m, confidence=np.full(m.shape, 0.5, np.float32)).confidence
-    assert half == pytest.approx(0.5 * full)
+    sure = geo.observe(m, confidence=np.full(m.shape, 0.8, np.float32)).confidence
+    assert sure == pytest.approx(0.8 * full)
+    # Below full_pixel_confidence (0.7) the plausibility falls, to 0 at 0.5 (chance: 1/3).
+    unsure = geo.observe(m, confidence=np.full(m.shape, 0.6, np.float32))
+    assert unsure.confidence == pytest.approx(0.6 * full)
+    assert unsure.plausibility == pytest.approx(0.5)
+    assert "pixel confidence 0.60" in unsure.implausible
+    assert geo.observe(m, confidence=np.full(m.shape, 0.5, np.float32)).plausibility == 0.0
+    assert geo.observe(m, confidence=np.full(m.shape, 0.8, np.float32)).plausibility == 1.0
     assert geo.observe(m).confidence == pytest.approx(full)
 
 

@@ -64,6 +64,7 @@ __all__ = [
     "sample_grid",
     "subsample",
     "track_trail",
+    "trail_plausibility",
     "validate_class_map",
 ]
 
@@ -98,12 +99,46 @@ def check_geometry_config(cfg: GeometryConfig) -> None:
         "fallback_width_m": cfg.fallback_width_m,
         "start_search_fraction": cfg.start_search_fraction,
         "expected_rows_fraction": cfg.expected_rows_fraction,
+        "min_trail_width_m": cfg.min_trail_width_m,
+        "min_width_rows_fraction": cfg.min_width_rows_fraction,
+        "max_trail_width_m": cfg.max_trail_width_m,
+        "max_width_change_ratio": cfg.max_width_change_ratio,
+        "max_ground_fill_fraction": cfg.max_ground_fill_fraction,
+        "zero_ground_fill_fraction": cfg.zero_ground_fill_fraction,
+        "min_seen_length_m": cfg.min_seen_length_m,
+        "min_pixel_confidence": cfg.min_pixel_confidence,
+        "full_pixel_confidence": cfg.full_pixel_confidence,
+        "start_rows_weight": cfg.start_rows_weight,
     }
     for name, fvalue in floats.items():
         if not (math.isfinite(fvalue) and fvalue >= 0):
             raise ConfigError(f"geometry.{name}: expected a finite number >= 0, got {fvalue!r}")
     if cfg.max_range_m <= 0:
         raise ConfigError(f"geometry.max_range_m: must be > 0, got {cfg.max_range_m}")
+    if cfg.max_trail_width_m <= cfg.min_trail_width_m:
+        raise ConfigError(
+            f"geometry.max_trail_width_m ({cfg.max_trail_width_m}) must be larger than "
+            f"geometry.min_trail_width_m ({cfg.min_trail_width_m})"
+        )
+    if cfg.max_width_change_ratio < 1:
+        raise ConfigError(
+            "geometry.max_width_change_ratio: expected a ratio >= 1 (1.5: half again as wide "
+            f"or narrow), got {cfg.max_width_change_ratio}"
+        )
+    if not cfg.max_ground_fill_fraction < cfg.zero_ground_fill_fraction <= 1:
+        raise ConfigError(
+            "geometry.max_ground_fill_fraction < zero_ground_fill_fraction <= 1 expected, got "
+            f"{cfg.max_ground_fill_fraction} and {cfg.zero_ground_fill_fraction}"
+        )
+    if cfg.start_rows_weight > 1:
+        raise ConfigError(
+            f"geometry.start_rows_weight: expected a weight in [0, 1], got {cfg.start_rows_weight}"
+        )
+    if not cfg.min_pixel_confidence < cfg.full_pixel_confidence <= 1:
+        raise ConfigError(
+            "geometry.min_pixel_confidence < full_pixel_confidence <= 1 expected, got "
+            f"{cfg.min_pixel_confidence} and {cfg.full_pixel_confidence}"
+        )
     if not 0 < cfg.start_search_fraction <= 1:
         raise ConfigError(
             f"geometry.start_search_fraction: expected (0, 1], got {cfg.start_search_fraction}"
@@ -667,6 +702,8 @@ class _SizeTables:
     from_sample: _B  # (n + 1, n): from_sample[s, j] = j >= s
     before_sample: _B  # (n + 1, n): before_sample[e, j] = j < e
     row_range: _I64  # 0 .. R
+    # (row, weight): the sampled rows that judge the fill of the ground (_ground_area).
+    ground_area: list[tuple[int, float]]
 
 
 def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -> _SizeTables:
@@ -692,6 +729,14 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
     ground_left = _edge_ground(cam, rows_f, left)
     ground_right = _edge_ground(cam, rows_f, right)
     return _SizeTables(
+        ground_area=_ground_area(
+            pts[:, 0],
+            in_range,
+            np.array(
+                [gl[0][1] - gr[-1][1] for gl, gr in zip(ground_left, ground_right, strict=True)]
+            ),
+            cfg.max_trail_width_m,
+        ),
         cols=cols,
         col_slices=slices,
         rows_px=rows_f.tolist(),
@@ -707,6 +752,31 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
         before_sample=np.arange(n)[None, :] < np.arange(n + 1)[:, None],
         row_range=np.arange(rows.size + 1),
     )
+
+
+def _ground_area(
+    x: _F64,
+    in_range: _B,
+    view_width_m: _F64,
+    max_trail_width_m: float,
+) -> list[tuple[int, float]]:
+    """``(row, weight)`` of the sampled rows that judge the fill of the ground (weights sum to 1).
+
+    The rows in range whose view on the ground is wider than ``max_trail_width_m`` (nearer ones
+    a plausible trail fills from border to border; all rows in range if none is that wide),
+    each weighed by the depth of ground it stands for (half the distance to each neighbour):
+    the fill is then averaged over distance ahead, not over image rows, which crowd near the
+    horizon.
+    """
+    wide = in_range & (view_width_m > max_trail_width_m)
+    ks = np.flatnonzero(wide if np.count_nonzero(wide) >= 2 else in_range)
+    if ks.size < 2:
+        return [(int(k), 1.0 / ks.size) for k in ks]
+    spacing = np.abs(np.gradient(x[ks]))
+    total = float(spacing.sum())
+    if not (math.isfinite(total) and total > 0):
+        return [(int(k), 1.0 / ks.size) for k in ks]
+    return [(int(k), float(a) / total) for k, a in zip(ks.tolist(), spacing.tolist(), strict=True)]
 
 
 def _edge_ground(cam: Camera, rows_f: _F64, u: _F64) -> list[list[tuple[float, float, bool]]]:
@@ -750,6 +820,7 @@ class _Rows:
     edges: list[tuple[float, float, float, float]]
     edge_valid: list[tuple[bool, bool]]
     width_m: float
+    n_width_rows: int  # rows whose width went into width_m
 
 
 def _measure_rows(
@@ -878,6 +949,7 @@ def _measure_rows(
         edges=edges,
         edge_valid=edge_valid,
         width_m=width_m,
+        n_width_rows=len(perp_width),
     )
 
 
@@ -937,6 +1009,7 @@ def observe_trail(
     n_valid = rows.n_valid
     found = n >= cfg.min_rows and n_valid >= 2
     offset = heading = curvature = yaw_m = conf = 0.0
+    plaus, implausible = 1.0, ""
     chord = (cfg.near_m, cfg.far_m)
     # Few numpy calls from here on: each costs microseconds, more right after an inference.
     if found:
@@ -970,6 +1043,21 @@ def observe_trail(
             np.multiply(cg, inside, out=cg)
             n_inside = sum(tr.end) - sum(tr.start)
             pix_term = float(np.sum(cg) / max(1, n_inside))
+        fill = 0.0
+        rs, st, en = runs.row_start, runs.start, runs.end
+        for k, a in tab.ground_area:
+            fill += a * sum(en[j] - st[j] for j in range(rs[k], rs[k + 1]))
+        plaus, implausible = trail_plausibility(
+            cfg,
+            width_m=rows.width_m,
+            width_rows_fraction=rows.n_width_rows / n,
+            prior_width_m=prior_width_m,
+            fill_fraction=fill / tab.cols.size,
+            seen_length_m=max(gxl) - min(gxl),
+            pixel_confidence=pix_term if confidence is not None else None,
+            start_row=tr.row_index[0],
+            start_rows=tab.max_start_row + 1,
+        )
         conf = min(1.0, max(0.0, row_term * consistency_term * border_term * pix_term))
     # Per-row fields in two arrays (their rows are the fields): two conversions instead of nine.
     rows_v, left, right, mid, weights = np.array(
@@ -1010,7 +1098,94 @@ def observe_trail(
         width_m=rows.width_m,
         edges_body_m=np.array(rows.edges),
         edge_valid=np.array(rows.edge_valid),
+        plausibility=plaus,
+        implausible=implausible,
     )
+
+
+def trail_plausibility(
+    cfg: GeometryConfig,
+    *,
+    width_m: float,
+    width_rows_fraction: float,
+    prior_width_m: float | None,
+    fill_fraction: float,
+    seen_length_m: float,
+    pixel_confidence: float | None,
+    start_row: int,
+    start_rows: int,
+) -> tuple[float, str]:
+    """How far a tracked trail looks like a walkable trail: ``(plausibility, reasons)``.
+
+    The product of the terms of :class:`~trailnav.config.GeometryConfig` (each in [0, 1],
+    falling linearly from its threshold) and the terms that fell, as text.
+
+    Args:
+        cfg: the thresholds.
+        width_m: median ground width of the rows showing both edges (0: none; not judged).
+        width_rows_fraction: the fraction of the tracked rows that ``width_m`` comes from; below
+            ``cfg.min_width_rows_fraction`` the width is judged only for being too wide.
+        prior_width_m: the width remembered from earlier frames (None: none yet).
+        fill_fraction: the traversable fraction of the ground in view, area-weighted.
+        seen_length_m: how far the trail's midpoints on the ground reach, nearest to farthest.
+        pixel_confidence: the segmenter's mean confidence inside the trail (None: no map).
+        start_row: the sampled row (0 the bottom one) the trail starts in.
+        start_rows: how many sampled rows the start is looked for in.
+
+    >>> from trailnav.config import GeometryConfig
+    >>> p, why = trail_plausibility(GeometryConfig(), width_m=4.2, width_rows_fraction=0.5,
+    ...     prior_width_m=None,
+    ...     fill_fraction=0.5, seen_length_m=3.0, pixel_confidence=0.9, start_row=0,
+    ...     start_rows=16)
+    >>> round(p, 2), why
+    (0.2, 'trail 4.20 m wide')
+    """
+    terms: list[tuple[float, str]] = []
+    if width_m > 0:
+        lo, hi = cfg.min_trail_width_m, cfg.max_trail_width_m
+        measured = width_rows_fraction >= cfg.min_width_rows_fraction
+        if width_m > hi:
+            terms.append((1.0 - (width_m - hi) / (0.5 * hi), f"trail {width_m:.2f} m wide"))
+        elif width_m < lo and measured:
+            terms.append((2.0 * width_m / lo - 1.0, f"trail {width_m:.2f} m wide"))
+        if measured and prior_width_m is not None and prior_width_m > 0:
+            ratio = max(width_m / prior_width_m, prior_width_m / width_m)
+            r = cfg.max_width_change_ratio
+            if ratio > r:
+                terms.append(
+                    (2.0 - ratio / r, f"width {width_m:.2f} m against {prior_width_m:.2f} m")
+                )
+    if seen_length_m < cfg.min_seen_length_m:
+        terms.append(
+            (seen_length_m / cfg.min_seen_length_m, f"seen {seen_length_m:.2f} m ahead only")
+        )
+    f, f0 = cfg.max_ground_fill_fraction, cfg.zero_ground_fill_fraction
+    if fill_fraction > f:
+        terms.append(
+            (
+                (f0 - fill_fraction) / (f0 - f),
+                f"traversable {100 * fill_fraction:.0f} % of the ground",
+            )
+        )
+    if pixel_confidence is not None and pixel_confidence < cfg.full_pixel_confidence:
+        lo = cfg.min_pixel_confidence
+        terms.append(
+            (
+                (pixel_confidence - lo) / (cfg.full_pixel_confidence - lo),
+                f"pixel confidence {pixel_confidence:.2f}",
+            )
+        )
+    if start_row > 0 and cfg.start_rows_weight > 0:
+        terms.append(
+            (
+                1.0 - cfg.start_rows_weight * start_row / max(1, start_rows),
+                f"starts {start_row} rows above the bottom",
+            )
+        )
+    p = 1.0
+    for t, _ in terms:
+        p *= min(1.0, max(0.0, t))
+    return p, "; ".join(why for _, why in terms)
 
 
 def one_edge_measurement(
