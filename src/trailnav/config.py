@@ -290,6 +290,14 @@ class ControllerConfig:
             0.18 / 0.21 m).
         max_lateral_accel_m_s2: curves are taken at v <= sqrt(a / |curvature|).
         min_confidence: below this the command is marked degraded and slowed.
+        yaw_floor_fraction, full_yaw_confidence: the yaw rate is at most
+            ``max_yaw_rate_rad_s * max(yaw_floor_fraction, min(p, c / full_yaw_confidence))``
+            with ``p`` the estimate's plausibility (the geometry's: how far the frame looks
+            like a trail) and ``c`` its confidence (which ``p`` multiplies): what does not look
+            like a trail, or is barely seen, is never steered hard (0.36 rad/s at 0). A
+            plausible trail at ``c >= full_yaw_confidence`` is steered as hard as it needs:
+            the bundled model is unsure of real trails too (0.1-0.3 on hard ones), and bounding
+            the yaw rate below ``min_confidence`` (0.3) left one of them in closed loop.
         lost_slow_fraction: speed fraction while searching for a lost trail.
         lost_stop_after_s: trail lost longer than this: stop (zero velocity).
         lost_yaw_decay_s: while searching, the last yaw rate decays with this time constant.
@@ -322,6 +330,8 @@ class ControllerConfig:
     max_lateral_accel_m_s2: float = 0.6
     min_speed_fraction: float = 0.3
     min_confidence: float = 0.3
+    yaw_floor_fraction: float = 0.3
+    full_yaw_confidence: float = 0.15
     lost_slow_fraction: float = 0.3
     lost_stop_after_s: float = 1.5
     lost_yaw_decay_s: float = 0.5

@@ -153,6 +153,9 @@ class PathEstimate:
             in the filter's space (metres or pixels); for drawing and logging.
         at_body: ``(offset_m, heading_rad)`` of the path at the body itself, where the filter
             knows it (the improved filter's state); None where only the chord is known.
+        plausibility: how far the frames behind it look like a trail (the planner sets it from
+            the geometry's ``TrailObservation.plausibility``; 1: nothing implausible). Below 1
+            the controller bounds the yaw rate.
     """
 
     valid: bool
@@ -165,6 +168,7 @@ class PathEstimate:
     coeffs: tuple[float, ...] = field(default_factory=tuple)
     chord_m: tuple[float, float] = (1.0, 2.5)
     at_body: tuple[float, float] | None = None
+    plausibility: float = 1.0
 
 
 @dataclass(frozen=True)

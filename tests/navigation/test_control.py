@@ -181,3 +181,31 @@ def test_lateral_velocity_stays_below_half_the_forward_speed_at_low_speed() -> N
     assert cmds[-1].vy == pytest.approx(0.32)
     with pytest.raises(ConfigError, match="max_lateral_per_forward"):
         Controller(ControllerConfig(max_lateral_per_forward=-1.0))
+
+
+def test_implausible_or_barely_seen_estimates_turn_gently() -> None:
+    """The yaw rate is bounded by plausibility and by very low confidence; 0.3 only slows."""
+    cfg = CFG
+    # (plausibility, confidence) -> the bound's fraction of max_yaw_rate_rad_s
+    cases = {(0.0, 0.0): 0.3, (0.5, 0.45): 0.5, (0.9, 0.81): 0.9, (1.0, 0.06): 0.4}
+    cases |= {(1.0, 0.1): 0.1 / 0.15, (1.0, 0.15): 1.0, (1.0, 0.9): 1.0}
+    for (plaus, conf), cap in cases.items():
+        ctl = Controller(cfg)
+        e = replace(est(0.5, 1.0, 0.5, conf), plausibility=plaus)
+        for k in range(8):  # past the rate limits
+            cmd = ctl.update(e, 0.25 * k)
+        assert cmd.yaw_rate == pytest.approx(cap * cfg.max_yaw_rate_rad_s), (plaus, conf)
+        assert cmd.status is (
+            CommandStatus.DEGRADED if conf < cfg.min_confidence else CommandStatus.TRACKING
+        )
+        slow = max(cfg.min_speed_fraction, conf / cfg.min_confidence)
+        assert cmd.vx == pytest.approx(cfg.speed_m_s * min(1.0, slow))
+
+
+def test_exception_bad_yaw_bound_settings() -> None:
+    with pytest.raises(ConfigError, match="yaw_floor_fraction"):
+        Controller(ControllerConfig(yaw_floor_fraction=1.5))
+    with pytest.raises(ConfigError, match="full_yaw_confidence"):
+        Controller(ControllerConfig(full_yaw_confidence=-1.0))
+    cmd = Controller(CFG).update(replace(est(0.1), plausibility=math.nan), 0.0)
+    assert cmd.status is CommandStatus.FAULT and cmd.vx == cmd.yaw_rate == 0.0

@@ -13,7 +13,11 @@ can steer without that.
                min_speed_fraction * speed) and, below min_confidence, by confidence / min_confidence
                (same floor; status DEGRADED)
     vy       = k_lateral * d, at most max_lateral_per_forward * speed
-    yaw_rate = k_heading * psi + k_offset_yaw * vx * d + curvature_feedforward * vx * kappa
+    yaw_rate = k_heading * psi + k_offset_yaw * vx * d + curvature_feedforward * vx * kappa,
+               at most max_yaw_rate * max(yaw_floor_fraction, min(plausibility, confidence /
+               full_yaw_confidence)): what does not look like a trail (the geometry's
+               plausibility, which also multiplies the confidence) or is barely seen is never
+               steered hard, while a plausible trail seen with modest confidence still is
 
 then clipped to the limits and rate-limited per axis with the time between stamps (frame time,
 not wall time). Trail lost (invalid estimate): SEARCHING for ``lost_stop_after_s`` (slow to
@@ -66,13 +70,19 @@ def check_controller_config(cfg: ControllerConfig) -> None:
         "curvature_feedforward",
         "lost_stop_after_s",
         "heading_lookahead_m",
+        "full_yaw_confidence",
         "max_lateral_per_forward",
     )
     for name in finite:
         v = getattr(cfg, name)
         if not math.isfinite(v) or v < 0:
             raise ConfigError(f"controller.{name}: expected a finite number >= 0, got {v!r}")
-    for name in ("min_speed_fraction", "min_confidence", "lost_slow_fraction"):
+    for name in (
+        "min_speed_fraction",
+        "min_confidence",
+        "lost_slow_fraction",
+        "yaw_floor_fraction",
+    ):
         v = getattr(cfg, name)
         if not (math.isfinite(v) and 0.0 <= v <= 1.0):
             raise ConfigError(f"controller.{name}: expected a fraction in [0, 1], got {v!r}")
@@ -130,7 +140,8 @@ class Controller:
         values = (estimate.lateral_offset_m, estimate.heading_error_rad, estimate.curvature_1_m)
         at_body = estimate.at_body or ()
         if estimate.valid and not all(
-            math.isfinite(v) for v in (*values, estimate.confidence, *at_body)
+            math.isfinite(v)
+            for v in (*values, estimate.confidence, estimate.plausibility, *at_body)
         ):
             return self.fault(
                 stamp_s,
@@ -165,11 +176,10 @@ class Controller:
             if conf < cfg.min_confidence:
                 status = CommandStatus.DEGRADED
                 reason = f"low confidence {conf:.2f}"
-                v *= (
-                    max(cfg.min_speed_fraction, conf / cfg.min_confidence)
-                    if cfg.min_confidence > 0
-                    else 1.0
-                )
+                v *= max(cfg.min_speed_fraction, conf / cfg.min_confidence)
+            plaus = min(1.0, max(0.0, estimate.plausibility))
+            seen = conf / cfg.full_yaw_confidence if cfg.full_yaw_confidence > 0 else 1.0
+            wz_limit = cfg.max_yaw_rate_rad_s * max(cfg.yaw_floor_fraction, min(plaus, seen))
             if estimate.at_body is not None:
                 # The estimate knows the path at the body: steer by the offset there and the
                 # heading a short look-ahead on along the arc.
@@ -180,6 +190,7 @@ class Controller:
                 vy_t = _clip(vy_t, cfg.max_lateral_per_forward * speed)
             wz_t = cfg.k_heading_1_s * psi + cfg.k_offset_yaw_1_ms * v * d
             wz_t += cfg.curvature_feedforward * v * kappa
+            wz_t = _clip(wz_t, wz_limit)
             vx_t = v
         else:
             if self._lost_since is None:
