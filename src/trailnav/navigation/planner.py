@@ -4,14 +4,17 @@
 fails safe: a bad class map, a non-finite stamp or any unexpected error inside the stack gives a
 zero-velocity FAULT command with the reason (and a log line) instead of an exception that would
 leave the last command running. :meth:`Planner.observe_strict` raises instead, for callers who
-want the error.
+want the error. The command's confidence is the filter's times the plausibility
+(:func:`~trailnav.navigation.geometry.trail_plausibility`) of the last frame that showed a
+trail: a frame that does not look like a trail gives a DEGRADED command, slowed and with a
+bounded yaw rate, whose reason says what was implausible.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -22,7 +25,13 @@ from trailnav.errors import TrailnavError
 from trailnav.navigation.control import Controller
 from trailnav.navigation.filter import PathFilter, make_filter
 from trailnav.navigation.geometry import TrailGeometry
-from trailnav.types import BodyMotion, PathEstimate, TrailObservation, VelocityCommand
+from trailnav.types import (
+    BodyMotion,
+    CommandStatus,
+    PathEstimate,
+    TrailObservation,
+    VelocityCommand,
+)
 
 __all__ = ["Planner", "PlannerOutput"]
 
@@ -35,7 +44,8 @@ class PlannerOutput:
 
     Attributes:
         command: the velocity command to send (zero with status FAULT on bad input).
-        estimate: the filtered path the command follows.
+        estimate: the filtered path the command follows; its confidence is the filter's
+            times the plausibility of the last frame that showed a trail, the command's.
         observation: the raw trail geometry of this frame (None when the class map was bad).
     """
 
@@ -60,12 +70,15 @@ class Planner:
         self.filter: PathFilter = make_filter(cfg.filter, cfg.geometry)
         self.controller = Controller(cfg.controller)
         self._last_command: VelocityCommand | None = None
+        self._plausibility = 1.0  # of the last frame that showed a trail
+        self._implausible = ""
 
     def reset(self) -> None:
         """Forget the filter state and the last command (standstill)."""
         self.filter.reset()
         self.controller.reset()
         self._last_command = None
+        self._plausibility, self._implausible = 1.0, ""
 
     def observe_strict(
         self,
@@ -116,9 +129,22 @@ class Planner:
             return self._fault(stamp_s, f"bad class map: {err}")
         try:
             est = self.filter.update(obs, stamp_s, motion)
+            if obs.found:
+                self._plausibility, self._implausible = obs.plausibility, obs.implausible
+            if self._plausibility < 1.0:
+                # What was seen last does not look like a trail: the command's confidence falls
+                # (the controller slows) and its yaw rate is bounded, but not the filter's
+                # weight of the frame. Held through frames without a trail (the filter coasts).
+                est = replace(
+                    est,
+                    confidence=est.confidence * self._plausibility,
+                    plausibility=self._plausibility,
+                )
             cmd = self.controller.update(est, stamp_s)
         except Exception as err:  # fail safe on the robot: never leave the last command running
             log.exception("planner: internal error")
             return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
+        if cmd.status is CommandStatus.DEGRADED and self._plausibility < 1.0:
+            cmd = replace(cmd, reason=f"{cmd.reason} (not like a trail: {self._implausible})")
         self._last_command = cmd
         return PlannerOutput(cmd, est, obs)
