@@ -167,3 +167,17 @@ def test_a_run_killed_between_checkpoint_writes_resumes_consistently(
     done_before = summary["epochs_total"] - summary["epochs_run"]
     assert summary["epochs_total"] == 3 and summary["epochs_run"] == 3 - done_before
     assert done_before in (1, 2)
+
+
+def test_without_validation_best_is_the_last_epoch(tiny_data, tmp_path, make_cfg):
+    """No validation set (the site preset): best.pt must not stay at epoch 1."""
+    import dataclasses
+
+    cfg = make_cfg(tiny_data, epochs=3, samples_per_epoch=2)
+    cfg = dataclasses.replace(
+        cfg, data=tuple(dataclasses.replace(d, use="train") for d in cfg.data)
+    )
+    summary = train(cfg, tmp_path)
+    assert summary["best_epoch"] == 3
+    best = torch.load(tmp_path / "best.pt", weights_only=True)
+    assert best["epoch"] == 2  # zero-based, the third epoch

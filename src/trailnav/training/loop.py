@@ -304,7 +304,8 @@ def train(
             value = record.get(
                 metric_name, record["train_loss"] if metric_name == "val_loss" else 0
             )
-            if _improved(metric_name, float(value), best):
+            # without a validation set there is nothing to select on: best.pt is the last epoch
+            if val_loader is None or _improved(metric_name, float(value), best):
                 best, best_epoch, bad_epochs = float(value), epoch + 1, 0
                 is_best = True
             else:
