@@ -404,17 +404,10 @@ def test_a_restarted_master_makes_the_node_exit_with_the_reason(tmp_path, tiny_o
     so and exits non-zero (for roslaunch respawn / systemd), after a zero Twist."""
     import rosgraph
 
-    from trailnav.ros.bench import _free_port
+    from trailnav.ros.bench import _free_port, loopback_env
 
     port = _free_port()
-    env = dict(os.environ)
-    env.update(
-        ROS_MASTER_URI=f"http://127.0.0.1:{port}",
-        ROS_IP="127.0.0.1",
-        ROS_HOSTNAME="127.0.0.1",
-        ROS_HOME=str(tmp_path),
-        ROS_LOG_DIR=str(tmp_path / "log"),
-    )
+    env = loopback_env(port, str(tmp_path))
     master = rosgraph.Master("/trailnav_probe", master_uri=env["ROS_MASTER_URI"])
 
     def start_core() -> subprocess.Popen:

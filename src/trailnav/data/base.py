@@ -12,13 +12,14 @@ import abc
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from trailnav.data.errors import DatasetError
 
-__all__ = ["BadItem", "Sample", "SegmentationDataset", "Subset"]
+__all__ = ["BadItem", "FilePairs", "Sample", "SegmentationDataset", "Subset"]
 
 log = logging.getLogger("trailnav.data")
 
@@ -98,6 +99,20 @@ class SegmentationDataset(abc.ABC):
             except DatasetError as err:
                 bad.append(BadItem(self.item_name(i), str(err)))
         return bad
+
+
+class FilePairs(SegmentationDataset):
+    """A dataset of (image file, label file) pairs in ``items``; subclasses fill it and load."""
+
+    items: list[tuple[Path, Path]]
+
+    def __len__(self) -> int:
+        """Number of image/label pairs."""
+        return len(self.items)
+
+    def item_name(self, index: int) -> str:
+        """The image path."""
+        return str(self.items[index][0])
 
 
 class Subset(SegmentationDataset):

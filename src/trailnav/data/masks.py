@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
-from trailnav.data.base import Sample, SegmentationDataset, check_pair
+from trailnav.data.base import FilePairs, Sample, check_pair
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import IMAGE_EXTENSIONS, read_label, read_rgb
 from trailnav.data.taxonomy import INVALID, apply_lut, class_id
@@ -117,7 +117,7 @@ def load_mapping(mapping: str | Path | Mapping[str, Any]) -> MaskMapping:
     return _parse_mapping(data, str(path))
 
 
-class MaskDataset(SegmentationDataset):
+class MaskDataset(FilePairs):
     """Images in one folder, masks (same stem) in another, relabelled by a mapping.
 
     Args:
@@ -141,7 +141,7 @@ class MaskDataset(SegmentationDataset):
         for d in (self.images_dir, self.masks_dir):
             if not d.is_dir():
                 raise DatasetError(f"{d}: folder not found")
-        self.items: list[tuple[Path, Path]] = []
+        self.items = []
         for img in sorted(self.images_dir.iterdir()):
             if img.suffix.lower() not in IMAGE_EXTENSIONS:
                 continue
@@ -155,14 +155,6 @@ class MaskDataset(SegmentationDataset):
             self.items.append((img, mask))
         if not self.items:
             raise DatasetError(f"{self.images_dir}: no images with masks found")
-
-    def __len__(self) -> int:
-        """Number of image/mask pairs."""
-        return len(self.items)
-
-    def item_name(self, index: int) -> str:
-        """The image path."""
-        return str(self.items[index][0])
 
     def load(self, index: int) -> Sample:
         """Read and relabel pair ``index``."""

@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from trailnav.data.base import Sample, SegmentationDataset, check_pair
+from trailnav.data.base import FilePairs, Sample, check_pair
 from trailnav.data.boxes import DEFAULT_CATEGORIES
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import IMAGE_EXTENSIONS, read_rgb
@@ -92,7 +92,7 @@ def rasterize_labelme(
     return label
 
 
-class PolygonDataset(SegmentationDataset):
+class PolygonDataset(FilePairs):
     """Images with LabelMe JSON polygons, rasterised into trailnav classes.
 
     Args:
@@ -117,7 +117,7 @@ class PolygonDataset(SegmentationDataset):
         for d in (self.images_dir, self.ann_dir):
             if not d.is_dir():
                 raise DatasetError(f"{d}: folder not found")
-        self.items: list[tuple[Path, Path]] = []
+        self.items = []
         for img in sorted(self.images_dir.iterdir()):
             if img.suffix.lower() not in IMAGE_EXTENSIONS:
                 continue
@@ -129,14 +129,6 @@ class PolygonDataset(SegmentationDataset):
                 f"{self.images_dir}: no image has a LabelMe JSON file (<stem>.json) "
                 f"in {self.ann_dir}"
             )
-
-    def __len__(self) -> int:
-        """Number of labelled images."""
-        return len(self.items)
-
-    def item_name(self, index: int) -> str:
-        """The image path."""
-        return str(self.items[index][0])
 
     def load(self, index: int) -> Sample:
         """Read image ``index`` and rasterise its polygons."""

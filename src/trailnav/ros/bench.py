@@ -62,13 +62,8 @@ def _wait(cond: Callable[[], bool], timeout_s: float, what: str) -> None:
     raise TrailnavError(f"bench ros: timed out after {timeout_s:.0f} s waiting for {what}")
 
 
-@contextmanager
-def roscore(home: str) -> Iterator[dict[str, str]]:
-    """A roscore on a free loopback port; yields the environment that points at it.
-
-    The core runs in its own process group and is stopped by its process id on exit.
-    """
-    port = _free_port()
+def loopback_env(port: int, home: str) -> dict[str, str]:
+    """This process's environment pointed at a ROS master on loopback ``port``, logs in ``home``."""
     env = dict(os.environ)
     env.update(
         ROS_MASTER_URI=f"http://127.0.0.1:{port}",
@@ -77,6 +72,17 @@ def roscore(home: str) -> Iterator[dict[str, str]]:
         ROS_HOME=home,
         ROS_LOG_DIR=os.path.join(home, "log"),
     )
+    return env
+
+
+@contextmanager
+def roscore(home: str) -> Iterator[dict[str, str]]:
+    """A roscore on a free loopback port; yields the environment that points at it.
+
+    The core runs in its own process group and is stopped by its process id on exit.
+    """
+    port = _free_port()
+    env = loopback_env(port, home)
     try:
         core = subprocess.Popen(
             ["roscore", "-p", str(port)],

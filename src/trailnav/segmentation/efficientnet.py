@@ -26,6 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from trailnav.segmentation.errors import ModelError
+from trailnav.segmentation.models import check_input
 from trailnav.segmentation.registry import register_model
 
 __all__ = [
@@ -213,11 +214,7 @@ class LiteSegNet(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Logits (B, C, H, W) for images (B, 3, H, W) in [0, 1]; H, W multiples of 8."""
-        tracing = torch.onnx.is_in_onnx_export() or torch.jit.is_tracing()
-        if not tracing and (x.dim() != 4 or x.shape[1] != 3 or x.shape[2] % 8 or x.shape[3] % 8):
-            raise ModelError(
-                f"expected input (B, 3, H, W) with H, W multiples of 8, got {tuple(x.shape)}"
-            )
+        check_input(x)
         feats = self.encoder.features(imagenet_normalise(x))  # 1/4 .. 1/32
         y = self.laterals[3](feats[3])  # (B, c, H/32, W/32)
         for level in (2, 1, 0):

@@ -31,6 +31,7 @@ from trailnav.segmentation.registry import register_model
 __all__ = [
     "ERFNet",
     "ERFNetConfig",
+    "check_input",
     "count_parameters",
     "erfnet",
     "erfnet_pegasus",
@@ -190,11 +191,7 @@ class ERFNet(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Logits (B, C, H, W) for images (B, 3, H, W); H and W must be multiples of 8."""
-        tracing = torch.onnx.is_in_onnx_export() or torch.jit.is_tracing()
-        if not tracing and (x.dim() != 4 or x.shape[1] != 3 or x.shape[2] % 8 or x.shape[3] % 8):
-            raise ModelError(
-                f"expected input (B, 3, H, W) with H, W multiples of 8, got {tuple(x.shape)}"
-            )
+        check_input(x)
         e2 = self.initial_block(x)  # (B, 16, H/2, W/2)
         e4 = self.stage64(self.down64(e2))  # (B, 64, H/4, W/4)
         y = self.stage128(self.down128(e4))  # (B, 128, H/8, W/8)
@@ -207,6 +204,15 @@ class ERFNet(nn.Module):
             y = y + e2
         y = self.dec16(y)
         return self.output_conv(y)  # (B, C, H, W)
+
+
+def check_input(x: torch.Tensor) -> None:
+    """Raise ModelError unless ``x`` is (B, 3, H, W) with H, W multiples of 8 (not when tracing)."""
+    tracing = torch.onnx.is_in_onnx_export() or torch.jit.is_tracing()
+    if not tracing and (x.dim() != 4 or x.shape[1] != 3 or x.shape[2] % 8 or x.shape[3] % 8):
+        raise ModelError(
+            f"expected input (B, 3, H, W) with H, W multiples of 8, got {tuple(x.shape)}"
+        )
 
 
 def count_parameters(model: nn.Module) -> int:
