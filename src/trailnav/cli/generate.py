@@ -19,12 +19,16 @@ examples:
   trailnav generate --domain city --n 1000 --out data/city --seed 2
   # a held-out validation set: another seed, read through its full labels
   trailnav generate --domain garden --n 150 --out data/garden_val --seed 1000
+  # labelled views of the real paths and meadows in the shipped panoramas
+  trailnav generate --domain views --n 300 --out data/views --seed 5
 
 layout (garden):  OUT/images/*.png, OUT/annotations/*.xml (voc) | OUT/annotations.json (coco) |
                   OUT/labels_yolo/*.txt + classes.txt (yolo), OUT/labels/*.png (class ids
                   0 traversable, 1 untraversable, 2 sky), OUT/mapping.yaml, OUT/manifest.json
 layout (city):    OUT/leftImg8bit/SPLIT/CITY/*_leftImg8bit.png,
                   OUT/gtFine/SPLIT/CITY/*_gtFine_labelIds.png, OUT/manifest.json
+layout (views):   OUT/images/*.png, OUT/labels/*.png (class ids), OUT/mapping.yaml,
+                  OUT/manifest.json (panorama, heading, pitch, roll and field of view per view)
 """
 
 
@@ -50,7 +54,13 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--domain", choices=("garden", "city"), required=True, help="which world")
+    p.add_argument(
+        "--domain",
+        choices=("garden", "city", "views"),
+        required=True,
+        help="which world; views: labelled perspective views cut from the shipped real "
+        "panoramas (real paths and meadows; images/ + labels/ + mapping.yaml)",
+    )
     p.add_argument(
         "--look",
         choices=("procedural", "photo"),
@@ -91,6 +101,18 @@ def add_parser(sub: Any) -> None:
 
 def cmd_generate(args: argparse.Namespace) -> int:
     """Generate the dataset and print a summary."""
+    if args.domain == "views":
+        from trailnav.sim.views import write_views
+
+        m = write_views(
+            args.out, args.n, seed=args.seed, width_px=args.width, height_px=args.height
+        )
+        used = sorted({f["panorama"] for f in m["frames"]})
+        print(
+            f"wrote {len(m['frames'])} views ({args.width}x{args.height}) of the labelled "
+            f"panoramas {', '.join(used)} to {args.out}"
+        )
+        return 0
     from trailnav.data.synthetic import MANIFEST_NAME, GenerateConfig, generate
 
     cfg = GenerateConfig(
