@@ -247,12 +247,16 @@ class ImprovedFilterConfig:
     process_offset_m_per_sqrt_m: float = 0.03  # random walk per metre travelled
     process_heading_rad_per_sqrt_m: float = 0.04
     process_curvature_1_m_per_sqrt_m: float = 0.08
-    process_per_sqrt_s: float = 0.02  # extra growth with time (unmodelled body motion)
+    process_per_sqrt_s: float = 0.1  # extra growth with time (unmodelled body motion)
     gate_chi2: float = 11.34  # chi-square, 3 dof, p = 0.99
     max_rejections: int = 3  # more rejected frames than this, mutually consistent: re-initialise
     use_confidence: bool = True
     latency_s: float = 0.0  # predict the estimate forward by this much for the controller
-    max_coast_s: float = 1.5  # without accepted observations for longer, the estimate is lost
+    # Coasting without accepted observations ends at the first of: distance travelled, heading
+    # turned, time (for a robot that barely moves); then the estimate is lost.
+    max_coast_m: float = 0.75
+    max_coast_heading_rad: float = 0.6
+    max_coast_s: float = 3.0
     robust_update: bool = False  # inflate the noise beyond the gate instead of rejecting
     edge_hypotheses: bool = True  # a midline beyond the gate: try each edge alone
     edge_sigma_scale: float = 1.5  # one edge measures the trail this much less precisely
@@ -326,7 +330,7 @@ class ControllerConfig:
     max_forward_accel_m_s2: float = 1.0
     max_lateral_accel_cmd_m_s2: float = 2.0  # rate limit of the vy command
     max_yaw_accel_rad_s2: float = 4.0  # rate limit of the yaw-rate command
-    max_lateral_per_forward: float = 0.5  # |vy| <= this * speed while tracking (0: off)
+    max_lateral_per_forward: float = 0.5  # |vy| <= this * vx while tracking (0: off)
     max_lateral_accel_m_s2: float = 0.6
     min_speed_fraction: float = 0.3
     min_confidence: float = 0.3

@@ -99,7 +99,8 @@ def test_coasting_through_a_bend_stays_on_the_bend() -> None:
     # at the body would put the trail ~0.1 m further outwards every 0.25 s.
     k, v = 0.3, 0.8
     truth, _ = chord_measurement(np.array([0.0, 0.0, k]), 1.0, 2.5)
-    f = improved(max_coast_s=3.0, curvature_prior_1_m=0.0)  # the prediction alone, unbiased
+    # the prediction alone, unbiased, for 1.6 m
+    f = improved(max_coast_m=5.0, max_coast_heading_rad=3.0, curvature_prior_1_m=0.0)
     motion = BodyMotion(v, 0.0, v * k)
     for i in range(4):
         est = f.update(meas(*truth), 0.25 * i, motion)
@@ -217,7 +218,7 @@ def test_robust_update_follows_a_persistent_false_edge_only_partly() -> None:
     """A smooth false edge agrees with itself: the rejection rule adopts it, the robust one not."""
     results = {}
     for robust in (False, True):
-        f = improved(max_rejections=3, robust_update=robust)
+        f = improved(max_rejections=3, robust_update=robust, process_per_sqrt_s=0.02)
         for i in range(8):
             f.update(meas(0.0), 0.25 * i)
         t = 2.0
@@ -251,6 +252,34 @@ def test_lost_after_max_coast() -> None:
     # The next observation re-initialises, even far from the old estimate.
     again = f.update(meas(-0.5), 1.3)
     assert again.valid and again.accepted and again.lateral_offset_m == pytest.approx(-0.5)
+
+
+@pytest.mark.parametrize(
+    ("motion", "valid_at_s", "lost_at_s"),
+    [
+        (BodyMotion(1.0, 0.0, 0.0), 0.5, 1.0),  # 0.75 m: lost between 0.5 and 1.0 m travelled
+        (BodyMotion(0.5, 0.0, 0.0), 1.25, 1.75),  # the same distance takes twice as long
+        (BodyMotion(0.0, 0.0, 1.0), 0.5, 0.75),  # turning on the spot: 0.6 rad
+        (BodyMotion(0.05, 0.0, 0.0), 2.75, 3.25),  # barely moving: the 3 s limit
+    ],
+)
+def test_coasting_ends_after_a_distance_a_turn_or_a_time(
+    motion: BodyMotion, valid_at_s: float, lost_at_s: float
+) -> None:
+    f = improved()  # max_coast_m 0.75, max_coast_heading_rad 0.6, max_coast_s 3.0
+    f.update(meas(0.0), 0.0, motion)
+    coast = f.update(None, valid_at_s, motion)
+    assert coast.valid and 0.0 < coast.confidence < 1.0
+    assert not f.update(None, lost_at_s, motion).valid
+
+
+def test_coasting_confidence_falls_with_distance_not_time() -> None:
+    slow, fast = improved(), improved()
+    for f, v in ((slow, 0.3), (fast, 0.9)):
+        f.update(meas(0.0), 0.0, BodyMotion(v, 0.0, 0.0))
+    a = slow.update(None, 0.5, BodyMotion(0.3, 0.0, 0.0)).confidence
+    b = fast.update(None, 0.5, BodyMotion(0.9, 0.0, 0.0)).confidence
+    assert a > b > 0.0
 
 
 def test_low_confidence_moves_estimate_less() -> None:

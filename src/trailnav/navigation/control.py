@@ -12,7 +12,7 @@ can steer without that.
     vx       = speed, reduced to sqrt(max_lateral_accel / |kappa|) in curves (floored at
                min_speed_fraction * speed) and, below min_confidence, by confidence / min_confidence
                (same floor; status DEGRADED)
-    vy       = k_lateral * d, at most max_lateral_per_forward * speed
+    vy       = k_lateral * d, at most max_lateral_per_forward * vx
     yaw_rate = k_heading * psi + k_offset_yaw * vx * d + curvature_feedforward * vx * kappa,
                at most max_yaw_rate * max(yaw_floor_fraction, min(plausibility, confidence /
                full_yaw_confidence)): what does not look like a trail (the geometry's
@@ -187,7 +187,9 @@ class Controller:
                 psi = estimate.at_body[1] + kappa * cfg.heading_lookahead_m
             vy_t = cfg.k_lateral_1_s * d
             if cfg.max_lateral_per_forward > 0:
-                vy_t = _clip(vy_t, cfg.max_lateral_per_forward * speed)
+                # the speed this command walks at (slowed in curves and at low confidence):
+                # the body never slides sideways faster than it walks forwards allows
+                vy_t = _clip(vy_t, cfg.max_lateral_per_forward * v)
             wz_t = cfg.k_heading_1_s * psi + cfg.k_offset_yaw_1_ms * v * d
             wz_t += cfg.curvature_feedforward * v * kappa
             wz_t = _clip(wz_t, wz_limit)

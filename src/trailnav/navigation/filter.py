@@ -27,10 +27,13 @@ Update: measurement noise ``R = diag(sigma^2) / c^2`` (``c`` the observation's c
 floored at 0.05, when ``use_confidence``). An observation whose innovation has a squared
 Mahalanobis distance above ``gate_chi2`` is rejected (e.g. a frame where grass is taken for
 trail); more than ``max_rejections`` rejected frames in a row that agree with each other
-re-initialise the filter from the latest (the trail really changed). After ``max_coast_s``
-without an accepted observation the estimate is invalid and the next observation re-initialises
-it. The returned estimate is predicted forward by ``latency_s`` with the current motion (the
-command acts that much after the image was taken); the internal state is not.
+re-initialise the filter from the latest (the trail really changed). The estimate coasts
+on its prediction while no observation is accepted, for at most ``max_coast_m`` travelled,
+``max_coast_heading_rad`` turned or ``max_coast_s`` (a robot that barely moves), whichever
+comes first; its confidence falls linearly towards that limit, beyond it the estimate is
+invalid and the next observation re-initialises it. The returned estimate is predicted
+forward by ``latency_s`` with the current motion (the command acts that much after the image
+was taken); the internal state is not.
 
 :func:`make_filter` picks the filter by ``FilterConfig.kind``.
 """
@@ -286,6 +289,8 @@ class ImprovedFilter:
             "sigma_curvature_1_m",
             "gate_chi2",
             "max_coast_s",
+            "max_coast_m",
+            "max_coast_heading_rad",
         ):
             v = getattr(c, name)
             if not (math.isfinite(v) and v > 0):
@@ -341,6 +346,8 @@ class ImprovedFilter:
         self._p: _F64 | None = None
         self._t: float | None = None
         self._last_accept_s: float | None = None
+        self._coast_m = 0.0  # distance travelled since the last accepted observation
+        self._coast_rad = 0.0  # heading change since then (absolute, summed per step)
         self._conf = 0.0
         self.rejections = 0
         self._rejected: _F64 | None = None  # the last rejected observation, moved with the body
@@ -357,6 +364,8 @@ class ImprovedFilter:
         )
         f = np.array([[1.0, sig, 0.5 * sig * sig], [0.0, 1.0, sig], [0.0, 0.0, 1.0]])
         dist = math.hypot(dx, dy)
+        self._coast_m += dist
+        self._coast_rad += abs(dth)
         q = self._q_dist * dist + self.cfg.process_per_sqrt_s**2 * dt
         self._x = np.array([d, psi, kappa])
         p = f @ self._p @ f.T
@@ -389,6 +398,7 @@ class ImprovedFilter:
         self._x = x
         self._p = h_inv @ np.diag(r) @ h_inv.T
         self._last_accept_s = stamp_s
+        self._coast_m = self._coast_rad = 0.0
         self._conf = conf
         self.rejections = 0
         self._rejected = None
@@ -446,7 +456,7 @@ class ImprovedFilter:
         lost = (
             self._x is None
             or self._last_accept_s is None
-            or stamp_s - self._last_accept_s > c.max_coast_s
+            or self._coast_fraction(stamp_s - self._last_accept_s) > 1.0
         )
         accepted = False
         self.last_mahalanobis2 = math.nan
@@ -488,6 +498,7 @@ class ImprovedFilter:
                     i_k = _EYE3 - gain @ h
                     self._p = i_k @ self._p @ i_k.T + (gain * r) @ gain.T  # Joseph form
                     self._last_accept_s = stamp_s
+                    self._coast_m = self._coast_rad = 0.0
                     self._conf = conf
                     if c.rival_votes and self.rejections > 1:
                         self.rejections -= 1  # one vote for the estimate against the rival
@@ -555,18 +566,30 @@ class ImprovedFilter:
                 best = (z, h, r_edge, s_inv, innov, m2, chord, side)
         return best
 
+    def _coast_fraction(self, age_s: float) -> float:
+        """How far the estimate has coasted, as a fraction of its nearest limit.
+
+        The limits: distance travelled, heading turned, or (a robot that hardly moves) time.
+        """
+        c = self.cfg
+        return max(
+            self._coast_m / c.max_coast_m,
+            self._coast_rad / c.max_coast_heading_rad,
+            age_s / c.max_coast_s,
+        )
+
     def _output(self, stamp_s: float, motion: BodyMotion, accepted: bool) -> PathEstimate:
         c = self.cfg
         if self._x is None or self._last_accept_s is None:
             return PathEstimate(False, 0.0, 0.0, 0.0, 0.0, stamp_s, accepted=False)
-        age = stamp_s - self._last_accept_s
-        valid = age <= c.max_coast_s
+        coast = self._coast_fraction(stamp_s - self._last_accept_s)
+        valid = coast <= 1.0
         d, psi, kappa = float(self._x[0]), float(self._x[1]), float(self._x[2])
         if c.latency_s > 0:
             dx, dy, dth = body_displacement(motion, c.latency_s)
             d, psi, kappa, _ = predict_path(d, psi, kappa, dx, dy, dth)
         z, _ = _chord_terms(d, psi, kappa, *self._chord)
-        conf = self._conf * max(0.0, 1.0 - age / c.max_coast_s) if valid else 0.0
+        conf = self._conf * max(0.0, 1.0 - coast) if valid else 0.0
         return PathEstimate(
             valid=valid,
             lateral_offset_m=z[0] if valid else 0.0,

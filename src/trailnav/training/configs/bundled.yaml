@@ -1,9 +1,9 @@
 # The bundled model (trailnav/models/bundled_{fp32,int8}.onnx): an ImageNet-pretrained
 # EfficientNet-Lite0 + FPN trained on real urban frames (CamVid, relabelled by the shipped
 # `camvid` mapping) and the simulator's garden frames with box labels, garden : real = 2 : 1 as
-# in the paper; two thirds of the garden frames have the photographic look (real ground
-# photographs, real panorama skies); labelled perspective views of the real paths and meadows
-# in the shipped panoramas are one draw in about eleven. CamVid val and a full-label garden set
+# in the paper, where the real images are CamVid (0.8) and labelled perspective views of the
+# real paths and meadows in the shipped panoramas (0.2); about 58 % of the garden frames have
+# the photographic look (real ground photographs, real panorama skies). CamVid val and a full-label garden set
 # validate.
 # Relative paths start at `trailnav train --data-root DIR`; DIR holds `camvid/` (the SegNet
 # tutorial's CamVid: train/ val/ test/, each images/ + labels/) and the `sim/` sets:
@@ -19,12 +19,12 @@ pretrained: true
 input_height_px: 240
 input_width_px: 320
 data:
-  - {kind: voc, root: sim/photo/images, annotations: sim/photo/annotations, weight: 1.2}
-  - {kind: voc, root: sim/garden/images, annotations: sim/garden/annotations, weight: 0.9}
+  - {kind: voc, root: sim/photo/images, annotations: sim/photo/annotations, weight: 1.15}
+  - {kind: voc, root: sim/garden/images, annotations: sim/garden/annotations, weight: 0.85}
   - {kind: masks, root: sim/views/images, annotations: sim/views/labels,
-     mapping: sim/views/mapping.yaml, weight: 0.35}
+     mapping: sim/views/mapping.yaml, weight: 0.2}
   - {kind: masks, root: camvid/train/images, annotations: camvid/train/labels, mapping: camvid,
-     weight: 1.0, pre_scale: 0.6667}
+     weight: 0.8, pre_scale: 0.6667}
   - {kind: masks, root: camvid/val/images, annotations: camvid/val/labels, mapping: camvid,
      use: val, pre_scale: 0.6667}
   - {kind: masks, root: sim/garden_val/images, annotations: sim/garden_val/labels,
