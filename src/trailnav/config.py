@@ -309,7 +309,8 @@ class ControllerConfig:
             the clock goes backwards); 0.25 s is the paper's 4 Hz perception.
         max_lateral_m_s, max_yaw_rate_rad_s: command limits.
         max_lateral_per_forward: while tracking, |vy| is also at most this times the forward
-            speed asked for (0: no such limit). Without it, at 0.2 m/s the lateral term (up to
+            speed of the same command, after slowing for curves and low confidence (0: no such
+            limit). Without it, at 0.2 m/s the lateral term (up to
             0.35 m/s) outruns the forward motion, and fed a look-ahead offset (learning only,
             the paper's filter: the chord's offset, 0.3-0.4 m outwards in a 0.3 1/m bend)
             steps the body off the outside of S-bends: both failed the same 8 of 200 oracle
