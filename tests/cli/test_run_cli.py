@@ -85,7 +85,7 @@ def test_bad_inputs_fail_before_any_command(tmp_path, frame_folder, tiny_onnx_mo
     assert "NoSuchProvider" in capsys.readouterr().err
     import onnxruntime as ort
 
-    from trailnav.cli.run import load_segmenter, parse_providers
+    from trailnav.segmentation.backends import load_segmenter, parse_providers
 
     assert parse_providers("cpu") is None and parse_providers("auto") == "auto"
     assert parse_providers("A, B") == ["A", "B"]

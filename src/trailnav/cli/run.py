@@ -12,7 +12,7 @@ from typing import Any
 
 from trailnav.errors import TrailnavError
 
-__all__ = ["add_parser", "cmd_run", "load_navigation_config", "load_segmenter"]
+__all__ = ["add_parser", "cmd_run", "load_navigation_config"]
 
 log = logging.getLogger(__name__)
 
@@ -79,29 +79,6 @@ PROVIDERS_HELP = (
 )
 
 
-def parse_providers(text: str) -> str | list[str] | None:
-    """``--providers`` as :class:`OnnxSegmenter` takes it: None (CPU), "auto" or a list."""
-    text = text.strip()
-    if text in ("", "cpu"):
-        return None
-    if text == "auto":
-        return "auto"
-    return [p.strip() for p in text.split(",") if p.strip()]
-
-
-def load_segmenter(model: str, providers: str = "cpu") -> Any:
-    """The ONNX Runtime segmenter for ``model`` (empty: the bundled int8 model).
-
-    Raises:
-        ModelError: the model file is missing, truncated or not a trailnav model, or a named
-            execution provider is not installed.
-    """
-    from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
-
-    path = Path(model) if model else bundled_model_path("int8")
-    return OnnxSegmenter(path, providers=parse_providers(providers))
-
-
 OUTPUTS = ("commands.csv", "commands.json", "summary.json", "overlay.mp4", "out.bag")
 
 
@@ -152,6 +129,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from trailnav.io.sinks import BagSink, CommandLog, VideoSink
     from trailnav.io.sources import check_fps
     from trailnav.navigation.pipeline import NavigationPipeline
+    from trailnav.segmentation.backends import load_segmenter
     from trailnav.types import CommandStatus, VelocityCommand
 
     # Everything that can be wrong with the inputs fails here, before any command is sent.

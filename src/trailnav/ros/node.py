@@ -1,13 +1,8 @@
-"""``trailnav ros``: camera topic in, ``/cmd_vel`` out.
+"""``trailnav ros``: the ROS 1 node, camera topic in, ``/cmd_vel`` out.
 
-Design for bounded latency: the subscriber has a queue of one and a receive buffer big enough
-for a whole frame; the callback only stores the newest message and wakes the worker thread, so
-when frames arrive faster than they can be processed the old ones are replaced, never queued.
-Frames older than ``max_frame_age_s`` when the worker picks them up are dropped. A watchdog
-publishes a zero Twist whenever no frame has been processed for ``watchdog_s``, saying whether
-no frame arrived or frames arrive but are stale (and by how much: usually the camera's and the
-computer's clocks disagree). A message that cannot be decoded (wrong encoding, wrong size, empty
-data) gives a zero Twist and a logged reason; the node stays up.
+The frame handling (newest-frame slot, worker, stale frames, watchdog, bad messages) is the
+shared :class:`~trailnav.ros.core.NodeCore`; this module is its rospy transport. The subscriber
+has a queue of one and a receive buffer big enough for a whole frame.
 
 On SIGINT or SIGTERM the node publishes a zero Twist (and waits, at most a second, until it has
 gone out on every connection) before it shuts down. It watches the ROS master: when the master
@@ -26,7 +21,6 @@ import xmlrpc.client
 from dataclasses import replace
 from typing import Any
 
-import numpy as np
 import rosgraph
 import rospy
 from geometry_msgs.msg import Twist
@@ -34,11 +28,12 @@ from sensor_msgs.msg import CompressedImage, Image
 from std_msgs.msg import String
 
 from trailnav.errors import ConfigError, TrailnavError
-from trailnav.io.images import decode_compressed, decode_ros_image
 from trailnav.io.overlay import annotate
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.ros.config import NodeConfig
-from trailnav.types import CommandStatus, Frame, VelocityCommand
+from trailnav.ros.core import NodeCore
+from trailnav.segmentation.backends import load_segmenter
+from trailnav.types import VelocityCommand
 
 __all__ = ["EXIT_MASTER_RESTARTED", "TrailnavNode", "run_node"]
 
@@ -72,8 +67,49 @@ def _twist(cmd: VelocityCommand) -> Twist:
     return t
 
 
+class _Rospy:
+    """The :class:`~trailnav.ros.core.Transport` over rospy."""
+
+    def __init__(self, cfg: NodeConfig, pipeline: NavigationPipeline) -> None:
+        self.cfg = cfg
+        self.pipeline = pipeline
+        self.cmd_pub = rospy.Publisher(cfg.cmd_topic, Twist, queue_size=1)
+        self.overlay_pub = rospy.Publisher(cfg.overlay_topic, Image, queue_size=1)
+        self.status_pub = rospy.Publisher(cfg.status_topic, String, queue_size=1)
+
+    def now(self) -> float:
+        return float(rospy.get_time())
+
+    def ok(self) -> bool:
+        return not rospy.is_shutdown()
+
+    def log(self, level: str, message: str) -> None:
+        {
+            "debug": rospy.logdebug,
+            "info": rospy.loginfo,
+            "warn": rospy.logwarn,
+            "error": rospy.logerr,
+            "fatal": rospy.logfatal,
+        }[level](message)
+
+    def publish(
+        self, cmd: VelocityCommand, status: dict[str, Any], detail: tuple[Any, Any] | None
+    ) -> None:
+        self.cmd_pub.publish(_twist(cmd))
+        self.status_pub.publish(String(data=json.dumps(status)))
+        if detail is not None and self.overlay_pub.get_num_connections() > 0:
+            img, out = detail
+            vis = annotate(img, out, self.pipeline.planner.camera)
+            m = Image()
+            m.header.stamp = rospy.Time.from_sec(out.command.stamp)
+            m.height, m.width = vis.shape[:2]
+            m.encoding, m.step = "rgb8", vis.shape[1] * 3
+            m.data = vis.tobytes()
+            self.overlay_pub.publish(m)
+
+
 class TrailnavNode:
-    """The node's state: newest frame slot, worker thread, watchdog timer, publishers."""
+    """The ROS 1 node: the shared :class:`~trailnav.ros.core.NodeCore` over rospy."""
 
     def __init__(self, cfg: NodeConfig, pipeline: NavigationPipeline) -> None:
         self.cfg = cfg
@@ -82,21 +118,19 @@ class TrailnavNode:
         if compressed is None:
             compressed = cfg.image_topic.rstrip("/").endswith("compressed")
         self._compressed = compressed
-        self._lock = threading.Lock()
-        self._wake = threading.Event()
-        self._newest: tuple[Any, float] | None = None
-        self._last_processed = time.monotonic()
-        self._stale: str | None = None  # the watchdog's reason while it is zeroing
-        self._last_old: tuple[float, float] | None = None  # (age s, monotonic) of a dropped frame
-        self._stopping = False
         self._master_lost = False
         self.exit_code: int | None = None
         self.exit_reason = ""
-        self.processed = 0
-        self.dropped_old = 0
-        self.cmd_pub = rospy.Publisher(cfg.cmd_topic, Twist, queue_size=1)
-        self.overlay_pub = rospy.Publisher(cfg.overlay_topic, Image, queue_size=1)
-        self.status_pub = rospy.Publisher(cfg.status_topic, String, queue_size=1)
+        self.transport = _Rospy(cfg, pipeline)
+        self.cmd_pub = self.transport.cmd_pub
+        self.core = NodeCore(
+            pipeline,
+            self.transport,
+            image_topic=cfg.image_topic,
+            compressed=compressed,
+            watchdog_s=cfg.watchdog_s,
+            max_frame_age_s=cfg.max_frame_age_s,
+        )
         self.sub = rospy.Subscriber(
             cfg.image_topic,
             CompressedImage if compressed else Image,
@@ -105,9 +139,9 @@ class TrailnavNode:
             buff_size=cfg.buff_size_bytes,
             tcp_nodelay=True,
         )
-        self._worker = threading.Thread(target=self._loop, name="trailnav-worker", daemon=True)
-        self._worker.start()
-        self._timer = rospy.Timer(rospy.Duration(1.0 / cfg.watchdog_rate_hz), self._watchdog)
+        self._timer = rospy.Timer(
+            rospy.Duration(1.0 / cfg.watchdog_rate_hz), lambda _e: self.core.watchdog()
+        )
         rospy.loginfo(
             "trailnav: %s (%s) -> %s; watchdog %.2f s, max frame age %.2f s",
             cfg.image_topic,
@@ -117,91 +151,27 @@ class TrailnavNode:
             cfg.max_frame_age_s,
         )
 
-    # ------------------------------------------------------------------------ callbacks
+    @property
+    def processed(self) -> int:
+        """Frames run through the pipeline."""
+        return self.core.processed
+
+    @property
+    def dropped_old(self) -> int:
+        """Frames dropped as older than ``max_frame_age_s``."""
+        return self.core.dropped_old
+
     def _on_image(self, msg: Any) -> None:
-        with self._lock:
-            self._newest = (msg, time.monotonic())
-        self._wake.set()
-
-    def _watchdog(self, _event: Any) -> None:
-        now = time.monotonic()
-        if now - self._last_processed > self.cfg.watchdog_s:
-            old = self._last_old
-            if old is not None and now - old[1] <= self.cfg.watchdog_s:
-                reason = (
-                    f"frames arrive on {self.cfg.image_topic} but are stale: {old[0]:.2f} s old "
-                    f"when picked up, more than max_frame_age_s {self.cfg.max_frame_age_s:g} s, "
-                    "so they are dropped; are the camera's and this computer's clocks in step "
-                    "(NTP, chrony)?"
-                )
-            else:
-                reason = f"no frame for {self.cfg.watchdog_s} s on {self.cfg.image_topic}"
-            if self._stale is None or self._stale.split(":")[0] != reason.split(":")[0]:
-                rospy.logwarn("trailnav: %s -> zero velocity", reason)
-            self._stale = reason
-            cmd = VelocityCommand.zero(rospy.get_time(), CommandStatus.STOPPED, reason)
-            self._publish(cmd, None)
-
-    # ------------------------------------------------------------------------ worker
-    def _loop(self) -> None:
-        while not rospy.is_shutdown():
-            if not self._wake.wait(timeout=0.1):
-                continue
-            with self._lock:
-                item, self._newest = self._newest, None
-                self._wake.clear()
-            if item is None:
-                continue
-            try:
-                self._process(*item)
-            except Exception as err:  # fail safe: never leave the last command running
-                rospy.logerr("trailnav: unexpected error on a frame: %r -> zero velocity", err)
-                reason = f"internal error: {err!r}"
-                self._publish(
-                    VelocityCommand.zero(rospy.get_time(), CommandStatus.FAULT, reason), None
-                )
-
-    def _process(self, msg: Any, received_mono: float) -> None:
-        stamp = msg.header.stamp.to_sec() if msg.header.stamp else 0.0
-        now = rospy.get_time()
-        if stamp <= 0.0:
-            stamp = now - (time.monotonic() - received_mono)
-        age = now - stamp
-        if age > self.cfg.max_frame_age_s:
-            self.dropped_old += 1
-            self._last_old = (age, time.monotonic())
-            rospy.logdebug("trailnav: dropped a frame %.3f s old", age)
-            return
-        where = self.cfg.image_topic
-        try:
-            if self._compressed:
-                img = decode_compressed(bytes(msg.data), where)
-            else:
-                img = decode_ros_image(
-                    msg.encoding, msg.height, msg.width, msg.step, bytes(msg.data), where
-                )
-        except TrailnavError as err:
-            rospy.logwarn("trailnav: %s -> zero velocity", err)
-            self._last_processed = time.monotonic()
-            self._publish(VelocityCommand.zero(stamp, CommandStatus.FAULT, str(err)), None)
-            return
-        out = self.pipeline.step(Frame(img, stamp, self.processed))
-        self.processed += 1
-        self._last_processed = time.monotonic()
-        if self._stale is not None:
-            rospy.loginfo("trailnav: frames are back")
-            self._stale = None
-        self._publish(out.command, (img, out))
+        self.core.offer(msg, msg.header.stamp.to_sec() if msg.header.stamp else 0.0)
 
     # ------------------------------------------------------------------------ stopping
     def stop(self, reason: str, exit_code: int = 0) -> None:
         """Publish a zero Twist with ``reason``, wait until it is out, stop publishing."""
-        if self._stopping:
+        if self.core.stopping:
             return
         self.exit_code, self.exit_reason = exit_code, reason
         before = self._sent_counts()
-        self._publish(VelocityCommand.zero(rospy.get_time(), CommandStatus.STOPPED, reason), None)
-        self._stopping = True  # nothing after the zero command
+        self.core.final_zero(reason)  # nothing after the zero command
         deadline = time.monotonic() + 1.0
         while time.monotonic() < deadline:
             now = self._sent_counts()
@@ -248,37 +218,6 @@ class TrailnavNode:
             self.stop(reason, EXIT_MASTER_RESTARTED)
         return pid
 
-    def _publish(self, cmd: VelocityCommand, detail: Any) -> None:
-        if self._stopping:
-            return
-        self.cmd_pub.publish(_twist(cmd))
-        status = {
-            "stamp": cmd.stamp,
-            "status": cmd.status.value,
-            "reason": cmd.reason,
-            "vx": cmd.vx,
-            "vy": cmd.vy,
-            "yaw_rate": cmd.yaw_rate,
-            "processed": self.processed,
-            "dropped_old": self.dropped_old,
-        }
-        if detail is not None:
-            status["segment_ms"] = round(detail[1].segment_ms, 2)
-            status["plan_ms"] = round(detail[1].plan_ms, 3)
-        self.status_pub.publish(String(data=json.dumps(status)))
-        if detail is not None and self.overlay_pub.get_num_connections() > 0:
-            img, out = detail
-            self.overlay_pub.publish(self._overlay(img, out))
-
-    def _overlay(self, img: np.ndarray, out: Any) -> Image:
-        vis = annotate(img, out, self.pipeline.planner.camera)
-        m = Image()
-        m.header.stamp = rospy.Time.from_sec(out.command.stamp)
-        m.height, m.width = vis.shape[:2]
-        m.encoding, m.step = "rgb8", vis.shape[1] * 3
-        m.data = vis.tobytes()
-        return m
-
 
 _PARAMS = {
     "image_topic": str,
@@ -312,8 +251,6 @@ def resolve_config(cfg: NodeConfig, flags: dict[str, Any]) -> NodeConfig:
 
 def run_node(cfg: NodeConfig, flags: dict[str, Any], name: str = "trailnav") -> int:
     """Start the node, load the model (before any command is sent), spin; the exit code."""
-    from trailnav.cli.run import load_segmenter
-
     # Signals are handled here, not by rospy: the zero Twist must go out before shutdown.
     rospy.init_node(name, anonymous=False, disable_signals=True)
     try:

@@ -37,6 +37,8 @@ __all__ = [
     "Segmenter",
     "TorchSegmenter",
     "bundled_model_path",
+    "load_segmenter",
+    "parse_providers",
     "postprocess",
     "preprocess",
 ]
@@ -390,3 +392,27 @@ class TorchSegmenter(Segmenter):
         with torch.inference_mode():
             out = self.model(torch.from_numpy(batch).to(self.device))
         return np.asarray(out.float().cpu().numpy(), dtype=np.float32)
+
+
+def parse_providers(text: str) -> str | list[str] | None:
+    """``--providers`` text as :class:`OnnxSegmenter` takes it: None (CPU), "auto" or a list."""
+    text = text.strip()
+    if text in ("", "cpu"):
+        return None
+    if text == "auto":
+        return "auto"
+    return [p.strip() for p in text.split(",") if p.strip()]
+
+
+def load_segmenter(model: str | Path, providers: str = "cpu") -> OnnxSegmenter:
+    """The ONNX Runtime segmenter for ``model`` (empty: the bundled int8 model).
+
+    ``providers``: ``cpu``, ``auto`` (TensorRT, CUDA, CPU: those installed) or a comma-separated
+    list of provider names.
+
+    Raises:
+        ModelError: the model file is missing, truncated or not a trailnav model, or a named
+            execution provider is not installed.
+    """
+    path = Path(model) if str(model) else bundled_model_path("int8")
+    return OnnxSegmenter(path, providers=parse_providers(providers))
