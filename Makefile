@@ -15,6 +15,10 @@ ROS_DEBS := ros-core python3-rospy python3-sensor-msgs python3-geometry-msgs pyt
 ROS_PY := /usr/lib/python3/dist-packages
 
 BIN := $(VENV)/bin
+# ROS 2 Jazzy (pip wheels) in its own environment: its message packages have the same Python
+# names as ROS 1's (sensor_msgs, ...), so one interpreter cannot hold both. The ROS 2 tests run
+# the node and their publishers with this environment's Python, in separate processes.
+VENV_ROS2 ?= .venv-ros2
 RUN_STAMP := $(VENV)/.trailnav-run
 TEST_STAMP := $(VENV)/.trailnav-test
 
@@ -40,6 +44,10 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	@if [ -d $(ROS_PY)/rospy ]; then \
 	  echo $(ROS_PY) > "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/ros_debian.pth"; \
 	fi
+	@if [ ! -x $(VENV_ROS2)/bin/trailnav ]; then \
+	  $(PYTHON) -m venv $(VENV_ROS2) && $(VENV_ROS2)/bin/pip install -q -e '.[runtime,ros2]' \
+	  || echo "ROS 2 wheels not installable here: the ROS 2 node tests will be skipped"; \
+	fi
 	touch $@ $(RUN_STAMP)
 
 install: $(RUN_STAMP)
@@ -63,4 +71,4 @@ lint: $(TEST_STAMP)
 	$(BIN)/mypy
 
 clean:
-	rm -rf $(VENV) $(DEMO_OUT) build *.egg-info src/*.egg-info
+	rm -rf $(VENV) $(VENV_ROS2) $(DEMO_OUT) build *.egg-info src/*.egg-info

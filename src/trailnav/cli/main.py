@@ -17,7 +17,7 @@ log = logging.getLogger("trailnav")
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    from trailnav.cli import bench, demo, experiment, export, generate, ros, run, sim, train
+    from trailnav.cli import bench, demo, experiment, export, generate, ros, ros2, run, sim, train
     from trailnav.cli import eval as eval_
 
     parser = argparse.ArgumentParser(
@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"trailnav {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in (demo, sim, run, ros, generate, train, eval_, export, bench, experiment):
+    for module in (demo, sim, run, ros, ros2, generate, train, eval_, export, bench, experiment):
         module.add_parser(sub)
     return parser
 
@@ -39,7 +39,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["ros"]:  # ROS remappings and private parameters (name:=value) are rospy's
         argv = [a for a in argv if ":=" not in a]
+    ros_args: list[str] = []
+    if argv[:1] == ["ros2"] and "--ros-args" in argv:  # everything from --ros-args is rclpy's
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i:]
     args = parser.parse_args(argv)
+    if ros_args:
+        args.ros_args = ros_args
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(levelname)s %(name)s: %(message)s",

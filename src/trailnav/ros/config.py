@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 from trailnav.config import NavigationConfig
 
-__all__ = ["NodeConfig"]
+__all__ = ["Node2Config", "NodeConfig"]
 
 
 @dataclass(frozen=True)
@@ -41,3 +41,20 @@ class NodeConfig:
     watchdog_rate_hz: float = 20.0
     buff_size_bytes: int = 1 << 24
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
+
+
+@dataclass(frozen=True)
+class Node2Config(NodeConfig):
+    """Topics, timing and the navigation configuration of ``trailnav ros2``.
+
+    As :class:`NodeConfig`, with ROS 2 names for the node's own topics, and:
+
+    Attributes:
+        twist_stamped: publish geometry_msgs/TwistStamped (header: now, ``base_frame``).
+        base_frame: the body frame named in TwistStamped headers.
+    """
+
+    overlay_topic: str = "~/overlay"
+    status_topic: str = "~/status"
+    twist_stamped: bool = False
+    base_frame: str = "base_link"

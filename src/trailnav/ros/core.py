@@ -15,6 +15,7 @@ decoded gives a zero command with the reason; the node stays up.
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from typing import Any, Protocol
@@ -162,12 +163,15 @@ class NodeCore:
             try:
                 self._process(*item)
             except Exception as err:  # fail safe: never leave the last command running
-                self.transport.log(
-                    "error", f"trailnav: unexpected error on a frame: {err!r} -> zero velocity"
-                )
                 reason = f"internal error: {err!r}"
-                now = self.transport.now()
-                self.publish(VelocityCommand.zero(now, CommandStatus.FAULT, reason))
+                try:
+                    now = self.transport.now()
+                    self.publish(VelocityCommand.zero(now, CommandStatus.FAULT, reason))
+                    self.transport.log(
+                        "error", f"trailnav: unexpected error on a frame: {err!r} -> zero velocity"
+                    )
+                except Exception as again:  # the worker must survive its own error path
+                    print(f"trailnav: {reason}; then {again!r}", file=sys.stderr, flush=True)
 
     def _process(self, msg: Any, stamp: float, received_mono: float) -> None:
         now = self.transport.now()

@@ -1,0 +1,75 @@
+"""``trailnav ros2``: the ROS 2 node (rclpy from /opt/ros/jazzy or ``trailnav[ros2]``)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+__all__ = ["add_parser", "cmd_ros2"]
+
+EPILOG = """\
+examples:
+  trailnav ros2                                        # bundled model, realsense2_camera topic
+  trailnav ros2 --image-topic /camera/image_raw/compressed --cmd-topic /robot/cmd_vel
+  trailnav ros2 --ros-args -p speed_m_s:=0.4 -p filter:=improved -p twist_stamped:=true
+  trailnav ros2 --config node.yaml                     # Node2Config from YAML
+parameters (ros2 param list /trailnav; each has a description and, where numeric, a range):
+  image_topic compressed cmd_topic twist_stamped model providers config speed_m_s filter
+  watchdog_s max_frame_age_s
+QoS: image best effort, keep last 1; command and status reliable, keep last 1.
+"""
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``ros2``."""
+    p = sub.add_parser(
+        "ros2",
+        help="ROS 2 node: sensor_msgs/Image in, geometry_msgs/Twist on /cmd_vel out",
+        description="Subscribe to a camera topic (newest frame only), publish Twist (or "
+        "TwistStamped) commands, an overlay image (~/overlay) and a JSON status (~/status). "
+        "Settings come from, in increasing priority: defaults, --config YAML (Node2Config), "
+        "ROS 2 parameters (after --ros-args), flags. On SIGINT / SIGTERM a zero command goes "
+        "out before the node stops (exit status 0). Arguments after --ros-args are rclpy's.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--config", type=Path, help="YAML filling Node2Config")
+    p.add_argument("--model", help="ONNX model (default: the bundled int8 model)")
+    p.add_argument("--providers", help="ONNX Runtime providers: cpu, auto or a list")
+    p.add_argument("--image-topic", help="camera topic")
+    p.add_argument("--cmd-topic", help="velocity command topic")
+    p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
+    p.add_argument("--twist-stamped", action="store_true", default=None, help="TwistStamped")
+    p.add_argument("--watchdog", type=float, help="zero command after this long without frames, s")
+    p.add_argument("--max-frame-age", type=float, help="drop frames older than this, s")
+    p.add_argument("--name", default="trailnav", help="node name")
+    p.set_defaults(func=cmd_ros2, ros_args=[])
+
+
+def cmd_ros2(args: argparse.Namespace) -> int:
+    """Build the node's configuration, then start the node (which loads the model) and spin."""
+    from trailnav.config import load_yaml
+    from trailnav.errors import ConfigError
+    from trailnav.ros.config import Node2Config
+
+    cfg = load_yaml(Node2Config, args.config) if args.config else Node2Config()
+    flags = {
+        "model": args.model,
+        "providers": args.providers,
+        "image_topic": args.image_topic,
+        "cmd_topic": args.cmd_topic,
+        "compressed": args.compressed,
+        "twist_stamped": args.twist_stamped,
+        "watchdog_s": args.watchdog,
+        "max_frame_age_s": args.max_frame_age,
+    }
+    try:
+        from trailnav.ros.node2 import run_node2
+    except ImportError as err:
+        raise ConfigError(
+            f"trailnav ros2 needs rclpy ({err}): source /opt/ros/jazzy/setup.bash (Ubuntu's "
+            "ros-jazzy-* apt packages), or pip install 'trailnav[ros2]'"
+        ) from err
+    given = {k: v for k, v in flags.items() if v is not None}
+    return run_node2(cfg, given, list(args.ros_args), args.name)

@@ -1,0 +1,224 @@
+"""Integration tests of ``trailnav ros2`` over real DDS (Fast DDS from the ROS 2 Jazzy wheels).
+
+The node and a camera / listener probe (``tests/helpers/ros2_probe.py``) run as separate
+processes with the ROS 2 environment's Python (``.venv-ros2``, made by ``make test``; ROS 2's
+message packages share their Python names with ROS 1's, so they live apart from this one), on
+their own ``ROS_DOMAIN_ID`` with discovery limited to localhost. The model is a 1x1 convolution
+that reads colours as classes, so a frame's trail direction is known.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from tests.helpers.onnxtools import conv_model
+
+REPO = Path(__file__).resolve().parents[2]
+PROBE = REPO / "tests" / "helpers" / "ros2_probe.py"
+
+
+def _ros2_python() -> str:
+    path = os.environ.get("TRAILNAV_ROS2_PYTHON", str(REPO / ".venv-ros2" / "bin" / "python"))
+    if not Path(path).is_file():
+        pytest.skip(
+            f"no ROS 2 environment at {path} (make test creates .venv-ros2 from the wheels)"
+        )
+    check = subprocess.run([path, "-c", "import rclpy, trailnav"], capture_output=True, timeout=60)
+    if check.returncode != 0:
+        pytest.skip(f"{path} cannot import rclpy and trailnav: {check.stderr.decode()[-300:]}")
+    return path
+
+
+@pytest.fixture(scope="module")
+def ros2() -> dict[str, str]:
+    py = _ros2_python()
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_", "RMW_", "AMENT_"))}
+    env.pop("PYTHONPATH", None)
+    env.update(
+        ROS_DOMAIN_ID=str(random.Random(os.getpid()).randrange(20, 200)),
+        ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+        RMW_IMPLEMENTATION="rmw_fastrtps_cpp",
+        PYTHONUNBUFFERED="1",
+        TRAILNAV_ROS2_PYTHON=py,
+    )
+    return env
+
+
+@pytest.fixture(scope="module")
+def colour_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return conv_model(
+        tmp_path_factory.mktemp("ros2") / "colours.onnx", 10 * np.eye(3), input_size=(60, 80)
+    )
+
+
+def start_node(env: dict[str, str], model: Path, name: str, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [
+            env["TRAILNAV_ROS2_PYTHON"],
+            "-m",
+            "trailnav",
+            "ros2",
+            "--model",
+            str(model),
+            "--name",
+            name,
+            "--image-topic",
+            f"/{name}/image",
+            "--cmd-topic",
+            f"/{name}/cmd_vel",
+            *extra,
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+
+
+def stop_node(proc: subprocess.Popen, sig: int = signal.SIGINT) -> tuple[int, str]:
+    if proc.poll() is None:
+        os.killpg(proc.pid, sig)
+    try:
+        out, _ = proc.communicate(timeout=20)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, _ = proc.communicate()
+    return proc.returncode, out.decode(errors="replace") if out else ""
+
+
+def probe(env: dict[str, str], name: str, phases: list[dict], linger_s: float = 0.3) -> dict:
+    plan = {
+        "image_topic": f"/{name}/image",
+        "cmd_topic": f"/{name}/cmd_vel",
+        "status_topic": f"/{name}/status",
+        "phases": phases,
+        "linger_s": linger_s,
+    }
+    res = subprocess.run(
+        [env["TRAILNAV_ROS2_PYTHON"], str(PROBE), json.dumps(plan)],
+        env=env,
+        capture_output=True,
+        timeout=120,
+    )
+    assert res.returncode == 0, res.stderr.decode()[-2000:]
+    record = json.loads(res.stdout.decode().strip().splitlines()[-1])
+    assert record["connected"], "the probe never discovered the node's image subscription"
+    return record
+
+
+@pytest.fixture(scope="module")
+def node(ros2: dict[str, str], colour_model: Path) -> Iterator[str]:
+    name = "trailnav_r2"
+    proc = start_node(ros2, colour_model, name, "--ros-args", "-p", "watchdog_s:=0.5")
+    try:
+        yield name
+    finally:
+        code, out = stop_node(proc)
+        assert code == 0, out[-2000:]
+
+
+def processed(record: dict) -> list[dict]:
+    return [s for _, s in record["status"] if "segment_ms" in s]
+
+
+def test_frames_in_commands_out_with_the_trail_s_sign(ros2, node) -> None:
+    turns = {}
+    for side in ("left", "right"):
+        rec = probe(
+            ros2, node, [{"scene": side, "seconds": 20, "hz": 10, "until_processed": 12,
+                          "width": 320, "height": 240}],
+        )  # fmt: skip
+        done = processed(rec)
+        assert len(done) >= 12, rec["status"][-3:]
+        assert rec["twists"], "no command on the Twist topic"
+        last = done[-4:]
+        assert all(s["status"] in ("tracking", "degraded") for s in last), last
+        turns[side] = np.mean([s["yaw_rate"] for s in last])
+    # REP 103: left is positive
+    assert turns["left"] > 0.05 and turns["right"] < -0.05, turns
+
+
+def test_a_bad_frame_gives_a_zero_command_with_the_reason(ros2, node) -> None:
+    rec = probe(
+        ros2, node,
+        [{"scene": "bad", "seconds": 10, "hz": 5, "until_processed": 0},
+         {"scene": "left", "seconds": 10, "hz": 10, "until_processed": 2, "width": 320,
+          "height": 240}],
+    )  # fmt: skip
+    faults = [s for _, s in rec["status"] if s["status"] == "fault"]
+    assert faults and "yuv422" in faults[0]["reason"], rec["status"][:3]
+    assert faults[0]["vx"] == 0.0 and faults[0]["yaw_rate"] == 0.0
+    assert processed(rec), "the node did not go on after the bad frame"
+
+
+def test_a_camera_dropout_gives_a_zero_within_the_watchdog(ros2, node) -> None:
+    rec = probe(
+        ros2, node,
+        [{"scene": "left", "seconds": 10, "hz": 10, "until_processed": 5, "width": 320,
+          "height": 240},
+         {"scene": "none", "seconds": 1.5}],
+    )  # fmt: skip
+    silence_from = rec["phases"][1][1]
+    zeros = [
+        (t, s) for t, s in rec["status"]
+        if t > silence_from and s["status"] == "stopped" and "no frame" in s["reason"]
+    ]  # fmt: skip
+    assert zeros, rec["status"][-3:]
+    last_sent = max(t for t, _ in rec["sent"])
+    # watchdog 0.5 s, checked at 20 Hz; the margin is for a loaded machine
+    assert zeros[0][0] - last_sent < 0.5 + 0.4
+    twist_after = [tw for tw in rec["twists"] if tw[0] > zeros[0][0]]
+    assert twist_after and twist_after[-1][1:] == [0.0, 0.0, 0.0]
+
+
+def test_a_30_hz_flood_keeps_latency_bounded(ros2, node) -> None:
+    rec = probe(
+        ros2, node,
+        [{"scene": "right", "seconds": 4, "hz": 30, "width": 640, "height": 480}], linger_s=1.0,
+    )  # fmt: skip
+    done = processed(rec)
+    sent = len(rec["sent"])
+    assert sent >= 90 and done, (sent, len(done))
+    # every frame was answered or dropped: nothing queues, the last answer follows the last frame
+    last_sent = max(t for t, _ in rec["sent"])
+    answered = [t for t, s in rec["status"] if "segment_ms" in s]
+    assert max(answered) - last_sent < 0.5
+    assert len(done) + done[-1]["dropped_old"] <= sent + done[0]["processed"] + 1
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stopped_node_sends_a_zero_last(ros2, colour_model, sig) -> None:
+    name = f"trailnav_stop_{sig.name.lower()}"
+    proc = start_node(ros2, colour_model, name)
+    listen = subprocess.Popen(
+        [ros2["TRAILNAV_ROS2_PYTHON"], str(PROBE), json.dumps({
+            "image_topic": f"/{name}/image", "cmd_topic": f"/{name}/cmd_vel",
+            "status_topic": f"/{name}/status", "linger_s": 6.0,
+            "phases": [{"scene": "left", "seconds": 20, "hz": 10, "until_processed": 3,
+                        "width": 320, "height": 240}]})],
+        env=ros2, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    try:
+        # the probe says when its frames have been answered; it then listens for a while
+        line = listen.stderr.readline().decode() if listen.stderr else ""
+        assert line.startswith("phase done"), line
+        code, out = stop_node(proc, sig)
+        out_probe, _ = listen.communicate(timeout=60)
+    finally:
+        if listen.poll() is None:
+            listen.kill()
+        if proc.poll() is None:
+            stop_node(proc, signal.SIGKILL)
+    assert code == 0, out[-2000:]
+    rec = json.loads(out_probe.decode().strip().splitlines()[-1])
+    assert processed(rec), rec["status"][-3:]
+    assert rec["twists"][-1][1:] == [0.0, 0.0, 0.0]
+    assert rec["status"][-1][1]["reason"] == f"shutdown ({sig.name})"
