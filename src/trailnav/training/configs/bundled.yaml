@@ -1,10 +1,8 @@
 # The bundled model (trailnav/models/bundled_{fp32,int8}.onnx): an ImageNet-pretrained
 # EfficientNet-Lite0 + FPN trained on real urban frames (CamVid, relabelled by the shipped
 # `camvid` mapping) and the simulator's garden frames with box labels, garden : real = 2 : 1 as
-# in the paper, where the real images are CamVid (0.8) and labelled perspective views of the
-# real paths and meadows in the shipped panoramas (0.2); about 58 % of the garden frames have
-# the photographic look (real ground photographs, real panorama skies). CamVid val and a full-label garden set
-# validate.
+# in the paper; two thirds of the garden frames have the photographic look (real ground
+# photographs, real panorama skies). CamVid val and a full-label garden set validate.
 # Relative paths start at `trailnav train --data-root DIR`; DIR holds `camvid/` (the SegNet
 # tutorial's CamVid: train/ val/ test/, each images/ + labels/) and the `sim/` sets:
 #
@@ -12,19 +10,16 @@
 #   trailnav generate --domain garden --look photo --n 1200 --seed 3 --out DIR/sim/photo \
 #       --negative-boxes
 #   trailnav generate --domain garden --n 150 --seed 1000 --out DIR/sim/garden_val
-#   trailnav generate --domain views --n 300 --seed 5 --out DIR/sim/views
 #   trailnav train --config bundled --data-root DIR --out runs/bundled
 model: efficientnet_lite0_fpn
 pretrained: true
 input_height_px: 240
 input_width_px: 320
 data:
-  - {kind: voc, root: sim/photo/images, annotations: sim/photo/annotations, weight: 1.15}
-  - {kind: voc, root: sim/garden/images, annotations: sim/garden/annotations, weight: 0.85}
-  - {kind: masks, root: sim/views/images, annotations: sim/views/labels,
-     mapping: sim/views/mapping.yaml, weight: 0.2}
+  - {kind: voc, root: sim/photo/images, annotations: sim/photo/annotations, weight: 1.35}
+  - {kind: voc, root: sim/garden/images, annotations: sim/garden/annotations, weight: 0.65}
   - {kind: masks, root: camvid/train/images, annotations: camvid/train/labels, mapping: camvid,
-     weight: 0.8, pre_scale: 0.6667}
+     weight: 1.0, pre_scale: 0.6667}
   - {kind: masks, root: camvid/val/images, annotations: camvid/val/labels, mapping: camvid,
      use: val, pre_scale: 0.6667}
   - {kind: masks, root: sim/garden_val/images, annotations: sim/garden_val/labels,
@@ -40,7 +35,7 @@ augment:
   blur_p: 0.3
   noise_std: 8.0
   jpeg_p: 0.4
-epochs: 6
+epochs: 4
 samples_per_epoch: 1000
 batch_size: 8
 lr: 1.0e-3
