@@ -178,8 +178,8 @@ class CompensationConfig:
 
     The paper gives no magnitudes. Strong attenuation hurts here: the blended estimate is in
     the body frame and is not moved by the robot's motion, so weighting new frames down holds
-    a stale estimate while the robot walks on. Until session 5 the sigmas were 0.2 m / 0.25 rad
-    with a floor of 0.05; the defaults below (twice the sigmas, floor 0.3) were chosen on
+    a stale estimate while the robot walks on. The defaults below (0.4 m / 0.5 rad, floor 0.3,
+    against 0.2 m / 0.25 rad and 0.05) were chosen on
     probes (``docs/results.md``, "The paper's attenuation, softened"): with the bundled model at
     1.0 m/s on tuning trails 200-229 they raised the filter from 22 / 30 to 27 / 30 trails, and
     under short faults at rate 0.3 from about 17 % of trails to 38 / 40.
@@ -209,7 +209,7 @@ class ImprovedFilterConfig:
     before it (moved by the robot's motion), mean the trail really is elsewhere (the estimate
     diverged); rejected frames that disagree with each other are faults and are ignored.
 
-    ``robust_update`` (off by default; session 5, not yet run through the reported grids): beyond
+    ``robust_update`` (off by default; the reported grids do not use it): beyond
     the gate the observation is fused with its noise inflated by ``(m2 / gate_chi2) ** 2``
     instead of being rejected, and it counts as support for the estimate; the estimate then
     follows a persistent disagreement gradually and is never re-initialised onto it
@@ -217,7 +217,7 @@ class ImprovedFilterConfig:
     with itself from frame to frame, so the rejection rule adopts it after ``max_rejections``
     frames and jumps back when it ends; probes in docs/results.md ("Persistent faults").
 
-    ``edge_hypotheses`` (session 6, on by default since session 7; docs/results.md): when the
+    ``edge_hypotheses`` (on by default; docs/results.md): when the
     midline measurement falls beyond the gate, the trail is measured again from its left edge
     alone and from its right edge alone, with the width remembered from accepted midline frames
     (``width_memory`` weighs each new one); the one nearer the prediction is fused instead of
@@ -226,7 +226,7 @@ class ImprovedFilterConfig:
     trail and leaves the other edge in place; this is data association between the
     explanations of a too-wide trail, not a looser gate.
 
-    ``rival_votes`` (session 7): the rejected observations that agree with each other form a
+    ``rival_votes``: the rejected observations that agree with each other form a
     rival estimate, and an accepted frame takes one vote from it instead of clearing it, so the
     rival wins when its votes, net of the accepted frames since it appeared, exceed
     ``max_rejections``, not only after more than that many rejected frames in a row. Seen in
@@ -235,7 +235,7 @@ class ImprovedFilterConfig:
     never reached the limit and the estimate stayed on the old heading until the robot left the
     trail. Alternating frames (one vote each way) never flip the estimate.
 
-    ``curvature_prior_1_m`` (session 7): at (re)initialisation the frame's curvature, whose
+    ``curvature_prior_1_m``: at (re)initialisation the frame's curvature, whose
     noise is scaled by ``(chord / span seen) ** 4``, is combined with a zero-mean prior of this
     standard deviation. Seen in closed loop: a frame that saw half a metre of trail fitted the
     2 1/m bound, the filter re-initialised on it and steered off at a 1.15 rad heading.
@@ -315,7 +315,7 @@ class ControllerConfig:
             the paper's filter: the chord's offset, 0.3-0.4 m outwards in a 0.3 1/m bend)
             steps the body off the outside of S-bends: both failed the same 8 of 200 oracle
             trails at 0.2 m/s. With 0.5 they pass all 8, and 40 / 40 of trails 0-39 at 0.2 and
-            0.4 m/s for all three filters (session 6). It binds only below 0.7 m/s.
+            0.4 m/s for all three filters.
         max_forward_accel_m_s2, max_lateral_accel_cmd_m_s2, max_yaw_accel_rad_s2: rate limits
             of the vx, vy and yaw-rate commands (per second of frame time).
     """
