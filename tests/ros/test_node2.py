@@ -191,7 +191,7 @@ def test_a_30_hz_flood_keeps_latency_bounded(ros2, node) -> None:
     last_sent = max(t for t, _ in rec["sent"])
     answered = [t for t, s in rec["status"] if "segment_ms" in s]
     assert max(answered) - last_sent < 0.5
-    assert len(done) + done[-1]["dropped_old"] <= sent + done[0]["processed"] + 1
+    assert len(done) <= sent  # no frame is answered twice
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -33,26 +33,27 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--config", type=Path, help="YAML filling NodeConfig")
+    add_node_arguments(p, "NodeConfig")
+    p.set_defaults(func=cmd_ros)
+
+
+def add_node_arguments(p: argparse.ArgumentParser, config_class: str) -> None:
+    """The flags both ROS nodes take."""
+    p.add_argument("--config", type=Path, help=f"YAML filling {config_class}")
     p.add_argument("--model", help="ONNX model (default: the bundled int8 model)")
     p.add_argument(
         "--providers", help="ONNX Runtime execution providers: cpu (default), auto, or a list"
     )
     p.add_argument("--image-topic", help="camera topic")
-    p.add_argument("--cmd-topic", help="Twist output topic")
+    p.add_argument("--cmd-topic", help="velocity command output topic")
     p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
-    p.add_argument("--watchdog", type=float, help="zero Twist after this long without frames, s")
+    p.add_argument("--watchdog", type=float, help="zero command after this long without frames, s")
     p.add_argument("--max-frame-age", type=float, help="drop frames older than this, s")
     p.add_argument("--name", default="trailnav", help="node name")
-    p.set_defaults(func=cmd_ros)
 
 
-def cmd_ros(args: argparse.Namespace) -> int:
-    """Build the node's configuration, then start the node (which loads the model) and spin."""
-    from trailnav.config import load_yaml
-    from trailnav.ros.config import NodeConfig
-
-    cfg = load_yaml(NodeConfig, args.config) if args.config else NodeConfig()
+def node_flags(args: argparse.Namespace) -> dict[str, Any]:
+    """The node settings given as flags (config field -> value), unset ones left out."""
     flags = {
         "model": args.model,
         "providers": args.providers,
@@ -62,6 +63,15 @@ def cmd_ros(args: argparse.Namespace) -> int:
         "watchdog_s": args.watchdog,
         "max_frame_age_s": args.max_frame_age,
     }
+    return {k: v for k, v in flags.items() if v is not None}
+
+
+def cmd_ros(args: argparse.Namespace) -> int:
+    """Build the node's configuration, then start the node (which loads the model) and spin."""
+    from trailnav.config import load_yaml
+    from trailnav.ros.config import NodeConfig
+
+    cfg = load_yaml(NodeConfig, args.config) if args.config else NodeConfig()
     try:
         from trailnav.ros.node import run_node
     except ImportError as err:
@@ -71,4 +81,4 @@ def cmd_ros(args: argparse.Namespace) -> int:
             f"trailnav ros needs rospy ({err}); on Debian/Ubuntu: apt-get install ros-core "
             "python3-rospy python3-sensor-msgs python3-geometry-msgs"
         ) from err
-    return run_node(cfg, {k: v for k, v in flags.items() if v is not None}, args.name)
+    return run_node(cfg, node_flags(args), args.name)

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
+
+from trailnav.cli.ros import add_node_arguments, node_flags
 
 __all__ = ["add_parser", "cmd_ros2"]
 
@@ -34,16 +35,8 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--config", type=Path, help="YAML filling Node2Config")
-    p.add_argument("--model", help="ONNX model (default: the bundled int8 model)")
-    p.add_argument("--providers", help="ONNX Runtime providers: cpu, auto or a list")
-    p.add_argument("--image-topic", help="camera topic")
-    p.add_argument("--cmd-topic", help="velocity command topic")
-    p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
+    add_node_arguments(p, "Node2Config")
     p.add_argument("--twist-stamped", action="store_true", default=None, help="TwistStamped")
-    p.add_argument("--watchdog", type=float, help="zero command after this long without frames, s")
-    p.add_argument("--max-frame-age", type=float, help="drop frames older than this, s")
-    p.add_argument("--name", default="trailnav", help="node name")
     p.set_defaults(func=cmd_ros2, ros_args=[])
 
 
@@ -54,16 +47,9 @@ def cmd_ros2(args: argparse.Namespace) -> int:
     from trailnav.ros.config import Node2Config
 
     cfg = load_yaml(Node2Config, args.config) if args.config else Node2Config()
-    flags = {
-        "model": args.model,
-        "providers": args.providers,
-        "image_topic": args.image_topic,
-        "cmd_topic": args.cmd_topic,
-        "compressed": args.compressed,
-        "twist_stamped": args.twist_stamped,
-        "watchdog_s": args.watchdog,
-        "max_frame_age_s": args.max_frame_age,
-    }
+    flags = node_flags(args)
+    if args.twist_stamped is not None:
+        flags["twist_stamped"] = args.twist_stamped
     try:
         from trailnav.ros.node2 import run_node2
     except ImportError as err:
@@ -71,5 +57,4 @@ def cmd_ros2(args: argparse.Namespace) -> int:
             f"trailnav ros2 needs rclpy ({err}): source /opt/ros/jazzy/setup.bash (Ubuntu's "
             "ros-jazzy-* apt packages), or pip install 'trailnav[ros2]'"
         ) from err
-    given = {k: v for k, v in flags.items() if v is not None}
-    return run_node2(cfg, given, list(args.ros_args), args.name)
+    return run_node2(cfg, flags, list(args.ros_args), args.name)

@@ -42,6 +42,13 @@ class NodeConfig:
     buff_size_bytes: int = 1 << 24
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
 
+    @property
+    def subscribes_compressed(self) -> bool:
+        """``compressed``, or (unset) whether the image topic ends in ``compressed``."""
+        if self.compressed is not None:
+            return self.compressed
+        return self.image_topic.rstrip("/").endswith("compressed")
+
 
 @dataclass(frozen=True)
 class Node2Config(NodeConfig):

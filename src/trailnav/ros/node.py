@@ -114,10 +114,7 @@ class TrailnavNode:
     def __init__(self, cfg: NodeConfig, pipeline: NavigationPipeline) -> None:
         self.cfg = cfg
         self.pipeline = pipeline
-        compressed = cfg.compressed
-        if compressed is None:
-            compressed = cfg.image_topic.rstrip("/").endswith("compressed")
-        self._compressed = compressed
+        compressed = cfg.subscribes_compressed
         self._master_lost = False
         self.exit_code: int | None = None
         self.exit_reason = ""

@@ -218,9 +218,7 @@ class TrailnavNode2:
     def __init__(self, node: Node, cfg: Node2Config, pipeline: NavigationPipeline) -> None:
         self.node = node
         self.cfg = cfg
-        compressed = cfg.compressed
-        if compressed is None:
-            compressed = cfg.image_topic.rstrip("/").endswith("compressed")
+        compressed = cfg.subscribes_compressed
         self.transport = _Rclpy(node, cfg, pipeline)
         self.core = NodeCore(
             pipeline,

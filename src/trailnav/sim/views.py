@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,7 @@ __all__ = [
 ]
 
 VIEWS = ASSETS / "views"
+_UNDRAWN = 254  # under no polygon: keeps the sky mask's class (no trailnav class has this id)
 U8 = npt.NDArray[Any]
 
 # the label PNGs hold trailnav class ids directly (the same file as `trailnav generate` writes)
@@ -80,13 +82,8 @@ def labelled_panorama(name: str) -> tuple[U8, U8]:
         )
         label[: h // 2][sky > 0] = SKY
     doc = json.loads((VIEWS / f"{name}.json").read_text())
-    painted = rasterize_labelme(doc, h, w, where=str(VIEWS / f"{name}.json"), background=IGNORE)
-    label = np.where(painted == IGNORE, label, painted).astype(np.uint8)
-    # shapes labelled ignore must stay ignore: paint them again over the sky and the rest
-    for shape in doc["shapes"]:
-        if str(shape.get("label", "")).lower() == "ignore":
-            pts = np.round(np.asarray(shape["points"], np.float64)).astype(np.int32)
-            cv2.fillPoly(label, [pts], IGNORE)
+    painted = rasterize_labelme(doc, h, w, where=str(VIEWS / f"{name}.json"), background=_UNDRAWN)
+    label = np.where(painted == _UNDRAWN, label, painted).astype(np.uint8)
     rgb.setflags(write=False)
     label.setflags(write=False)
     return rgb, label
@@ -143,6 +140,7 @@ def perspective_view(
     return view, lab
 
 
+@dataclass(frozen=True)
 class ViewConfig:
     """What :func:`write_views` draws: a robot-like camera's pose ranges (degrees)."""
 
