@@ -38,6 +38,35 @@ def test_run_over_an_image_folder_writes_commands_video_and_bag(
     assert len(list(BagSource(out / "out.bag"))) == 8
 
 
+def test_run_writes_a_ros2_mcap_bag_that_reads_back(tmp_path, frame_folder, tiny_onnx_model):
+    out = tmp_path / "out"
+    args = ["run", "--source", str(frame_folder), "--model", str(tiny_onnx_model)]
+    assert main([*args, "--out", str(out), "--no-video", "--bag", "mcap", "--quiet"]) == 0
+    mcap = out / "out_mcap" / "out_mcap.mcap"
+    assert mcap.read_bytes()[:8] == b"\x89MCAP0\r\n"  # the MCAP magic: Foxglove opens it
+    assert not (out / "out.bag").exists()
+    from rosbags.highlevel import AnyReader
+
+    from trailnav.io import BagSource
+
+    frames = list(BagSource(out / "out_mcap"))
+    assert len(frames) == 8
+    np.testing.assert_array_equal(
+        frames[0].image, cv2.imread(str(frame_folder / "0000.png"))[:, :, ::-1]
+    )
+    with AnyReader([out / "out_mcap"]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/cmd_vel"]
+        assert conns and conns[0].msgtype == "geometry_msgs/msg/Twist"
+        twists = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conns)]
+    rows = list(csv.DictReader((out / "commands.csv").open()))
+    assert [t.angular.z for t in twists] == pytest.approx(
+        [float(r["yaw_rate_rad_s"]) for r in rows], abs=1e-5
+    )
+    # A later ROS 1 run in the same folder replaces the MCAP bag rather than leaving it stale.
+    assert main([*args, "--out", str(out), "--no-video", "--bag", "--quiet"]) == 0
+    assert (out / "out.bag").is_file() and not (out / "out_mcap").exists()
+
+
 def test_replay_is_deterministic(tmp_path, frame_folder, tiny_onnx_model):
     outs = []
     for k in range(2):

@@ -60,11 +60,15 @@ def write_ros1_bag(path: Path, topic: str, msgs: list, msgtype: str) -> Path:
     return path
 
 
-def write_ros2_bag(path: Path, topic: str, msgs: list, msgtype: str) -> Path:
-    from rosbags.rosbag2 import Writer
+def write_ros2_bag(
+    path: Path, topic: str, msgs: list, msgtype: str, storage: str = "sqlite3"
+) -> Path:
+    """A ROS 2 bag folder in ``sqlite3`` (``.db3``) or ``mcap`` storage."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
 
     ts2 = get_typestore(Stores.ROS2_HUMBLE)
-    with Writer(path, version=8) as writer:
+    plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
+    with Writer(path, version=8, storage_plugin=plugin) as writer:
         conn = writer.add_connection(topic, msgtype, typestore=ts2)
         for m in msgs:
             t_ns = int((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9) * 1e9) + 1

@@ -88,12 +88,15 @@ def test_ros1_bag_compressed(tmp_path):
     np.testing.assert_array_equal(got[0].image, imgs[0])  # PNG is lossless
 
 
-def test_ros2_bag_images(tmp_path):
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_ros2_bag_images_in_both_storage_formats(tmp_path, storage):
     imgs = frames(2)
     msgs = [image_msg(img, 5.0 + i) for i, img in enumerate(imgs)]
     bag = write_ros2_bag(
-        tmp_path / "ros2bag", "/camera/color/image_raw", msgs, "sensor_msgs/msg/Image"
+        tmp_path / "ros2bag", "/camera/color/image_raw", msgs, "sensor_msgs/msg/Image", storage
     )
+    suffix = {"sqlite3": ".db3", "mcap": ".mcap"}[storage]
+    assert [p.suffix for p in bag.iterdir() if p.name != "metadata.yaml"] == [suffix]
     got = list(open_source(bag))
     assert len(got) == 2 and got[1].stamp_s == pytest.approx(6.0)
     np.testing.assert_array_equal(got[1].image, imgs[1])

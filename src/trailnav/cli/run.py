@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import shutil
 import time
 from collections import Counter
 from pathlib import Path
@@ -21,6 +22,7 @@ examples:
   trailnav run --source walk.mp4 --out runs/walk
   trailnav run --source frames/ --fps 4 --out runs/frames
   trailnav run --source garden.bag --topic /camera/color/image_raw --bag --out runs/bag
+  trailnav run --source rosbag2_folder --bag mcap --out runs/mcap   # ROS 2 bag in, MCAP out
   trailnav run --source walk.mp4 --model my_site_int8.onnx --config nav.yaml
   trailnav run --source sim:3 --fps 4 --out runs/sim3          # the simulator's camera, trail 3
   trailnav run --source realsense --out runs/live              # needs trailnav[realsense]
@@ -34,7 +36,8 @@ def add_parser(sub: Any) -> None:
         help="run the pipeline over a video, image folder or ROS bag; write commands and video",
         description="Process every frame of the source (frame stamps drive the filter, so a "
         "replay is deterministic); write commands.csv, commands.json, overlay.mp4 and, with "
-        "--bag, a ROS 1 bag with the images and /cmd_vel Twists; print rates and a summary.",
+        "--bag, a ROS 1 bag (or with --bag mcap a ROS 2 MCAP bag) with the images and /cmd_vel "
+        "Twists; print rates and a summary.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -60,7 +63,15 @@ def add_parser(sub: Any) -> None:
         help="output folder (a previous run's outputs there are replaced or removed)",
     )
     p.add_argument("--no-video", action="store_true", help="do not write overlay.mp4")
-    p.add_argument("--bag", action="store_true", help="also write out.bag (images + Twists)")
+    p.add_argument(
+        "--bag",
+        nargs="?",
+        const="ros1",
+        choices=("ros1", "mcap"),
+        default=None,
+        help="also write the images and Twists as a bag: ros1 (the default) writes out.bag, "
+        "mcap a ROS 2 bag folder out_mcap/ whose out_mcap.mcap Foxglove opens directly",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_run)
 
@@ -79,10 +90,13 @@ PROVIDERS_HELP = (
 )
 
 
-OUTPUTS = ("commands.csv", "commands.json", "summary.json", "overlay.mp4", "out.bag")
+OUTPUTS = (
+    "commands.csv", "commands.json", "summary.json", "overlay.mp4", "out.bag", "out_mcap"
+)  # fmt: skip
+BAG_NAMES = {"ros1": "out.bag", "mcap": "out_mcap"}
 
 
-def prepare_out(out: Path, video: bool, bag: bool) -> None:
+def prepare_out(out: Path, video: bool, bag: str | None) -> None:
     """Create the output folder; remove a previous run's outputs that this run does not write.
 
     Raises:
@@ -101,12 +115,15 @@ def prepare_out(out: Path, video: bool, bag: bool) -> None:
         ) from err
     writes = {"commands.csv", "commands.json", "summary.json"}
     writes |= {"overlay.mp4"} if video else set()
-    writes |= {"out.bag"} if bag else set()
+    writes |= {BAG_NAMES[bag]} if bag else set()
     old = [name for name in OUTPUTS if (out / name).exists()]
     stale = [name for name in old if name not in writes]
     for name in stale:
         try:
-            (out / name).unlink()
+            if (out / name).is_dir():
+                shutil.rmtree(out / name)
+            else:
+                (out / name).unlink()
         except OSError as err:
             raise SinkError(
                 f"{out / name}: cannot remove this output of a previous run ({err.strerror})"
@@ -142,7 +159,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     out: Path = args.out
     prepare_out(out, video=not args.no_video, bag=args.bag)
     # The bag first: a folder where no bag can be written fails before commands.csv exists.
-    bag = BagSink(out / "out.bag") if args.bag else None
+    bag = BagSink(out / BAG_NAMES[args.bag], fmt=args.bag) if args.bag else None
     # The overlay plays at the source's own rate where it has one (a video file), else --fps.
     video_fps = float(getattr(source, "fps", args.fps) or args.fps)
     try:

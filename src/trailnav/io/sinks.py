@@ -1,5 +1,6 @@
 """Outputs of a run: the commands as CSV and JSON, an annotated video, a bag with Twists.
 
+The bag is ROS 1 (``out.bag``) or a ROS 2 bag in MCAP storage (``out_mcap/``).
 Sinks write as they go and are closed in a ``finally`` by the runner, so a run that dies
 midway keeps everything written so far.
 """
@@ -10,6 +11,7 @@ import csv
 import json
 import logging
 import math
+import shutil
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -22,7 +24,7 @@ from trailnav.io.images import SinkError
 from trailnav.io.overlay import open_video
 from trailnav.types import VelocityCommand
 
-__all__ = ["BagSink", "CommandLog", "VideoSink"]
+__all__ = ["BAG_FORMATS", "BagSink", "CommandLog", "VideoSink"]
 
 log = logging.getLogger(__name__)
 
@@ -131,43 +133,76 @@ class VideoSink:
             self._writer = None
 
 
+BAG_FORMATS = ("ros1", "mcap")
+
+
 class BagSink:
-    """A ROS 1 bag with the input images and the geometry_msgs/Twist commands beside them."""
+    """A bag with the input images and the geometry_msgs/Twist commands beside them.
+
+    Args:
+        path: ``out.bag`` for a ROS 1 bag; for ``mcap`` a ROS 2 bag folder (``metadata.yaml``
+            and ``<folder name>.mcap``, the file Foxglove opens directly).
+        fmt: ``ros1`` (rosbag v2.0) or ``mcap`` (ROS 2 bag, MCAP storage, CDR messages).
+        image_topic, cmd_topic: where the images (rgb8) and the Twists go.
+    """
 
     def __init__(
-        self, path: Path, image_topic: str = "/camera/color/image_raw", cmd_topic: str = "/cmd_vel"
+        self,
+        path: Path,
+        image_topic: str = "/camera/color/image_raw",
+        cmd_topic: str = "/cmd_vel",
+        fmt: str = "ros1",
     ) -> None:
+        if fmt not in BAG_FORMATS:
+            raise SinkError(f"bag format {fmt!r}: expected one of {BAG_FORMATS}")
         try:
-            from rosbags.rosbag1 import Writer
+            from rosbags.rosbag1 import Writer as Writer1
+            from rosbags.rosbag2 import StoragePlugin
+            from rosbags.rosbag2 import Writer as Writer2
             from rosbags.typesys import Stores, get_typestore
         except ImportError as err:  # pragma: no cover - depends on the install
             raise SinkError("writing bags needs rosbags: pip install 'trailnav[ros]'") from err
         self.path = path
-        self._ts = get_typestore(Stores.ROS1_NOETIC)
-        if path.exists():
+        self.fmt = fmt
+        self._ros1 = fmt == "ros1"
+        self._ts = get_typestore(Stores.ROS1_NOETIC if self._ros1 else Stores.ROS2_JAZZY)
+        if path.is_dir():
+            shutil.rmtree(path)
+        elif path.exists():
             path.unlink()
         path.parent.mkdir(parents=True, exist_ok=True)
+        writer: Any
         try:
-            self._writer = Writer(path)
-            self._writer.open()
+            if self._ros1:
+                writer = Writer1(path)
+            else:
+                writer = Writer2(path, version=9, storage_plugin=StoragePlugin.MCAP)
+            writer.open()
         except Exception as err:
             raise SinkError(f"{path}: cannot write a bag here ({err})") from err
-        self._img = self._writer.add_connection(
-            image_topic, "sensor_msgs/msg/Image", typestore=self._ts
-        )
-        self._cmd = self._writer.add_connection(
-            cmd_topic, "geometry_msgs/msg/Twist", typestore=self._ts
-        )
+        self._writer = writer
+        self._img = writer.add_connection(image_topic, "sensor_msgs/msg/Image", typestore=self._ts)
+        self._cmd = writer.add_connection(cmd_topic, "geometry_msgs/msg/Twist", typestore=self._ts)
         self._seq = 0
+
+    def _serialize(self, msg: Any) -> bytes:
+        if self._ros1:
+            return bytes(self._ts.serialize_ros1(msg, msg.__msgtype__))
+        return bytes(self._ts.serialize_cdr(msg, msg.__msgtype__))
 
     def write(self, image_rgb: npt.NDArray[np.uint8], stamp_s: float, cmd: VelocityCommand) -> None:
         """Write one image (rgb8) and the Twist computed from it, at the image's stamp."""
         t = self._ts.types
         sec = int(stamp_s)
         stamp = t["builtin_interfaces/msg/Time"](sec=sec, nanosec=int((stamp_s - sec) * 1e9))
+        header_cls = t["std_msgs/msg/Header"]
+        if self._ros1:
+            header = header_cls(seq=self._seq, stamp=stamp, frame_id="camera")
+        else:
+            header = header_cls(stamp=stamp, frame_id="camera")
         h, w = image_rgb.shape[:2]
         img = t["sensor_msgs/msg/Image"](
-            header=t["std_msgs/msg/Header"](seq=self._seq, stamp=stamp, frame_id="camera"),
+            header=header,
             height=h,
             width=w,
             encoding="rgb8",
@@ -176,7 +211,7 @@ class BagSink:
             data=np.ascontiguousarray(image_rgb).reshape(-1),
         )
         t_ns = max(int(stamp_s * 1e9), 1)
-        self._writer.write(self._img, t_ns, self._ts.serialize_ros1(img, img.__msgtype__))
+        self._writer.write(self._img, t_ns, self._serialize(img))
         self.write_command(stamp_s, cmd)
         self._seq += 1
 
@@ -188,10 +223,10 @@ class BagSink:
             linear=vec(x=cmd.vx, y=cmd.vy, z=0.0), angular=vec(x=0.0, y=0.0, z=cmd.yaw_rate)
         )
         t_ns = max(int(stamp_s * 1e9), 1)
-        self._writer.write(self._cmd, t_ns, self._ts.serialize_ros1(twist, twist.__msgtype__))
+        self._writer.write(self._cmd, t_ns, self._serialize(twist))
 
     def close(self) -> None:
-        """Finish the bag (its index is written here)."""
+        """Finish the bag (its index, or the ROS 2 bag's metadata, is written here)."""
         if self._writer is not None:
             self._writer.close()
-            self._writer = None  # type: ignore[assignment]
+            self._writer = None
