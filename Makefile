@@ -11,7 +11,8 @@ DEMO_OUT ?= demo_out
 
 # ROS 1 for the node's integration tests: Debian's packages, when apt-get is there and we are
 # root (CI and the development machines are). Elsewhere the ROS tests are skipped with a reason.
-ROS_DEBS := ros-core python3-rospy python3-sensor-msgs python3-geometry-msgs python3-std-msgs
+ROS_DEBS := ros-core python3-rospy python3-sensor-msgs python3-geometry-msgs python3-std-msgs \
+  python3-nav-msgs python3-tf2-ros
 ROS_PY := /usr/lib/python3/dist-packages
 
 BIN := $(VENV)/bin
@@ -44,10 +45,9 @@ $(TEST_STAMP): pyproject.toml | $(BIN)/python
 	@if [ -d $(ROS_PY)/rospy ]; then \
 	  echo $(ROS_PY) > "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/ros_debian.pth"; \
 	fi
-	@if [ ! -x $(VENV_ROS2)/bin/trailnav ]; then \
-	  $(PYTHON) -m venv $(VENV_ROS2) && $(VENV_ROS2)/bin/pip install -q -e '.[runtime,ros2]' \
-	  || echo "ROS 2 wheels not installable here: the ROS 2 node tests will be skipped"; \
-	fi
+	@[ -x $(VENV_ROS2)/bin/python ] || $(PYTHON) -m venv $(VENV_ROS2)
+	@$(VENV_ROS2)/bin/pip install -q -e '.[runtime,ros2]' \
+	  || echo "ROS 2 wheels not installable here: the ROS 2 node tests will be skipped"
 	touch $@ $(RUN_STAMP)
 
 install: $(RUN_STAMP)

@@ -17,7 +17,7 @@ import numpy.typing as npt
 from trailnav.config import CameraConfig
 from trailnav.errors import CameraError
 
-__all__ = ["Camera", "rotation_body_from_optical"]
+__all__ = ["Camera", "MountPose", "mount_from_transform", "rotation_body_from_optical"]
 
 # Optical axes expressed in the body frame: z_opt -> x_body, x_opt -> -y_body, y_opt -> -z_body.
 _R_BODY_FROM_OPTICAL_LEVEL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -35,6 +35,64 @@ def rotation_body_from_optical(pitch_rad: float, roll_rad: float) -> npt.NDArray
     r_pitch = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     r_roll = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     return r_pitch @ r_roll @ _R_BODY_FROM_OPTICAL_LEVEL
+
+
+@dataclass(frozen=True)
+class MountPose:
+    """Where a camera sits on the body, as a TF transform body -> optical frame gives it.
+
+    Attributes:
+        height_m: optical centre above the body frame's origin.
+        pitch_rad, roll_rad: as :func:`rotation_body_from_optical` (pitch positive down).
+        forward_m, left_m: optical centre ahead of and left of the body origin.
+        yaw_rad: the optical axis turned left of the body's x axis (the camera model has no
+            yaw: a caller warns when it is not near zero).
+    """
+
+    height_m: float
+    pitch_rad: float
+    roll_rad: float
+    forward_m: float
+    left_m: float
+    yaw_rad: float
+
+
+def mount_from_transform(translation: npt.ArrayLike, quaternion_xyzw: npt.ArrayLike) -> MountPose:
+    """The camera's mounting from the transform of its optical frame in the body frame.
+
+    Args:
+        translation: the optical frame's origin in the body frame (x, y, z), m.
+        quaternion_xyzw: its orientation (ROS order x, y, z, w); need not be normalised.
+
+    Raises:
+        CameraError: a non-finite or zero quaternion.
+    """
+    t = np.asarray(translation, dtype=np.float64).reshape(3)
+    q = np.asarray(quaternion_xyzw, dtype=np.float64).reshape(4)
+    n = float(np.linalg.norm(q))
+    if not (np.all(np.isfinite(t)) and math.isfinite(n) and n > 1e-9):
+        raise CameraError(
+            f"camera transform: expected a finite pose, got {t.tolist()}, {q.tolist()}"
+        )
+    x, y, z, w = q / n
+    r = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    axis = r[:, 2]  # the optical axis in the body frame
+    yaw = math.atan2(axis[1], axis[0])
+    pitch = math.atan2(-axis[2], math.hypot(axis[0], axis[1]))
+    # Undo yaw and pitch; what is left is the roll about the body x axis.
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    r_yaw = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    r_pitch = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    r_roll = r_pitch.T @ r_yaw.T @ r @ _R_BODY_FROM_OPTICAL_LEVEL.T
+    roll = math.atan2(r_roll[2, 1], r_roll[1, 1])
+    return MountPose(float(t[2]), pitch, roll, float(t[0]), float(t[1]), yaw)
 
 
 @dataclass(frozen=True)
@@ -157,6 +215,12 @@ class Camera:
             pitch_rad=self.pitch_rad if pitch_rad is None else pitch_rad,
             roll_rad=self.roll_rad if roll_rad is None else roll_rad,
         )
+
+    def with_intrinsics(
+        self, width: int, height: int, fx: float, fy: float, cx: float, cy: float
+    ) -> Camera:
+        """The same mounting with a calibrated image size and intrinsics (a CameraInfo)."""
+        return replace(self, width=width, height=height, fx=fx, fy=fy, cx=cx, cy=cy)
 
     # ----------------------------------------------------------------------------- geometry
     @property

@@ -3,10 +3,13 @@
     python ros2_probe.py PLAN_JSON
 
 PLAN: {"image_topic", "cmd_topic", "status_topic", "phases": [{"scene": "left" | "right" |
-"bad" | "none", "seconds": S, "hz": H, "width": W, "height": H, "until_processed": N}]}.
+"bad" | "none", "seconds": S, "hz": H, "width": W, "height": H, "until_processed": N,
+"camera_info": {"topic", "k": [9 floats], "width", "height"},
+"odom": {"topic", "vx", "vy", "wz"}}]}.
 Publishes synthetic frames whose colours a 1x1-convolution test model reads as classes (red:
-trail, green: grass, blue: sky), listens to the commands and the status, and prints one JSON
-document with everything it sent and received (monotonic times) on stdout.
+trail, green: grass, blue: sky), with a CameraInfo (image size, ``k``) and an Odometry beside
+each frame where the phase names them, listens to the commands and the status, and prints one
+JSON document with everything it sent and received (monotonic times) on stdout.
 """
 
 from __future__ import annotations
@@ -15,29 +18,13 @@ import json
 import sys
 import time
 
-import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Image
+from scenes import scene
+from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import String
-
-
-def scene(kind: str, width: int, height: int) -> np.ndarray:
-    """Blue sky above the horizon, green grass, a red trail bending ``kind`` (left / right)."""
-    img = np.zeros((height, width, 3), np.uint8)
-    img[:, :, 1] = 255
-    horizon = height // 3
-    img[:horizon] = (0, 0, 255)
-    rows = np.arange(horizon, height)
-    t = (height - rows) / (height - horizon)  # 0 at the bottom, 1 at the horizon
-    shift = (-1 if kind == "left" else 1) * 0.45 * width * t**1.5
-    centre = width / 2 + shift
-    half = (0.25 * width) * (1 - 0.8 * t)
-    cols = np.arange(width)
-    for r, c, h in zip(rows, centre, half, strict=True):
-        img[r, (cols > c - h) & (cols < c + h)] = (255, 0, 0)
-    return img
 
 
 def main() -> int:
@@ -49,6 +36,11 @@ def main() -> int:
     )
     reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(Image, plan["image_topic"], sensor)
+    extra: dict = {}  # topic -> publisher of the phases' CameraInfo and Odometry
+    for phase in plan["phases"]:
+        for key, typ in (("camera_info", CameraInfo), ("odom", Odometry)):
+            if key in phase and phase[key]["topic"] not in extra:
+                extra[phase[key]["topic"]] = node.create_publisher(typ, phase[key]["topic"], sensor)
     record: dict = {"twists": [], "status": [], "sent": []}
     node.create_subscription(
         Twist,
@@ -89,6 +81,20 @@ def main() -> int:
                 m.encoding = "yuv422" if kind == "bad" else "rgb8"
                 m.step = w * 3
                 m.data = img.tobytes()
+                if "camera_info" in phase:
+                    info = CameraInfo()
+                    info.header = m.header
+                    info.width = int(phase["camera_info"].get("width", w))
+                    info.height = int(phase["camera_info"].get("height", h))
+                    info.k = [float(v) for v in phase["camera_info"]["k"]]
+                    extra[phase["camera_info"]["topic"]].publish(info)
+                if "odom" in phase:
+                    od = Odometry()
+                    od.header.stamp = m.header.stamp
+                    od.twist.twist.linear.x = float(phase["odom"]["vx"])
+                    od.twist.twist.linear.y = float(phase["odom"]["vy"])
+                    od.twist.twist.angular.z = float(phase["odom"]["wz"])
+                    extra[phase["odom"]["topic"]].publish(od)
                 pub.publish(m)
                 record["sent"].append([now, kind])
                 next_t += 1.0 / hz

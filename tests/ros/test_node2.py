@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from tests.helpers.onnxtools import conv_model
+from tests.helpers.scenes import replay_offsets, scene
 
 REPO = Path(__file__).resolve().parents[2]
 PROBE = REPO / "tests" / "helpers" / "ros2_probe.py"
@@ -222,3 +223,52 @@ def test_a_stopped_node_sends_a_zero_last(ros2, colour_model, sig) -> None:
     assert processed(rec), rec["status"][-3:]
     assert rec["twists"][-1][1:] == [0.0, 0.0, 0.0]
     assert rec["status"][-1][1]["reason"] == f"shutdown ({sig.name})"
+
+
+def test_camera_info_and_odometry_drive_the_offset_and_the_filter(ros2, colour_model) -> None:
+    """Frames without a CameraInfo, then with one whose focal length is not the configured
+    camera's, then with odometry, then with a CameraInfo of another size: the node measures
+    with the configured camera, then with the CameraInfo's (its metric offset moves), its
+    filter moves with the odometry, and a frame that does not fit the CameraInfo is refused."""
+    name = "trailnav_info"
+    odom = {"topic": f"/{name}/odom", "vx": 0.2, "vy": 0.0, "wz": 1.0}
+    k = [200.0, 0.0, 79.5, 0.0, 200.0, 59.5, 0.0, 0.0, 1.0]
+    info = {"topic": f"/{name}/camera_info", "k": k}  # the default topic beside /NAME/image
+    proc = start_node(ros2, colour_model, name, "--odom-topic", odom["topic"])
+    try:
+        phase = {"scene": "left", "seconds": 20, "hz": 10, "width": 160, "height": 120}
+        rec = probe(
+            ros2, name,
+            [{**phase, "until_processed": 8},
+             {**phase, "until_processed": 8, "camera_info": info},
+             {**phase, "until_processed": 8, "camera_info": info, "odom": odom},
+             {**phase, "seconds": 1.0, "camera_info": {**info, "width": 320, "height": 240}}],
+        )  # fmt: skip
+    finally:
+        code, out = stop_node(proc)
+    assert code == 0, out[-2000:]
+    assert "no CameraInfo on /trailnav_info/camera_info yet" in out
+    assert "camera from /trailnav_info/camera_info" in out and "fx 200.0" in out
+    done = processed(rec)
+    cams = [s["camera"] for s in done]
+    assert cams[0] == "config" and "camera_info" in cams, cams
+    assert [s["motion"] for s in done if s["camera"] == "config"] == ["command"] * cams.count(
+        "config"
+    )
+    moving = [s for s in done if s["motion"] == "odometry"]
+    assert moving, [s["motion"] for s in done]
+    for s in done:
+        s["odom"] = (odom["vx"], odom["vy"], odom["wz"])
+    img = scene("left", 160, 120)
+    expected = replay_offsets(colour_model, done, img, k)
+    got = [s["offset_m"] for s in done]
+    np.testing.assert_allclose(got, expected, atol=2e-4)
+    # What the CameraInfo and the odometry changed: without either, the same frames give others.
+    uncalibrated = [{**s, "camera": "config"} for s in done]
+    assert (
+        np.max(np.abs(np.subtract(replay_offsets(colour_model, uncalibrated, img, k), got))) > 0.05
+    )
+    still = [{**s, "motion": "command"} for s in done]
+    assert np.max(np.abs(np.subtract(replay_offsets(colour_model, still, img, k), got))) > 0.01
+    refused = [s for _, s in rec["status"] if "camera_info says 320x240" in s["reason"]]
+    assert refused and refused[0]["status"] == "fault" and refused[0]["vx"] == 0.0

@@ -13,6 +13,7 @@ examples:
   trailnav ros                                         # bundled model, realsense2_camera topic
   trailnav ros --image-topic /camera/color/image_raw/compressed --cmd-topic /robot/cmd_vel
   trailnav ros --config node.yaml                      # NodeConfig from YAML
+  trailnav ros --odom-topic /odom                      # the filter moves with the odometry
   rosrun-style parameters also work: trailnav ros _watchdog_s:=0.3 _image_topic:=/cam/image
 """
 
@@ -26,7 +27,11 @@ def add_parser(sub: Any) -> None:
         "an overlay image (~overlay) and a JSON status (~status). Settings come from, in "
         "increasing priority: defaults, --config YAML (NodeConfig), private parameters "
         "(~image_topic, ~cmd_topic, ~model, ~providers, ~watchdog_s, ~max_frame_age_s, "
-        "~compressed), flags. On SIGINT / SIGTERM a zero Twist goes out before the node stops "
+        "~compressed, ~camera_info_topic, ~odom_topic, ~odom_timeout_s, ~use_tf, ~base_frame, "
+        "~base_height_m, ~camera_height_m, ~camera_pitch_deg), flags. The camera's intrinsics "
+        "come from its CameraInfo, its mounting from TF (base_frame -> the image's frame) and "
+        "the filter's motion from odometry when those are published. On SIGINT / SIGTERM a "
+        "zero Twist goes out before the node stops "
         "(exit status 0); when the ROS master restarts, the node publishes a zero Twist, logs "
         "why and exits with status 3 so that a supervisor (roslaunch respawn, systemd) "
         "restarts it.",
@@ -49,6 +54,11 @@ def add_node_arguments(p: argparse.ArgumentParser, config_class: str) -> None:
     p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
     p.add_argument("--watchdog", type=float, help="zero command after this long without frames, s")
     p.add_argument("--max-frame-age", type=float, help="drop frames older than this, s")
+    p.add_argument(
+        "--camera-info-topic",
+        help="sensor_msgs/CameraInfo (default: camera_info beside the image topic; none: off)",
+    )
+    p.add_argument("--odom-topic", help="nav_msgs/Odometry for the filter (default: none)")
     p.add_argument("--name", default="trailnav", help="node name")
 
 
@@ -62,6 +72,8 @@ def node_flags(args: argparse.Namespace) -> dict[str, Any]:
         "compressed": args.compressed,
         "watchdog_s": args.watchdog,
         "max_frame_age_s": args.max_frame_age,
+        "camera_info_topic": args.camera_info_topic,
+        "odom_topic": args.odom_topic,
     }
     return {k: v for k, v in flags.items() if v is not None}
 

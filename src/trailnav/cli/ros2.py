@@ -15,10 +15,13 @@ examples:
   trailnav ros2 --image-topic /camera/image_raw/compressed --cmd-topic /robot/cmd_vel
   trailnav ros2 --ros-args -p speed_m_s:=0.4 -p filter:=improved -p twist_stamped:=true
   trailnav ros2 --config node.yaml                     # Node2Config from YAML
+  trailnav ros2 --odom-topic /odom                     # the filter moves with the odometry
 parameters (ros2 param list /trailnav; each has a description and, where numeric, a range):
   image_topic compressed cmd_topic twist_stamped model providers config speed_m_s filter
-  watchdog_s max_frame_age_s
-QoS: image best effort, keep last 1; command and status reliable, keep last 1.
+  watchdog_s max_frame_age_s camera_info_topic odom_topic odom_timeout_s use_tf base_frame
+  base_height_m camera_height_m camera_pitch_deg
+QoS: image, camera_info and odometry best effort, keep last 1; command and status reliable,
+keep last 1.
 """
 
 
@@ -31,7 +34,10 @@ def add_parser(sub: Any) -> None:
         "TwistStamped) commands, an overlay image (~/overlay) and a JSON status (~/status). "
         "Settings come from, in increasing priority: defaults, --config YAML (Node2Config), "
         "ROS 2 parameters (after --ros-args), flags. On SIGINT / SIGTERM a zero command goes "
-        "out before the node stops (exit status 0). Arguments after --ros-args are rclpy's.",
+        "out before the node stops (exit status 0). The camera's intrinsics come from its "
+        "CameraInfo, its mounting from TF where tf2_ros is installed (else the parameters) and "
+        "the filter's motion from odometry when a topic is given. Arguments after --ros-args "
+        "are rclpy's.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

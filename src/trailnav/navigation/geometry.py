@@ -1250,6 +1250,12 @@ class TrailGeometry:
         """Forget the remembered trail width."""
         self.width_m = None
 
+    def set_camera(self, camera: Camera) -> None:
+        """Measure with ``camera`` from now on (a CameraInfo or TF update on the robot)."""
+        if camera != self.camera:
+            self.camera = camera
+            self._tables.clear()
+
     def observe(
         self,
         class_map: npt.NDArray[np.integer],

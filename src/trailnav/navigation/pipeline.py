@@ -25,6 +25,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from trailnav.camera import Camera
 from trailnav.config import NavigationConfig
 from trailnav.errors import ConfigError, TrailnavError
 from trailnav.navigation.planner import Planner, PlannerOutput
@@ -131,6 +132,15 @@ class NavigationPipeline:
         self.planner.reset()
         self._last_stamp = None
         self._frame_hw = None
+
+    @property
+    def camera(self) -> Camera:
+        """The camera the class maps are measured with."""
+        return self.planner.camera
+
+    def set_camera(self, camera: Camera) -> None:
+        """Measure with ``camera`` from the next frame on (calibrated intrinsics, TF mount)."""
+        self.planner.set_camera(camera)
 
     def step(self, frame: Frame, motion: BodyMotion | None = None) -> PipelineOutput:
         """Process one frame; never raises on bad data (a zero FAULT command says why).

@@ -80,6 +80,14 @@ class Planner:
         self._last_command = None
         self._plausibility, self._implausible = 1.0, ""
 
+    def set_camera(self, camera: Camera) -> None:
+        """Turn class maps into geometry with ``camera`` from the next frame on.
+
+        The filter's state is kept: it lives on the ground, not in pixels.
+        """
+        self.camera = camera
+        self.geometry.set_camera(camera)
+
     def observe_strict(
         self,
         class_map: npt.NDArray[np.integer],

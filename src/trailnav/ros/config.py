@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from trailnav.config import NavigationConfig
+from trailnav.errors import ConfigError
 
-__all__ = ["Node2Config", "NodeConfig"]
+__all__ = ["Node2Config", "NodeConfig", "camera_info_topic_for", "check_node_config"]
 
 
 @dataclass(frozen=True)
@@ -27,6 +29,20 @@ class NodeConfig:
         watchdog_s: no frame for this long -> zero Twist, repeated until frames return.
         max_frame_age_s: frames older than this when processing starts are dropped.
         buff_size_bytes: receive buffer; must hold at least one frame or rospy drops data.
+        camera_info_topic: sensor_msgs/CameraInfo with the camera's intrinsics and image size;
+            empty: ``camera_info`` beside the image topic (``/camera/color/camera_info`` for
+            ``/camera/color/image_raw``); ``none``: use ``navigation.camera`` only.
+        odom_topic: nav_msgs/Odometry whose twist (body frame) moves the path filter between
+            frames; empty: the last command stands for the motion.
+        odom_timeout_s: odometry older than this is not used (the last command is, with a
+            warning).
+        use_tf: look up the camera's mounting (height, pitch, roll, forward offset) from TF,
+            ``base_frame`` -> the image's ``frame_id`` (an optical frame, REP 103); until it is
+            found, ``navigation.camera`` gives it.
+        base_frame: the body frame of the TF lookup (and of TwistStamped headers in ROS 2).
+        base_height_m: height of ``base_frame``'s origin above the ground (0 for
+            ``base_footprint``; the body's height when ``base_frame`` is ``base_link`` at the
+            body centre).
     """
 
     image_topic: str = "/camera/color/image_raw"
@@ -40,6 +56,12 @@ class NodeConfig:
     max_frame_age_s: float = 0.25
     watchdog_rate_hz: float = 20.0
     buff_size_bytes: int = 1 << 24
+    camera_info_topic: str = ""
+    odom_topic: str = ""
+    odom_timeout_s: float = 0.5
+    use_tf: bool = True
+    base_frame: str = "base_link"
+    base_height_m: float = 0.0
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
 
     @property
@@ -48,6 +70,23 @@ class NodeConfig:
         if self.compressed is not None:
             return self.compressed
         return self.image_topic.rstrip("/").endswith("compressed")
+
+    @property
+    def resolved_camera_info_topic(self) -> str | None:
+        """The CameraInfo topic subscribed to; None when ``camera_info_topic`` is ``none``."""
+        if self.camera_info_topic.strip().lower() == "none":
+            return None
+        if self.camera_info_topic:
+            return self.camera_info_topic
+        return camera_info_topic_for(self.image_topic)
+
+
+def camera_info_topic_for(image_topic: str) -> str:
+    """``camera_info`` beside an image topic (and beside the raw topic of a compressed one)."""
+    parts = image_topic.rstrip("/").split("/")
+    if parts and parts[-1] in ("compressed", "theora", "compressedDepth"):
+        parts = parts[:-1]
+    return "/".join([*parts[:-1], "camera_info"]) if len(parts) > 1 else "camera_info"
 
 
 @dataclass(frozen=True)
@@ -58,10 +97,18 @@ class Node2Config(NodeConfig):
 
     Attributes:
         twist_stamped: publish geometry_msgs/TwistStamped (header: now, ``base_frame``).
-        base_frame: the body frame named in TwistStamped headers.
     """
 
     overlay_topic: str = "~/overlay"
     status_topic: str = "~/status"
     twist_stamped: bool = False
-    base_frame: str = "base_link"
+
+
+def check_node_config(cfg: NodeConfig) -> None:
+    """Raise :class:`~trailnav.errors.ConfigError` naming the first field that is out of range."""
+    for name in ("watchdog_s", "max_frame_age_s", "odom_timeout_s", "watchdog_rate_hz"):
+        value = getattr(cfg, name)
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+            raise ConfigError(f"{name}: expected a positive number, got {value!r}")
+    if not math.isfinite(cfg.base_height_m) or not -2.0 <= cfg.base_height_m <= 5.0:
+        raise ConfigError(f"base_height_m: expected -2..5 m, got {cfg.base_height_m!r}")

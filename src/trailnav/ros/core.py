@@ -11,19 +11,30 @@ watchdog, called by the transport's timer, publishes a zero command whenever no 
 processed for ``watchdog_s``, saying whether no frame arrived or frames arrive but are stale (and
 by how much: usually the camera's and the computer's clocks disagree). A message that cannot be
 decoded gives a zero command with the reason; the node stays up.
+
+What the robot already publishes refines the configured model: :meth:`NodeCore.camera_info`
+(``sensor_msgs/CameraInfo``) sets the intrinsics and the image size every frame must have (a
+frame of another size gets a zero command that says so), :meth:`NodeCore.camera_mount` (TF)
+the camera's height, pitch and roll, and :meth:`NodeCore.odometry` (``nav_msgs/Odometry``) the
+body's motion for the path filter. Until they arrive, the configured camera and the last
+command stand in, with a warning. The worker applies a new camera between frames, never during
+one.
 """
 
 from __future__ import annotations
 
+import math
 import sys
 import threading
 import time
+from dataclasses import replace
 from typing import Any, Protocol
 
+from trailnav.camera import Camera, MountPose
 from trailnav.errors import TrailnavError
 from trailnav.io.images import decode_compressed, decode_ros_image
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
-from trailnav.types import CommandStatus, Frame, VelocityCommand
+from trailnav.types import BodyMotion, CommandStatus, Frame, VelocityCommand
 
 __all__ = ["NodeCore", "Transport", "status_dict"]
 
@@ -51,9 +62,16 @@ class Transport(Protocol):
 
 
 def status_dict(
-    cmd: VelocityCommand, processed: int, dropped_old: int, out: PipelineOutput | None
+    cmd: VelocityCommand,
+    processed: int,
+    dropped_old: int,
+    out: PipelineOutput | None,
+    sources: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The JSON status published beside every command."""
+    """The JSON status published beside every command.
+
+    ``sources`` says where the camera model, its mounting and the filter's motion came from.
+    """
     status: dict[str, Any] = {
         "stamp": cmd.stamp,
         "status": cmd.status.value,
@@ -67,7 +85,19 @@ def status_dict(
     if out is not None:
         status["segment_ms"] = round(out.segment_ms, 2)
         status["plan_ms"] = round(out.plan_ms, 3)
+        if out.planner is not None and out.planner.estimate.valid:
+            est = out.planner.estimate
+            status["offset_m"] = round(est.lateral_offset_m, 4)
+            status["heading_rad"] = round(est.heading_error_rad, 4)
+    if sources:
+        status.update(sources)
     return status
+
+
+def _same_mount(a: MountPose, b: MountPose, tol: float = 1e-4) -> bool:
+    pa = (a.height_m, a.pitch_rad, a.roll_rad, a.forward_m)
+    pb = (b.height_m, b.pitch_rad, b.roll_rad, b.forward_m)
+    return max(abs(x - y) for x, y in zip(pa, pb, strict=True)) < tol
 
 
 class NodeCore:
@@ -80,6 +110,10 @@ class NodeCore:
         compressed: messages are ``CompressedImage``.
         watchdog_s: no frame processed for this long -> zero command, repeated.
         max_frame_age_s: frames older than this when processing starts are dropped.
+        camera_info_topic: where CameraInfo comes from (None: not subscribed, no warning).
+        odom_topic: where odometry comes from (None: the last command is the motion).
+        odom_timeout_s: odometry older than this is not used.
+        base_height_m: height of the TF base frame's origin above the ground.
     """
 
     def __init__(
@@ -91,6 +125,10 @@ class NodeCore:
         compressed: bool,
         watchdog_s: float,
         max_frame_age_s: float,
+        camera_info_topic: str | None = None,
+        odom_topic: str | None = None,
+        odom_timeout_s: float = 0.5,
+        base_height_m: float = 0.0,
     ) -> None:
         self.pipeline = pipeline
         self.transport = transport
@@ -104,6 +142,21 @@ class NodeCore:
         self._last_processed = time.monotonic()
         self._stale: str | None = None  # the watchdog's reason while it is zeroing
         self._last_old: tuple[float, float] | None = None  # (age s, monotonic) of a dropped frame
+        self.camera_info_topic = camera_info_topic
+        self.odom_topic = odom_topic
+        self.odom_timeout_s = odom_timeout_s
+        self.base_height_m = base_height_m
+        self._configured = pipeline.camera
+        # (width, height, fx, fy, cx, cy) from CameraInfo; the mounting from TF; what they built
+        self._intrinsics: tuple[int, int, float, float, float, float] | None = None
+        self._mount: MountPose | None = None
+        self._camera_changed = False
+        # what the pipeline measures with now (set by the worker, between frames)
+        self._applied: tuple[tuple[int, int, float, float, float, float] | None, MountPose | None]
+        self._applied = (None, None)
+        self._warned: set[str] = set()
+        self._odom: tuple[BodyMotion, float] | None = None  # (motion, monotonic receive time)
+        self._odom_lost = False
         self.stopping = False
         self.processed = 0
         self.dropped_old = 0
@@ -116,6 +169,125 @@ class NodeCore:
         with self._lock:
             self._newest = (msg, stamp_s, time.monotonic())
         self._wake.set()
+
+    def camera_info(
+        self, width: int, height: int, k: Any, frame_id: str = "", distortion: Any = ()
+    ) -> None:
+        """A CameraInfo: its image size and intrinsics (row-major 3x3 ``k``) from now on.
+
+        An uncalibrated camera (``k`` all zero) or a malformed message is refused with a warning
+        and the camera in use is kept.
+        """
+        where = self.camera_info_topic or "camera_info"
+        try:
+            kk = [float(v) for v in k]
+            fx, cx, fy, cy = kk[0], kk[2], kk[4], kk[5]
+            w, h = int(width), int(height)
+        except (TypeError, ValueError, IndexError) as err:
+            self.warn_once("info-bad", f"trailnav: {where}: unreadable CameraInfo ({err})")
+            return
+        if not (fx > 0 and fy > 0 and w >= 2 and h >= 2):
+            self.warn_once(
+                "info-uncal",
+                f"trailnav: {where}: CameraInfo {w}x{h} with fx {fx:g}, fy {fy:g}: the camera is "
+                "not calibrated; measuring with the configured camera",
+            )
+            return
+        intr = (w, h, fx, fy, cx, cy)
+        if intr == self._intrinsics:
+            return
+        if any(abs(float(d)) > 0.05 for d in distortion):
+            coeffs = [round(float(d), 3) for d in distortion]
+            self.warn_once(
+                "info-dist",
+                f"trailnav: {where}: the lens distortion {coeffs} is not corrected; use the "
+                "rectified image (image_rect) where there is one",
+            )
+        with self._lock:
+            self._intrinsics = intr
+            self._camera_changed = True
+        self.transport.log(
+            "info",
+            f"trailnav: camera from {where}{f' ({frame_id})' if frame_id else ''}: {w}x{h}, "
+            f"fx {fx:.1f}, fy {fy:.1f}, cx {cx:.1f}, cy {cy:.1f}",
+        )
+
+    def camera_mount(self, pose: MountPose, source: str) -> None:
+        """The camera's mounting (from TF): height, pitch and roll from now on."""
+        old = self._mount
+        if old is not None and _same_mount(old, pose):
+            return
+        if abs(pose.yaw_rad) > 0.05 or abs(pose.left_m) > 0.05:
+            self.warn_once(
+                "mount-yaw",
+                f"trailnav: {source}: the camera is turned {pose.yaw_rad:.2f} rad and "
+                f"{pose.left_m:.2f} m to the left of the body axis; trailnav assumes it looks "
+                "straight ahead",
+            )
+        with self._lock:
+            self._mount = pose
+            self._camera_changed = True
+        self.transport.log(
+            "info",
+            f"trailnav: camera mounting from {source}: {pose.height_m + self.base_height_m:.3f} m "
+            f"above the ground, pitch {pose.pitch_rad:.3f} rad, roll {pose.roll_rad:.3f} rad, "
+            f"{pose.forward_m:.3f} m ahead",
+        )
+
+    def odometry(self, vx_m_s: float, vy_m_s: float, yaw_rate_rad_s: float) -> None:
+        """The body's velocity (body frame) from odometry; the filter's motion from now on."""
+        vals = (float(vx_m_s), float(vy_m_s), float(yaw_rate_rad_s))
+        if not all(v == v and abs(v) < 1e6 for v in vals):  # NaN or absurd: not a motion
+            self.warn_once("odom-bad", f"trailnav: {self.odom_topic}: non-finite twist {vals}")
+            return
+        self._odom = (BodyMotion(*vals), time.monotonic())
+
+    def warn_once(self, key: str, message: str) -> None:
+        """Log ``message`` as a warning the first time ``key`` comes up."""
+        if key not in self._warned:
+            self._warned.add(key)
+            self.transport.log("warn", message)
+
+    def _camera(
+        self, intr: tuple[int, int, float, float, float, float] | None, m: MountPose | None
+    ) -> Camera:
+        """The configured camera with CameraInfo's intrinsics and TF's mounting, where known."""
+        cam = self._configured
+        if intr is not None:
+            cam = cam.with_intrinsics(*intr)
+        if m is not None:
+            cam = replace(
+                cam.with_pose(m.height_m + self.base_height_m, m.pitch_rad, m.roll_rad),
+                forward_offset_m=m.forward_m,
+            )
+        return cam
+
+    def _motion(self) -> tuple[BodyMotion | None, str]:
+        if self.odom_topic is None:
+            return None, "command"
+        odom = self._odom
+        age = time.monotonic() - odom[1] if odom is not None else math.inf
+        if age <= self.odom_timeout_s:
+            if self._odom_lost:
+                self.transport.log("info", f"trailnav: odometry on {self.odom_topic} is back")
+                self._odom_lost = False
+            return odom[0] if odom is not None else None, "odometry"
+        if not self._odom_lost:
+            what = "no odometry yet" if odom is None else f"odometry {age:.2f} s old"
+            self.transport.log(
+                "warn",
+                f"trailnav: {what} on {self.odom_topic} (timeout {self.odom_timeout_s:g} s); "
+                "the filter uses the last command as the motion",
+            )
+            self._odom_lost = True
+        return None, "command"
+
+    def _sources(self, motion: str) -> dict[str, Any]:
+        return {
+            "camera": "camera_info" if self._applied[0] is not None else "config",
+            "mount": "tf" if self._applied[1] is not None else "config",
+            "motion": motion,
+        }
 
     def watchdog(self) -> None:
         """Zero command when no frame was processed for ``watchdog_s`` (the transport's timer)."""
@@ -137,12 +309,16 @@ class NodeCore:
         self.publish(VelocityCommand.zero(self.transport.now(), CommandStatus.STOPPED, reason))
 
     def publish(
-        self, cmd: VelocityCommand, out: PipelineOutput | None = None, img: Any = None
+        self,
+        cmd: VelocityCommand,
+        out: PipelineOutput | None = None,
+        img: Any = None,
+        sources: dict[str, Any] | None = None,
     ) -> None:
-        """Publish ``cmd`` with its status (nothing once :meth:`stop_publishing` was called)."""
+        """Publish ``cmd`` with its status (nothing once :meth:`final_zero` was called)."""
         if self.stopping:
             return
-        status = status_dict(cmd, self.processed, self.dropped_old, out)
+        status = status_dict(cmd, self.processed, self.dropped_old, out, sources)
         self.transport.publish(cmd, status, (img, out) if out is not None else None)
 
     def final_zero(self, reason: str) -> None:
@@ -196,10 +372,37 @@ class NodeCore:
             self._last_processed = time.monotonic()
             self.publish(VelocityCommand.zero(stamp, CommandStatus.FAULT, str(err)))
             return
-        out = self.pipeline.step(Frame(img, stamp, self.processed))
+        with self._lock:
+            changed, self._camera_changed = self._camera_changed, False
+            wanted = (self._intrinsics, self._mount)
+        if changed:
+            try:
+                self.pipeline.set_camera(self._camera(*wanted))
+                self._applied = wanted
+            except TrailnavError as err:  # e.g. a mounting that looks above the horizon
+                self.transport.log("error", f"trailnav: {err}; keeping the camera in use")
+        elif self.camera_info_topic is not None and self._applied[0] is None:
+            self.warn_once(
+                "info-none",
+                f"trailnav: no CameraInfo on {self.camera_info_topic} yet: measuring with the "
+                "configured camera (navigation.camera) until one arrives",
+            )
+        intr = self._applied[0]
+        if intr is not None and (img.shape[1], img.shape[0]) != intr[:2]:
+            reason = (
+                f"{where}: image {img.shape[1]}x{img.shape[0]}, but "
+                f"{self.camera_info_topic or 'camera_info'} says {intr[0]}x{intr[1]}: the "
+                "intrinsics do not fit this image"
+            )
+            self.warn_once(f"size-{img.shape[:2]}", f"trailnav: {reason} -> zero velocity")
+            self._last_processed = time.monotonic()
+            self.publish(self.pipeline.planner.fault(stamp, reason))  # ramps up again after
+            return
+        motion, motion_src = self._motion()
+        out = self.pipeline.step(Frame(img, stamp, self.processed), motion)
         self.processed += 1
         self._last_processed = time.monotonic()
         if self._stale is not None:
             self.transport.log("info", "trailnav: frames are back")
             self._stale = None
-        self.publish(out.command, out, img)
+        self.publish(out.command, out, img, self._sources(motion_src))

@@ -2,7 +2,9 @@
 
 The frame handling (newest-frame slot, worker, stale frames, watchdog, bad messages) is the
 shared :class:`~trailnav.ros.core.NodeCore`; this module is its rospy transport. The subscriber
-has a queue of one and a receive buffer big enough for a whole frame.
+has a queue of one and a receive buffer big enough for a whole frame. The node also listens to
+the camera's ``sensor_msgs/CameraInfo``, looks the camera's mounting up in TF once a second
+(``tf2_ros``, when installed) and, when ``odom_topic`` is set, reads ``nav_msgs/Odometry``.
 
 On SIGINT or SIGTERM the node publishes a zero Twist (and waits, at most a second, until it has
 gone out on every connection) before it shuts down. It watches the ROS master: when the master
@@ -24,13 +26,15 @@ from typing import Any
 import rosgraph
 import rospy
 from geometry_msgs.msg import Twist
-from sensor_msgs.msg import CompressedImage, Image
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import String
 
+from trailnav.camera import Camera, mount_from_transform
+from trailnav.config import CameraConfig
 from trailnav.errors import ConfigError, TrailnavError
 from trailnav.io.overlay import annotate
 from trailnav.navigation.pipeline import NavigationPipeline
-from trailnav.ros.config import NodeConfig
+from trailnav.ros.config import NodeConfig, check_node_config
 from trailnav.ros.core import NodeCore
 from trailnav.segmentation.backends import load_segmenter
 from trailnav.types import VelocityCommand
@@ -127,7 +131,39 @@ class TrailnavNode:
             compressed=compressed,
             watchdog_s=cfg.watchdog_s,
             max_frame_age_s=cfg.max_frame_age_s,
+            camera_info_topic=cfg.resolved_camera_info_topic,
+            odom_topic=cfg.odom_topic or None,
+            odom_timeout_s=cfg.odom_timeout_s,
+            base_height_m=cfg.base_height_m,
         )
+        self._image_frame = ""
+        self._extra_subs: list[Any] = []
+        info_topic = cfg.resolved_camera_info_topic
+        if info_topic is not None:
+            self._extra_subs.append(
+                rospy.Subscriber(info_topic, CameraInfo, self._on_camera_info, queue_size=1)
+            )
+        if cfg.odom_topic:
+            from nav_msgs.msg import Odometry  # only with an odometry topic: python3-nav-msgs
+
+            self._extra_subs.append(
+                rospy.Subscriber(cfg.odom_topic, Odometry, self._on_odom, queue_size=1)
+            )
+        self._tf: Any = None
+        self._tf_listener: Any = None
+        self._tf_timer: Any = None
+        if cfg.use_tf:
+            try:
+                import tf2_ros
+            except ImportError:
+                rospy.loginfo(
+                    "trailnav: tf2_ros is not installed: the camera's mounting comes from the "
+                    "configuration (navigation.camera)"
+                )
+            else:
+                self._tf = tf2_ros.Buffer()
+                self._tf_listener = tf2_ros.TransformListener(self._tf)
+                self._tf_timer = rospy.Timer(rospy.Duration(1.0), lambda _e: self._lookup_mount())
         self.sub = rospy.Subscriber(
             cfg.image_topic,
             CompressedImage if compressed else Image,
@@ -159,7 +195,37 @@ class TrailnavNode:
         return self.core.dropped_old
 
     def _on_image(self, msg: Any) -> None:
+        self._image_frame = msg.header.frame_id
         self.core.offer(msg, msg.header.stamp.to_sec() if msg.header.stamp else 0.0)
+
+    def _on_camera_info(self, msg: Any) -> None:
+        self.core.camera_info(msg.width, msg.height, msg.K, msg.header.frame_id, msg.D)
+
+    def _on_odom(self, msg: Any) -> None:
+        t = msg.twist.twist
+        self.core.odometry(t.linear.x, t.linear.y, t.angular.z)
+
+    def _lookup_mount(self) -> None:
+        """The camera's mounting from TF, ``base_frame`` -> the image's frame."""
+        frame = self._image_frame
+        if not frame or self._tf is None:
+            return
+        try:
+            tr = self._tf.lookup_transform(self.cfg.base_frame, frame, rospy.Time(0)).transform
+        except Exception as err:  # tf2's lookup, connectivity and extrapolation errors
+            self.core.warn_once(
+                "tf",
+                f"trailnav: no TF {self.cfg.base_frame} -> {frame} yet ({type(err).__name__}): "
+                "the camera's mounting comes from the configuration until there is",
+            )
+            return
+        t, q = tr.translation, tr.rotation
+        try:
+            pose = mount_from_transform([t.x, t.y, t.z], [q.x, q.y, q.z, q.w])
+        except TrailnavError as err:
+            self.core.warn_once("tf-bad", f"trailnav: TF {self.cfg.base_frame} -> {frame}: {err}")
+            return
+        self.core.camera_mount(pose, f"TF {self.cfg.base_frame} -> {frame}")
 
     # ------------------------------------------------------------------------ stopping
     def stop(self, reason: str, exit_code: int = 0) -> None:
@@ -224,7 +290,15 @@ _PARAMS = {
     "watchdog_s": float,
     "max_frame_age_s": float,
     "compressed": bool,
+    "camera_info_topic": str,
+    "odom_topic": str,
+    "odom_timeout_s": float,
+    "use_tf": bool,
+    "base_frame": str,
+    "base_height_m": float,
 }
+# parameters that set the navigation config's camera (its mounting when there is no TF)
+_CAMERA_PARAMS = {"camera_height_m": "height_m", "camera_pitch_deg": "pitch_deg"}
 
 
 def resolve_config(cfg: NodeConfig, flags: dict[str, Any]) -> NodeConfig:
@@ -239,10 +313,21 @@ def resolve_config(cfg: NodeConfig, flags: dict[str, Any]) -> NodeConfig:
                 raise ConfigError(
                     f"parameter ~{key}: expected {typ.__name__}, got {raw!r}"
                 ) from err
+    camera: dict[str, float] = {}
+    for key, field_name in _CAMERA_PARAMS.items():
+        if rospy.has_param(f"~{key}"):
+            raw = rospy.get_param(f"~{key}")
+            try:
+                camera[field_name] = float(raw)
+            except (TypeError, ValueError) as err:
+                raise ConfigError(f"parameter ~{key}: expected a number, got {raw!r}") from err
     values.update(flags)
     out = replace(cfg, **values)
-    if not out.watchdog_s > 0 or not out.max_frame_age_s > 0:
-        raise ConfigError("watchdog_s and max_frame_age_s must be positive")
+    if camera:
+        nav = out.navigation
+        cam: CameraConfig = replace(nav.camera, **camera)  # type: ignore[arg-type]
+        out = replace(out, navigation=replace(nav, camera=cam))
+    check_node_config(out)
     return out
 
 
@@ -252,6 +337,7 @@ def run_node(cfg: NodeConfig, flags: dict[str, Any], name: str = "trailnav") -> 
     rospy.init_node(name, anonymous=False, disable_signals=True)
     try:
         cfg = resolve_config(cfg, flags)
+        Camera.from_config(cfg.navigation.camera)  # a bad camera fails here, not per frame
         pipeline = NavigationPipeline(
             load_segmenter(cfg.model, cfg.providers), cfg.navigation, watchdog_s=cfg.watchdog_s
         )

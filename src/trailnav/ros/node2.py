@@ -3,9 +3,14 @@
 The frame handling is the shared :class:`~trailnav.ros.core.NodeCore` (the same newest-frame
 slot, worker, stale-frame rule and watchdog as the ROS 1 node); this module is its rclpy
 transport. QoS: the image subscription is best effort, keep last 1 (sensor data); the command
-is reliable, keep last 1. Parameters are declared with descriptions and ranges, so
-``ros2 param list / describe / get`` show them; they override ``--config`` and are overridden by
-the command-line flags.
+is reliable, keep last 1. The node also listens to the camera's ``sensor_msgs/CameraInfo`` and,
+when ``odom_topic`` is set, ``nav_msgs/Odometry`` (both best effort, which matches reliable and
+best-effort publishers), and looks the camera's mounting up in TF once a second where the
+environment has ``tf2_ros`` (a sourced ``/opt/ros/jazzy``; the pip wheels have none: the
+mounting then comes from the ``camera_height_m`` / ``camera_pitch_deg`` parameters).
+
+Parameters are declared with descriptions and ranges, so ``ros2 param list / describe / get``
+show them; they override ``--config`` and are overridden by the command-line flags.
 
 rclpy comes from the environment: a sourced ``/opt/ros/jazzy`` (Ubuntu's apt packages) or the
 ``ros-jazzy-*`` wheels of ``pip install 'trailnav[ros2]'``. With the wheels, the middleware
@@ -55,14 +60,15 @@ from rclpy.qos import (  # noqa: E402
     ReliabilityPolicy,
 )
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
-from sensor_msgs.msg import CompressedImage, Image  # noqa: E402
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
+from trailnav.camera import Camera, mount_from_transform  # noqa: E402
 from trailnav.config import NavigationConfig, load_yaml  # noqa: E402
 from trailnav.errors import ConfigError, TrailnavError  # noqa: E402
 from trailnav.io.overlay import annotate  # noqa: E402
 from trailnav.navigation.pipeline import NavigationPipeline  # noqa: E402
-from trailnav.ros.config import Node2Config  # noqa: E402
+from trailnav.ros.config import Node2Config, check_node_config  # noqa: E402
 from trailnav.ros.core import NodeCore  # noqa: E402
 from trailnav.segmentation.backends import load_segmenter  # noqa: E402
 from trailnav.types import VelocityCommand  # noqa: E402
@@ -89,7 +95,24 @@ PARAMETERS: dict[str, tuple[type, str, tuple[float, float] | None]] = {
     "filter": (str, "path filter: none (learning only), paper or improved", None),
     "watchdog_s": (float, "zero command after this long without a processed frame, s", (0.05, 5.0)),
     "max_frame_age_s": (float, "frames older than this when picked up are dropped, s", (0.01, 5.0)),
+    "camera_info_topic": (
+        str,
+        "sensor_msgs/CameraInfo (empty: camera_info beside the image topic; none: not used)",
+        None,
+    ),
+    "odom_topic": (str, "nav_msgs/Odometry for the filter's motion (empty: last command)", None),
+    "odom_timeout_s": (float, "odometry older than this is not used, s", (0.01, 5.0)),
+    "use_tf": (bool, "camera mounting from TF base_frame -> image frame (needs tf2_ros)", None),
+    "base_frame": (str, "body frame: TF lookups and TwistStamped headers", None),
+    "base_height_m": (float, "base_frame's origin above the ground, m", (-2.0, 5.0)),
+    "camera_height_m": (float, "camera above the ground when TF has no mounting, m", (0.02, 5.0)),
+    "camera_pitch_deg": (
+        float,
+        "camera pitch (down +) when TF has no mounting, deg",
+        (-89.0, 89.0),
+    ),
 }
+_NAVIGATION_PARAMS = ("speed_m_s", "filter", "config", "camera_height_m", "camera_pitch_deg")
 
 
 def _twist(cmd: VelocityCommand) -> Twist:
@@ -188,6 +211,10 @@ def _default(cfg: Node2Config, name: str) -> Any:
         return ""
     if name == "compressed":
         return bool(cfg.compressed) if cfg.compressed is not None else False
+    if name == "camera_height_m":
+        return float(cfg.navigation.camera.height_m)
+    if name == "camera_pitch_deg":
+        return float(cfg.navigation.camera.pitch_deg)
     return getattr(cfg, name)
 
 
@@ -203,12 +230,16 @@ def _apply(cfg: Node2Config, values: dict[str, Any]) -> Node2Config:
         if kind not in ("none", "paper", "improved"):
             raise ConfigError(f"parameter filter: expected none, paper or improved, got {kind!r}")
         nav = replace(nav, filter=replace(nav.filter, kind=kind))
-    own = {k: v for k, v in values.items() if k not in ("speed_m_s", "filter", "config")}
+    if "camera_height_m" in values:
+        nav = replace(nav, camera=replace(nav.camera, height_m=values["camera_height_m"]))
+    if "camera_pitch_deg" in values:
+        nav = replace(nav, camera=replace(nav.camera, pitch_deg=values["camera_pitch_deg"]))
+    own = {k: v for k, v in values.items() if k not in _NAVIGATION_PARAMS}
     if "compressed" in own and not own["compressed"]:
         own["compressed"] = cfg.compressed if cfg.compressed is not None else None
     out = replace(cfg, navigation=nav, **own)
-    if not out.watchdog_s > 0 or not out.max_frame_age_s > 0:
-        raise ConfigError("watchdog_s and max_frame_age_s must be positive")
+    check_node_config(out)
+    Camera.from_config(out.navigation.camera)  # a bad camera fails at start, not per frame
     return out
 
 
@@ -227,11 +258,42 @@ class TrailnavNode2:
             compressed=compressed,
             watchdog_s=cfg.watchdog_s,
             max_frame_age_s=cfg.max_frame_age_s,
+            camera_info_topic=cfg.resolved_camera_info_topic,
+            odom_topic=cfg.odom_topic or None,
+            odom_timeout_s=cfg.odom_timeout_s,
+            base_height_m=cfg.base_height_m,
         )
+        self._image_frame = ""
         self.sub = node.create_subscription(
             CompressedImage if compressed else Image, cfg.image_topic, self._on_image, SENSOR_QOS
         )
+        self.extra_subs: list[Any] = []
+        info_topic = cfg.resolved_camera_info_topic
+        if info_topic is not None:
+            self.extra_subs.append(
+                node.create_subscription(CameraInfo, info_topic, self._on_camera_info, SENSOR_QOS)
+            )
+        if cfg.odom_topic:
+            from nav_msgs.msg import Odometry  # ros-jazzy-nav-msgs (the ros2 extra has it)
+
+            self.extra_subs.append(
+                node.create_subscription(Odometry, cfg.odom_topic, self._on_odom, SENSOR_QOS)
+            )
         self.timer = node.create_timer(1.0 / cfg.watchdog_rate_hz, self.core.watchdog)
+        self._tf: Any = None
+        self._tf_listener: Any = None
+        if cfg.use_tf:
+            try:
+                import tf2_ros
+            except ImportError:
+                node.get_logger().info(
+                    "trailnav: tf2_ros is not installed: the camera's mounting comes from the "
+                    "camera_height_m / camera_pitch_deg parameters"
+                )
+            else:
+                self._tf = tf2_ros.Buffer()
+                self._tf_listener = tf2_ros.TransformListener(self._tf, node)
+                self.tf_timer = node.create_timer(1.0, self._lookup_mount)
         node.get_logger().info(
             f"trailnav: {cfg.image_topic} ({'CompressedImage' if compressed else 'Image'}) -> "
             f"{cfg.cmd_topic} ({'TwistStamped' if cfg.twist_stamped else 'Twist'}); watchdog "
@@ -239,7 +301,37 @@ class TrailnavNode2:
         )
 
     def _on_image(self, msg: Any) -> None:
+        self._image_frame = msg.header.frame_id
         self.core.offer(msg, _stamp(msg.header.stamp))
+
+    def _on_camera_info(self, msg: Any) -> None:
+        self.core.camera_info(msg.width, msg.height, msg.k, msg.header.frame_id, msg.d)
+
+    def _on_odom(self, msg: Any) -> None:
+        t = msg.twist.twist
+        self.core.odometry(t.linear.x, t.linear.y, t.angular.z)
+
+    def _lookup_mount(self) -> None:
+        """The camera's mounting from TF, ``base_frame`` -> the image's frame."""
+        frame = self._image_frame
+        if not frame or self._tf is None:
+            return
+        try:
+            tr = self._tf.lookup_transform(self.cfg.base_frame, frame, rclpy.time.Time()).transform
+        except Exception as err:  # tf2's lookup, connectivity and extrapolation errors
+            self.core.warn_once(
+                "tf",
+                f"trailnav: no TF {self.cfg.base_frame} -> {frame} yet ({type(err).__name__}): "
+                "the camera's mounting comes from the parameters until there is",
+            )
+            return
+        t, q = tr.translation, tr.rotation
+        try:
+            pose = mount_from_transform([t.x, t.y, t.z], [q.x, q.y, q.z, q.w])
+        except TrailnavError as err:
+            self.core.warn_once("tf-bad", f"trailnav: TF {self.cfg.base_frame} -> {frame}: {err}")
+            return
+        self.core.camera_mount(pose, f"TF {self.cfg.base_frame} -> {frame}")
 
     def stop(self, reason: str) -> None:
         """Publish a zero command with ``reason``, wait (<= 1 s) until it is acknowledged."""
