@@ -111,3 +111,44 @@ def test_property_roundtrip_any_mount(u, v, pitch, height):
         return
     uv, _ = cam.ground_to_pixel(pts[:, 0], pts[:, 1])
     np.testing.assert_allclose(uv[0], [u, v], atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("pitch", "roll", "yaw"),
+    [(0.35, 0.0, 0.0), (0.2, 0.1, 0.0), (-0.1, -0.2, 0.0), (0.4, 0.05, 0.3)],
+)
+def test_the_mounting_comes_back_from_a_tf_transform(pitch, roll, yaw) -> None:
+    """A TF transform base -> optical frame (as robot_state_publisher sends it) gives back the
+    height, pitch, roll and offsets it was built from, and the yaw a caller warns about."""
+    from scipy.spatial.transform import Rotation
+
+    from trailnav.camera import mount_from_transform, rotation_body_from_optical
+
+    r_yaw = Rotation.from_euler("z", yaw).as_matrix()
+    q = Rotation.from_matrix(r_yaw @ rotation_body_from_optical(pitch, roll)).as_quat()
+    pose = mount_from_transform([0.2, 0.01, 0.3], 2.0 * q)  # not normalised: still a rotation
+    assert (pose.height_m, pose.forward_m, pose.left_m) == pytest.approx((0.3, 0.2, 0.01))
+    assert (pose.pitch_rad, pose.roll_rad, pose.yaw_rad) == pytest.approx((pitch, roll, yaw))
+
+
+def test_a_degenerate_transform_is_refused_with_the_numbers() -> None:
+    from trailnav.camera import mount_from_transform
+
+    with pytest.raises(CameraError, match="finite pose"):
+        mount_from_transform([0.0, 0.0, 0.3], [0.0, 0.0, 0.0, 0.0])
+    with pytest.raises(CameraError, match="finite pose"):
+        mount_from_transform([0.0, float("nan"), 0.3], [0.0, 0.0, 0.0, 1.0])
+
+
+def test_calibrated_intrinsics_keep_the_mounting() -> None:
+    cam = Camera.from_config(CameraConfig())
+    cal = cam.with_intrinsics(320, 240, 300.0, 301.0, 160.2, 119.8)
+    assert (cal.width, cal.height, cal.fx, cal.fy, cal.cx, cal.cy) == (
+        320,
+        240,
+        300.0,
+        301.0,
+        160.2,
+        119.8,
+    )
+    assert (cal.height_m, cal.pitch_rad) == (cam.height_m, cam.pitch_rad)

@@ -40,3 +40,34 @@ def test_yaml_errors_name_the_file(tmp_path):
         load_yaml(NavigationConfig, tmp_path / "missing.yaml")
     p.write_text("speed_m_s: 0.4\n")
     assert load_yaml(ControllerConfig, p).speed_m_s == 0.4
+
+
+@pytest.mark.parametrize(
+    ("image_topic", "info_topic"),
+    [
+        ("/camera/color/image_raw", "/camera/color/camera_info"),
+        ("/camera/color/image_raw/compressed", "/camera/color/camera_info"),
+        ("/front/image_rect_color", "/front/camera_info"),
+        ("image", "camera_info"),
+    ],
+)
+def test_the_camera_info_topic_sits_beside_the_image_topic(image_topic, info_topic) -> None:
+    from trailnav.ros.config import NodeConfig
+
+    assert NodeConfig(image_topic=image_topic).resolved_camera_info_topic == info_topic
+    assert (
+        NodeConfig(image_topic=image_topic, camera_info_topic="none").resolved_camera_info_topic
+        is None
+    )
+    assert NodeConfig(camera_info_topic="/cal/info").resolved_camera_info_topic == "/cal/info"
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("odom_timeout_s", 0.0), ("watchdog_s", -1.0), ("base_height_m", 9.0)]
+)
+def test_node_settings_out_of_range_name_the_field(field, value) -> None:
+    from trailnav.errors import ConfigError
+    from trailnav.ros.config import NodeConfig, check_node_config
+
+    with pytest.raises(ConfigError, match=field):
+        check_node_config(NodeConfig(**{field: value}))

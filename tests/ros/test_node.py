@@ -445,3 +445,91 @@ def test_a_restarted_master_makes_the_node_exit_with_the_reason(tmp_path, tiny_o
     finally:
         stop_node(proc)
         stop_core(core)
+
+
+def test_camera_info_tf_and_odometry_set_the_camera_and_the_filter_s_motion(
+    ros_env, tmp_path
+) -> None:
+    """A robot's CameraInfo, its static TF base_link -> camera optical frame and its odometry:
+    the node measures with the CameraInfo's intrinsics and TF's mounting (above a base frame
+    0.05 m over the ground) and moves its filter with the odometry, which a replay of the same
+    frames in this process reproduces."""
+    import tf2_ros
+    from geometry_msgs.msg import TransformStamped
+    from nav_msgs.msg import Odometry
+    from scipy.spatial.transform import Rotation
+    from sensor_msgs.msg import CameraInfo
+
+    from helpers.onnxtools import conv_model
+    from helpers.scenes import replay_offsets, scene
+    from trailnav.camera import rotation_body_from_optical
+
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
+    name = "trailnav_rig"
+    proc = start_node(
+        ros_env,
+        ["--model", str(model), "--name", name, "--image-topic", "/rig/image_raw",
+         "--odom-topic", "/rig/odom", "_base_height_m:=0.05"],
+    )  # fmt: skip
+    pitch, height, forward = 0.5, 0.40, 0.10
+    tf_msg = TransformStamped()
+    tf_msg.header.stamp = rospy.Time.now()
+    tf_msg.header.frame_id, tf_msg.child_frame_id = "base_link", "rig_optical"
+    tf_msg.transform.translation.x, tf_msg.transform.translation.z = forward, height
+    q = Rotation.from_matrix(rotation_body_from_optical(pitch, 0.0)).as_quat()
+    r = tf_msg.transform.rotation
+    r.x, r.y, r.z, r.w = (float(v) for v in q)
+    static = tf2_ros.StaticTransformBroadcaster()
+    static.sendTransform(tf_msg)
+    k = [200.0, 0.0, 79.5, 0.0, 200.0, 59.5, 0.0, 0.0, 1.0]
+    img = scene("left", 160, 120)
+    pubs = {
+        "img": rospy.Publisher("/rig/image_raw", Image, queue_size=1),
+        "info": rospy.Publisher("/rig/camera_info", CameraInfo, queue_size=1),
+        "odom": rospy.Publisher("/rig/odom", Odometry, queue_size=1),
+    }
+    try:
+        wait_for(
+            lambda: (
+                all(p.get_num_connections() > 0 for p in pubs.values()) or proc.poll() is not None
+            ),
+            60.0,
+            "the node's subscriptions",
+        )
+        assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
+        lis = Listener(name)
+        try:
+
+            def frame() -> Image:
+                m = frame_msg(img)
+                m.header.frame_id = "rig_optical"
+                info = CameraInfo(header=m.header, width=160, height=120, K=k)
+                odom = Odometry()
+                odom.header.stamp = m.header.stamp
+                odom.twist.twist.linear.x, odom.twist.twist.angular.z = 0.2, 1.0
+                pubs["info"].publish(info)
+                pubs["odom"].publish(odom)
+                return m
+
+            def ready() -> bool:
+                done = [s for s in lis.status if "segment_ms" in s]
+                return sum(s["mount"] == "tf" for s in done) >= 6
+
+            publish_until(pubs["img"], frame, ready, "six frames measured with the TF mount")
+            with lis.lock:
+                done = [dict(s) for s in lis.status if "segment_ms" in s]
+        finally:
+            lis.close()
+    finally:
+        stop_node(proc)
+    out = proc.stdout.read().decode() if proc.stdout else ""
+    assert "camera mounting from TF base_link -> rig_optical: 0.450 m above the ground" in out
+    final = done[-1]
+    assert (final["camera"], final["mount"], final["motion"]) == ("camera_info", "tf", "odometry")
+    for s in done:
+        s["odom"] = (0.2, 0.0, 1.0)
+    expected = replay_offsets(model, done, img, k, (height + 0.05, pitch, 0.0, forward))
+    np.testing.assert_allclose([s["offset_m"] for s in done], expected, atol=2e-4)
+    # The configured mounting (0.30 m, 20 deg) would have measured other offsets.
+    untilted = [{**s, "mount": "config"} for s in done]
+    assert np.max(np.abs(np.subtract(replay_offsets(model, untilted, img, k), expected))) > 0.05

@@ -1,0 +1,106 @@
+"""The node logic both ROS nodes share (``NodeCore``), driven without ROS: a transport that
+records what the node would publish and log."""
+
+from __future__ import annotations
+
+import threading
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from tests.helpers.onnxtools import conv_model
+from tests.helpers.scenes import scene
+
+from trailnav.navigation.pipeline import NavigationPipeline
+from trailnav.ros.core import NodeCore
+from trailnav.segmentation.backends import load_segmenter
+
+
+class Recorder:
+    def __init__(self) -> None:
+        self.logs: list[tuple[str, str]] = []
+        self.status: list[dict] = []
+        self.new = threading.Condition()
+
+    def now(self) -> float:
+        return time.time()
+
+    def ok(self) -> bool:
+        return True
+
+    def log(self, level: str, message: str) -> None:
+        self.logs.append((level, message))
+
+    def publish(self, cmd, status, detail) -> None:  # type: ignore[no-untyped-def]
+        with self.new:
+            self.status.append(status)
+            self.new.notify_all()
+
+
+@pytest.fixture
+def core(tmp_path):  # type: ignore[no-untyped-def]
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
+    rec = Recorder()
+    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
+    c = NodeCore(
+        pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
+        max_frame_age_s=5.0, camera_info_topic="/cam/camera_info",
+    )  # fmt: skip
+    yield c, rec
+    c.stopping = True
+
+
+def send(core: NodeCore, rec: Recorder, w: int = 160, h: int = 120) -> dict:
+    img = scene("left", w, h)
+    msg = SimpleNamespace(encoding="rgb8", height=h, width=w, step=3 * w, data=img.tobytes())
+    n = len(rec.status)
+    core.offer(msg, time.time())
+    with rec.new:
+        assert rec.new.wait_for(lambda: len(rec.status) > n, timeout=10), "no status"
+        return rec.status[-1]
+
+
+def test_an_uncalibrated_camera_info_is_refused_and_the_configured_camera_kept(core) -> None:
+    c, rec = core
+    first = send(c, rec)
+    assert first["camera"] == "config"
+    assert any("no CameraInfo on /cam/camera_info yet" in m for _, m in rec.logs)
+    c.camera_info(160, 120, [0.0] * 9)  # what an uncalibrated driver publishes
+    again = send(c, rec)
+    assert again["camera"] == "config" and again["status"] != "fault"
+    assert any(lvl == "warn" and "not calibrated" in m for lvl, m in rec.logs)
+
+
+def test_a_frame_that_does_not_fit_the_camera_info_gets_a_zero_with_both_sizes(core) -> None:
+    c, rec = core
+    c.camera_info(320, 240, [250.0, 0, 159.5, 0, 250.0, 119.5, 0, 0, 1], "cam_optical")
+    st = send(c, rec, 160, 120)
+    assert st["status"] == "fault" and st["vx"] == 0.0 and st["yaw_rate"] == 0.0
+    assert "image 160x120, but /cam/camera_info says 320x240" in st["reason"]
+    ok = send(c, rec, 320, 240)
+    assert ok["camera"] == "camera_info" and ok["status"] != "fault"
+
+
+def test_odometry_that_stops_gives_the_motion_back_to_the_last_command(tmp_path) -> None:
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
+    rec = Recorder()
+    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
+    c = NodeCore(
+        pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
+        max_frame_age_s=5.0, odom_topic="/odom", odom_timeout_s=0.2,
+    )  # fmt: skip
+    try:
+        assert send(c, rec)["motion"] == "command"
+        assert any("no odometry yet on /odom" in m for _, m in rec.logs)
+        c.odometry(0.2, 0.0, 0.5)
+        assert send(c, rec)["motion"] == "odometry"
+        c.odometry(float("nan"), 0.0, 0.0)  # refused: the last good twist stands
+        assert send(c, rec)["motion"] == "odometry"
+        deadline = time.monotonic() + 0.3
+        while time.monotonic() < deadline:  # the odometry ages past its 0.2 s timeout
+            time.sleep(0.02)
+        assert send(c, rec)["motion"] == "command"
+        assert any("odometry 0." in m and "s old on /odom" in m for _, m in rec.logs)
+    finally:
+        c.stopping = True
