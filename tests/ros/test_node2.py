@@ -22,6 +22,8 @@ import pytest
 from tests.helpers.onnxtools import conv_model
 from tests.helpers.scenes import replay_offsets, scene
 
+from trailnav.ros.config import DDS_PROFILE
+
 REPO = Path(__file__).resolve().parents[2]
 PROBE = REPO / "tests" / "helpers" / "ros2_probe.py"
 
@@ -41,7 +43,11 @@ def _ros2_python() -> str:
 @pytest.fixture(scope="module")
 def ros2() -> dict[str, str]:
     py = _ros2_python()
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("ROS_", "RMW_", "AMENT_"))}
+    env = {
+        k: v
+        for k, v in os.environ.items()
+        if not k.startswith(("ROS_", "RMW_", "AMENT_", "FASTDDS_", "FASTRTPS_"))
+    }
     env.pop("PYTHONPATH", None)
     env.update(
         ROS_DOMAIN_ID=str(random.Random(os.getpid()).randrange(20, 200)),
@@ -49,6 +55,9 @@ def ros2() -> dict[str, str]:
         RMW_IMPLEMENTATION="rmw_fastrtps_cpp",
         PYTHONUNBUFFERED="1",
         TRAILNAV_ROS2_PYTHON=py,
+        # The camera (the probe) uses the Fast DDS profile trailnav ships and the node uses
+        # by itself, as the README tells a robot's camera driver to.
+        FASTDDS_DEFAULT_PROFILES_FILE=str(DDS_PROFILE),
     )
     return env
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,8 @@ examples:
   trailnav bench pipeline --json pipeline.json             # bundled int8 model, 640x480 + 320x240
   trailnav bench pipeline --model model_fp32.onnx --sizes 640x480
   trailnav bench ros --json ros.json                       # starts its own roscore and node
+  trailnav bench ros2 --json ros2.json                     # in an environment with rclpy
+  trailnav bench ros --rates 15 --ros2-python .venv-ros2/bin/python --json ros.json  # both
 """
 
 
@@ -44,10 +47,11 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "target",
-        choices=("sim", "planner", "segment", "pipeline", "ros"),
+        choices=("sim", "planner", "segment", "pipeline", "ros", "ros2"),
         help="sim: renderer; planner: geometry + filter + controller; segment: segmenters; "
         "pipeline: whole pipeline vs segmenter alone; ros: image published -> Twist received "
-        "through a real roscore and the trailnav node",
+        "through a real roscore and the trailnav node; ros2: the same over DDS with the ROS 2 "
+        "node (needs rclpy)",
     )
     p.add_argument("--frames", type=int, default=0, help="frames per measurement (0: default)")
     p.add_argument(
@@ -62,17 +66,27 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--threads", type=int, help="segment / pipeline: intra-op threads (default: all cores)"
     )
-    p.add_argument("--model", help="pipeline / ros: ONNX model (default: the bundled int8 model)")
-    p.add_argument("--rates", type=float, nargs="+", help="ros: camera rates, Hz (default 15 30)")
-    p.add_argument("--seconds", type=float, help="ros: seconds measured per rate (default 20)")
+    p.add_argument(
+        "--model", help="pipeline / ros / ros2: ONNX model (default: the bundled int8 model)"
+    )
+    p.add_argument(
+        "--rates", type=float, nargs="+", help="ros / ros2: camera rates, Hz (default 15 30)"
+    )
+    p.add_argument(
+        "--seconds", type=float, help="ros / ros2: seconds measured per rate (default 20)"
+    )
+    p.add_argument(
+        "--ros2-python",
+        type=Path,
+        help="ros: then run bench ros2 with this Python (one that has rclpy and trailnav, e.g. "
+        ".venv-ros2/bin/python) and report both",
+    )
     p.add_argument("--json", type=Path, help="write the results as JSON here")
     p.set_defaults(func=cmd_bench)
 
 
 def machine() -> dict[str, Any]:
     """A description of the machine the numbers come from."""
-    import os
-
     return {
         "processor": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
@@ -81,10 +95,42 @@ def machine() -> dict[str, Any]:
     }
 
 
+def _bench_ros2_with(
+    python: Path, args: argparse.Namespace, model: str, size: tuple[int, int]
+) -> list[dict[str, Any]]:
+    """``bench ros2`` run by another Python (ROS 1 and ROS 2 cannot share an interpreter)."""
+    import subprocess
+    import tempfile
+
+    from trailnav.errors import ConfigError
+
+    if not python.is_file():
+        raise ConfigError(f"--ros2-python {python}: no such file")
+    with tempfile.TemporaryDirectory(prefix="trailnav_bench_ros2_") as tmp:
+        out = Path(tmp) / "ros2.json"
+        cmd = [
+            str(python), "-m", "trailnav", "bench", "ros2", "--model", model,
+            "--sizes", f"{size[0]}x{size[1]}", "--json", str(out),
+        ]  # fmt: skip
+        if args.rates:
+            cmd += ["--rates", *(f"{r:g}" for r in args.rates)]
+        if args.seconds:
+            cmd += ["--seconds", f"{args.seconds:g}"]
+        env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
+        env.pop("PYTHONPATH", None)
+        proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        if proc.returncode != 0 or not out.is_file():
+            raise ConfigError(
+                f"bench ros2 with {python} failed (exit {proc.returncode}): {proc.stderr[-2000:]}"
+            )
+        rows: list[dict[str, Any]] = json.loads(out.read_text())["results"]
+        return rows
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run one benchmark and report it."""
     extra: dict[str, Any] = {}
-    if args.target in ("pipeline", "ros"):
+    if args.target in ("pipeline", "ros", "ros2"):
         from trailnav.segmentation.backends import bundled_model_path
 
         extra["model"] = str(args.model or bundled_model_path("int8"))
@@ -109,6 +155,25 @@ def cmd_bench(args: argparse.Namespace) -> int:
             ) from err
         w, h = (args.sizes or [(640, 480)])[0]
         results = bench_ros(
+            model=extra["model"],
+            rates_hz=tuple(args.rates or (15.0, 30.0)),
+            seconds=args.seconds or 20.0,
+            size=(w, h),
+        )
+        if args.ros2_python:
+            results += _bench_ros2_with(args.ros2_python, args, extra["model"], (w, h))
+    elif args.target == "ros2":
+        try:
+            from trailnav.ros.bench2 import bench_ros2
+        except ImportError as err:
+            from trailnav.errors import ConfigError
+
+            raise ConfigError(
+                f"bench ros2 needs rclpy ({err}): pip install 'trailnav[ros2]', or source "
+                "/opt/ros/jazzy/setup.bash"
+            ) from err
+        w, h = (args.sizes or [(640, 480)])[0]
+        results = bench_ros2(
             model=extra["model"],
             rates_hz=tuple(args.rates or (15.0, 30.0)),
             seconds=args.seconds or 20.0,

@@ -43,6 +43,12 @@ def add_parser(sub: Any) -> None:
     )
     add_node_arguments(p, "Node2Config")
     p.add_argument("--twist-stamped", action="store_true", default=None, help="TwistStamped")
+    p.add_argument(
+        "--dds-profile-path",
+        action="store_true",
+        help="print the path of trailnav's Fast DDS profile for camera frames (export it as "
+        "FASTDDS_DEFAULT_PROFILES_FILE for the camera driver too) and exit",
+    )
     p.set_defaults(func=cmd_ros2, ros_args=[])
 
 
@@ -50,12 +56,18 @@ def cmd_ros2(args: argparse.Namespace) -> int:
     """Build the node's configuration, then start the node (which loads the model) and spin."""
     from trailnav.config import load_yaml
     from trailnav.errors import ConfigError
-    from trailnav.ros.config import Node2Config
+    from trailnav.ros.config import DDS_PROFILE, Node2Config, use_large_frame_profile
 
+    if args.dds_profile_path:
+        print(DDS_PROFILE)
+        return 0
     cfg = load_yaml(Node2Config, args.config) if args.config else Node2Config()
     flags = node_flags(args)
     if args.twist_stamped is not None:
         flags["twist_stamped"] = args.twist_stamped
+    # Before rclpy starts: frames larger than Fast DDS's default shared-memory segment
+    # (0.5 MB; 640x480 rgb8 is 0.9 MB) would go over UDP, where best-effort frames get lost.
+    use_large_frame_profile()
     try:
         from trailnav.ros.node2 import run_node2
     except ImportError as err:

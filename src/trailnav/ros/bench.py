@@ -41,6 +41,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
 from trailnav.errors import TrailnavError
+from trailnav.ros.latency import baseline_ms, latencies, rate_rows
 
 __all__ = ["bench_ros", "roscore"]
 
@@ -148,35 +149,6 @@ def _image(img: np.ndarray, stamp_s: float) -> Image:
     return m
 
 
-def _latencies(twists: list[float], status: list[dict[str, Any]], sent: set[float]) -> list[float]:
-    """Latency (s) of every command computed from a frame this run published."""
-    n = min(len(twists), len(status))
-    out = []
-    for t_arrive, st in zip(twists[:n], status[:n], strict=True):
-        stamp = float(st.get("stamp", 0.0))
-        if "segment_ms" not in st or round(stamp, 4) not in sent:
-            continue  # a watchdog command (no frame behind it), or a frame of another window
-        out.append(t_arrive - stamp)
-    return out
-
-
-def _rate_rows(tag: str, lat_ms: np.ndarray, n_sent: int, base_ms: float) -> list[dict[str, Any]]:
-    third = max(1, lat_ms.size // 3)
-    median = float(np.median(lat_ms))
-    rows = {
-        f"latency_median_ms_{tag}": (median, "ms"),
-        f"latency_p99_ms_{tag}": (float(np.percentile(lat_ms, 99)), "ms"),
-        f"latency_max_ms_{tag}": (float(lat_ms.max()), "ms"),
-        f"latency_growth_ms_{tag}": (
-            float(np.median(lat_ms[-third:]) - np.median(lat_ms[:third])),
-            "ms",
-        ),
-        f"commands_per_frame_{tag}": (lat_ms.size / max(1, n_sent), "x"),
-        f"latency_ratio_{tag}": (median / base_ms, "x"),
-    }
-    return [{"name": k, "value": v, "unit": u} for k, (v, u) in rows.items()]
-
-
 def bench_ros(
     model: str,
     rates_hz: tuple[float, ...] = (15.0, 30.0),
@@ -201,21 +173,10 @@ def bench_ros(
         TrailnavError: roscore or the node did not come up, or no command came back.
     """
     from trailnav.navigation.bench import garden_camera_frames
-    from trailnav.navigation.pipeline import NavigationPipeline
-    from trailnav.segmentation.backends import OnnxSegmenter
-    from trailnav.types import Frame
 
     w, h = size
     frames = garden_camera_frames(12, w, h)
-    pipe = NavigationPipeline(OnnxSegmenter(model))
-    pipe.step(Frame(frames[0], 0.0, 0))
-    base = []
-    for i in range(30):
-        t0 = time.perf_counter()
-        pipe.step(Frame(frames[i % len(frames)], 0.25 * (i + 1), i + 1))
-        base.append(time.perf_counter() - t0)
-    base_ms = 1e3 * float(np.median(base))
-    del pipe
+    base_ms = baseline_ms(model, frames)
     out: list[dict[str, Any]] = [{"name": "baseline_pipeline_ms", "value": base_ms, "unit": "ms"}]
 
     with tempfile.TemporaryDirectory(prefix="trailnav_bench_ros_") as home, roscore(home) as env:
@@ -265,10 +226,10 @@ def bench_ros(
                 # Let the last frame's command arrive before reading.
                 time.sleep(0.5)
                 twists, status = listener.snapshot()
-                lat = np.asarray(_latencies(twists, status, sent)) * 1e3
+                lat = np.asarray(latencies(twists, status, sent)) * 1e3
                 if lat.size == 0:
                     raise TrailnavError(f"bench ros: no command came back at {rate:g} Hz")
-                out += _rate_rows(f"{rate:g}hz", lat, n_sent, base_ms)
+                out += rate_rows(f"{rate:g}hz", lat, n_sent, base_ms, status)
             for s in listener.subs:
                 s.unregister()
             pub.unregister()

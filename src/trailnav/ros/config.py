@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import MutableMapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from trailnav.config import NavigationConfig
 from trailnav.errors import ConfigError
 
-__all__ = ["Node2Config", "NodeConfig", "camera_info_topic_for", "check_node_config"]
+__all__ = [
+    "DDS_PROFILE",
+    "Node2Config",
+    "NodeConfig",
+    "camera_info_topic_for",
+    "check_node_config",
+    "use_large_frame_profile",
+]
+
+# Fast DDS profile with a shared-memory segment that holds whole camera frames (see the file).
+DDS_PROFILE = Path(__file__).resolve().parent / "data" / "fastdds_large_frames.xml"
+_PROFILE_VARS = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
 
 
 @dataclass(frozen=True)
@@ -112,3 +126,19 @@ def check_node_config(cfg: NodeConfig) -> None:
             raise ConfigError(f"{name}: expected a positive number, got {value!r}")
     if not math.isfinite(cfg.base_height_m) or not -2.0 <= cfg.base_height_m <= 5.0:
         raise ConfigError(f"base_height_m: expected -2..5 m, got {cfg.base_height_m!r}")
+
+
+def use_large_frame_profile(env: MutableMapping[str, str] | None = None) -> str | None:
+    """Point Fast DDS at :data:`DDS_PROFILE` unless the user chose a profile or another RMW.
+
+    Call before ``rclpy.init``; the processes it starts inherit it. Returns the profile now in
+    force through these variables (the user's, trailnav's) or None (another middleware).
+    """
+    env = os.environ if env is None else env
+    for var in _PROFILE_VARS:
+        if env.get(var):
+            return env[var]
+    if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") != "rmw_fastrtps_cpp":
+        return None
+    env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(DDS_PROFILE)
+    return str(DDS_PROFILE)

@@ -67,6 +67,7 @@ def status_dict(
     dropped_old: int,
     out: PipelineOutput | None,
     sources: dict[str, Any] | None = None,
+    replaced: int = 0,
 ) -> dict[str, Any]:
     """The JSON status published beside every command.
 
@@ -81,6 +82,7 @@ def status_dict(
         "yaw_rate": cmd.yaw_rate,
         "processed": processed,
         "dropped_old": dropped_old,
+        "replaced": replaced,
     }
     if out is not None:
         status["segment_ms"] = round(out.segment_ms, 2)
@@ -160,6 +162,7 @@ class NodeCore:
         self.stopping = False
         self.processed = 0
         self.dropped_old = 0
+        self.replaced = 0  # frames a newer one replaced before the worker picked them up
         self._worker = threading.Thread(target=self._loop, name="trailnav-worker", daemon=True)
         self._worker.start()
 
@@ -167,6 +170,8 @@ class NodeCore:
     def offer(self, msg: Any, stamp_s: float) -> None:
         """A received message with its header stamp (0: none): the newest replaces the rest."""
         with self._lock:
+            if self._newest is not None:
+                self.replaced += 1
             self._newest = (msg, stamp_s, time.monotonic())
         self._wake.set()
 
@@ -318,7 +323,7 @@ class NodeCore:
         """Publish ``cmd`` with its status (nothing once :meth:`final_zero` was called)."""
         if self.stopping:
             return
-        status = status_dict(cmd, self.processed, self.dropped_old, out, sources)
+        status = status_dict(cmd, self.processed, self.dropped_old, out, sources, self.replaced)
         self.transport.publish(cmd, status, (img, out) if out is not None else None)
 
     def final_zero(self, reason: str) -> None:

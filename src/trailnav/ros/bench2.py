@@ -1,0 +1,194 @@
+"""``trailnav bench ros2``: camera image published -> Twist received, over real DDS.
+
+As ``bench ros`` (:mod:`trailnav.ros.bench`) for ROS 2: the trailnav node runs as a separate
+process (``python -m trailnav ros2``), this process is the camera and the listener, both on a
+``ROS_DOMAIN_ID`` of their own with discovery limited to localhost. Frames are published with
+the sensor-data QoS the node subscribes with (best effort, keep last 1), stamped when
+published; Twists and statuses are received reliably. Rows are named as ``bench ros``'s with a
+``ros2_`` prefix, so ``bench ros --ros2-python`` can report both from one run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from trailnav.errors import TrailnavError
+from trailnav.ros.config import use_large_frame_profile
+from trailnav.ros.latency import baseline_ms, latencies, rate_rows
+from trailnav.ros.node2 import SENSOR_QOS, rclpy  # the middleware is preloaded there
+
+__all__ = ["bench_ros2"]
+
+_NS = "trailnav_bench2"
+
+
+def _wait(cond: Callable[[], bool], timeout_s: float, what: str, spin: Callable[[], None]) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        spin()
+    raise TrailnavError(f"bench ros2: timed out after {timeout_s:.0f} s waiting for {what}")
+
+
+def bench_ros2(
+    model: str,
+    rates_hz: tuple[float, ...] = (15.0, 30.0),
+    seconds: float = 20.0,
+    size: tuple[int, int] = (640, 480),
+) -> list[dict[str, Any]]:
+    """Latency from image published to Twist received over DDS, per camera rate.
+
+    Args:
+        model: the ONNX model the node loads.
+        rates_hz: camera rates to measure, each for ``seconds`` after a 2 s warm-up.
+        seconds: measured window per rate.
+        size: (width, height) of the published frames.
+
+    Returns:
+        ``{"name", "value", "unit"}`` rows: ``ros2_baseline_pipeline_ms`` (this process) and,
+        per rate ``R``, ``ros2_latency_{median,p99,max,growth}_ms_<R>hz``,
+        ``ros2_commands_per_frame_<R>hz``, ``ros2_latency_ratio_<R>hz``,
+        ``ros2_frames_dropped_stale_<R>hz``, ``ros2_frames_replaced_<R>hz`` and
+        ``ros2_frames_accounted_<R>hz`` (answered + dropped as stale + replaced by a newer
+        frame, per frame published: below 1, frames were lost on the way).
+
+    Raises:
+        TrailnavError: the node did not come up, or no command came back.
+    """
+    from geometry_msgs.msg import Twist
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Image
+    from std_msgs.msg import String
+
+    from trailnav.navigation.bench import garden_camera_frames
+
+    w, h = size
+    frames = garden_camera_frames(12, w, h)
+    base = baseline_ms(model, frames)
+    out: list[dict[str, Any]] = [{"name": "ros2_baseline_pipeline_ms", "value": base, "unit": "ms"}]
+
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(20, 200)))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    use_large_frame_profile()  # what trailnav recommends for the camera driver, and uses itself
+    image_topic, cmd_topic = f"/{_NS}/image", f"/{_NS}/cmd_vel"
+    log = tempfile.TemporaryFile()  # noqa: SIM115  (the node's log; closed in the finally)
+    node_proc = subprocess.Popen(
+        [
+            sys.executable, "-m", "trailnav", "ros2", "--model", model, "--name", _NS,
+            "--image-topic", image_topic, "--cmd-topic", cmd_topic,
+            "--camera-info-topic", "none",
+        ],
+        env=dict(os.environ),
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        # In this process's session: on the development VM a node started in a session of its
+        # own (setsid) received its 640x480 frames over UDP, and lost most of them.
+        start_new_session=False,
+    )  # fmt: skip
+    rclpy.init()
+    node = rclpy.create_node("trailnav_bench2_camera")
+    lock = threading.Lock()
+    twists: list[float] = []
+    status: list[dict[str, Any]] = []
+
+    def on_twist(_msg: Any) -> None:
+        t = time.time()
+        with lock:
+            twists.append(t)
+
+    def on_status(msg: Any) -> None:
+        d = json.loads(msg.data)
+        with lock:
+            status.append(d)
+
+    reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(Twist, cmd_topic, on_twist, reliable)
+    node.create_subscription(String, f"/{_NS}/status", on_status, reliable)
+    pub = node.create_publisher(Image, image_topic, SENSOR_QOS)
+    # One thread publishes and, between frames, spins (callbacks run only while spinning).
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def spin_until(t_mono: float) -> None:
+        while True:
+            left = t_mono - time.monotonic()
+            if left <= 0:
+                return
+            executor.spin_once(timeout_sec=min(left, 0.005))
+
+    def image(img: np.ndarray, stamp_s: float) -> Any:
+        m = Image()
+        sec = int(stamp_s)
+        m.header.stamp.sec, m.header.stamp.nanosec = sec, int((stamp_s - sec) * 1e9)
+        m.height, m.width = int(img.shape[0]), int(img.shape[1])
+        m.encoding, m.step = "rgb8", int(img.shape[1] * 3)
+        m.data = img.tobytes()
+        return m
+
+    try:
+
+        def node_up() -> bool:
+            if node_proc.poll() is not None:
+                log.seek(0)
+                err = log.read().decode(errors="replace")
+                raise TrailnavError(f"bench ros2: the node exited: {err[-2000:]}")
+            with lock:
+                return pub.get_subscription_count() > 0 and bool(twists)
+
+        _wait(
+            node_up,
+            60.0,
+            "the trailnav node (its watchdog Twist)",
+            lambda: spin_until(time.monotonic() + 0.01),
+        )
+        for rate in rates_hz:
+            period = 1.0 / rate
+            sent: set[float] = set()
+            n_sent = 0
+            for phase, dur in (("warm-up", 2.0), ("measure", seconds)):
+                with lock:
+                    twists.clear()
+                    status.clear()
+                t_end = time.monotonic() + dur
+                t_next = time.monotonic()
+                i = 0
+                while time.monotonic() < t_end:
+                    stamp = time.time()
+                    pub.publish(image(frames[i % len(frames)], stamp))
+                    if phase == "measure":
+                        sent.add(round(stamp, 4))
+                        n_sent += 1
+                    i += 1
+                    t_next += period
+                    spin_until(t_next)
+            spin_until(time.monotonic() + 0.5)  # the last frame's command arrives
+            with lock:
+                tw, st = list(twists), list(status)
+            lat = np.asarray(latencies(tw, st, sent)) * 1e3
+            if lat.size == 0:
+                raise TrailnavError(f"bench ros2: no command came back at {rate:g} Hz")
+            out += rate_rows(f"{rate:g}hz", lat, n_sent, base, st, prefix="ros2_")
+    finally:
+        node_proc.send_signal(signal.SIGTERM)
+        try:
+            node_proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            node_proc.kill()
+            node_proc.wait(timeout=20)
+        log.close()
+        node.destroy_node()
+        rclpy.shutdown()
+    return out

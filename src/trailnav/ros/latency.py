@@ -1,0 +1,85 @@
+"""What ``bench ros`` and ``bench ros2`` share: the baseline, the latencies, the rows.
+
+No ROS import: each benchmark is its client library's camera and listener around these.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["baseline_ms", "latencies", "rate_rows"]
+
+
+def baseline_ms(model: str, frames: list[npt.NDArray[np.uint8]]) -> float:
+    """The pipeline's own median time per frame on ``frames``, in this process (ms)."""
+    from trailnav.navigation.pipeline import NavigationPipeline
+    from trailnav.segmentation.backends import OnnxSegmenter
+    from trailnav.types import Frame
+
+    pipe = NavigationPipeline(OnnxSegmenter(model))
+    pipe.step(Frame(frames[0], 0.0, 0))
+    times = []
+    for i in range(30):
+        t0 = time.perf_counter()
+        pipe.step(Frame(frames[i % len(frames)], 0.25 * (i + 1), i + 1))
+        times.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(times))
+
+
+def latencies(twists: list[float], status: list[dict[str, Any]], sent: set[float]) -> list[float]:
+    """Latency (s) of every command computed from a frame this window published.
+
+    The node publishes a command and then its status from one thread, so the k-th Twist and
+    the k-th status belong together; the status carries the stamp of the frame behind it.
+    """
+    n = min(len(twists), len(status))
+    out = []
+    for t_arrive, st in zip(twists[:n], status[:n], strict=True):
+        stamp = float(st.get("stamp", 0.0))
+        if "segment_ms" not in st or round(stamp, 4) not in sent:
+            continue  # a watchdog command (no frame behind it), or a frame of another window
+        out.append(t_arrive - stamp)
+    return out
+
+
+def rate_rows(
+    tag: str,
+    lat_ms: npt.NDArray[np.float64],
+    n_sent: int,
+    base_ms: float,
+    status: list[dict[str, Any]] | None = None,
+    prefix: str = "",
+) -> list[dict[str, Any]]:
+    """The rows of one camera rate.
+
+    Latency median / p99 / max / growth, commands per frame, and (from the node's counters
+    over the window) the frames it dropped as stale or as replaced by a newer one before it
+    could start them.
+    """
+    third = max(1, lat_ms.size // 3)
+    median = float(np.median(lat_ms))
+    rows: dict[str, tuple[float, str]] = {
+        f"latency_median_ms_{tag}": (median, "ms"),
+        f"latency_p99_ms_{tag}": (float(np.percentile(lat_ms, 99)), "ms"),
+        f"latency_max_ms_{tag}": (float(lat_ms.max()), "ms"),
+        f"latency_growth_ms_{tag}": (
+            float(np.median(lat_ms[-third:]) - np.median(lat_ms[:third])),
+            "ms",
+        ),
+        f"commands_per_frame_{tag}": (lat_ms.size / max(1, n_sent), "x"),
+        f"latency_ratio_{tag}": (median / base_ms, "x"),
+    }
+    counted = [s for s in status or [] if "dropped_old" in s]
+    if len(counted) >= 2:
+        first, last = counted[0], counted[-1]
+        stale = int(last["dropped_old"]) - int(first["dropped_old"])
+        replaced = int(last.get("replaced", 0)) - int(first.get("replaced", 0))
+        accounted = (lat_ms.size + stale + replaced) / max(1, n_sent)
+        rows[f"frames_dropped_stale_{tag}"] = (float(stale), "frames")
+        rows[f"frames_replaced_{tag}"] = (float(replaced), "frames")
+        rows[f"frames_accounted_{tag}"] = (accounted, "x")
+    return [{"name": prefix + k, "value": v, "unit": u} for k, (v, u) in rows.items()]
