@@ -30,7 +30,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -41,7 +41,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
 from trailnav.errors import TrailnavError
-from trailnav.ros.latency import baseline_ms, latencies, rate_rows
+from trailnav.ros.latency import baseline_ms, latencies, rate_rows, wait_until
 
 __all__ = ["bench_ros", "roscore"]
 
@@ -54,13 +54,8 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _wait(cond: Callable[[], bool], timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if cond():
-            return
-        time.sleep(0.01)
-    raise TrailnavError(f"bench ros: timed out after {timeout_s:.0f} s waiting for {what}")
+def _sleep() -> None:
+    time.sleep(0.01)
 
 
 def loopback_env(port: int, home: str) -> dict[str, str]:
@@ -100,7 +95,7 @@ def roscore(home: str) -> Iterator[dict[str, str]]:
         import rosgraph
 
         master = rosgraph.Master("/trailnav_bench_probe", master_uri=env["ROS_MASTER_URI"])
-        _wait(master.is_online, 30.0, f"roscore on port {port}")
+        wait_until("bench ros", master.is_online, 30.0, f"roscore on port {port}", _sleep)
         yield env
     finally:
         os.killpg(core.pid, signal.SIGTERM)
@@ -204,7 +199,7 @@ def bench_ros(
                     raise TrailnavError(f"bench ros: the node exited: {err[-2000:]}")
                 return pub.get_num_connections() > 0 and bool(listener.snapshot()[0])
 
-            _wait(node_up, 60.0, "the trailnav node (its watchdog Twist)")
+            wait_until("bench ros", node_up, 60.0, "the trailnav node (its watchdog Twist)", _sleep)
             for rate in rates_hz:
                 period = 1.0 / rate
                 sent: set[float] = set()

@@ -19,28 +19,18 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from trailnav.errors import TrailnavError
 from trailnav.ros.config import use_large_frame_profile
-from trailnav.ros.latency import baseline_ms, latencies, rate_rows
+from trailnav.ros.latency import baseline_ms, latencies, rate_rows, wait_until
 from trailnav.ros.node2 import SENSOR_QOS, rclpy  # the middleware is preloaded there
 
 __all__ = ["bench_ros2"]
 
 _NS = "trailnav_bench2"
-
-
-def _wait(cond: Callable[[], bool], timeout_s: float, what: str, spin: Callable[[], None]) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if cond():
-            return
-        spin()
-    raise TrailnavError(f"bench ros2: timed out after {timeout_s:.0f} s waiting for {what}")
 
 
 def bench_ros2(
@@ -94,9 +84,7 @@ def bench_ros2(
         env=dict(os.environ),
         stdout=log,
         stderr=subprocess.STDOUT,
-        # In this process's session: on the development VM a node started in a session of its
-        # own (setsid) received its 640x480 frames over UDP, and lost most of them.
-        start_new_session=False,
+        start_new_session=False,  # see docs/results.md: frame delivery through the node
     )  # fmt: skip
     rclpy.init()
     node = rclpy.create_node("trailnav_bench2_camera")
@@ -148,7 +136,8 @@ def bench_ros2(
             with lock:
                 return pub.get_subscription_count() > 0 and bool(twists)
 
-        _wait(
+        wait_until(
+            "bench ros2",
             node_up,
             60.0,
             "the trailnav node (its watchdog Twist)",

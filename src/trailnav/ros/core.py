@@ -27,16 +27,18 @@ import math
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, Protocol
 
-from trailnav.camera import Camera, MountPose
+from trailnav.camera import Camera, MountPose, mount_from_transform
 from trailnav.errors import TrailnavError
 from trailnav.io.images import decode_compressed, decode_ros_image
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
+from trailnav.ros.config import NodeConfig
 from trailnav.types import BodyMotion, CommandStatus, Frame, VelocityCommand
 
-__all__ = ["NodeCore", "Transport", "status_dict"]
+__all__ = ["NodeCore", "Transport", "node_core", "status_dict"]
 
 
 class Transport(Protocol):
@@ -94,6 +96,22 @@ def status_dict(
     if sources:
         status.update(sources)
     return status
+
+
+def node_core(pipeline: NavigationPipeline, transport: Transport, cfg: NodeConfig) -> NodeCore:
+    """The core of a node configured by ``cfg`` (either node's configuration)."""
+    return NodeCore(
+        pipeline,
+        transport,
+        image_topic=cfg.image_topic,
+        compressed=cfg.subscribes_compressed,
+        watchdog_s=cfg.watchdog_s,
+        max_frame_age_s=cfg.max_frame_age_s,
+        camera_info_topic=cfg.resolved_camera_info_topic,
+        odom_topic=cfg.odom_topic or None,
+        odom_timeout_s=cfg.odom_timeout_s,
+        base_height_m=cfg.base_height_m,
+    )
 
 
 def _same_mount(a: MountPose, b: MountPose, tol: float = 1e-4) -> bool:
@@ -159,6 +177,7 @@ class NodeCore:
         self._warned: set[str] = set()
         self._odom: tuple[BodyMotion, float] | None = None  # (motion, monotonic receive time)
         self._odom_lost = False
+        self.image_frame = ""  # the frame_id of the latest image: TF looks the camera up by it
         self.stopping = False
         self.processed = 0
         self.dropped_old = 0
@@ -169,6 +188,7 @@ class NodeCore:
     # ------------------------------------------------------------------------ input
     def offer(self, msg: Any, stamp_s: float) -> None:
         """A received message with its header stamp (0: none): the newest replaces the rest."""
+        self.image_frame = str(getattr(getattr(msg, "header", None), "frame_id", "") or "")
         with self._lock:
             if self._newest is not None:
                 self.replaced += 1
@@ -238,6 +258,32 @@ class NodeCore:
             f"above the ground, pitch {pose.pitch_rad:.3f} rad, roll {pose.roll_rad:.3f} rad, "
             f"{pose.forward_m:.3f} m ahead",
         )
+
+    def mount_from_tf(self, lookup: Callable[[str, str], Any], base_frame: str) -> None:
+        """The camera's mounting from TF, ``base_frame`` -> the latest image's frame.
+
+        ``lookup(target, source)`` is the client library's latest transform (with
+        ``translation`` and ``rotation``); until it has one, the configured mounting stays.
+        """
+        frame = self.image_frame
+        if not frame:
+            return
+        try:
+            tr = lookup(base_frame, frame)
+        except Exception as err:  # tf2's lookup, connectivity and extrapolation errors
+            self.warn_once(
+                "tf",
+                f"trailnav: no TF {base_frame} -> {frame} yet ({type(err).__name__}): the "
+                "camera's mounting comes from the configuration until there is",
+            )
+            return
+        t, q = tr.translation, tr.rotation
+        try:
+            pose = mount_from_transform([t.x, t.y, t.z], [q.x, q.y, q.z, q.w])
+        except TrailnavError as err:
+            self.warn_once("tf-bad", f"trailnav: TF {base_frame} -> {frame}: {err}")
+            return
+        self.camera_mount(pose, f"TF {base_frame} -> {frame}")
 
     def odometry(self, vx_m_s: float, vy_m_s: float, yaw_rate_rad_s: float) -> None:
         """The body's velocity (body frame) from odometry; the filter's motion from now on."""

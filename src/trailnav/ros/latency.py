@@ -6,12 +6,31 @@ No ROS import: each benchmark is its client library's camera and listener around
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["baseline_ms", "latencies", "rate_rows"]
+from trailnav.errors import TrailnavError
+
+__all__ = ["baseline_ms", "latencies", "rate_rows", "wait_until"]
+
+
+def wait_until(
+    who: str, cond: Callable[[], bool], timeout_s: float, what: str, tick: Callable[[], None]
+) -> None:
+    """Call ``tick`` (a short sleep, or a spin of the client library) until ``cond`` holds.
+
+    Raises:
+        TrailnavError: ``timeout_s`` passed first; the message names ``who`` and ``what``.
+    """
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if cond():
+            return
+        tick()
+    raise TrailnavError(f"{who}: timed out after {timeout_s:.0f} s waiting for {what}")
 
 
 def baseline_ms(model: str, frames: list[npt.NDArray[np.uint8]]) -> float:

@@ -29,13 +29,13 @@ from geometry_msgs.msg import Twist
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import String
 
-from trailnav.camera import Camera, mount_from_transform
+from trailnav.camera import Camera
 from trailnav.config import CameraConfig
 from trailnav.errors import ConfigError, TrailnavError
 from trailnav.io.overlay import annotate
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.ros.config import NodeConfig, check_node_config
-from trailnav.ros.core import NodeCore
+from trailnav.ros.core import node_core
 from trailnav.segmentation.backends import load_segmenter
 from trailnav.types import VelocityCommand
 
@@ -124,19 +124,7 @@ class TrailnavNode:
         self.exit_reason = ""
         self.transport = _Rospy(cfg, pipeline)
         self.cmd_pub = self.transport.cmd_pub
-        self.core = NodeCore(
-            pipeline,
-            self.transport,
-            image_topic=cfg.image_topic,
-            compressed=compressed,
-            watchdog_s=cfg.watchdog_s,
-            max_frame_age_s=cfg.max_frame_age_s,
-            camera_info_topic=cfg.resolved_camera_info_topic,
-            odom_topic=cfg.odom_topic or None,
-            odom_timeout_s=cfg.odom_timeout_s,
-            base_height_m=cfg.base_height_m,
-        )
-        self._image_frame = ""
+        self.core = node_core(pipeline, self.transport, cfg)
         self._extra_subs: list[Any] = []
         info_topic = cfg.resolved_camera_info_topic
         if info_topic is not None:
@@ -195,7 +183,6 @@ class TrailnavNode:
         return self.core.dropped_old
 
     def _on_image(self, msg: Any) -> None:
-        self._image_frame = msg.header.frame_id
         self.core.offer(msg, msg.header.stamp.to_sec() if msg.header.stamp else 0.0)
 
     def _on_camera_info(self, msg: Any) -> None:
@@ -207,25 +194,12 @@ class TrailnavNode:
 
     def _lookup_mount(self) -> None:
         """The camera's mounting from TF, ``base_frame`` -> the image's frame."""
-        frame = self._image_frame
-        if not frame or self._tf is None:
-            return
-        try:
-            tr = self._tf.lookup_transform(self.cfg.base_frame, frame, rospy.Time(0)).transform
-        except Exception as err:  # tf2's lookup, connectivity and extrapolation errors
-            self.core.warn_once(
-                "tf",
-                f"trailnav: no TF {self.cfg.base_frame} -> {frame} yet ({type(err).__name__}): "
-                "the camera's mounting comes from the configuration until there is",
+        tf = self._tf
+        if tf is not None:
+            self.core.mount_from_tf(
+                lambda target, source: tf.lookup_transform(target, source, rospy.Time(0)).transform,
+                self.cfg.base_frame,
             )
-            return
-        t, q = tr.translation, tr.rotation
-        try:
-            pose = mount_from_transform([t.x, t.y, t.z], [q.x, q.y, q.z, q.w])
-        except TrailnavError as err:
-            self.core.warn_once("tf-bad", f"trailnav: TF {self.cfg.base_frame} -> {frame}: {err}")
-            return
-        self.core.camera_mount(pose, f"TF {self.cfg.base_frame} -> {frame}")
 
     # ------------------------------------------------------------------------ stopping
     def stop(self, reason: str, exit_code: int = 0) -> None:

@@ -63,13 +63,13 @@ from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from trailnav.camera import Camera, mount_from_transform  # noqa: E402
+from trailnav.camera import Camera  # noqa: E402
 from trailnav.config import NavigationConfig, load_yaml  # noqa: E402
 from trailnav.errors import ConfigError, TrailnavError  # noqa: E402
 from trailnav.io.overlay import annotate  # noqa: E402
 from trailnav.navigation.pipeline import NavigationPipeline  # noqa: E402
 from trailnav.ros.config import Node2Config, check_node_config  # noqa: E402
-from trailnav.ros.core import NodeCore  # noqa: E402
+from trailnav.ros.core import node_core  # noqa: E402
 from trailnav.segmentation.backends import load_segmenter  # noqa: E402
 from trailnav.types import VelocityCommand  # noqa: E402
 
@@ -251,19 +251,7 @@ class TrailnavNode2:
         self.cfg = cfg
         compressed = cfg.subscribes_compressed
         self.transport = _Rclpy(node, cfg, pipeline)
-        self.core = NodeCore(
-            pipeline,
-            self.transport,
-            image_topic=cfg.image_topic,
-            compressed=compressed,
-            watchdog_s=cfg.watchdog_s,
-            max_frame_age_s=cfg.max_frame_age_s,
-            camera_info_topic=cfg.resolved_camera_info_topic,
-            odom_topic=cfg.odom_topic or None,
-            odom_timeout_s=cfg.odom_timeout_s,
-            base_height_m=cfg.base_height_m,
-        )
-        self._image_frame = ""
+        self.core = node_core(pipeline, self.transport, cfg)
         self.sub = node.create_subscription(
             CompressedImage if compressed else Image, cfg.image_topic, self._on_image, SENSOR_QOS
         )
@@ -301,7 +289,6 @@ class TrailnavNode2:
         )
 
     def _on_image(self, msg: Any) -> None:
-        self._image_frame = msg.header.frame_id
         self.core.offer(msg, _stamp(msg.header.stamp))
 
     def _on_camera_info(self, msg: Any) -> None:
@@ -313,25 +300,14 @@ class TrailnavNode2:
 
     def _lookup_mount(self) -> None:
         """The camera's mounting from TF, ``base_frame`` -> the image's frame."""
-        frame = self._image_frame
-        if not frame or self._tf is None:
-            return
-        try:
-            tr = self._tf.lookup_transform(self.cfg.base_frame, frame, rclpy.time.Time()).transform
-        except Exception as err:  # tf2's lookup, connectivity and extrapolation errors
-            self.core.warn_once(
-                "tf",
-                f"trailnav: no TF {self.cfg.base_frame} -> {frame} yet ({type(err).__name__}): "
-                "the camera's mounting comes from the parameters until there is",
+        tf = self._tf
+        if tf is not None:
+            self.core.mount_from_tf(
+                lambda target, source: (
+                    tf.lookup_transform(target, source, rclpy.time.Time()).transform
+                ),
+                self.cfg.base_frame,
             )
-            return
-        t, q = tr.translation, tr.rotation
-        try:
-            pose = mount_from_transform([t.x, t.y, t.z], [q.x, q.y, q.z, q.w])
-        except TrailnavError as err:
-            self.core.warn_once("tf-bad", f"trailnav: TF {self.cfg.base_frame} -> {frame}: {err}")
-            return
-        self.core.camera_mount(pose, f"TF {self.cfg.base_frame} -> {frame}")
 
     def stop(self, reason: str) -> None:
         """Publish a zero command with ``reason``, wait (<= 1 s) until it is acknowledged."""
