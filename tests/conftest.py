@@ -25,16 +25,9 @@ def tiny_onnx_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def garden_frames() -> list[np.ndarray]:
     """Eight consecutive 320x240 RGB frames rendered along a garden trail."""
-    from trailnav.camera import Camera
-    from trailnav.config import CameraConfig
-    from trailnav.sim import RenderConfig, Renderer, Trail, build_scene
+    from trailnav.sim.frames import trail_images
 
-    trail = Trail(None, 2)
-    cam = Camera.from_config(CameraConfig()).scaled_to(320, 240)
-    r = Renderer(
-        build_scene(trail, None, 2, rgb=True), cam, RenderConfig(width_px=320, height_px=240)
-    )
-    return [r.render(trail.pose_at(2.0 + 0.15 * i), 0.25 * i, 0.6).image for i in range(8)]
+    return trail_images(8, (320, 240))
 
 
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"

@@ -9,7 +9,7 @@ import pytest
 
 MODULES = (
     "trailnav.data.boxes",
-    "trailnav.data.synthetic",
+    "trailnav.sim.dataset",
     "trailnav.experiments.report",
     "trailnav.navigation.compensation",
     "trailnav.navigation.control",

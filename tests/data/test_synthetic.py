@@ -6,7 +6,7 @@ import pytest
 from trailnav.data import BoxDataset, CityscapesDataset, MaskDataset
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import read_label
-from trailnav.data.synthetic import (
+from trailnav.sim.dataset import (
     GenerateConfig,
     generate,
     largest_rectangle,
@@ -124,7 +124,7 @@ def test_exception(tmp_path):
 def test_city_scenes_with_a_wall_seen_edge_on_render(tmp_path):
     """Regression: one camera of this seed lies in the plane of a building facade, whose
     sprite homography is singular; such a sprite covers no pixel and is skipped."""
-    from trailnav.data.synthetic import GenerateConfig, generate
+    from trailnav.sim.dataset import GenerateConfig, generate
 
     m = generate(GenerateConfig(domain="city", n=120, seed=2, workers=2), tmp_path, progress=False)
     assert len(m["frames"]) == 120

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from trailnav.bench.planner import bench_planner
 from trailnav.camera import Camera
 from trailnav.config import ControllerConfig, FilterConfig, NavigationConfig
 from trailnav.errors import GeometryError
-from trailnav.navigation.bench import bench_planner
 from trailnav.navigation.planner import Planner
 from trailnav.types import BodyMotion, CommandStatus
 

@@ -2,8 +2,8 @@ import json
 
 import torch
 
+from trailnav.bench.segment import bench_segment
 from trailnav.cli.main import main
-from trailnav.segmentation.bench import bench_segment
 
 torch.set_num_threads(1)
 

@@ -135,7 +135,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         extra["model"] = str(args.model or bundled_model_path("int8"))
     if args.target == "pipeline":
-        from trailnav.navigation.bench import bench_pipeline
+        from trailnav.bench.planner import bench_pipeline
 
         results = bench_pipeline(
             model=extra["model"],
@@ -180,11 +180,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
             size=(w, h),
         )
     elif args.target == "sim":
-        from trailnav.sim.bench import bench_sim
+        from trailnav.bench.sim import bench_sim
 
         results = bench_sim(frames=args.frames) if args.frames else bench_sim()
     elif args.target == "segment":
-        from trailnav.segmentation.bench import DEFAULT_MODELS, DEFAULT_SIZES, bench_segment
+        from trailnav.bench.segment import DEFAULT_MODELS, DEFAULT_SIZES, bench_segment
 
         results = bench_segment(
             models=args.models or DEFAULT_MODELS,
@@ -193,7 +193,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
             threads=args.threads,
         )
     else:
-        from trailnav.navigation.bench import bench_planner
+        from trailnav.bench.planner import bench_planner
 
         results = bench_planner(n=args.frames) if args.frames else bench_planner()
     width = max(len(r["name"]) for r in results)

@@ -128,7 +128,7 @@ def dataset_from_args(args: argparse.Namespace) -> Any:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     """Evaluate and print the metrics."""
-    from trailnav.segmentation.backends import OnnxSegmenter, Segmenter, TorchSegmenter
+    from trailnav.segmentation.backends import OnnxSegmenter, Segmenter
     from trailnav.training.evaluate import evaluate
 
     dataset = dataset_from_args(args)
@@ -137,7 +137,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
         seg = OnnxSegmenter(args.model, num_threads=args.threads)
         what = str(args.model)
     else:
-        seg = TorchSegmenter.from_checkpoint(args.checkpoint, device=args.device)
+        from trailnav.training.checkpoint import segmenter_from_checkpoint  # imports torch
+
+        seg = segmenter_from_checkpoint(args.checkpoint, device=args.device)
         what = str(args.checkpoint)
     res = evaluate(
         seg,

@@ -63,9 +63,9 @@ def calibration_frames(folder: Path | None, n: int, size_hw: tuple[int, int]) ->
     from trailnav.data.io import IMAGE_EXTENSIONS, read_rgb
 
     if folder is None:
-        from trailnav.segmentation.bench import rendered_frames
+        from trailnav.sim.frames import trail_images
 
-        return rendered_frames(n, size_hw[1], size_hw[0])
+        return trail_images(n, (size_hw[1], size_hw[0]), seed=0)
     if not folder.is_dir():
         raise ConfigError(f"{folder}: calibration folder not found")
     for sub in ("images", "leftImg8bit"):

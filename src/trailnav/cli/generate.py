@@ -113,7 +113,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             f"panoramas {', '.join(used)} to {args.out}"
         )
         return 0
-    from trailnav.data.synthetic import MANIFEST_NAME, GenerateConfig, generate
+    from trailnav.sim.dataset import MANIFEST_NAME, GenerateConfig, generate
 
     cfg = GenerateConfig(
         domain=args.domain,

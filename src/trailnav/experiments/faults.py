@@ -19,13 +19,11 @@ import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from trailnav.config import to_dict
 from trailnav.errors import ConfigError
-
-if TYPE_CHECKING:
-    from trailnav.sim.experiment import ExperimentConfig
+from trailnav.sim.experiment import ExperimentConfig, run_grid, summarise
 
 __all__ = ["QUICK_FAULT_MAP", "FaultMapGrid", "fault_map_markdown", "run_fault_map"]
 
@@ -118,8 +116,6 @@ def run_fault_map(
         filter other than the baseline): the gain over the baseline, whether the intervals
         separate, and whether the baseline is in the regime (below ``regime_below``).
     """
-    from trailnav.sim.experiment import ExperimentConfig, run_grid, summarise
-
     grid.validate()
     base = base or ExperimentConfig()
     out.mkdir(parents=True, exist_ok=True)

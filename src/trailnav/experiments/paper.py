@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
@@ -34,7 +35,22 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+import trailnav.training as tr
+from trailnav.config import load_yaml, to_dict
 from trailnav.errors import ConfigError
+from trailnav.experiments.report import write_report
+from trailnav.segmentation.backends import OnnxSegmenter
+from trailnav.sim.config import SceneConfig
+from trailnav.sim.dataset import GenerateConfig, generate
+from trailnav.sim.experiment import ExperimentConfig, run_grid, summarise
+from trailnav.sim.world import ClosedLoopConfig
+from trailnav.training.config import DataSourceConfig, TrainConfig
+from trailnav.training.datasets import open_source
+from trailnav.training.evaluate import colour_class_map, evaluate
 
 __all__ = ["FULL", "QUICK", "PaperGrid", "run_paper_experiment"]
 
@@ -138,7 +154,6 @@ def _cached_json(path: Path, make: Callable[[], Any]) -> Any:
 
 # ------------------------------------------------------------------------------------ data
 def _generate(ctx: _Ctx, name: str, **kwargs: Any) -> Path:
-    from trailnav.data.synthetic import GenerateConfig, generate
 
     out = ctx.path("data", name)
     done = out / "manifest.json"
@@ -152,7 +167,6 @@ def _generate(ctx: _Ctx, name: str, **kwargs: Any) -> Path:
 
 
 def _cpus() -> int:
-    import os
 
     return os.cpu_count() or 1
 
@@ -176,7 +190,6 @@ def step_data(ctx: _Ctx) -> dict[str, Any]:
 
 
 def _masks_source(root: Path, use: str = "val") -> Any:
-    from trailnav.training.config import DataSourceConfig
 
     return DataSourceConfig(
         kind="masks",
@@ -194,10 +207,6 @@ def train_config(grid: PaperGrid, which: str, data: dict[str, str]) -> Any:
     The simulator-only ERFNet recipe (``training/configs/sim.yaml``: optimiser, schedule,
     augmentation) with the grid's model, size and epochs, and the datasets of ``which``.
     """
-    import trailnav.training as tr
-    from trailnav.config import load_yaml
-    from trailnav.training.config import DataSourceConfig, TrainConfig
-
     garden = Path(data["garden"])
     sources = []
     if "C" in which:
@@ -256,9 +265,6 @@ def step_train(ctx: _Ctx) -> dict[str, Any]:
 
 # ---------------------------------------------------------------------------- segmentation
 def _iou(model: str, root: Path) -> dict[str, Any]:
-    from trailnav.segmentation.backends import OnnxSegmenter
-    from trailnav.training.datasets import open_source
-    from trailnav.training.evaluate import evaluate
 
     ds = open_source(_masks_source(root))
     res = evaluate(OnnxSegmenter(model), ds)
@@ -281,13 +287,6 @@ def step_segmentation(ctx: _Ctx) -> dict[str, Any]:
 
 def _qualitative(ctx: _Ctx, root: Path, path: Path, n: int = 4) -> None:
     """Rows of raw frame | C | G | CG predictions, in the paper's colours."""
-    import cv2
-    import numpy as np
-
-    from trailnav.segmentation.backends import OnnxSegmenter
-    from trailnav.training.datasets import open_source
-    from trailnav.training.evaluate import colour_class_map
-
     ds = open_source(_masks_source(root))
     segs = [OnnxSegmenter(ctx.results["train"][m]["onnx"]) for m in MODELS]
     rows = []
@@ -303,8 +302,6 @@ def _qualitative(ctx: _Ctx, root: Path, path: Path, n: int = 4) -> None:
 
 # ------------------------------------------------------------------------------ closed loop
 def _experiment(ctx: _Ctx, **kw: Any) -> Any:
-    from trailnav.sim.experiment import ExperimentConfig
-    from trailnav.sim.world import ClosedLoopConfig
 
     g = ctx.grid
     base = ExperimentConfig(
@@ -318,8 +315,6 @@ def _experiment(ctx: _Ctx, **kw: Any) -> Any:
 
 
 def _grid_rows(ctx: _Ctx, name: str, cfg: Any) -> list[dict[str, Any]]:
-    from trailnav.config import to_dict
-    from trailnav.sim.experiment import run_grid, summarise
 
     key = hashlib.sha1(json.dumps(to_dict(cfg), sort_keys=True, default=str).encode())
     cache = ctx.path("runs", f"{name}-{key.hexdigest()[:10]}.jsonl")
@@ -355,8 +350,6 @@ STRESS_SCENES: dict[str, dict[str, Any]] = {
 
 def step_navigation(ctx: _Ctx) -> dict[str, Any]:
     """CG model in closed loop: filters x speeds, then filters x stress scenes."""
-    from trailnav.sim.config import SceneConfig
-
     g = ctx.grid
     main = _grid_rows(
         ctx,
@@ -420,11 +413,7 @@ def step_ablations(ctx: _Ctx) -> dict[str, Any]:
 # --------------------------------------------------------------------------------- runtime
 def step_runtime(ctx: _Ctx) -> dict[str, Any]:
     """Frames/s of each model (ONNX Runtime fp32, all cores) and of the CG model in int8."""
-    import numpy as np
-
-    from trailnav.segmentation.backends import OnnxSegmenter
     from trailnav.segmentation.export import quantize_int8
-    from trailnav.training.datasets import open_source
 
     ds = open_source(_masks_source(Path(ctx.results["data"]["garden_val"])))
     frames = [ds[i].image for i in range(min(len(ds), 16))]
@@ -466,10 +455,6 @@ def run_paper_experiment(
     A folder belongs to one grid: resuming with another grid raises :class:`ConfigError`
     rather than mixing results.
     """
-    from tqdm import tqdm
-
-    from trailnav.experiments.report import write_report
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     stamp = out / "grid.json"

@@ -14,6 +14,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from trailnav.sim.experiment import plot_success
+from trailnav.training.plots import plot_losses
+
 __all__ = ["compare", "write_report"]
 
 PAPER_MODELS = ("C", "G", "CG")
@@ -139,7 +142,6 @@ def _filter_statements(rows: Sequence[dict[str, Any]], where: str) -> list[str]:
 
 def _seg_section(res: dict[str, Any], fig: Path) -> list[str]:
     seg, train = res["segmentation"], res["train"]
-    from trailnav.training.plots import plot_losses
 
     loss_png = fig / "losses.png"
     plot_losses({m: train[m]["history"] for m in PAPER_MODELS}, loss_png)
@@ -219,7 +221,6 @@ def _seg_section(res: dict[str, Any], fig: Path) -> list[str]:
 
 
 def _nav_section(res: dict[str, Any], fig: Path) -> list[str]:
-    from trailnav.sim.experiment import plot_success
 
     nav = res["navigation"]
     plot_success(nav["main"], fig / "navigation_success.png")

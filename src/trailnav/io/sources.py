@@ -1,4 +1,4 @@
-"""Frame sources: image folders, video files, ROS 1 / ROS 2 bags, the simulator, a RealSense.
+"""Frame sources: image folders, video files, ROS 1 / ROS 2 bags, a RealSense camera.
 
 Every source is an iterable of :class:`~trailnav.types.Frame` with capture stamps from the data
 itself (file order and a nominal rate for folders, the container's timestamps for videos, the
@@ -26,7 +26,6 @@ __all__ = [
     "FrameSource",
     "ImageFolderSource",
     "RealSenseSource",
-    "SimSource",
     "VideoSource",
     "open_source",
 ]
@@ -205,58 +204,6 @@ class BagSource:
                     return
 
 
-class SimSource:
-    """Camera frames rendered by the simulator along a seeded garden trail (open loop).
-
-    The camera rides the trail's centreline at ``speed_m_s`` with the trot disturbance, so a
-    pipeline can be run on "video" of a known trail without a closed loop (``sim:SEED``).
-    """
-
-    def __init__(
-        self,
-        seed: int,
-        length_m: float = 20.0,
-        speed_m_s: float = 0.6,
-        fps: float = 4.0,
-        size: tuple[int, int] = (640, 480),
-    ) -> None:
-        check_fps(fps, f"sim:{seed}: fps")
-        if not (length_m > 0 and speed_m_s > 0):
-            raise SourceError(
-                f"sim:{seed}: length, speed and fps must be positive, got "
-                f"{length_m}, {speed_m_s}, {fps}"
-            )
-        self.seed, self.length_m, self.speed_m_s, self.fps, self.size = (
-            seed,
-            length_m,
-            speed_m_s,
-            fps,
-            size,
-        )
-        self.name = f"sim:{seed}"
-
-    def __len__(self) -> int:
-        return int(self.length_m / self.speed_m_s * self.fps)
-
-    def __iter__(self) -> Iterator[Frame]:
-        from dataclasses import replace
-
-        from trailnav.camera import Camera
-        from trailnav.config import CameraConfig
-        from trailnav.sim import RenderConfig, Renderer, Trail, TrailConfig, build_scene
-
-        trail = Trail(replace(TrailConfig(), length_m=self.length_m + 10.0), self.seed)
-        w, h = self.size
-        cam = Camera.from_config(CameraConfig()).scaled_to(w, h)
-        scene = build_scene(trail, None, self.seed, rgb=True)
-        renderer = Renderer(scene, cam, RenderConfig(width_px=w, height_px=h))
-        for i in range(len(self)):
-            t = i / self.fps
-            img = renderer.render(trail.pose_at(1.0 + self.speed_m_s * t), t, self.speed_m_s).image
-            assert img is not None
-            yield Frame(img, t, i)
-
-
 class RealSenseSource:
     """The colour stream of an Intel RealSense camera through ``pyrealsense2`` (thin wrapper).
 
@@ -309,21 +256,15 @@ class RealSenseSource:
 
 
 def open_source(spec: str | Path, topic: str | None = None, fps: float = 4.0) -> FrameSource:
-    """A source: an image folder, a video, a bag, ``sim:SEED`` or ``realsense[:SERIAL]``.
+    """A source: an image folder, a video, a bag or ``realsense[:SERIAL]``.
 
-    Bags are ``.bag`` / ``.mcap`` / ``.db3`` files or a ROS 2 bag folder; ``sim:SEED`` renders
-    the simulator's camera along a seeded garden trail; ``realsense`` opens the camera.
+    Bags are ``.bag`` / ``.mcap`` / ``.db3`` files or a ROS 2 bag folder; ``realsense`` opens
+    the camera. :func:`trailnav.runner.open_source` adds the simulator (``sim:SEED``).
 
     Raises:
         SourceError: the path does not exist or is of no known kind.
     """
     text = str(spec)
-    if text.startswith("sim:"):
-        try:
-            seed = int(text[4:])
-        except ValueError:
-            raise SourceError(f"{text}: expected sim:SEED with an integer seed") from None
-        return SimSource(seed, fps=fps)
     if text == "realsense" or text.startswith("realsense:"):
         return RealSenseSource(text.partition(":")[2])
     path = Path(spec)

@@ -1,17 +1,20 @@
-"""Navigation: trail geometry, path filters (paper's and improved), controller and planner."""
+"""Navigation: trail geometry, path filters, controller, planner and the whole pipeline."""
 
 from trailnav.navigation.compensation import LearningOnly, PaperCompensation
 from trailnav.navigation.control import Controller
 from trailnav.navigation.filter import ImprovedFilter, PathFilter, make_filter
 from trailnav.navigation.geometry import TrailGeometry, observe_trail, validate_class_map
+from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
 from trailnav.navigation.planner import Planner, PlannerOutput
 
 __all__ = [
     "Controller",
     "ImprovedFilter",
     "LearningOnly",
+    "NavigationPipeline",
     "PaperCompensation",
     "PathFilter",
+    "PipelineOutput",
     "Planner",
     "PlannerOutput",
     "TrailGeometry",

@@ -45,7 +45,7 @@ import numpy.typing as npt
 
 from trailnav.camera import Camera
 from trailnav.config import GeometryConfig
-from trailnav.errors import GeometryError
+from trailnav.errors import ConfigError, GeometryError
 from trailnav.navigation.linalg3 import sym3_adjugate
 from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE, TrailObservation
 
@@ -77,8 +77,6 @@ _B = npt.NDArray[np.bool_]
 # --------------------------------------------------------------------------------- validation
 def check_geometry_config(cfg: GeometryConfig) -> None:
     """Raise :class:`~trailnav.errors.ConfigError` for impossible geometry settings."""
-    from trailnav.errors import ConfigError
-
     ints = {
         "downsample_width_px": (cfg.downsample_width_px, 2),
         "row_step_px": (cfg.row_step_px, 1),

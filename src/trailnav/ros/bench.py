@@ -42,6 +42,7 @@ from std_msgs.msg import String
 
 from trailnav.errors import TrailnavError
 from trailnav.ros.latency import baseline_ms, latencies, rate_rows, wait_until
+from trailnav.sim.frames import trail_images
 
 __all__ = ["bench_ros", "roscore"]
 
@@ -167,10 +168,8 @@ def bench_ros(
     Raises:
         TrailnavError: roscore or the node did not come up, or no command came back.
     """
-    from trailnav.navigation.bench import garden_camera_frames
-
     w, h = size
-    frames = garden_camera_frames(12, w, h)
+    frames = trail_images(12, (w, h))
     base_ms = baseline_ms(model, frames)
     out: list[dict[str, Any]] = [{"name": "baseline_pipeline_ms", "value": base_ms, "unit": "ms"}]
 

@@ -27,6 +27,7 @@ from trailnav.errors import TrailnavError
 from trailnav.ros.config import use_large_frame_profile
 from trailnav.ros.latency import baseline_ms, latencies, rate_rows, wait_until
 from trailnav.ros.node2 import SENSOR_QOS, rclpy  # the middleware is preloaded there
+from trailnav.sim.frames import trail_images
 
 __all__ = ["bench_ros2"]
 
@@ -63,10 +64,8 @@ def bench_ros2(
     from sensor_msgs.msg import Image
     from std_msgs.msg import String
 
-    from trailnav.navigation.bench import garden_camera_frames
-
     w, h = size
-    frames = garden_camera_frames(12, w, h)
+    frames = trail_images(12, (w, h))
     base = baseline_ms(model, frames)
     out: list[dict[str, Any]] = [{"name": "ros2_baseline_pipeline_ms", "value": base, "unit": "ms"}]
 

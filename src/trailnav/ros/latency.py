@@ -13,6 +13,9 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.errors import TrailnavError
+from trailnav.navigation.pipeline import NavigationPipeline
+from trailnav.segmentation.backends import OnnxSegmenter
+from trailnav.types import Frame
 
 __all__ = ["baseline_ms", "latencies", "rate_rows", "wait_until"]
 
@@ -35,10 +38,6 @@ def wait_until(
 
 def baseline_ms(model: str, frames: list[npt.NDArray[np.uint8]]) -> float:
     """The pipeline's own median time per frame on ``frames``, in this process (ms)."""
-    from trailnav.navigation.pipeline import NavigationPipeline
-    from trailnav.segmentation.backends import OnnxSegmenter
-    from trailnav.types import Frame
-
     pipe = NavigationPipeline(OnnxSegmenter(model))
     pipe.step(Frame(frames[0], 0.0, 0))
     times = []

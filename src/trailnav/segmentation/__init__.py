@@ -5,12 +5,24 @@ Importing this package does not import torch or onnxruntime: :func:`create_model
 onnxruntime when built, ``TorchSegmenter`` torch.
 """
 
+from trailnav.segmentation.backends import (
+    OnnxSegmenter,
+    Segmenter,
+    bundled_model_path,
+    load_segmenter,
+    parse_providers,
+)
 from trailnav.segmentation.errors import ModelError
 from trailnav.segmentation.registry import create_model, list_models, register_model
 
 __all__ = [
     "ModelError",
+    "OnnxSegmenter",
+    "Segmenter",
+    "bundled_model_path",
     "create_model",
     "list_models",
+    "load_segmenter",
+    "parse_providers",
     "register_model",
 ]

@@ -347,7 +347,9 @@ class OnnxSegmenter(Segmenter):
 
 
 class TorchSegmenter(Segmenter):
-    """A PyTorch segmentation model (an ERFNet from the registry, or a checkpoint).
+    """A PyTorch segmentation model, from the registry or a training checkpoint.
+
+    :func:`trailnav.training.checkpoint.segmenter_from_checkpoint` builds one from a checkpoint.
 
     Args:
         model: a ``torch.nn.Module`` mapping (B, 3, h, w) in [0, 1] to logits (B, C, h, w).
@@ -378,13 +380,6 @@ class TorchSegmenter(Segmenter):
             model_name=getattr(cfg, "name", type(model).__name__),
         )
         self._set_channel_order(f"TorchSegmenter({self.info.model_name})")
-
-    @classmethod
-    def from_checkpoint(cls, path: str | Path, device: str = "cpu") -> TorchSegmenter:
-        """Load a training checkpoint (``weights_only=True``)."""
-        from trailnav.training.checkpoint import model_from_checkpoint
-
-        return cls(model_from_checkpoint(path), device=device)
 
     def logits(self, batch: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
         """Run the model on (1, 3, h, w)."""

@@ -22,6 +22,7 @@ import numpy.typing as npt
 import torch
 
 from trailnav.segmentation.backends import ModelInfo, OnnxSegmenter, preprocess
+from trailnav.segmentation.deploy import deployable
 from trailnav.segmentation.errors import ModelError
 from trailnav.types import CLASS_NAMES
 
@@ -115,7 +116,6 @@ def export_onnx(
     if n_out != len(class_names):
         raise ModelError(f"export_onnx: model has {n_out} outputs but {len(class_names)} names")
     path.parent.mkdir(parents=True, exist_ok=True)
-    from trailnav.segmentation.deploy import deployable
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the TorchScript exporter's deprecation notices

@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from trailnav.config import NavigationConfig, to_dict
 from trailnav.errors import ConfigError
+from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
 from trailnav.sim.config import SceneConfig
 from trailnav.sim.faults import FaultConfig
 from trailnav.sim.robot import RobotConfig
@@ -129,8 +130,6 @@ def model_segmenter(model_path: str | None, num_threads: int | None = 1) -> Any:
     Raises:
         ModelError: the model file is missing, truncated or not a trailnav model.
     """
-    from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
-
     path = str(model_path) if model_path else str(bundled_model_path("fp32"))
     seg = _SEGMENTERS.get(path)
     if seg is None:

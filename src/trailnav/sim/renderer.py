@@ -27,10 +27,11 @@ from trailnav.config import CameraConfig
 from trailnav.errors import SimError
 from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
-from trailnav.sim.config import RenderConfig, TrotConfig, check_config
-from trailnav.sim.scene import CITYSCAPES_IDS, CITYSCAPES_TO_CLASS, Scene
+from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig, check_config
+from trailnav.sim.scene import CITY_TRAIL, CITYSCAPES_IDS, CITYSCAPES_TO_CLASS, Scene, build_scene
 from trailnav.sim.textures import TiledTexture
-from trailnav.types import SKY, UNTRAVERSABLE
+from trailnav.sim.trail import Trail
+from trailnav.types import CLASS_COLORS_RGB, SKY, UNTRAVERSABLE
 
 __all__ = ["Rendered", "Renderer", "colorize_labels", "render_preview", "trot_disturbance"]
 
@@ -899,8 +900,6 @@ def _clip_near(q: F64) -> F64:
 
 def colorize_labels(labels: U8) -> U8:
     """Class map (H, W) -> RGB image in the paper's colours (ignore / unknown: black)."""
-    from trailnav.types import CLASS_COLORS_RGB
-
     lut = np.zeros((256, 3), np.uint8)
     for k, c in enumerate(CLASS_COLORS_RGB):
         lut[k] = c
@@ -930,10 +929,6 @@ def render_preview(
     Returns:
         The sheet as an RGB array.
     """
-    from trailnav.sim.config import SceneConfig, TrailConfig
-    from trailnav.sim.scene import CITY_TRAIL, build_scene
-    from trailnav.sim.trail import Trail
-
     cells = []
     for seed in seeds:
         rng = np.random.default_rng([seed, 0x9E11])

@@ -18,6 +18,9 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.io.overlay import draw_overlay, open_video
+from trailnav.sim.experiment import loop_for, model_segmenter
+from trailnav.sim.faults import FaultConfig
+from trailnav.sim.world import FrameRecord, run_closed_loop
 
 __all__ = ["record_run"]
 
@@ -58,10 +61,6 @@ def record_run(cfg: Any, path: Path) -> Any:
 
     Returns the run's :class:`~trailnav.sim.world.RunResult`.
     """
-    from trailnav.sim.experiment import loop_for, model_segmenter
-    from trailnav.sim.faults import FaultConfig
-    from trailnav.sim.world import FrameRecord, run_closed_loop
-
     perception = cfg.perceptions[0]
     loop = loop_for(cfg, perception, cfg.speeds_m_s[0])
     segment = model_segmenter(cfg.model_path, None).segment if perception == "model" else None

@@ -15,6 +15,7 @@ from typing import Any
 
 import torch
 
+from trailnav.segmentation.backends import TorchSegmenter
 from trailnav.segmentation.errors import ModelError
 from trailnav.segmentation.registry import create_model
 
@@ -27,6 +28,7 @@ __all__ = [
     "model_from_checkpoint",
     "save_checkpoint",
     "save_weights",
+    "segmenter_from_checkpoint",
 ]
 
 CHECKPOINT_FORMAT = "trailnav-checkpoint-1"
@@ -130,3 +132,8 @@ def model_from_checkpoint(path: str | Path, map_location: str = "cpu") -> torch.
     model = create_model(name, **kwargs)
     model.load_state_dict(state["model"])
     return model.eval()
+
+
+def segmenter_from_checkpoint(path: str | Path, device: str = "cpu") -> TorchSegmenter:
+    """A :class:`TorchSegmenter` running a training checkpoint (loaded ``weights_only=True``)."""
+    return TorchSegmenter(model_from_checkpoint(path), device=device)

@@ -187,6 +187,6 @@ def evaluate_checkpoint(
     checkpoint: str | Path, dataset: SegmentationDataset, device: str = "cpu", **kwargs: Any
 ) -> EvalResult:
     """:func:`evaluate` for a training checkpoint (loaded with ``weights_only=True``)."""
-    from trailnav.segmentation.backends import TorchSegmenter
+    from trailnav.training.checkpoint import segmenter_from_checkpoint  # imports torch
 
-    return evaluate(TorchSegmenter.from_checkpoint(checkpoint, device=device), dataset, **kwargs)
+    return evaluate(segmenter_from_checkpoint(checkpoint, device=device), dataset, **kwargs)

@@ -20,10 +20,13 @@ from trailnav.config import FilterConfig, NavigationConfig
 from trailnav.navigation.control import Controller
 from trailnav.navigation.filter import PathFilter, make_filter
 from trailnav.navigation.geometry import TrailGeometry
+from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.navigation.planner import Planner
-from trailnav.types import SKY, TRAVERSABLE, UNTRAVERSABLE, BodyMotion
+from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
+from trailnav.sim.frames import trail_images
+from trailnav.types import SKY, TRAVERSABLE, UNTRAVERSABLE, BodyMotion, Frame
 
-__all__ = ["bench_pipeline", "bench_planner", "garden_camera_frames", "synthetic_class_map"]
+__all__ = ["bench_pipeline", "bench_planner", "synthetic_class_map"]
 
 _KINDS = ("none", "paper", "improved")
 _PIPELINE_ROUNDS = 7
@@ -136,34 +139,9 @@ def bench_planner(n: int = 200, seed: int = 0) -> list[dict[str, Any]]:
     return out
 
 
-def garden_camera_frames(
-    n: int, width: int = 640, height: int = 480, seed: int = 2
-) -> list[npt.NDArray[np.uint8]]:
-    """``n`` RGB frames rendered along a simulated garden trail, as the robot's camera sees it."""
-    from trailnav.config import CameraConfig
-    from trailnav.sim import RenderConfig, Renderer, Trail, build_scene
-
-    trail = Trail(None, seed)
-    cam = Camera.from_config(CameraConfig()).scaled_to(width, height)
-    r = Renderer(
-        build_scene(trail, None, seed, rgb=True),
-        cam,
-        RenderConfig(width_px=width, height_px=height),
-    )
-    frames = []
-    for i in range(n):
-        img = r.render(trail.pose_at(2.0 + 0.15 * i), 0.25 * i, 0.6).image
-        assert img is not None
-        frames.append(img)
-    return frames
-
-
 def _bench_pipeline_size(
     seg: Any, imgs: list[npt.NDArray[np.uint8]], frames: int
 ) -> list[dict[str, Any]]:
-    from trailnav.navigation.pipeline import NavigationPipeline
-    from trailnav.types import Frame
-
     h, w = imgs[0].shape[:2]
     tag = f"{w}x{h}"
     pipe = NavigationPipeline(seg)
@@ -230,11 +208,9 @@ def bench_pipeline(
         ``segment_only_WxH`` and ``pipeline_WxH`` in frames/s, ``pipeline_ratio_WxH``
         (pipeline / segmenter-only), and ``plan_ms_WxH`` (planner time per frame).
     """
-    from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
-
     path = model or str(bundled_model_path("int8"))
     seg = OnnxSegmenter(path, num_threads=threads)
     out: list[dict[str, Any]] = []
     for w, h in sizes:
-        out += _bench_pipeline_size(seg, garden_camera_frames(min(frames, 16), w, h), frames)
+        out += _bench_pipeline_size(seg, trail_images(min(frames, 16), (w, h)), frames)
     return out

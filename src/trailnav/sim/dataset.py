@@ -33,12 +33,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+import cv2
 import numpy as np
 import numpy.typing as npt
+from tqdm import tqdm
 
+from trailnav.camera import Camera
+from trailnav.config import CameraConfig
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import write_label, write_rgb
 from trailnav.data.writers import NamedBox, write_cityscapes_pair, write_coco, write_voc, write_yolo
+from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
+from trailnav.sim.renderer import Renderer
+from trailnav.sim.scene import CITY_TRAIL, build_scene
+from trailnav.sim.trail import Trail
 from trailnav.types import CLASS_NAMES, SKY, TRAVERSABLE, UNTRAVERSABLE
 
 __all__ = [
@@ -205,8 +213,6 @@ def mask_boxes(
         pixel columns x0..x1-1), disjoint and inside the mask; empty when they would cover
         less than ``min_fraction``.
     """
-    import cv2
-
     h, w = mask.shape
     inside = mask.astype(bool)
     if margin_px > 0:
@@ -299,9 +305,6 @@ def _u(rng: np.random.Generator, lo: float, hi: float) -> float:
 
 def _scene_plan(cfg: GenerateConfig, k: int) -> dict[str, Any]:
     """Randomised configs of scene ``k`` (plain data, recorded in the manifest)."""
-    from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
-    from trailnav.sim.scene import CITY_TRAIL
-
     rng = np.random.default_rng([cfg.seed, k, 0xDA7A])
     r = cfg.randomize
     if cfg.domain == "garden":
@@ -430,12 +433,6 @@ def _render_scene(
 ) -> list[dict[str, Any]]:
     """Render and write the frames of scene ``k`` (``quota`` of them); returns their records."""
     cfg, k, quota, out_str = args
-    from trailnav.camera import Camera
-    from trailnav.config import CameraConfig
-    from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
-    from trailnav.sim.renderer import Renderer
-    from trailnav.sim.scene import build_scene
-    from trailnav.sim.trail import Trail
 
     out = Path(out_str)
     plan = _scene_plan(cfg, k)
@@ -566,8 +563,6 @@ def generate(
     start = time.monotonic()
     bar: Any = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=cfg.n, desc=f"generate {cfg.domain}", unit="frame", dynamic_ncols=True)
     records: list[dict[str, Any]] = []
     next_scene = 0

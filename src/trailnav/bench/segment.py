@@ -21,9 +21,12 @@ from typing import Any
 
 import cv2
 import numpy as np
-import numpy.typing as npt
 
-__all__ = ["BACKENDS", "bench_segment", "rendered_frames"]
+from trailnav.segmentation.backends import OnnxSegmenter, TorchSegmenter
+from trailnav.segmentation.registry import create_model
+from trailnav.sim.frames import trail_images
+
+__all__ = ["BACKENDS", "bench_segment"]
 
 BACKENDS = ("onnx_fp32", "onnx_int8", "torch")
 DEFAULT_MODELS = (
@@ -34,25 +37,6 @@ DEFAULT_MODELS = (
     "efficientnet_lite0_fpn",
 )
 DEFAULT_SIZES = ((320, 240), (640, 480))  # (width, height)
-
-
-def rendered_frames(n: int, width: int, height: int, seed: int = 0) -> list[npt.NDArray[np.uint8]]:
-    """``n`` RGB garden frames from the simulator, along one seeded trail."""
-    from trailnav.camera import Camera
-    from trailnav.config import CameraConfig
-    from trailnav.sim import RenderConfig, Renderer, SceneConfig, Trail, TrailConfig, build_scene
-
-    trail = Trail(TrailConfig(length_m=20.0), seed=seed)
-    scene = build_scene(trail, SceneConfig(), seed=seed, rgb=True)
-    r = Renderer(scene, Camera.from_config(CameraConfig()), RenderConfig(width, height))
-    rng = np.random.default_rng(seed)
-    out = []
-    for i in range(n):
-        pose = trail.pose_at(float(rng.uniform(0.0, 15.0)), float(rng.uniform(-0.2, 0.2)))
-        frame = r.render(pose, t_s=0.1 * i, speed_m_s=float(rng.uniform(0.2, 1.0)), rgb=True)
-        assert frame.image is not None
-        out.append(frame.image)
-    return out
 
 
 def _fps(fn: Callable[[], Any], frames: int) -> float:
@@ -93,9 +77,7 @@ def bench_segment(
     """
     import torch
 
-    from trailnav.segmentation.backends import OnnxSegmenter, TorchSegmenter
     from trailnav.segmentation.export import export_onnx, quantize_int8
-    from trailnav.segmentation.registry import create_model
 
     n_threads = threads or os.cpu_count() or 1
     torch.set_num_threads(n_threads)
@@ -105,7 +87,7 @@ def bench_segment(
     note = "all cores" if n_threads >= cores else f"of {cores} cores"
     say(f"bench segment: ONNX Runtime and torch with {n_threads} intra-op threads ({note})")
     big_w, big_h = max(sizes)
-    calib_src = rendered_frames(max(calibration_frames, 1) + 1, big_w, big_h)
+    calib_src = trail_images(max(calibration_frames, 1) + 1, (big_w, big_h), seed=0)
     results: list[dict[str, Any]] = [{"name": "threads", "value": n_threads, "unit": "threads"}]
     with tempfile.TemporaryDirectory(prefix="trailnav-bench-") as tmp:
         for w, h in sizes:
