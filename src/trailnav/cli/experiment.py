@@ -12,7 +12,8 @@ __all__ = ["add_parser", "cmd_experiment"]
 EPILOG = """\
 examples:
   trailnav experiment paper --quick --out runs/paper_quick     # the small grid, minutes
-  trailnav experiment paper --out runs/paper --docs-copy docs/results/paper/report.md  # full
+  trailnav experiment paper --out runs/paper                   # the full grid, about 2 h
+  trailnav experiment paper --out runs/paper --docs-copy r.md  # and a copy of the report
   trailnav experiment paper --out runs/paper                   # again: resumes, reruns nothing
   trailnav experiment faults --out runs/faults                 # rate x episode length map
   trailnav experiment faults --quick --out runs/faults_quick   # 2 x 2 cells, 4 trails

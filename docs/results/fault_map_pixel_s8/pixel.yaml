@@ -1,3 +1,0 @@
-navigation:
-  filter:
-    geometry_space: pixel

@@ -1,4 +1,0 @@
-navigation:
-  filter:
-    improved:
-      robust_update: true
