@@ -172,17 +172,16 @@ class CompensationConfig:
     still follow a real change. Without a usable frame the last estimate is held for
     ``max_hold_s``, then it is invalid.
 
-    A Gaussian fall-off (``exp(-q2 / 2)``) was tried first: it attenuates the ordinary changes
-    of a curving trail as well (the history is not moved by the robot's own motion) and makes
-    the filter lag until the robot leaves the trail, at 1 m/s even with perfect perception.
+    The fall-off is not Gaussian: ``exp(-q2 / 2)`` attenuates the ordinary changes of a
+    curving trail as well (the history is not moved by the robot's own motion) and makes the
+    filter lag until the robot leaves the trail, at 1 m/s even with perfect perception.
 
     The paper gives no magnitudes. Strong attenuation hurts here: the blended estimate is in
     the body frame and is not moved by the robot's motion, so weighting new frames down holds
-    a stale estimate while the robot walks on. The defaults below (0.4 m / 0.5 rad, floor 0.3,
-    against 0.2 m / 0.25 rad and 0.05) were chosen on
-    probes (``docs/results.md``, "The paper's attenuation, softened"): with the bundled model at
-    1.0 m/s on tuning trails 200-229 they raised the filter from 22 / 30 to 27 / 30 trails, and
-    under short faults at rate 0.3 from about 17 % of trails to 38 / 40.
+    a stale estimate while the robot walks on. The defaults below (0.4 m / 0.5 rad, floor 0.3)
+    attenuate only frames far from the recent median and never below a weight of 0.3; on
+    tuning trails, with a segmentation model and under injected faults, tighter ones
+    (0.2 m / 0.25 rad, floor 0.05) lose many more trails.
     """
 
     poly_order: int = 2
@@ -215,9 +214,9 @@ class ImprovedFilterConfig:
     follows a persistent disagreement gradually and is never re-initialised onto it
     (``max_rejections`` is unused). A segmenter's false edge, smooth and persistent, agrees
     with itself from frame to frame, so the rejection rule adopts it after ``max_rejections``
-    frames and jumps back when it ends; probes in docs/results.md ("Persistent faults").
+    frames and jumps back when it ends.
 
-    ``edge_hypotheses`` (on by default; docs/results.md): when the
+    ``edge_hypotheses`` (on by default): when the
     midline measurement falls beyond the gate, the trail is measured again from its left edge
     alone and from its right edge alone, with the width remembered from accepted midline frames
     (``width_memory`` weighs each new one); the one nearer the prediction is fused instead of
@@ -229,16 +228,17 @@ class ImprovedFilterConfig:
     ``rival_votes``: the rejected observations that agree with each other form a
     rival estimate, and an accepted frame takes one vote from it instead of clearing it, so the
     rival wins when its votes, net of the accepted frames since it appeared, exceed
-    ``max_rejections``, not only after more than that many rejected frames in a row. Seen in
-    closed loop with the bundled model: in a bend it saw the turned trail in two frames of three
-    and the old heading in the third, which the gate accepted each time, so rejections in a row
-    never reached the limit and the estimate stayed on the old heading until the robot left the
-    trail. Alternating frames (one vote each way) never flip the estimate.
+    ``max_rejections``, not only after more than that many rejected frames in a row. The case
+    it is for: in a bend a segmenter sees the turned trail in two frames of three and the
+    heading before the bend in the third, which the gate accepts each time, so rejections in a
+    row never reach the limit and, without votes, the estimate stays on the heading before the
+    bend until the robot leaves the trail. Alternating frames (one vote each way) never flip
+    the estimate.
 
     ``curvature_prior_1_m``: at (re)initialisation the frame's curvature, whose
     noise is scaled by ``(chord / span seen) ** 4``, is combined with a zero-mean prior of this
-    standard deviation. Seen in closed loop: a frame that saw half a metre of trail fitted the
-    2 1/m bound, the filter re-initialised on it and steered off at a 1.15 rad heading.
+    standard deviation. Without it, a frame that saw half a metre of trail can fit the 2 1/m
+    bound, and a filter re-initialised on it steers off at a heading beyond 1 rad.
     """
 
     sigma_offset_m: float = 0.05  # observation noise at confidence 1
@@ -288,10 +288,8 @@ class ControllerConfig:
         curvature_feedforward: fraction of vx * curvature added to the yaw rate.
         heading_lookahead_m: where an estimate gives the path at the body (the improved
             filter), the heading is taken this far along the arc (0: the tangent at the body).
-            Of 0 / 0.4 / 0.8 m on oracle trails 0-39 at 0.2 and 1.0 m/s, 0.4 and 0.8 m were
-            level (mean lateral error 0.041 / 0.054 and 0.039 / 0.057 m) and both better than 0
-            (0.058 / 0.066 m); 0.8 m had the smaller largest errors (0.15 / 0.17 against
-            0.18 / 0.21 m).
+            With perfect perception at 0.2 and 1.0 m/s, 0.8 m is level with 0.4 m in mean
+            lateral error, with smaller largest errors, and both are better than 0.
         max_lateral_accel_m_s2: curves are taken at v <= sqrt(a / |curvature|).
         min_confidence: below this the command is marked degraded and slowed.
         yaw_floor_fraction, full_yaw_confidence: the yaw rate is at most

@@ -829,7 +829,7 @@ def _measure_rows(
     """Edges, midpoints on the ground, flags and weights of the tracked rows.
 
     A loop over the few dozen tracked rows in pure Python: numpy's fixed cost per call, paid
-    some sixty times a frame, was most of the geometry's time.
+    some sixty times a frame, would be most of the geometry's time.
     """
     n = len(tr.row_index)
     n_cols = tab.cols.size

@@ -84,7 +84,7 @@ def bench_ros2(
         env=dict(os.environ),
         stdout=log,
         stderr=subprocess.STDOUT,
-        start_new_session=False,  # see docs/results.md: frame delivery through the node
+        start_new_session=False,  # a session of its own loses frames (docs/results.md)
     )  # fmt: skip
     rclpy.init()
     node = rclpy.create_node("trailnav_bench2_camera")

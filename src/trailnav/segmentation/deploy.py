@@ -10,11 +10,11 @@ the concatenation, exactly: it is folded into the convolution for the convolutio
 becomes a per-channel scale and shift (a depthwise 1x1 convolution) after the max-pool for the
 pooled ones.
 
-Measured on the development machine (2 cores, ONNX Runtime 1.32, 320x240): int8
-from 52 to 64 frames/s, and 75 with the first downsampler kept in float (see
-:func:`~trailnav.segmentation.export.quantize_int8`); fp32 unchanged (79-81). A sub-pixel form
-of the transposed convolutions (convolution + DepthToSpace) was tried as well: exact, but
-ONNX Runtime's DepthToSpace costs as much as the ConvTranspose it replaces, and it was dropped.
+Measured on the development machine (2 cores, ONNX Runtime 1.32, 320x240): int8 at 64
+frames/s with the split against 52 without, and 75 with the first downsampler kept in float
+(see :func:`~trailnav.segmentation.export.quantize_int8`); fp32 the same either way (79-81). The
+transposed convolutions stay: a sub-pixel form (convolution + DepthToSpace) is exact, but ONNX
+Runtime's DepthToSpace costs as much as the ConvTranspose it would replace.
 
 Used by :func:`~trailnav.segmentation.export.export_onnx`; training uses the original modules.
 """

@@ -247,7 +247,7 @@ def quantize_int8(
                 quant_format=QuantFormat.QDQ,
                 # uint8 activations with int8 weights (U8S8): on x86 ONNX Runtime's int8
                 # convolutions use the u8 x s8 dot-product instructions (VNNI); with int8
-                # activations (S8S8) it was 25 % slower than U8S8 here (erfnet, 320x240).
+                # activations (S8S8) it is 25 % slower than U8S8 here (erfnet, 320x240).
                 activation_type=QuantType.QUInt8,
                 weight_type=QuantType.QInt8,
                 per_channel=per_channel,
