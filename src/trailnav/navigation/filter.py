@@ -12,9 +12,8 @@ for the arc as a circle in closed form (for a parabola it would be
 measurement function and its Jacobian (an extended Kalman filter); the output to the controller
 is the same look-ahead line at the geometry's nominal chord (``near_m``, ``far_m``), as every
 filter hands it, plus the arc at the body (``PathEstimate.at_body``), by which the controller
-then steers. Treating the chord as the arc at the body
-(as this filter did before) predicts the trail off to the outside of a bend by
-``kappa (a + b) / 2`` times the distance travelled, every frame.
+then steers. Treating the chord as the arc at the body would predict the trail off to the
+outside of a bend by ``kappa (a + b) / 2`` times the distance travelled, every frame.
 
 Prediction (:func:`predict_path`): the body moves with the constant planar velocity ``motion``
 held over the interval, integrated exactly (:func:`body_displacement`); the arc is expressed in

@@ -274,7 +274,8 @@ def erfnet_pegasus_lite(num_classes: int = 3, **kwargs: Any) -> ERFNet:
     """``erfnet_pegasus_fast`` at half the width past the first stage: channels (16, 32, 64).
 
     About a quarter of the multiply-adds of ``erfnet_pegasus_fast`` (0.29 M parameters); the
-    bundled model, sized so that a 2-core CPU segments 320x240 frames at tens of frames/s.
+    model of ``trailnav experiment paper`` and of the simulator-only recipe (``sim.yaml``),
+    sized so that a 2-core CPU segments 320x240 frames at tens of frames/s.
     """
     kwargs.setdefault("channels", (16, 32, 64))
     kwargs.setdefault("encoder_blocks", 3)

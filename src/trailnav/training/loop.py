@@ -365,9 +365,10 @@ def train(
 def _repair_best(out: Path, state: dict[str, Any], best_epoch: int) -> None:
     """Make ``best.pt`` hold the epoch ``last.pt`` names as best, where it can.
 
-    A run killed after writing ``last.pt`` and before ``best.pt`` (the order of older versions)
-    leaves ``best.pt`` an epoch behind; when the best epoch is ``last.pt``'s own, it is
-    rewritten from it. Otherwise the mismatch is logged.
+    A run killed after writing ``last.pt`` and before ``best.pt`` (the order in which older
+    trailnav versions write them; this one writes ``best.pt`` first) leaves ``best.pt`` an
+    epoch behind; when the best epoch is ``last.pt``'s own, it is rewritten from it. Otherwise
+    the mismatch is logged.
     """
     path = out / "best.pt"
     have = None
