@@ -265,11 +265,22 @@ class ImprovedFilterConfig:
     curvature_prior_1_m: float = 0.5  # prior std of the curvature at (re)initialisation (0: none)
 
 
+FilterKind = Literal["none", "paper", "improved"]
+#: The path filters, by the name every CLI choice, grid, node parameter and report uses
+#: (:func:`trailnav.navigation.make_filter` builds them), with the name a report prints.
+FILTERS: dict[str, str] = {
+    "none": "learning only",
+    "paper": "paper's compensation",
+    "improved": "improved filter",
+}
+assert tuple(FILTERS) == typing.get_args(FilterKind)
+
+
 @dataclass(frozen=True)
 class FilterConfig:
-    """Which path filter runs: none ("learning only"), the paper's, or trailnav's."""
+    """Which path filter runs (a name in :data:`FILTERS`) and each filter's settings."""
 
-    kind: Literal["none", "paper", "improved"] = "improved"
+    kind: FilterKind = "improved"
     geometry_space: Literal["metric", "pixel"] = "metric"
     pixel_offset_scale_m: float = 0.5  # pixel space: lateral metres at half the image width
     paper: CompensationConfig = field(default_factory=CompensationConfig)

@@ -16,7 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
-from trailnav.config import FilterConfig, NavigationConfig
+from trailnav.config import FILTERS, FilterConfig, NavigationConfig
 from trailnav.navigation.control import Controller
 from trailnav.navigation.filter import PathFilter, make_filter
 from trailnav.navigation.geometry import TrailGeometry
@@ -28,7 +28,6 @@ from trailnav.types import SKY, TRAVERSABLE, UNTRAVERSABLE, BodyMotion, Frame
 
 __all__ = ["bench_pipeline", "bench_planner", "synthetic_class_map"]
 
-_KINDS = ("none", "paper", "improved")
 _PIPELINE_ROUNDS = 7
 
 
@@ -89,7 +88,7 @@ def _bench_size(
     base = _per_call_ms(count, n)
     out.append({"name": f"baseline_count_{tag}", "value": base, "unit": "ms"})
     out.append({"name": f"geometry_{tag}", "value": _per_call_ms(geometry, n), "unit": "ms"})
-    for kind in _KINDS:
+    for kind in FILTERS:
         filt = make_filter(FilterConfig(kind=kind))  # type: ignore[arg-type]
 
         def filter_step(i: int, f: PathFilter = filt) -> object:
@@ -104,7 +103,7 @@ def _bench_size(
         return ctrl.update(est, 0.25 * i)
 
     out.append({"name": f"controller_{tag}", "value": _per_call_ms(control, n), "unit": "ms"})
-    for kind in _KINDS:
+    for kind in FILTERS:
         planner = Planner(NavigationConfig(filter=FilterConfig(kind=kind)), camera=camera)  # type: ignore[arg-type]
 
         def step(i: int, p: Planner = planner) -> object:

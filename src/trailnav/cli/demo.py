@@ -9,6 +9,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from trailnav.config import FILTERS
+
 __all__ = ["add_parser", "cmd_demo"]
 
 EPILOG = """\
@@ -98,7 +100,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         model_segmenter(base.model_path)  # a missing or bad model fails before anything runs
     res = record_run(base, out / "demo.mp4")
     t_video = time.perf_counter() - t0
-    grid = replace(base, filters=("none", "paper", "improved"))
+    grid = replace(base, filters=tuple(FILTERS))
     results = run_grid(grid)
     rows = write_outputs(grid, results, out / "comparison")
     summary = {

@@ -7,6 +7,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from trailnav.config import FILTERS
+
 __all__ = ["add_parser", "cmd_experiment"]
 
 EPILOG = """\
@@ -66,9 +68,7 @@ def add_parser(sub: Any) -> None:
         metavar="MIN:MAX",
         help="blob / false-edge episode lengths, s (default 0:0.25 0.25:0.75 0.5:1 1:2)",
     )
-    g.add_argument(
-        "--filters", nargs="+", choices=("none", "paper", "improved"), help="default: all three"
-    )
+    g.add_argument("--filters", nargs="+", choices=tuple(FILTERS), help="default: all three")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_experiment)
 

@@ -9,6 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from trailnav.config import FILTERS
 from trailnav.errors import ConfigError
 
 __all__ = ["add_parser", "cmd_sim", "fault_duration"]
@@ -25,7 +26,6 @@ examples:
   trailnav sim --config experiment.yaml --out runs/custom
 """
 
-FILTERS = ("none", "paper", "improved")
 PERCEPTIONS = ("oracle", "oracle+faults", "model")
 
 

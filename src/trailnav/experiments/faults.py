@@ -21,13 +21,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from trailnav.config import to_dict
+from trailnav.config import FILTERS, to_dict
 from trailnav.errors import ConfigError
 from trailnav.sim.experiment import ExperimentConfig, run_grid, summarise
 
 __all__ = ["QUICK_FAULT_MAP", "FaultMapGrid", "fault_map_markdown", "run_fault_map"]
-
-_FILTERS = ("none", "paper", "improved")
 
 
 @dataclass(frozen=True)
@@ -57,7 +55,7 @@ class FaultMapGrid:
         (0.5, 1.0),
         (1.0, 2.0),
     )
-    filters: tuple[str, ...] = _FILTERS
+    filters: tuple[str, ...] = tuple(FILTERS)
     baseline: str = "none"
     regime_below: float = 0.8
     workers: int = 0
@@ -77,9 +75,11 @@ class FaultMapGrid:
         for s in self.speeds_m_s:
             if not (math.isfinite(s) and s > 0):
                 raise ConfigError(f"fault map: speeds_m_s: expected speeds > 0, got {s!r}")
-        bad = [f for f in self.filters if f not in _FILTERS]
+        bad = [f for f in self.filters if f not in FILTERS]
         if bad:
-            raise ConfigError(f"fault map: filters {bad} unknown; expected some of {_FILTERS}")
+            raise ConfigError(
+                f"fault map: filters {bad} unknown; expected some of {tuple(FILTERS)}"
+            )
         if self.baseline not in self.filters:
             raise ConfigError(
                 f"fault map: baseline {self.baseline!r} must be one of the filters {self.filters}"

@@ -40,7 +40,7 @@ import numpy as np
 from tqdm import tqdm
 
 import trailnav.training as tr
-from trailnav.config import load_yaml, to_dict
+from trailnav.config import FILTERS, load_yaml, to_dict
 from trailnav.errors import ConfigError
 from trailnav.experiments.report import write_report
 from trailnav.segmentation.backends import OnnxSegmenter
@@ -57,7 +57,6 @@ __all__ = ["FULL", "QUICK", "PaperGrid", "run_paper_experiment"]
 log = logging.getLogger(__name__)
 
 MODELS = ("C", "G", "CG")
-FILTERS = ("none", "paper", "improved")
 
 
 @dataclass(frozen=True)
@@ -354,7 +353,7 @@ def step_navigation(ctx: _Ctx) -> dict[str, Any]:
     main = _grid_rows(
         ctx,
         "navigation",
-        _experiment(ctx, trails=g.nav_trails, speeds_m_s=g.nav_speeds_m_s, filters=FILTERS),
+        _experiment(ctx, trails=g.nav_trails, speeds_m_s=g.nav_speeds_m_s, filters=tuple(FILTERS)),
     )
     stress: dict[str, list[dict[str, Any]]] = {}
     for scene, kw in STRESS_SCENES.items():
@@ -362,7 +361,7 @@ def step_navigation(ctx: _Ctx) -> dict[str, Any]:
             ctx,
             trails=g.stress_trails,
             speeds_m_s=(g.ablation_speed_m_s,),
-            filters=FILTERS,
+            filters=tuple(FILTERS),
             scene=SceneConfig(**kw),
         )
         stress[scene] = _grid_rows(ctx, f"stress-{scene.replace(' ', '_')}", cfg)
@@ -399,13 +398,13 @@ def step_ablations(ctx: _Ctx) -> dict[str, Any]:
         run(
             "rate_hz",
             f"{hz:g}",
-            replace(base, filters=FILTERS, loop=replace(loop, perception_hz=hz)),
+            replace(base, filters=tuple(FILTERS), loop=replace(loop, perception_hz=hz)),
         )
     for lat in (0.0, 0.1, 0.25):
         run(
             "latency_s",
             f"{lat:g}",
-            replace(base, filters=FILTERS, loop=replace(loop, latency_s=lat)),
+            replace(base, filters=tuple(FILTERS), loop=replace(loop, latency_s=lat)),
         )
     return out
 

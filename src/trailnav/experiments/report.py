@@ -14,17 +14,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from trailnav.config import FILTERS
 from trailnav.sim.experiment import plot_success
 from trailnav.training.plots import plot_losses
 
 __all__ = ["compare", "write_report"]
 
 PAPER_MODELS = ("C", "G", "CG")
-FILTER_NAMES = {
-    "none": "learning only",
-    "paper": "paper's compensation",
-    "improved": "improved filter",
-}
 
 
 def _pct(x: float) -> str:
@@ -100,7 +96,7 @@ def _nav_table(rows: Sequence[dict[str, Any]], first: str = "speed (m/s)") -> st
         fails = ", ".join(f"{k} {v}" for k, v in r["outcomes"].items() if k != "success") or "-"
         key = r.get("variant", f"{r['speed_m_s']:.1f}")
         lines.append(
-            f"| {key} | {FILTER_NAMES.get(r['filter'], r['filter'])} | {r['trails']} "
+            f"| {key} | {FILTERS.get(r['filter'], r['filter'])} | {r['trails']} "
             f"| {_pct(r['success_rate'])} | {_ci(r)} | {r['mean_distance_m']:.1f} "
             f"| {r['mean_abs_lateral_m']:.3f} | {r['max_abs_lateral_m']:.2f} "
             f"| {r['yaw_jerk_rms_rad_s2']:.2f} | {fails} |"

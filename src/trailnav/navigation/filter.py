@@ -45,7 +45,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from trailnav.config import FilterConfig, GeometryConfig
+from trailnav.config import FILTERS, FilterConfig, GeometryConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.compensation import LearningOnly, PaperCompensation
 from trailnav.navigation.geometry import one_edge_measurement
@@ -632,4 +632,4 @@ def make_filter(cfg: FilterConfig, geometry: GeometryConfig | None = None) -> Pa
         return PaperCompensation(cfg, geometry=geometry)
     if cfg.kind == "improved":
         return ImprovedFilter(cfg, geometry)
-    raise ConfigError(f"filter.kind: {cfg.kind!r} is not one of ['none', 'paper', 'improved']")
+    raise ConfigError(f"filter.kind: {cfg.kind!r} is not one of {list(FILTERS)}")

@@ -64,7 +64,7 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from trailnav.camera import Camera  # noqa: E402
-from trailnav.config import NavigationConfig, load_yaml  # noqa: E402
+from trailnav.config import FILTERS, NavigationConfig, load_yaml  # noqa: E402
 from trailnav.errors import ConfigError, TrailnavError  # noqa: E402
 from trailnav.io.overlay import annotate  # noqa: E402
 from trailnav.navigation.pipeline import NavigationPipeline  # noqa: E402
@@ -227,8 +227,8 @@ def _apply(cfg: Node2Config, values: dict[str, Any]) -> Node2Config:
         nav = replace(nav, controller=replace(nav.controller, speed_m_s=values["speed_m_s"]))
     if "filter" in values:
         kind = values["filter"]
-        if kind not in ("none", "paper", "improved"):
-            raise ConfigError(f"parameter filter: expected none, paper or improved, got {kind!r}")
+        if kind not in FILTERS:
+            raise ConfigError(f"parameter filter: expected one of {list(FILTERS)}, got {kind!r}")
         nav = replace(nav, filter=replace(nav.filter, kind=kind))
     if "camera_height_m" in values:
         nav = replace(nav, camera=replace(nav.camera, height_m=values["camera_height_m"]))

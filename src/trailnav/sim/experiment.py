@@ -21,7 +21,7 @@ from typing import Any
 import yaml
 from tqdm import tqdm
 
-from trailnav.config import NavigationConfig, to_dict
+from trailnav.config import FILTERS, NavigationConfig, to_dict
 from trailnav.errors import ConfigError
 from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
 from trailnav.sim.config import SceneConfig
@@ -30,7 +30,6 @@ from trailnav.sim.robot import RobotConfig
 from trailnav.sim.world import ClosedLoopConfig, RunResult, run_closed_loop
 
 __all__ = [
-    "FILTERS",
     "PERCEPTIONS",
     "Cell",
     "ExperimentConfig",
@@ -64,7 +63,7 @@ class ExperimentConfig:
     trails: int = 20
     seed0: int = 0
     speeds_m_s: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0)
-    filters: tuple[str, ...] = ("none", "paper", "improved")
+    filters: tuple[str, ...] = tuple(FILTERS)
     perceptions: tuple[str, ...] = ("oracle",)
     fault_rate: float = 0.2
     fault_duration_s: tuple[float, float] = (0.0, 0.5)
@@ -76,7 +75,6 @@ class ExperimentConfig:
     workers: int = 0
 
 
-FILTERS = ("none", "paper", "improved")
 PERCEPTIONS = ("oracle", "oracle+faults", "model")
 
 
