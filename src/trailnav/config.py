@@ -202,43 +202,33 @@ class ImprovedFilterConfig:
     State: lateral offset (m), heading (rad), curvature (1/m) of the trail relative to the body.
     Between frames the estimate is moved by the robot's own motion; a new observation is fused
     (Kalman update) unless its innovation's Mahalanobis distance exceeds the chi-square gate.
-    Rejected observations re-initialise the estimate only when they agree with each other:
-    more than ``max_rejections`` rejected frames in a row (net of accepted ones with
-    ``rival_votes``, below), each within the gate of the one
-    before it (moved by the robot's motion), mean the trail really is elsewhere (the estimate
-    diverged); rejected frames that disagree with each other are faults and are ignored.
+    Rejected observations re-initialise the estimate only when they agree with each other: more
+    than ``max_rejections`` rejected frames (net of the accepted ones since, see the rival votes
+    below), each within the gate of the one before it (moved by the robot's motion), mean the
+    trail really is elsewhere (the estimate diverged); rejected frames that disagree with each
+    other are faults and are ignored.
 
-    ``robust_update`` (off by default; the reported grids do not use it): beyond
-    the gate the observation is fused with its noise inflated by ``(m2 / gate_chi2) ** 2``
-    instead of being rejected, and it counts as support for the estimate; the estimate then
-    follows a persistent disagreement gradually and is never re-initialised onto it
-    (``max_rejections`` is unused). A segmenter's false edge, smooth and persistent, agrees
-    with itself from frame to frame, so the rejection rule adopts it after ``max_rejections``
-    frames and jumps back when it ends.
+    Edge hypotheses: when the midline measurement falls beyond the gate, the trail is measured
+    again from its left edge alone and from its right edge alone, with the width remembered from
+    accepted midline frames (``width_memory`` weighs each new one); the one nearer the
+    prediction is fused instead of the midline, with its noise scaled by ``edge_sigma_scale``
+    squared, if it passes the gate. Grass taken for trail on one side (a patch against the edge,
+    the verge along it) widens the trail and leaves the other edge in place; this is data
+    association between the explanations of a too-wide trail, not a looser gate.
 
-    ``edge_hypotheses`` (on by default): when the
-    midline measurement falls beyond the gate, the trail is measured again from its left edge
-    alone and from its right edge alone, with the width remembered from accepted midline frames
-    (``width_memory`` weighs each new one); the one nearer the prediction is fused instead of
-    the midline, with its noise scaled by ``edge_sigma_scale`` squared, if it passes the gate.
-    Grass taken for trail on one side (a patch against the edge, the verge along it) widens the
-    trail and leaves the other edge in place; this is data association between the
-    explanations of a too-wide trail, not a looser gate.
+    Rival votes: the rejected observations that agree with each other form a rival estimate, and
+    an accepted frame takes one vote from it instead of clearing it, so the rival wins when its
+    votes, net of the accepted frames since it appeared, exceed ``max_rejections``, not only
+    after more than that many rejected frames in a row. The case it is for: in a bend a
+    segmenter sees the turned trail in two frames of three and the heading before the bend in
+    the third, which the gate accepts each time, so rejections in a row never reach the limit
+    and, without votes, the estimate stays on the heading before the bend until the robot leaves
+    the trail. Alternating frames (one vote each way) never flip the estimate.
 
-    ``rival_votes``: the rejected observations that agree with each other form a
-    rival estimate, and an accepted frame takes one vote from it instead of clearing it, so the
-    rival wins when its votes, net of the accepted frames since it appeared, exceed
-    ``max_rejections``, not only after more than that many rejected frames in a row. The case
-    it is for: in a bend a segmenter sees the turned trail in two frames of three and the
-    heading before the bend in the third, which the gate accepts each time, so rejections in a
-    row never reach the limit and, without votes, the estimate stays on the heading before the
-    bend until the robot leaves the trail. Alternating frames (one vote each way) never flip
-    the estimate.
-
-    ``curvature_prior_1_m``: at (re)initialisation the frame's curvature, whose
-    noise is scaled by ``(chord / span seen) ** 4``, is combined with a zero-mean prior of this
-    standard deviation. Without it, a frame that saw half a metre of trail can fit the 2 1/m
-    bound, and a filter re-initialised on it steers off at a heading beyond 1 rad.
+    ``curvature_prior_1_m``: at (re)initialisation the frame's curvature, whose noise is scaled
+    by ``(chord / span seen) ** 4``, is combined with a zero-mean prior of this standard
+    deviation. Without it, a frame that saw half a metre of trail can fit the 2 1/m bound, and a
+    filter re-initialised on it steers off at a heading beyond 1 rad.
     """
 
     sigma_offset_m: float = 0.05  # observation noise at confidence 1
@@ -257,11 +247,8 @@ class ImprovedFilterConfig:
     max_coast_m: float = 0.75
     max_coast_heading_rad: float = 0.6
     max_coast_s: float = 3.0
-    robust_update: bool = False  # inflate the noise beyond the gate instead of rejecting
-    edge_hypotheses: bool = True  # a midline beyond the gate: try each edge alone
     edge_sigma_scale: float = 1.5  # one edge measures the trail this much less precisely
     width_memory: float = 0.3  # weight of a new frame's width in the remembered width
-    rival_votes: bool = True  # accepted frames vote against a rival instead of clearing it
     curvature_prior_1_m: float = 0.5  # prior std of the curvature at (re)initialisation (0: none)
 
 

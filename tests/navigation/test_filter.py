@@ -163,14 +163,13 @@ def test_outliers_that_disagree_with_each_other_never_take_over() -> None:
     assert f.update(meas(0.02), t).accepted  # the trail itself is still accepted
 
 
-@pytest.mark.parametrize("rival_votes", [False, True])
-def test_rival_votes_let_a_majority_of_rejected_frames_take_over(rival_votes: bool) -> None:
+def test_rival_votes_let_a_majority_of_rejected_frames_take_over() -> None:
     """A segmenter that sees the turned trail in two frames of three (seen in closed loop).
 
-    The odd frame, near the old estimate, is accepted; counting only rejections in a row, the
-    estimate never leaves the old trail. With rival votes it does, within eight frames.
+    The odd frame, near the old estimate, is accepted, so rejections in a row never exceed
+    two; the rival's votes, net of the accepted frames, take over within eight frames.
     """
-    f = improved(max_rejections=3, rival_votes=rival_votes)
+    f = improved(max_rejections=3)
     for i in range(5):
         f.update(meas(0.0), 0.25 * i)
     t = 1.25
@@ -181,14 +180,11 @@ def test_rival_votes_let_a_majority_of_rejected_frames_take_over(rival_votes: bo
         t += 0.25
         if switched_at is None and est.lateral_offset_m > 0.5:
             switched_at = k
-    if rival_votes:
-        assert switched_at is not None and switched_at <= 7
-    else:
-        assert switched_at is None
+    assert switched_at is not None and switched_at <= 7
 
 
 def test_rival_votes_alternating_frames_do_not_flip_the_estimate() -> None:
-    f = improved(max_rejections=3, rival_votes=True)
+    f = improved(max_rejections=3)
     for i in range(5):
         f.update(meas(0.0), 0.25 * i)
     t = 1.25
@@ -212,34 +208,6 @@ def test_curvature_prior_tames_a_first_frame_that_saw_a_short_sharp_bend() -> No
     arc = np.array([*tamed.at_body, tamed.curvature_1_m])
     np.testing.assert_allclose(chord_measurement(arc, 0.46, 1.03)[0][:2], [0.12, -0.07], atol=1e-6)
     assert abs(tamed.heading_error_rad) < abs(raw.heading_error_rad)
-
-
-def test_robust_update_follows_a_persistent_false_edge_only_partly() -> None:
-    """A smooth false edge agrees with itself: the rejection rule adopts it, the robust one not."""
-    results = {}
-    for robust in (False, True):
-        f = improved(max_rejections=3, robust_update=robust, process_per_sqrt_s=0.02)
-        for i in range(8):
-            f.update(meas(0.0), 0.25 * i)
-        t = 2.0
-        for _ in range(6):  # 1.5 s of the same fault
-            est = f.update(meas(0.6, 0.3), t)
-            t += 0.25
-        results[robust] = est
-        assert est.valid
-    assert results[False].lateral_offset_m == pytest.approx(0.6)  # re-initialised onto it
-    assert 0.0 < results[True].lateral_offset_m < 0.3  # moved towards it, far from adopting it
-    assert not results[True].accepted  # each frame was beyond the gate
-
-
-def test_robust_update_is_the_plain_update_inside_the_gate() -> None:
-    a, b = improved(), improved(robust_update=True)
-    for i, z in enumerate((0.0, 0.02, -0.01, 0.03, 0.01)):
-        ea, eb = a.update(meas(z, 0.01 * i), 0.25 * i), b.update(meas(z, 0.01 * i), 0.25 * i)
-        assert ea.lateral_offset_m == eb.lateral_offset_m
-        assert ea.heading_error_rad == eb.heading_error_rad and eb.accepted
-    with pytest.raises(ConfigError, match="robust_update"):
-        improved(robust_update=1)
 
 
 def test_lost_after_max_coast() -> None:
@@ -355,24 +323,20 @@ def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it()
     cam = Camera.from_config(CameraConfig())
     clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)
     faulty = widened_right(cam)
-    results = {}
-    for edges in (False, True):
-        geo = TrailGeometry(GeometryConfig(), cam)
-        f = improved(edge_hypotheses=edges)
-        t = 0.0
-        for _ in range(6):
-            est = f.update(geo.observe(clean, t), t)
-            t += 0.25
-        assert f.width_m == pytest.approx(1.0, abs=0.05)
-        for i in range(7):  # 1.75 s of the same fault, seen with full confidence
-            est = f.update(replace(geo.observe(faulty, t), confidence=1.0), t)
-            t += 0.25
-            if i == 0:
-                assert est.accepted == edges
-                assert f.last_source == ("left" if edges else "")
-        results[edges] = est
-    assert results[True].lateral_offset_m == pytest.approx(0.1, abs=0.03)
-    assert results[False].lateral_offset_m == pytest.approx(-0.3, abs=0.05)  # adopted it
+    geo = TrailGeometry(GeometryConfig(), cam)
+    # The fault's midline measures the trail 0.4 m to the right of where it is: beyond the gate.
+    assert geo.observe(faulty).lateral_offset_m == pytest.approx(-0.3, abs=0.05)
+    f = improved()
+    t = 0.0
+    for _ in range(6):
+        est = f.update(geo.observe(clean, t), t)
+        t += 0.25
+    assert f.width_m == pytest.approx(1.0, abs=0.05)
+    for _ in range(7):  # 1.75 s of the same fault, seen with full confidence
+        est = f.update(replace(geo.observe(faulty, t), confidence=1.0), t)
+        t += 0.25
+        assert est.accepted and f.last_source == "left"  # measured from the untouched edge
+    assert est.lateral_offset_m == pytest.approx(0.1, abs=0.03)
     with pytest.raises(ConfigError, match="edge_sigma_scale"):
         improved(edge_sigma_scale=0.5)
     with pytest.raises(ConfigError, match="width_memory"):

@@ -305,11 +305,6 @@ class ImprovedFilter:
             v = getattr(c, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"filter.improved.{name}: expected a number >= 0, got {v!r}")
-        for name in ("robust_update", "edge_hypotheses", "rival_votes"):
-            if not isinstance(getattr(c, name), bool):
-                raise ConfigError(
-                    f"filter.improved.{name}: expected true or false, got {getattr(c, name)!r}"
-                )
         if not (math.isfinite(c.edge_sigma_scale) and c.edge_sigma_scale >= 1.0):
             raise ConfigError(
                 "filter.improved.edge_sigma_scale: expected a number >= 1, "
@@ -416,10 +411,8 @@ class ImprovedFilter:
             agree = float(np.sum(diff * diff / (2.0 * r))) <= self.cfg.gate_chi2
         self.rejections = self.rejections + 1 if agree else 1
         arc = arc_from_chord(z, *chord)
-        # With rival votes the rival averages its agreeing observations, as the estimate would.
-        self._rejected = (
-            0.5 * (prev + arc) if agree and prev is not None and self.cfg.rival_votes else arc
-        )
+        # The rival averages its agreeing observations, as the estimate would.
+        self._rejected = 0.5 * (prev + arc) if agree and prev is not None else arc
         return self.rejections > self.cfg.max_rejections
 
     @staticmethod
@@ -478,20 +471,12 @@ class ImprovedFilter:
                 self.last_mahalanobis2 = m2
                 inside = m2 <= c.gate_chi2
                 source = "midline"
-                if not inside and c.edge_hypotheses:
+                if not inside:
                     alt = self._edge_alternative(obs, r)
                     if alt is not None:
                         z, h, r, s_inv, innov, m2, chord, source = alt
                         inside = True
-                if not inside and c.robust_update:
-                    # Fused, but weighted down: the inflation puts the innovation back on the
-                    # gate's surface and beyond (a Cauchy-like influence), so a persistent
-                    # disagreement moves the estimate gradually instead of replacing it.
-                    r = r * (m2 / c.gate_chi2) ** 2
-                    s_mat = hph
-                    s_mat.ravel()[::4] += r
-                    s_inv = _inv_sym3(s_mat)
-                if inside or c.robust_update:
+                if inside:
                     gain = self._p @ h.T @ s_inv  # (3, 3)
                     self._x = self._x + gain @ innov
                     i_k = _EYE3 - gain @ h
@@ -499,14 +484,14 @@ class ImprovedFilter:
                     self._last_accept_s = stamp_s
                     self._coast_m = self._coast_rad = 0.0
                     self._conf = conf
-                    if c.rival_votes and self.rejections > 1:
+                    if self.rejections > 1:
                         self.rejections -= 1  # one vote for the estimate against the rival
                     else:
                         self.rejections = 0
                         self._rejected = None
-                    accepted = inside
+                    accepted = True
                     self.last_source = source
-                    if inside and source == "midline":
+                    if source == "midline":
                         self._remember_width(obs.width_m)
                 elif self._reject(z, r, chord):
                     self._init(z, r, chord, stamp_s, conf)
