@@ -14,6 +14,7 @@ MODULES = (
     "trailnav.navigation.arc",
     "trailnav.navigation.compensation",
     "trailnav.navigation.control",
+    "trailnav.navigation.fits",
     "trailnav.navigation.geometry",
     "trailnav.navigation.linalg3",
     "trailnav.segmentation.deploy",

@@ -50,7 +50,7 @@ import numpy.typing as npt
 
 from trailnav.config import FilterConfig, GeometryConfig
 from trailnav.errors import ConfigError
-from trailnav.navigation.geometry import chord_span, fit_path, path_at_body
+from trailnav.navigation.fits import chord_span, fit_path, path_at_body
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
 __all__ = [
@@ -232,7 +232,7 @@ class PaperCompensation:
 
         Pixel space: the value at the bottom tracked row (p = 0), scaled to metres. Metric
         space: the fit at ``near_m`` carried back to the body along the fit's chord (see
-        :func:`~trailnav.navigation.geometry.path_at_body`; the fit's own value at ``x = 0``
+        :func:`~trailnav.navigation.fits.path_at_body`; the fit's own value at ``x = 0``
         is an extrapolation beyond what the camera sees).
         """
         if self.cfg.geometry_space != "metric":
