@@ -3,7 +3,8 @@
 from trailnav.navigation.compensation import LearningOnly, PaperCompensation
 from trailnav.navigation.control import Controller
 from trailnav.navigation.filter import ImprovedFilter, PathFilter, make_filter
-from trailnav.navigation.geometry import TrailGeometry, observe_trail, validate_class_map
+from trailnav.navigation.geometry import TrailGeometry
+from trailnav.navigation.observation import observe_trail, validate_class_map
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
 from trailnav.navigation.planner import Planner, PlannerOutput
 

@@ -58,8 +58,8 @@ from trailnav.navigation.arc import (
     predict_path,
 )
 from trailnav.navigation.compensation import LearningOnly, PaperCompensation
-from trailnav.navigation.geometry import one_edge_measurement
 from trailnav.navigation.linalg3 import sym3_adjugate
+from trailnav.navigation.observation import one_edge_measurement
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
 __all__ = [

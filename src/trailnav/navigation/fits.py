@@ -1,6 +1,6 @@
 """Fits: the trail's polynomial on the ground, the paper's yaw, and the look-ahead line.
 
-The formulas of :func:`~trailnav.navigation.geometry.observe_trail`, as pure functions on the
+The formulas of :func:`~trailnav.navigation.observation.observe_trail`, as pure functions on the
 midpoints (or edges) of a trail in the body frame: :func:`paper_yaw` is the paper's eq. (1),
 :func:`fit_path` the weighted least-squares polynomial ``y(x)``, :func:`chord_span` and
 :func:`path_at_body` turn a fit into the look-ahead line (lateral offset and heading at the

@@ -5,7 +5,7 @@ fails safe: a bad class map, a non-finite stamp or any unexpected error inside t
 zero-velocity FAULT command with the reason (and a log line) instead of an exception that would
 leave the last command running. :meth:`Planner.observe_strict` raises instead, for callers who
 want the error. The command's confidence is the filter's times the plausibility
-(:func:`~trailnav.navigation.geometry.trail_plausibility`) of the last frame that showed a
+(:func:`~trailnav.navigation.observation.trail_plausibility`) of the last frame that showed a
 trail: a frame that does not look like a trail gives a DEGRADED command, slowed and with a
 bounded yaw rate, whose reason says what was implausible.
 """

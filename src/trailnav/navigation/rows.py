@@ -7,7 +7,7 @@ its edges up. :func:`_measure_rows` turns the tracked runs of
 :func:`~trailnav.navigation.runs.track_trail` into per-row edges and midpoints in the image and
 on the ground, border and edge-jump flags, fit weights, rows cut by one border rebuilt from the
 visible edge and the trail's width, and the width itself. Both serve
-:func:`~trailnav.navigation.geometry.observe_trail`; nothing here is public API.
+:func:`~trailnav.navigation.observation.observe_trail`; nothing here is public API.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Runs and tracking: the sampled grid of a class map, its traversable runs, the tracked trail.
 
-The first steps of :func:`~trailnav.navigation.geometry.observe_trail`, as pure functions:
+The first steps of :func:`~trailnav.navigation.observation.observe_trail`, as pure functions:
 :func:`sample_grid` picks the sampled columns (mirror-symmetric about the image centre) and rows
 (bottom first), :func:`subsample` reads a map at them, :func:`find_runs` finds every
 traversable run of every sampled row at once (one difference and one nonzero over the whole
