@@ -1,8 +1,9 @@
 """Procedural garden and city simulator: trail, scene, renderer with exact labels."""
 
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
+from trailnav.sim.raster import CITYSCAPES_IDS
 from trailnav.sim.renderer import Rendered, Renderer, trot_disturbance
-from trailnav.sim.scene import CITY_TRAIL, CITYSCAPES_IDS, Occluder, Scene, build_scene
+from trailnav.sim.scene import CITY_TRAIL, Occluder, Scene, build_scene
 from trailnav.sim.trail import Trail, TrailProjection
 
 __all__ = [
