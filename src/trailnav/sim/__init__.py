@@ -1,9 +1,11 @@
 """Procedural garden and city simulator: trail, scene, renderer with exact labels."""
 
+from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.raster import CITYSCAPES_IDS
 from trailnav.sim.renderer import Rendered, Renderer, trot_disturbance
-from trailnav.sim.scene import CITY_TRAIL, Occluder, Scene, build_scene
+from trailnav.sim.scene import Scene, build_scene
+from trailnav.sim.sprites import Occluder
 from trailnav.sim.trail import Trail, TrailProjection
 
 __all__ = [

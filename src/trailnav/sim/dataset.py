@@ -43,9 +43,10 @@ from trailnav.config import CameraConfig
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import write_label, write_rgb
 from trailnav.data.writers import NamedBox, write_cityscapes_pair, write_coco, write_voc, write_yolo
+from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.renderer import Renderer
-from trailnav.sim.scene import CITY_TRAIL, build_scene
+from trailnav.sim.scene import build_scene
 from trailnav.sim.trail import Trail
 from trailnav.types import CLASS_NAMES, SKY, TRAVERSABLE, UNTRAVERSABLE
 

@@ -27,9 +27,10 @@ from trailnav.config import CameraConfig
 from trailnav.errors import SimError
 from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
+from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig, check_config
 from trailnav.sim.raster import CITYSCAPES_IDS, CITYSCAPES_TO_CLASS
-from trailnav.sim.scene import CITY_TRAIL, Scene, build_scene
+from trailnav.sim.scene import Scene, build_scene
 from trailnav.sim.textures import TiledTexture
 from trailnav.sim.trail import Trail
 from trailnav.types import CLASS_COLORS_RGB, SKY, UNTRAVERSABLE
