@@ -9,7 +9,7 @@ import pytest
 
 MODULES = (
     "trailnav.data.boxes",
-    "trailnav.sim.dataset",
+    "trailnav.sim.box_labels",
     "trailnav.experiments.report",
     "trailnav.navigation.arc",
     "trailnav.navigation.compensation",
