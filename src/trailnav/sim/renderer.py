@@ -10,6 +10,12 @@ their labels. Sky: a gradient plus a tiled cloud layer on a plane 800 m up.
 
 Depth convention: ``depth_m`` is the distance along the optical axis (the z of the point in the
 camera's optical frame, as a depth camera reports it); sky pixels are ``inf``.
+
+:class:`Renderer` draws the ground and post-processes the frame (motion blur, exposure, sensor
+noise) here; it inherits the sky layers (sky, clouds, panorama, distant tree line) from
+:mod:`~trailnav.sim.render_sky` and the standing objects from
+:mod:`~trailnav.sim.render_objects`. This module also writes contact sheets of rendered frames
+for people to look at (:func:`render_preview`).
 """
 
 from __future__ import annotations
@@ -25,11 +31,12 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig
 from trailnav.errors import SimError
-from trailnav.sim import photo as ph
-from trailnav.sim import textures as tx
 from trailnav.sim.city import CITY_TRAIL
+from trailnav.sim.compositing import _copy_masked, _lerp_u8
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig, check_config
 from trailnav.sim.raster import CITYSCAPES_IDS, CITYSCAPES_TO_CLASS
+from trailnav.sim.render_objects import _ObjectLayer
+from trailnav.sim.render_sky import _SkyLayer
 from trailnav.sim.scene import Scene, build_scene
 from trailnav.sim.textures import TiledTexture
 from trailnav.sim.trail import Trail
@@ -41,7 +48,6 @@ U8 = npt.NDArray[Any]  # uint8 images (OpenCV's stubs do not carry dtypes)
 F32 = npt.NDArray[Any]  # float32 images
 F64 = npt.NDArray[Any]  # float64 arrays
 
-_NEAR_M = 0.05
 _HAZE_START_M = 2.0  # aerial haze starts this far from the camera
 _SKY_RANGE_H = 1000.0  # ground farther than this many camera heights counts as sky
 
@@ -100,20 +106,13 @@ def _body_from_world(pose: tuple[float, float, float]) -> F64:
     return np.array([[c, s, -(c * x + s * y)], [-s, c, s * x - c * y], [0.0, 0.0, 1.0]])
 
 
-def _plane_homography(cam: Camera, z_m: float) -> F64:
-    """Homography (3, 3) from body-frame points (x, y) on the plane z = z_m to pixels."""
-    c = cam.position_body
-    m = np.array([[1.0, 0.0, -c[0]], [0.0, 1.0, -c[1]], [0.0, 0.0, z_m - c[2]]])
-    return cam.K @ cam.rotation.T @ m
-
-
 def _tile_map(origin_xy: tuple[float, float], m_px: float) -> F64:
     """World (x, y) -> tile pixel (col, row), with the tile origin at ``origin_xy``."""
     ox, oy = origin_xy
     return np.array([[1.0 / m_px, 0.0, -ox / m_px], [0.0, -1.0 / m_px, oy / m_px], [0, 0, 1.0]])
 
 
-class Renderer:
+class Renderer(_SkyLayer, _ObjectLayer):
     """Renders frames of one scene through one camera.
 
     Args:
@@ -471,332 +470,6 @@ class Renderer:
         k = int(np.searchsorted(np.asarray(look.section_ends_m), s))
         return look.section_details[min(k, len(look.section_details) - 1)]
 
-    # --------------------------------------------------------------------------- backdrop
-    def _backdrop_mask(
-        self,
-        cam: Camera,
-        pose: tuple[float, float, float],
-        abc: tuple[float, float, float],
-        n_max: int,
-        sky_mask: npt.NDArray[np.bool_],
-    ) -> npt.NDArray[np.bool_]:
-        """Pixels of the distant tree line (per column: from its top row down to the horizon)."""
-        bd = self.scene.backdrop
-        assert bd is not None
-        a, b, c = abc
-        rot = cam.rotation
-        # azimuth of each column at the horizon (rays with zero body z)
-        v_h = -(c + a * self._u) / b
-        xn = (self._u - cam.cx) / cam.fx
-        yn = (v_h - cam.cy) / cam.fy
-        dx = rot[0, 0] * xn + rot[0, 1] * yn + rot[0, 2]
-        dy = rot[1, 0] * xn + rot[1, 1] * yn + rot[1, 2]
-        az = (np.arctan2(dy, dx) + pose[2]) % (2.0 * math.pi)
-        n = len(bd.heights_m)
-        idx = (az * (n / (2.0 * math.pi))).astype(np.int64) % n
-        self._bd_idx = idx
-        tan_e = bd.heights_m[idx] / bd.distance_m  # tangent of the tree line's elevation
-        # body-z of the ray (u, v) = a u + b v + c; elevation tangent = that / |d_xy|
-        norm_xy = np.hypot(dx, dy)
-        v_top = (tan_e * norm_xy - c - a * self._u) / b
-        return (self._v[:n_max, None] >= v_top[None, :]) & sky_mask
-
-    def _draw_backdrop(self, img: U8, n_max: int, mask: npt.NDArray[np.bool_]) -> None:
-        bd = self.scene.backdrop
-        look = self.scene.look
-        assert bd is not None and bd.colours is not None and look is not None
-        rows = np.flatnonzero(mask.any(1))
-        if rows.size == 0:
-            return
-        r0, r1 = int(rows[0]), int(rows[-1]) + 1  # the band the tree line covers
-        col = bd.colours[self._bd_idx]  # (W, 3)
-        hz = 1.0 - math.exp(-bd.distance_m / (2.0 * self.scene.cfg.haze_distance_m))
-        col = col.astype(np.float32) * (1.0 - hz) + np.asarray(look.haze_rgb, np.float32) * hz
-        # foliage texture indexed by azimuth bin and row (turns with the camera)
-        tex = tx.tileable_noise(256, 40, 3, seed=5)
-        fol = tex[np.arange(r0, r1)[:, None] % 256, (self._bd_idx * 3)[None, :] % 256]
-        shade = (0.65 + 0.6 * fol)[..., None]
-        strip = np.clip(col[None, :, :] * shade, 0, 255).astype(np.uint8)
-        _copy_masked(strip, mask[r0:r1], img[r0:r1])
-
-    # --------------------------------------------------------------------------- sky
-    def _panorama(
-        self, cam: Camera, pose: tuple[float, float, float], n_max: int, rgb: bool
-    ) -> tuple[npt.NDArray[np.bool_], U8 | None]:
-        """The scene's panorama over rows [0, n_max): (sky mask, RGB or None), by ray direction."""
-        name = self.scene.panorama
-        assert name is not None
-        pano = ph.panorama(name)
-        rot = cam.rotation
-        xn = ((self._u - cam.cx) / cam.fx)[None, :]
-        yn = ((self._v[:n_max] - cam.cy) / cam.fy)[:, None]
-        dx = rot[0, 0] * xn + rot[0, 1] * yn + rot[0, 2]  # (n_max, W): body-frame ray
-        dy = rot[1, 0] * xn + rot[1, 1] * yn + rot[1, 2]
-        dz = rot[2, 0] * xn + rot[2, 1] * yn + rot[2, 2]
-        az = np.arctan2(dy, dx) + pose[2]
-        el = np.arctan2(dz, np.hypot(dx, dy))
-        hp, wp = pano.sky.shape
-        mx = ((-az / (2.0 * math.pi)) % 1.0 * wp).astype(np.float32)
-        my = np.clip((1.0 - el / (0.5 * math.pi)) * hp, 0.0, hp - 1.0).astype(np.float32)
-        sky = cv2.remap(
-            pano.sky.view(np.uint8), mx, my, cv2.INTER_NEAREST, borderMode=cv2.BORDER_WRAP
-        ).astype(bool)
-        if not rgb:
-            return sky, None
-        img = cv2.remap(pano.rgb, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
-        look = self.scene.look
-        assert look is not None
-        # the camera's exposure: the scene's light, and sometimes a sky that blows out
-        boost = 1.0 + 0.6 * ((self.scene.seed * 0.6180339887) % 1.0)
-        gain = np.asarray(look.white_balance, np.float32) * np.float32(look.gain * boost)
-        return sky, np.clip(img.astype(np.float32) * gain, 0, 255).astype(np.uint8)
-
-    def _sky(
-        self,
-        img: U8,
-        cam: Camera,
-        t_bw: F64,
-        pose: tuple[float, float, float],
-        n_max: int,
-        mask: npt.NDArray[np.bool_],
-        abc: tuple[float, float, float],
-    ) -> None:
-        look = self.scene.look
-        assert look is not None
-        w = self.cfg.width_px
-        a, b, c = abc
-        # gradient: smooth, so computed on a coarse grid and resized
-        step = self._lo_step
-        nlo = max(math.ceil(n_max / step), 1)
-        sin_lo = (
-            a * self._lo_u[None, :] + b * (np.arange(nlo) * step + (step - 1) / 2.0)[:, None] + c
-        ) * self._lo_invnorm[:nlo]
-        t_lo = np.sqrt(np.clip(sin_lo * (1.0 / 0.7), 0.0, 1.0)).astype(np.float32)[..., None]
-        hor = np.asarray(look.sky_horizon_rgb, np.float32)
-        zen = np.asarray(look.sky_zenith_rgb, np.float32)
-        grad_lo = np.clip(hor + t_lo * (zen - hor), 0, 255).astype(np.uint8)
-        sky = cv2.resize(grad_lo, (w, nlo * step), interpolation=cv2.INTER_LINEAR)[:n_max]
-        # cloud layer on a plane high above, pre-tiled
-        cam_w = self._camera_world_xy(cam, pose)
-        hc = _plane_homography(cam, look.cloud_height_m) @ t_bw
-        m = look.clouds.map_from_world(*cam_w) @ np.linalg.inv(hc)
-        dens = cv2.warpPerspective(
-            look.clouds.image,
-            m,
-            (w, n_max),
-            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-            borderMode=cv2.BORDER_CONSTANT,
-            borderValue=0,
-        )
-        # cloud weight: a LUT on the density (cover threshold) times a fade near the horizon
-        k8 = cv2.LUT(dens, self._cloud_lut(look.cloud_cover))
-        fade_lo = np.clip(sin_lo * 12.0, 0.0, 1.0) * 255.0
-        fade8 = cv2.resize(
-            fade_lo.astype(np.uint8), (w, nlo * step), interpolation=cv2.INTER_LINEAR
-        )[:n_max]
-        k8 = cv2.multiply(k8, fade8, scale=1.0 / 255.0)
-        sky = _lerp_u8(self._cloud_img()[:n_max], sky, cv2.cvtColor(k8, cv2.COLOR_GRAY2RGB))
-        _copy_masked(sky, mask, img[:n_max])
-
-    # --------------------------------------------------------------------------- objects
-    def _draw_occluders(
-        self,
-        cam: Camera,
-        pose: tuple[float, float, float],
-        labels: U8,
-        image: U8 | None,
-        depth_m: F32 | None,
-        ids: U8 | None,
-    ) -> None:
-        sc = self.scene
-        if not sc.occluders:
-            return
-        w_img, h_img = self.cfg.width_px, self.cfg.height_px
-        cwx, cwy = self._camera_world_xy(cam, pose)
-        rx = self._occ_xy[:, 0] - cwx
-        ry = self._occ_xy[:, 1] - cwy
-        cyaw, syaw = math.cos(pose[2]), math.sin(pose[2])
-        fwd = rx * cyaw + ry * syaw
-        lat = ry * cyaw - rx * syaw
-        r = self._occ_r
-        cand = np.flatnonzero(
-            (fwd + r > 0)
-            & (np.abs(lat) < fwd * self._tan_half_fov + r)
-            & (fwd < self.cfg.max_occluder_distance_m + r)
-        )
-        if len(cand) == 0:
-            return
-        # ---- quad corners of all candidates at once (body frame, then optical)
-        vx, vy = rx[cand], ry[cand]
-        nv = np.maximum(np.hypot(vx, vy), 1e-9)
-        wall = self._occ_is_wall[cand]
-        # billboard: width axis = camera's right (view rotated clockwise); wall: its own yaw
-        ax = np.where(wall, self._occ_wall_cos[cand], vy / nv) * self._occ_hw[cand]
-        ay = np.where(wall, self._occ_wall_sin[cand], -vx / nv) * self._occ_hw[cand]
-        # body frame: rotate world offsets from the robot by -yaw
-        px = self._occ_xy[cand, 0] - pose[0]
-        py = self._occ_xy[cand, 1] - pose[1]
-        bx, by = px * cyaw + py * syaw, py * cyaw - px * syaw
-        abx, aby = ax * cyaw + ay * syaw, ay * cyaw - ax * syaw
-        n = len(cand)
-        base = self._occ_base[cand]
-        top = base + self._occ_h[cand]
-        corners = np.empty((n, 4, 3))
-        corners[:, 0, 0] = corners[:, 3, 0] = bx - abx  # left
-        corners[:, 0, 1] = corners[:, 3, 1] = by - aby
-        corners[:, 1, 0] = corners[:, 2, 0] = bx + abx  # right
-        corners[:, 1, 1] = corners[:, 2, 1] = by + aby
-        corners[:, 0, 2] = corners[:, 1, 2] = top
-        corners[:, 2, 2] = corners[:, 3, 2] = base
-        rot = cam.rotation
-        cpos = cam.position_body
-        q = (corners - cpos) @ rot  # (N, 4, 3) optical: R^T p
-        z = q[..., 2]
-        front = z > _NEAR_M
-        nfront = front.sum(1)
-        clipped = nfront < 4
-        zz = np.where(front, z, 1.0)
-        u = q[..., 0] / zz * cam.fx + cam.cx
-        v = q[..., 1] / zz * cam.fy + cam.cy
-        keep = (nfront > 0) & (
-            clipped | ~((u.max(1) < 0) | (u.min(1) > w_img) | (v.max(1) < 0) | (v.min(1) > h_img))
-        )
-        sel = np.flatnonzero(keep)
-        if len(sel) == 0:
-            return
-        # sprite (col, row, 1) -> optical -> image: H = K R^T [c_vec r_vec p00 - c]
-        ci = cand[sel]
-        qm = np.empty((len(sel), 3, 3))
-        qm[:, 0, 0] = 2.0 * abx[sel] / self._occ_sw[ci]
-        qm[:, 1, 0] = 2.0 * aby[sel] / self._occ_sw[ci]
-        qm[:, 2, 0] = 0.0
-        qm[:, :2, 1] = 0.0
-        qm[:, 2, 1] = -(top[sel] - base[sel]) / self._occ_sh[ci]
-        qm[:, :, 2] = corners[sel, 0, :] + 0.5 * qm[:, :, 0] + 0.5 * qm[:, :, 1] - cpos
-        hmat = cam.K @ (rot.T @ qm)  # (M, 3, 3) sprite -> image
-        # A sprite seen exactly edge-on (the camera in its plane) covers no pixels and has
-        # no inverse: skip it rather than fail the frame.
-        det = np.linalg.det(hmat)
-        scale = np.abs(hmat).max(axis=(1, 2)) ** 3
-        edge_on = ~(np.abs(det) > 1e-12 * np.maximum(scale, 1e-300))
-        hmat[edge_on] = np.eye(3)
-        hinv = np.linalg.inv(hmat)  # (M, 3, 3) image -> sprite
-        x0s = np.clip(np.floor(u[sel].min(1)), 0, w_img).astype(np.int64)
-        x1s = np.clip(np.ceil(u[sel].max(1)) + 1, 0, w_img).astype(np.int64)
-        y0s = np.clip(np.floor(v[sel].min(1)), 0, h_img).astype(np.int64)
-        y1s = np.clip(np.ceil(v[sel].max(1)) + 1, 0, h_img).astype(np.int64)
-        dist = np.hypot(fwd[ci], lat[ci])
-        order = np.argsort(-dist, kind="stable")
-        for j in order:
-            if edge_on[j]:
-                continue
-            k = int(sel[j])
-            oi = int(ci[j])
-            if clipped[k]:
-                poly = _clip_near(q[k])
-                if len(poly) < 3:
-                    continue
-                pu = poly[:, 0] / poly[:, 2] * cam.fx + cam.cx
-                pv = poly[:, 1] / poly[:, 2] * cam.fy + cam.cy
-                x0 = max(math.floor(float(pu.min())), 0)
-                x1 = min(math.ceil(float(pu.max())) + 1, w_img)
-                y0 = max(math.floor(float(pv.min())), 0)
-                y1 = min(math.ceil(float(pv.max())) + 1, h_img)
-            else:
-                x0, x1, y0, y1 = int(x0s[j]), int(x1s[j]), int(y0s[j]), int(y1s[j])
-            if x1 <= x0 or y1 <= y0:
-                continue
-            hm = hinv[j].copy()
-            hm[:, 2] += hm[:, 0] * x0 + hm[:, 1] * y0  # ROI pixel -> sprite
-            self._draw_quad(
-                oi,
-                hm,
-                q[k],
-                bool(clipped[k]),
-                (x0, y0, x1, y1),
-                cam,
-                labels,
-                image,
-                depth_m,
-                ids,
-                float(dist[j]),
-            )
-
-    def _draw_quad(
-        self,
-        oi: int,
-        hinv: F64,
-        q: F64,
-        clipped: bool,
-        roi: tuple[int, int, int, int],
-        cam: Camera,
-        labels: U8,
-        image: U8 | None,
-        depth_m: F32 | None,
-        ids: U8 | None,
-        dist: float,
-    ) -> None:
-        o = self.scene.occluders[oi]
-        x0, y0, x1, y1 = roi
-        size = (x1 - x0, y1 - y0)
-        col: U8 | None = None
-        if image is not None and o.rgb is not None:
-            rgba = self._sprite_rgba(oi)
-            warped = cv2.warpPerspective(
-                rgba,
-                hinv,
-                size,
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=0,
-            )
-            a = cv2.extractChannel(warped, 3)
-            col = cv2.cvtColor(warped, cv2.COLOR_RGBA2RGB)
-        else:
-            a = cv2.warpPerspective(
-                o.alpha,
-                hinv,
-                size,
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=0,
-            )
-        mask = a >= 128
-        invz: F64 | None = None
-        if clipped or depth_m is not None:
-            # plane through the quad in the optical frame: 1/depth is affine in (u, v)
-            nrm = np.cross(q[1] - q[0], q[3] - q[0])
-            kk = float(nrm @ q[0])
-            if abs(kk) < 1e-12:
-                return
-            uu = (np.arange(x0, x1) - cam.cx) / cam.fx
-            vv = (np.arange(y0, y1) - cam.cy) / cam.fy
-            invz = (nrm[0] * uu[None, :] + nrm[1] * vv[:, None] + nrm[2]) / kk
-            if clipped:
-                mask &= invz > 1e-6
-        np.copyto(labels[y0:y1, x0:x1], UNTRAVERSABLE, where=mask)
-        if ids is not None:
-            np.copyto(ids[y0:y1, x0:x1], o.cityscapes_id, where=mask)
-        if depth_m is not None and invz is not None:
-            with np.errstate(divide="ignore"):
-                np.copyto(depth_m[y0:y1, x0:x1], (1.0 / invz).astype(np.float32), where=mask)
-        if image is not None and col is not None:
-            hz = 1.0 - math.exp(-dist / self.scene.cfg.haze_distance_m)
-            if hz > 0.02:
-                col = cv2.addWeighted(
-                    col, 1.0 - hz, self._haze_img()[: size[1], : size[0]], hz, 0.0
-                )
-            _copy_masked(col, mask, image[y0:y1, x0:x1])
-
-    def _sprite_rgba(self, oi: int) -> U8:
-        got = self._rgba.get(oi)
-        if got is None:
-            o = self.scene.occluders[oi]
-            assert o.rgb is not None
-            got = np.dstack([o.rgb, o.alpha])
-            self._rgba[oi] = got
-        return got
-
     # --------------------------------------------------------------------------- post
     def _post(self, img: U8, t_s: float, speed_m_s: float) -> U8:
         w, h = self.cfg.width_px, self.cfg.height_px
@@ -819,14 +492,6 @@ class Renderer:
             img = cv2.subtract(img, neg[oy : oy + h, ox : ox + w])
         return img
 
-    def _cloud_lut(self, cover: float) -> U8:
-        if self._cloud_lut_arr is None:
-            d = np.arange(256, dtype=np.float64) / 255.0
-            self._cloud_lut_arr = (np.clip((d - (1.0 - cover)) * 3.0, 0.0, 1.0) * 255).astype(
-                np.uint8
-            )
-        return self._cloud_lut_arr
-
     def _filled_img(self, name: str) -> U8:
         """A frame-sized image of the scene look's colour ``name`` ("cloud_rgb", "haze_rgb")."""
         img = self._filled.get(name)
@@ -837,9 +502,6 @@ class Renderer:
             img[:] = np.asarray(getattr(look, name), np.float32).astype(np.uint8)
             self._filled[name] = img
         return img
-
-    def _cloud_img(self) -> U8:
-        return self._filled_img("cloud_rgb")
 
     def _haze_img(self) -> U8:
         return self._filled_img("haze_rgb")
@@ -856,48 +518,12 @@ class Renderer:
         return self._noise
 
 
-def _copy_masked(src: U8, mask: npt.NDArray[np.bool_], dst: U8) -> None:
-    """``dst[mask] = src[mask]`` for (H, W, 3) images and an (H, W) mask, in place.
-
-    ``np.copyto(dst, src, where=mask[..., None])`` gives the same pixels, dozens of times slower
-    (a broadcast boolean mask per channel).
-    """
-    cv2.copyTo(src, np.ascontiguousarray(mask).view(np.uint8), dst)
-
-
 def _mix64(x: int) -> int:
     """SplitMix64 finaliser: a well-mixed 64-bit hash of an integer."""
     x &= 0xFFFFFFFFFFFFFFFF
     x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
     x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
     return x ^ (x >> 31)
-
-
-def _lerp_u8(a: U8, b: U8, w8: U8, out: U8 | None = None) -> U8:
-    """``a * w + b * (1 - w)`` for uint8 images with weights ``w8 / 255`` (same shape).
-
-    ``out`` (which may be ``a`` or ``b``) receives the result in place.
-    """
-    return cv2.add(
-        cv2.multiply(a, w8, scale=1.0 / 255.0),
-        cv2.multiply(b, cv2.bitwise_not(w8), scale=1.0 / 255.0),
-        dst=out,
-    )
-
-
-def _clip_near(q: F64) -> F64:
-    """Clip a convex polygon (N, 3) in the optical frame to z >= the near plane."""
-    out = []
-    n = len(q)
-    for i in range(n):
-        p, nx = q[i], q[(i + 1) % n]
-        pin, nin = p[2] > _NEAR_M, nx[2] > _NEAR_M
-        if pin:
-            out.append(p)
-        if pin != nin:
-            t = (_NEAR_M - p[2]) / (nx[2] - p[2])
-            out.append(p + t * (nx - p))
-    return np.array(out).reshape(-1, 3)
 
 
 def colorize_labels(labels: U8) -> U8:
