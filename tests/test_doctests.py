@@ -9,13 +9,14 @@ import pytest
 
 MODULES = (
     "trailnav.data.boxes",
-    "trailnav.sim.dataset",
+    "trailnav.sim.box_labels",
     "trailnav.experiments.report",
+    "trailnav.navigation.arc",
     "trailnav.navigation.compensation",
     "trailnav.navigation.control",
-    "trailnav.navigation.filter",
-    "trailnav.navigation.geometry",
+    "trailnav.navigation.fits",
     "trailnav.navigation.linalg3",
+    "trailnav.navigation.observation",
     "trailnav.segmentation.deploy",
     "trailnav.segmentation.registry",
     "trailnav.sim.renderer",
