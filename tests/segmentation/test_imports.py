@@ -42,3 +42,41 @@ def test_the_runtime_segments_and_plans_with_torch_unimportable():
     )
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
     assert out.stdout.startswith("ok")
+
+
+def test_trailnav_run_on_a_video_needs_neither_plots_nor_scikit_image_nor_torch(tmp_path):
+    """``pip install 'trailnav[runtime]'`` is enough for ``trailnav run`` on a video: the run
+    goes through the bundled model with matplotlib, scikit-image and torch unimportable."""
+    import json
+
+    import cv2
+    import numpy as np
+
+    video = tmp_path / "walk.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 4.0, (320, 240))
+    for i in range(6):
+        frame = np.full((240, 320, 3), (40, 140, 60), np.uint8)  # grass
+        cv2.fillPoly(
+            frame,
+            [np.array([[100 + i, 239], [220 + i, 239], [165, 90], [155, 90]])],
+            (90, 120, 150),
+        )
+        frame[:80] = (235, 200, 150)  # sky
+        writer.write(frame)
+    writer.release()
+    code = "\n".join(
+        [
+            "import sys",
+            "for name in ('torch', 'matplotlib', 'skimage'):",
+            "    sys.modules[name] = None  # any import of them now raises ImportError",
+            "from trailnav.cli.main import main",
+            f"rc = main(['run', '--source', {str(video)!r}, '--out', {str(tmp_path / 'out')!r},"
+            " '--quiet'])",
+            "assert not [m for m in sys.modules if m.startswith(('torch.', 'matplotlib.'))]",
+            "sys.exit(rc)",
+        ]
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["frames"] == 6 and summary["error"] is None
+    assert (tmp_path / "out" / "overlay.mp4").stat().st_size > 0
