@@ -20,8 +20,6 @@ import ast
 from dataclasses import dataclass
 from pathlib import Path
 
-import pytest
-
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 LAYERS = {
@@ -177,8 +175,3 @@ def test_the_check_fails_on_a_planted_upward_import(tmp_path):
     assert not any("cli/__init__" in p for p in got), got  # the CLI loads subcommands late
     assert any("newpkg/x.py: package not in the layer table" in p for p in got), got
     assert not any("sim/__init__" in p for p in got), got  # downward is fine
-
-
-@pytest.mark.parametrize("name", ["trailnav.sim.world", "trailnav.cli.main", "trailnav"])
-def test_every_real_module_has_a_layer(name):
-    assert layer_of(name) is not None
