@@ -63,3 +63,46 @@ def test_every_run_of_a_grid_gets_the_grids_scene(monkeypatch):
     )
     ex.run_grid(cfg, progress=False)
     assert seen == [scene, scene]
+
+
+def test_saved_configs_are_the_configs_that_ran(monkeypatch, tmp_path):
+    """Each (perception, filter, speed) group saves the navigation config its runs used."""
+    from dataclasses import replace
+
+    import yaml
+
+    from trailnav.config import NavigationConfig, from_dict
+    from trailnav.sim import experiment as ex
+    from trailnav.sim.world import ClosedLoopConfig
+
+    ran = {}
+    real = ex.run_closed_loop
+
+    def spy(seed, loop, nav, **kwargs):
+        ran[(nav.filter.kind, nav.controller.speed_m_s)] = nav
+        return real(seed, loop, nav, **kwargs)
+
+    monkeypatch.setattr(ex, "run_closed_loop", spy)
+    cfg = ex.ExperimentConfig(
+        trails=1,
+        speeds_m_s=(0.4, 0.9),
+        filters=("none", "improved"),
+        loop=replace(ClosedLoopConfig(), run_length_m=1.0, latency_s=0.2),
+        workers=1,
+    )
+    ex.write_outputs(cfg, ex.run_grid(cfg, progress=False), tmp_path)
+    saved = sorted(p.name for p in (tmp_path / "configs").iterdir())
+    assert saved == [
+        "oracle_improved_0.4.yaml",
+        "oracle_improved_0.9.yaml",
+        "oracle_none_0.4.yaml",
+        "oracle_none_0.9.yaml",
+    ]
+    assert len(ran) == 4
+    for (kind, speed), nav in ran.items():
+        data = yaml.safe_load((tmp_path / "configs" / f"oracle_{kind}_{speed:g}.yaml").read_text())
+        loaded = from_dict(NavigationConfig, data["navigation"])
+        assert loaded == nav
+        assert loaded.controller.speed_m_s == speed and loaded.filter.kind == kind
+        assert loaded.filter.improved.latency_s == 0.2  # the loop's latency, compensated
+        assert data["loop"]["latency_s"] == 0.2 and data["faults"] is None

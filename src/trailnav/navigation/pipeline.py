@@ -1,9 +1,11 @@
 """``NavigationPipeline``: frame in, velocity command out.
 
 Composes a segmenter (class map + confidence) with the planner (trail geometry -> path filter ->
-controller). It is unaware of where frames come from: the ROS node, the video/bag runner and the
-simulator all drive this same object. Frame stamps drive the filter and the controller's rate
-limits, not wall time, so a replay is deterministic.
+controller). It is unaware of where frames come from: both ROS nodes, the video/bag runner
+(:mod:`trailnav.runner`) and the closed-loop simulator all drive this same object; the nodes and
+the simulator zero the command with a :class:`~trailnav.navigation.watchdog.Watchdog` when
+frames stop. Frame stamps drive the filter and the controller's rate limits, not wall time, so
+a replay is deterministic.
 
 It fails safe at its boundaries: a frame that is not RGB uint8, a stamp that does not advance
 past the previous frame's (repeated: the frame is dropped; earlier: the clock jumped back and
@@ -106,7 +108,10 @@ class NavigationPipeline:
         cfg: the navigation configuration.
         watchdog_s: a segmentation that takes longer than this gives a zero FAULT command (its
             result would steer by a view that old); the ROS node passes its own watchdog.
-        clock: the clock that times the segmenter (seconds; monotonic).
+        clock: the clock that times the segmenter (seconds; monotonic). The simulator passes
+            its own time, which stands still while a frame is processed (it models the delay
+            with its latency), so a slow host never changes a run.
+        camera: the camera the class maps come from (default: from ``cfg.camera``).
     """
 
     def __init__(
@@ -116,12 +121,13 @@ class NavigationPipeline:
         *,
         watchdog_s: float = 0.5,
         clock: Callable[[], float] = time.perf_counter,
+        camera: Camera | None = None,
     ) -> None:
         if not (math.isfinite(watchdog_s) and watchdog_s > 0):
             raise ConfigError(f"watchdog_s: expected a positive number, got {watchdog_s!r}")
         self.cfg = cfg or NavigationConfig()
         self.segmenter = segmenter
-        self.planner = Planner(self.cfg)
+        self.planner = Planner(self.cfg, camera=camera)
         self.watchdog_s = watchdog_s
         self._clock = clock
         self._last_stamp: float | None = None

@@ -1,7 +1,13 @@
 """Grids of closed-loop runs: seeded trails x speeds x filters x perception modes.
 
 Runs go to worker processes; the results are a CSV of runs, a markdown table of success rates
-with Wilson 95 % intervals, plots, the resolved configuration and a JSON summary.
+with Wilson 95 % intervals, plots, a JSON summary, the grid's configuration and, for each
+(perception, filter, speed), the configuration that ran.
+
+The grid axes are the only place the forward speed, the filter and the filter's latency
+compensation are set: :func:`cell_setup` makes each cell's navigation configuration from the
+base one (speed and filter from the cell, latency compensation equal to the loop's latency),
+and the run uses that configuration as it is.
 """
 
 from __future__ import annotations
@@ -32,9 +38,10 @@ from trailnav.sim.world import ClosedLoopConfig, RunResult, run_closed_loop
 __all__ = [
     "PERCEPTIONS",
     "Cell",
+    "CellSetup",
     "ExperimentConfig",
+    "cell_setup",
     "check_experiment",
-    "loop_for",
     "model_segmenter",
     "run_grid",
     "summarise",
@@ -119,10 +126,10 @@ class Cell:
     seed: int
 
 
-_SEGMENTERS: dict[str, Any] = {}  # per process: model path -> OnnxSegmenter
+_SEGMENTERS: dict[str, OnnxSegmenter] = {}  # per process: model path -> OnnxSegmenter
 
 
-def model_segmenter(model_path: str | None, num_threads: int | None = 1) -> Any:
+def model_segmenter(model_path: str | None, num_threads: int | None = 1) -> OnnxSegmenter:
     """The (cached, per process) ONNX segmenter of the ``model`` perception mode.
 
     Raises:
@@ -136,33 +143,55 @@ def model_segmenter(model_path: str | None, num_threads: int | None = 1) -> Any:
     return seg
 
 
-def loop_for(cfg: ExperimentConfig, perception: str, speed_m_s: float) -> ClosedLoopConfig:
-    """The closed-loop settings of one cell (model perception renders at the model's size)."""
-    loop = replace(cfg.loop, speed_m_s=speed_m_s, perception=perception)  # type: ignore[arg-type]
+@dataclass(frozen=True)
+class CellSetup:
+    """What one cell runs with: its loop, navigation configuration and faults."""
+
+    loop: ClosedLoopConfig
+    navigation: NavigationConfig
+    faults: FaultConfig | None
+
+
+def cell_setup(cfg: ExperimentConfig, perception: str, filter: str, speed_m_s: float) -> CellSetup:
+    """The configuration a cell of ``cfg`` runs with.
+
+    The navigation configuration is the grid's with the cell's forward speed and filter, and
+    the improved filter's latency compensation set to the loop's latency; ``model`` perception
+    renders at the model's input size; ``oracle+faults`` injects the grid's faults.
+    """
+    nav = cfg.navigation
+    nav = replace(
+        nav,
+        controller=replace(nav.controller, speed_m_s=speed_m_s),
+        filter=replace(
+            nav.filter,
+            kind=filter,  # type: ignore[arg-type]
+            improved=replace(nav.filter.improved, latency_s=cfg.loop.latency_s),
+        ),
+    )
+    loop = cfg.loop
     if perception == "model":
         h, w = model_segmenter(cfg.model_path).input_size
         loop = replace(loop, render_width_px=w, render_height_px=h)
-    return loop
+    faults = (
+        FaultConfig.uniform(cfg.fault_rate, cfg.fault_duration_s)
+        if perception == "oracle+faults"
+        else None
+    )
+    return CellSetup(loop, nav, faults)
 
 
 def _run_cell(args: tuple[ExperimentConfig, Cell]) -> tuple[Cell, RunResult]:
     cfg, cell = args
-    loop = loop_for(cfg, cell.perception, cell.speed_m_s)
-    nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cell.filter))  # type: ignore[arg-type]
-    faults = (
-        FaultConfig.uniform(cfg.fault_rate, cfg.fault_duration_s)
-        if cell.perception == "oracle+faults"
-        else None
-    )
-    segment = model_segmenter(cfg.model_path).segment if cell.perception == "model" else None
+    setup = cell_setup(cfg, cell.perception, cell.filter, cell.speed_m_s)
     res = run_closed_loop(
         cell.seed,
-        loop,
-        nav,
+        setup.loop,
+        setup.navigation,
         scene_cfg=cfg.scene,
         robot_cfg=cfg.robot,
-        faults=faults,
-        segment=segment,
+        faults=setup.faults,
+        segmenter=model_segmenter(cfg.model_path) if cell.perception == "model" else None,
     )
     return cell, res
 
@@ -323,7 +352,11 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
 def write_outputs(
     cfg: ExperimentConfig, results: list[tuple[Cell, RunResult]], out_dir: Path
 ) -> list[dict[str, Any]]:
-    """Write runs.csv, summary.md, summary.json, config.yaml and plots into ``out_dir``."""
+    """Write runs.csv, summary.md, summary.json, config.yaml, configs/ and plots into ``out_dir``.
+
+    ``config.yaml`` is the grid; ``configs/PERCEPTION_FILTER_SPEED.yaml`` the loop, navigation
+    configuration and faults each group of runs ran with (:func:`cell_setup`).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = summarise(results)
     with (out_dir / "runs.csv").open("w", newline="") as fh:
@@ -342,6 +375,12 @@ def write_outputs(
     (out_dir / "summary.md").write_text(markdown_table(rows))
     (out_dir / "summary.json").write_text(json.dumps({"groups": rows}, indent=2))
     (out_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+    ran = out_dir / "configs"
+    ran.mkdir(exist_ok=True)
+    for p, f, v in sorted({(c.perception, c.filter, c.speed_m_s) for c, _ in results}):
+        setup = cell_setup(cfg, p, f, v)
+        text = yaml.safe_dump(to_dict(setup), sort_keys=False)
+        (ran / f"{p}_{f}_{v:g}.yaml").write_text(text)
     plot_success(rows, out_dir / "success_vs_speed.png")
     return rows
 

@@ -107,11 +107,23 @@ class FaultInjector:
         self._blob_shape: BlobShape | None = None
         self._wedge_until = -math.inf
         self._wedge_shape: tuple[float, float, float] | None = None
+        self._t = 0.0  # time of the current frame
+        self._missing_now = False  # the current frame loses a chunk of trail
 
     def apply(
         self, labels: npt.NDArray[np.uint8], t_s: float = 0.0
     ) -> tuple[npt.NDArray[np.uint8] | None, list[str]]:
         """A faulty copy of ``labels`` seen at ``t_s`` (None: dropped) and the faults applied."""
+        if self.begin_frame(t_s):
+            return None, ["drop"]
+        return self.corrupt(labels)
+
+    def begin_frame(self, t_s: float) -> bool:
+        """Start the frame seen at ``t_s``: episodes start or end; True when it is dropped.
+
+        A dropped frame never reaches perception (as a camera hiccup on the robot); any other
+        frame's class map goes through :meth:`corrupt`.
+        """
         c, rng = self.cfg, self._rng
         draws = rng.random(3)
         if t_s > self._blob_until and draws[0] < c.blob_rate:
@@ -130,8 +142,17 @@ class FaultInjector:
                 1.0 if rng.random() < 0.5 else -1.0,  # side
                 rng.uniform(*c.wedge_spread_frac),  # width added at the far end
             )
-        if draws[2] < c.drop_rate:
-            return None, ["drop"]
+        self._t = t_s
+        self._missing_now = bool(draws[1] < c.missing_rate)
+        return bool(draws[2] < c.drop_rate)
+
+    def corrupt(self, labels: npt.NDArray[np.uint8]) -> tuple[npt.NDArray[np.uint8], list[str]]:
+        """The current frame's ``labels`` with its faults drawn on a copy, and their names.
+
+        Without faults, ``labels`` itself and an empty list. The frame is the one started by
+        the last :meth:`begin_frame`.
+        """
+        t_s = self._t
         faults: list[str] = []
         out = labels
         if t_s <= self._blob_until and self._blob_shape is not None:
@@ -142,7 +163,8 @@ class FaultInjector:
             out = out.copy() if out is labels else out
             self._wedge(out, self._wedge_shape)
             faults.append("wedge")
-        if draws[1] < c.missing_rate:
+        if self._missing_now:
+            self._missing_now = False
             out = out.copy() if out is labels else out
             self._missing(out)
             faults.append("missing")

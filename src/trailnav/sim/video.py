@@ -18,8 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.io.overlay import draw_overlay, open_video
-from trailnav.sim.experiment import loop_for, model_segmenter
-from trailnav.sim.faults import FaultConfig
+from trailnav.sim.experiment import cell_setup, model_segmenter
 from trailnav.sim.world import FrameRecord, run_closed_loop
 
 __all__ = ["record_run"]
@@ -62,16 +61,11 @@ def record_run(cfg: Any, path: Path) -> Any:
     Returns the run's :class:`~trailnav.sim.world.RunResult`.
     """
     perception = cfg.perceptions[0]
-    loop = loop_for(cfg, perception, cfg.speeds_m_s[0])
-    segment = model_segmenter(cfg.model_path, None).segment if perception == "model" else None
+    setup = cell_setup(cfg, perception, cfg.filters[0], cfg.speeds_m_s[0])
+    loop, nav = setup.loop, setup.navigation
+    segmenter = model_segmenter(cfg.model_path, None) if perception == "model" else None
     if loop.render_width_px < 320:  # a watchable video: 320x240 frames shown at 640x480
         loop = replace(loop, render_width_px=320, render_height_px=240)
-    nav = replace(cfg.navigation, filter=replace(cfg.navigation.filter, kind=cfg.filters[0]))
-    faults = (
-        FaultConfig.uniform(cfg.fault_rate, cfg.fault_duration_s)
-        if perception == "oracle+faults"
-        else None
-    )
     scale = 2 if loop.render_width_px <= 400 else 1
     size = (loop.render_width_px * scale, loop.render_height_px * scale)
     writer = open_video(path, loop.perception_hz, size)
@@ -110,8 +104,8 @@ def record_run(cfg: Any, path: Path) -> Any:
             loop,
             nav,
             robot_cfg=cfg.robot,
-            faults=faults,
-            segment=segment,
+            faults=setup.faults,
+            segmenter=segmenter,
             record=record,
         )
     finally:

@@ -1,10 +1,17 @@
 """The closed loop: camera -> perception -> planner -> robot, in a procedural garden.
 
 Time runs in steps of ``dt_s`` (robot dynamics). Every ``1 / perception_hz`` seconds a frame is
-rendered at the robot's (trot-disturbed) camera pose; its class map (ground truth, ground truth
-with faults, or a segmenter's output) goes through the same planner
-(:class:`~trailnav.navigation.planner.Planner`) the robot runs, and the resulting command takes
-effect ``latency_s`` later and is held until the next one, as on the real robot.
+rendered at the robot's (trot-disturbed) camera pose and goes through the same
+:class:`~trailnav.navigation.pipeline.NavigationPipeline` the robot runs, with the perception
+mode as its segmenter (:mod:`trailnav.sim.perception`: the rendered labels, the labels with
+injected faults, or a model on the rendered RGB). The command takes effect ``latency_s`` later
+and is held until the next one, as on the real robot; when no frame has given a command for
+``watchdog_s``, a :class:`~trailnav.navigation.watchdog.Watchdog` zeroes it, as the ROS node's
+does.
+
+The navigation configuration is used as given: its controller speed is the speed asked for, and
+the filter's latency compensation is what the configuration says (the grid in
+:mod:`trailnav.sim.experiment` sets both per cell, so what a run saves is what ran).
 
 A run succeeds when the body centre reaches ``run_length_m`` along the trail and stayed on the
 trail the whole way: ``|lateral offset from the centreline| <= local half-width +
@@ -19,7 +26,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -27,25 +33,24 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import NavigationConfig
 from trailnav.errors import SimError
-from trailnav.navigation.planner import Planner, PlannerOutput
+from trailnav.navigation.pipeline import NavigationPipeline, Segmenter
+from trailnav.navigation.planner import PlannerOutput
+from trailnav.navigation.watchdog import Watchdog
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.faults import FaultConfig, FaultInjector
+from trailnav.sim.perception import FaultySegmenter, OracleSegmenter
 from trailnav.sim.renderer import Rendered, Renderer
 from trailnav.sim.robot import Robot, RobotConfig, RobotState
 from trailnav.sim.scene import build_scene
 from trailnav.sim.trail import Trail
-from trailnav.types import CommandStatus, SegmentationResult
+from trailnav.types import CommandStatus, Frame
 
 __all__ = [
     "ClosedLoopConfig",
     "FrameRecord",
     "RunResult",
-    "Segment",
     "run_closed_loop",
 ]
-
-Perception = Literal["oracle", "oracle+faults", "model"]
-Segment = Callable[[npt.NDArray[np.uint8]], SegmentationResult]
 
 # Trail kept beyond the finish line, so the camera still sees trail when the run ends.
 _TRAIL_MARGIN_M = 12.0
@@ -56,12 +61,11 @@ class ClosedLoopConfig:
     """One closed-loop run.
 
     Attributes:
-        run_length_m: distance along the trail to reach.
-        speed_m_s: forward speed asked of the controller.
+        run_length_m: distance along the trail to reach (at the navigation configuration's
+            ``controller.speed_m_s``).
         perception_hz: frames per second through perception and planning (paper: 4 Hz).
         latency_s: delay from frame capture to the command taking effect (paper: < 0.25 s).
         dt_s: robot integration step.
-        perception: ``oracle`` (rendered labels), ``oracle+faults``, or ``model`` (a segmenter).
         render_width_px, render_height_px: size of the rendered frame / class map (the
             geometry subsamples any map to about 160 px wide, so the oracle renders at that).
         on_trail_tolerance_m: slack beyond the smooth trail edge before a run counts as failed.
@@ -69,15 +73,13 @@ class ClosedLoopConfig:
             as the ROS node's watchdog does on the robot; 0 turns it off (the last command is
             then held until the next frame).
         stuck_window_s, stuck_min_progress_m: less progress than this in the window = stuck.
-        timeout_factor: a run may take this many times ``run_length_m / speed_m_s`` (+ 10 s).
+        timeout_factor: a run may take this many times ``run_length_m / speed`` (+ 10 s).
     """
 
     run_length_m: float = 40.0
-    speed_m_s: float = 0.6
     perception_hz: float = 4.0
     latency_s: float = 0.1
     dt_s: float = 0.02
-    perception: Perception = "oracle"
     render_width_px: int = 160
     render_height_px: int = 120
     on_trail_tolerance_m: float = 0.05
@@ -96,9 +98,9 @@ class FrameRecord:
     trail: Trail
     camera: Camera  # the nominal camera the planner uses
     rendered: Rendered
-    class_map: npt.NDArray[np.uint8] | None
+    class_map: npt.NDArray[np.uint8] | None  # None: dropped, or the pipeline refused the frame
     faults: tuple[str, ...]
-    output: PlannerOutput | None
+    output: PlannerOutput | None  # None: no command came from this frame
 
 
 @dataclass
@@ -204,30 +206,47 @@ def run_closed_loop(
     robot_cfg: RobotConfig | None = None,
     faults: FaultConfig | None = None,
     trot: TrotConfig | None = None,
-    segment: Segment | None = None,
+    segmenter: Segmenter | None = None,
     record: Callable[[FrameRecord], None] | None = None,
     keep_trajectory: bool = False,
 ) -> RunResult:
     """Run one closed-loop trail-following episode in the garden made from ``seed``.
 
-    The navigation stack sees the nominal camera of ``nav.camera`` (scaled to the render size);
+    Args:
+        seed: the trail, garden and robot noise.
+        loop: timing, render size and the success criteria.
+        nav: the navigation configuration, used as given (speed: ``nav.controller.speed_m_s``).
+        faults: inject these faults into the rendered labels (``oracle+faults``).
+        segmenter: segment the rendered RGB frames with this (``model``); None with no
+            ``faults``: the rendered labels (``oracle``).
+        record: called with every perception frame.
+        keep_trajectory: keep the body's positions, one per frame, in the result.
+
+    The pipeline measures with the nominal camera of ``nav.camera`` (scaled to the render size);
     the renderer moves it with the trot disturbance, as the real body does.
+
+    Raises:
+        SimError: a speed, rate or step that is not positive, or both faults and a segmenter
+            (faults are drawn on the rendered labels).
     """
-    if not (math.isfinite(loop.speed_m_s) and loop.speed_m_s > 0):
-        raise SimError(f"closed loop: speed_m_s must be positive, got {loop.speed_m_s!r}")
+    speed = nav.controller.speed_m_s
+    if not (math.isfinite(speed) and speed > 0):
+        raise SimError(f"closed loop: controller.speed_m_s must be positive, got {speed!r}")
     if loop.perception_hz <= 0 or loop.dt_s <= 0 or loop.latency_s < 0:
         raise SimError("closed loop: perception_hz and dt_s must be > 0 and latency_s >= 0")
-    if loop.perception == "model" and segment is None:
-        raise SimError("closed loop: perception 'model' needs a segmenter")
+    if faults is not None and segmenter is not None:
+        raise SimError(
+            "closed loop: faults are drawn on the rendered labels (oracle perception); "
+            "give either faults or a segmenter"
+        )
     trail_cfg = trail_cfg or TrailConfig()
     trail_cfg = replace(trail_cfg, length_m=loop.run_length_m + _TRAIL_MARGIN_M)
     scene_cfg = scene_cfg or SceneConfig()
     robot_cfg = robot_cfg or RobotConfig()
-    faults = faults or FaultConfig()
     rng = np.random.default_rng([seed, 1])
 
     trail = Trail(trail_cfg, seed)
-    want_rgb = loop.perception == "model" or record is not None
+    want_rgb = segmenter is not None or record is not None
     scene = build_scene(trail, scene_cfg, seed, rgb=want_rgb)
     camera = Camera.from_config(nav.camera).scaled_to(loop.render_width_px, loop.render_height_px)
     renderer = Renderer(
@@ -236,22 +255,24 @@ def run_closed_loop(
         RenderConfig(width_px=loop.render_width_px, height_px=loop.render_height_px),
         trot or TrotConfig(),
     )
-    nav = replace(nav, controller=replace(nav.controller, speed_m_s=loop.speed_m_s))
-    nav = replace(
-        nav,
-        filter=replace(nav.filter, improved=replace(nav.filter.improved, latency_s=loop.latency_s)),
-    )
-    planner = Planner(nav, camera=camera)
-    injector = FaultInjector(faults, rng) if loop.perception == "oracle+faults" else None
+    oracle: OracleSegmenter | FaultySegmenter | None = None
+    if segmenter is None:
+        oracle = OracleSegmenter()
+        if faults is not None:
+            oracle = FaultySegmenter(oracle, FaultInjector(faults, rng))
+        segmenter = oracle
+    t = 0.0
+    # Simulated time stands still while a frame is processed: ``latency_s`` is the delay.
+    pipeline = NavigationPipeline(segmenter, nav, clock=lambda: t, camera=camera)
+    blank = np.zeros((loop.render_height_px, loop.render_width_px, 3), np.uint8)
 
     x0, y0, yaw0 = trail.start_pose()
     robot = Robot(robot_cfg, RobotState(x0, y0, yaw0), rng)
 
-    t = 0.0
     period = 1.0 / loop.perception_hz
     next_frame = 0.0
     held = (0.0, 0.0, 0.0)
-    last_command_s = 0.0  # capture time of the frame behind the newest command
+    watchdog = Watchdog(loop.watchdog_s, now_s=0.0) if loop.watchdog_s > 0 else None
     pending: list[tuple[float, tuple[float, float, float]]] = []
     last_yaw_cmd: tuple[float, float] | None = None
     jerk_sq: list[float] = []
@@ -264,7 +285,7 @@ def run_closed_loop(
     tracker = _TrailTracker(trail)
     progress_log: list[tuple[float, float]] = [(0.0, 0.0)]
     trajectory: list[tuple[float, float]] = []
-    t_max = loop.timeout_factor * loop.run_length_m / loop.speed_m_s + 10.0
+    t_max = loop.timeout_factor * loop.run_length_m / speed + 10.0
     outcome = "timeout"
     s_now = 0.0
     steps = round(period / loop.dt_s)
@@ -277,30 +298,27 @@ def run_closed_loop(
             st = robot.state
             pose = (st.x, st.y, st.yaw)
             rendered = renderer.render(pose, t, st.vx, rgb=want_rgb)
-            frame_faults: tuple[str, ...] = ()
-            confidence = None
-            if loop.perception == "model":
-                assert segment is not None and rendered.image is not None
-                seg = segment(rendered.image)
-                class_map: npt.NDArray[np.uint8] | None = seg.class_map
-                confidence = seg.confidence
-            elif injector is not None:
-                class_map, fl = injector.apply(rendered.labels, t)
-                frame_faults = tuple(fl)
-                n_faults += bool(fl)
-            else:
-                class_map = rendered.labels
+            dropped = isinstance(oracle, FaultySegmenter) and oracle.begin_frame(t)
             out = None
-            if class_map is not None:
-                out = planner.step(class_map, t, motion=robot.odometry(), confidence=confidence)
-                cmd = out.command
+            class_map: npt.NDArray[np.uint8] | None = None
+            if not dropped:
+                if oracle is not None:
+                    oracle.show(rendered.labels)
+                image = rendered.image if rendered.image is not None else blank
+                step = pipeline.step(Frame(image, t, frames), motion=robot.odometry())
+                out = step.planner
+                class_map = step.segmentation.class_map if step.segmentation else None
+                cmd = step.command
                 pending.append((t + loop.latency_s, (cmd.vx, cmd.vy, cmd.yaw_rate)))
-                last_command_s = t
+                if watchdog is not None:
+                    watchdog.kick(t)
                 lost = cmd.status in (CommandStatus.SEARCHING, CommandStatus.STOPPED)
                 if last_yaw_cmd is not None:
                     dy = (cmd.yaw_rate - last_yaw_cmd[1]) / max(t - last_yaw_cmd[0], 1e-6)
                     jerk_sq.append(dy * dy)
                 last_yaw_cmd = (t, cmd.yaw_rate)
+            frame_faults = oracle.faults if isinstance(oracle, FaultySegmenter) else ()
+            n_faults += bool(frame_faults)
             frames += 1
             if record is not None:
                 record(FrameRecord(t, pose, trail, camera, rendered, class_map, frame_faults, out))
@@ -308,7 +326,7 @@ def run_closed_loop(
                 trajectory.append((st.x, st.y))
         while pending and pending[0][0] <= t + 1e-9:
             held = pending.pop(0)[1]
-        if loop.watchdog_s > 0 and not pending and t - last_command_s > loop.watchdog_s:
+        if watchdog is not None and not pending and watchdog.expired(t):
             held = (0.0, 0.0, 0.0)  # frames stopped coming: the watchdog's zero command
         robot.step(held, loop.dt_s)
         t += loop.dt_s
