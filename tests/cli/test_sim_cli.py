@@ -1,4 +1,5 @@
 import json
+import sys
 
 import cv2
 import pytest
@@ -109,6 +110,20 @@ def test_bench_pipeline_reports_both_rates_and_their_ratio(tmp_path, tiny_onnx_m
     assert abs(res["pipeline_ratio_320x240"] - ratio) < 1e-9
     assert res["plan_ms_320x240"] > 0 and doc["model"] == str(tiny_onnx_model)
 
+
+
+@pytest.mark.parametrize(
+    ("target", "module", "words"),
+    [
+        ("ros", "trailnav.ros.bench", "bench ros needs rospy"),
+        ("ros2", "trailnav.ros.bench2", "bench ros2 needs rclpy"),
+    ],
+)
+def test_bench_ros_without_ros_says_what_to_install(target, module, words, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, module, None)  # importing it raises ImportError
+    assert main(["bench", target, "--seconds", "1"]) == 1
+    err = capsys.readouterr().err
+    assert words in err and ("apt-get install" in err if target == "ros" else "pip install" in err)
 
 @pytest.mark.parametrize(
     "yaml_text, words",

@@ -10,9 +10,32 @@ import numpy.typing as npt
 
 from trailnav.data.errors import DatasetError
 
-__all__ = ["IMAGE_EXTENSIONS", "read_label", "read_rgb", "write_label", "write_rgb"]
+__all__ = [
+    "IMAGE_EXTENSIONS",
+    "image_label_paths",
+    "read_label",
+    "read_rgb",
+    "write_label",
+    "write_rgb",
+]
 
 IMAGE_EXTENSIONS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+def image_label_paths(images: Path, labels: Path, suffix: str) -> list[tuple[Path, Path]]:
+    """(image, ``labels/<image stem><suffix>``) for every image in ``images``, by name.
+
+    The label files need not exist (the caller decides what a missing one means); a missing
+    folder raises :class:`DatasetError` naming it.
+    """
+    for d in (images, labels):
+        if not d.is_dir():
+            raise DatasetError(f"{d}: folder not found")
+    return [
+        (img, labels / f"{img.stem}{suffix}")
+        for img in sorted(images.iterdir())
+        if img.suffix.lower() in IMAGE_EXTENSIONS
+    ]
 
 
 def _read_bytes(path: Path, what: str) -> npt.NDArray[np.uint8]:

@@ -31,7 +31,7 @@ import yaml
 
 from trailnav.data.base import FilePairs, Sample, check_pair
 from trailnav.data.errors import DatasetError
-from trailnav.data.io import IMAGE_EXTENSIONS, read_label, read_rgb
+from trailnav.data.io import image_label_paths, read_label, read_rgb
 from trailnav.data.taxonomy import INVALID, apply_lut, class_id
 
 __all__ = ["MaskDataset", "MaskMapping", "load_mapping", "packaged_mappings"]
@@ -138,14 +138,9 @@ class MaskDataset(FilePairs):
         super().__init__(skip_bad=skip_bad)
         self.images_dir, self.masks_dir = Path(images), Path(masks)
         self.mapping = load_mapping(mapping)
-        for d in (self.images_dir, self.masks_dir):
-            if not d.is_dir():
-                raise DatasetError(f"{d}: folder not found")
         self.items = []
-        for img in sorted(self.images_dir.iterdir()):
-            if img.suffix.lower() not in IMAGE_EXTENSIONS:
-                continue
-            mask = self.masks_dir / f"{img.stem}{self.mapping.mask_suffix}.png"
+        suffix = f"{self.mapping.mask_suffix}.png"
+        for img, mask in image_label_paths(self.images_dir, self.masks_dir, suffix):
             if not mask.is_file():
                 err = DatasetError(f"{mask}: mask file not found for image {img}")
                 if not skip_bad:

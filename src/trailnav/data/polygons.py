@@ -30,7 +30,7 @@ import numpy.typing as npt
 from trailnav.data.base import FilePairs, Sample, check_pair
 from trailnav.data.boxes import DEFAULT_CATEGORIES
 from trailnav.data.errors import DatasetError
-from trailnav.data.io import IMAGE_EXTENSIONS, read_rgb
+from trailnav.data.io import image_label_paths, read_rgb
 from trailnav.types import IGNORE, UNTRAVERSABLE
 
 __all__ = ["PolygonDataset", "rasterize_labelme"]
@@ -114,16 +114,11 @@ class PolygonDataset(FilePairs):
         self.images_dir = Path(images)
         self.ann_dir = Path(annotations) if annotations else self.images_dir
         self.background = background
-        for d in (self.images_dir, self.ann_dir):
-            if not d.is_dir():
-                raise DatasetError(f"{d}: folder not found")
-        self.items = []
-        for img in sorted(self.images_dir.iterdir()):
-            if img.suffix.lower() not in IMAGE_EXTENSIONS:
-                continue
-            ann = self.ann_dir / f"{img.stem}.json"
-            if ann.is_file():
-                self.items.append((img, ann))
+        self.items = [
+            (img, ann)
+            for img, ann in image_label_paths(self.images_dir, self.ann_dir, ".json")
+            if ann.is_file()
+        ]
         if not self.items:
             raise DatasetError(
                 f"{self.images_dir}: no image has a LabelMe JSON file (<stem>.json) "
