@@ -111,7 +111,6 @@ def test_bench_pipeline_reports_both_rates_and_their_ratio(tmp_path, tiny_onnx_m
     assert res["plan_ms_320x240"] > 0 and doc["model"] == str(tiny_onnx_model)
 
 
-
 @pytest.mark.parametrize(
     ("target", "module", "words"),
     [
@@ -124,6 +123,7 @@ def test_bench_ros_without_ros_says_what_to_install(target, module, words, monke
     assert main(["bench", target, "--seconds", "1"]) == 1
     err = capsys.readouterr().err
     assert words in err and ("apt-get install" in err if target == "ros" else "pip install" in err)
+
 
 @pytest.mark.parametrize(
     "yaml_text, words",

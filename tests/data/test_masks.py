@@ -74,7 +74,6 @@ def test_exception(tmp_path):
         MaskDataset(root / "img", root / "ann", root / "map.yaml", skip_bad=True).load(0)
 
 
-
 def test_pairs_images_by_stem_and_names_a_missing_folder(tmp_path):
     root = _data(tmp_path)
     (root / "img" / "notes.txt").write_text("not an image")
@@ -86,6 +85,7 @@ def test_pairs_images_by_stem_and_names_a_missing_folder(tmp_path):
     for images, masks in ((root / "nope", root / "ann"), (root / "img", root / "nope")):
         with pytest.raises(DatasetError, match=r"nope: folder not found"):
             MaskDataset(images, masks, root / "map.yaml")
+
 
 def test_shipped_camvid_mapping_relabels_camvid(camvid_root):
     """`mapping: camvid` (shipped) reads CamVid's 11-class ids: road traversable, sky sky."""

@@ -49,7 +49,6 @@ def test_exception(tmp_path):
         ds.load(0)
 
 
-
 def test_images_without_a_json_are_left_out_and_a_missing_folder_is_named(tmp_path):
     for stem in ("a", "b"):
         cv2.imwrite(str(tmp_path / f"{stem}.png"), np.zeros((40, 60, 3), np.uint8))
@@ -62,6 +61,7 @@ def test_images_without_a_json_are_left_out_and_a_missing_folder_is_named(tmp_pa
     (tmp_path / "b.json").unlink()
     with pytest.raises(DatasetError, match=r"no image has a LabelMe JSON file"):
         PolygonDataset(tmp_path)
+
 
 def test_real_photo_development_set_is_labelled():
     """Every committed photo has a label; each trail photo labels a trail in its lower half."""
