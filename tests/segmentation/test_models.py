@@ -81,3 +81,12 @@ def test_channels_set_the_stage_widths_and_bad_widths_are_rejected():
         create_model("erfnet", channels=(16, 64))
     with pytest.raises(ModelError, match="channels"):
         create_model("erfnet", channels=(64, 32, 128))
+
+
+@pytest.mark.parametrize("name", list_models())
+def test_every_model_rejects_no_classes_and_sizes_not_divisible_by_8(name):
+    with pytest.raises(ModelError, match="num_classes must be >= 1, got 0"):
+        create_model(name, num_classes=0)
+    for size in ((240, 322), (0, 320), (-8, 320)):
+        with pytest.raises(ModelError, match=r"multiples of 8, got \(" + str(size[0])):
+            create_model(name, input_size=size)

@@ -26,7 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from trailnav.segmentation.errors import ModelError
-from trailnav.segmentation.models import check_input
+from trailnav.segmentation.models import check_input, check_model_shape
 from trailnav.segmentation.registry import register_model
 
 __all__ = [
@@ -175,11 +175,7 @@ class LiteSegConfig:
     name: str = field(default="efficientnet_lite0_fpn")
 
     def __post_init__(self) -> None:
-        if self.num_classes < 1:
-            raise ModelError(f"num_classes must be >= 1, got {self.num_classes}")
-        h, w = self.input_size
-        if h <= 0 or w <= 0 or h % 8 or w % 8:
-            raise ModelError(f"input_size (height, width) must be multiples of 8, got {(h, w)}")
+        check_model_shape(self.num_classes, self.input_size)
         if self.fpn_channels < 1:
             raise ModelError(f"fpn_channels must be >= 1, got {self.fpn_channels}")
 

@@ -32,6 +32,7 @@ __all__ = [
     "ERFNet",
     "ERFNetConfig",
     "check_input",
+    "check_model_shape",
     "count_parameters",
     "erfnet",
     "erfnet_pegasus",
@@ -73,11 +74,7 @@ class ERFNetConfig:
     name: str = field(default="erfnet")
 
     def __post_init__(self) -> None:
-        if self.num_classes < 1:
-            raise ModelError(f"num_classes must be >= 1, got {self.num_classes}")
-        h, w = self.input_size
-        if h <= 0 or w <= 0 or h % 8 or w % 8:
-            raise ModelError(f"input_size (height, width) must be multiples of 8, got {(h, w)}")
+        check_model_shape(self.num_classes, self.input_size)
         if self.encoder_blocks < 0 or self.dilated_rounds < 0 or min(self.decoder_blocks) < 0:
             raise ModelError("block counts must be >= 0")
         if len(self.decoder_blocks) != 2:
@@ -204,6 +201,18 @@ class ERFNet(nn.Module):
             y = y + e2
         y = self.dec16(y)
         return self.output_conv(y)  # (B, C, H, W)
+
+
+def check_model_shape(num_classes: int, input_size: tuple[int, int]) -> None:
+    """Raise ModelError unless there is a class and (height, width) are positive multiples of 8.
+
+    Every architecture here downsamples three times by 2, so its input size must divide by 8.
+    """
+    if num_classes < 1:
+        raise ModelError(f"num_classes must be >= 1, got {num_classes}")
+    h, w = input_size
+    if h <= 0 or w <= 0 or h % 8 or w % 8:
+        raise ModelError(f"input_size (height, width) must be multiples of 8, got {(h, w)}")
 
 
 def check_input(x: torch.Tensor) -> None:
