@@ -105,3 +105,16 @@ def test_exception() -> None:
     t = Trail(TrailConfig(length_m=10.0))
     with pytest.raises(SimError, match="finite"):
         t.project(float("nan"), 0.0)
+
+
+def test_half_width_at_reads_the_side_asked_for() -> None:
+    trail = Trail(seed=3)
+    i = len(trail.s_m) // 2
+    s = float(trail.s_m[i])
+    assert trail.half_width_at(s, 1.0) == pytest.approx(trail.half_width_left_m[i])
+    assert trail.half_width_at(s, -1.0) == pytest.approx(trail.half_width_right_m[i])
+    # the ragged edges differ, so the two sides are told apart somewhere along the trail
+    assert any(
+        trail.half_width_at(float(t), 1.0) != trail.half_width_at(float(t), -1.0)
+        for t in trail.s_m[::10]
+    )

@@ -99,6 +99,19 @@ def _garden_size(kind: str, rng: np.random.Generator) -> tuple[float, float]:
     return rng.uniform(1.2, 1.8), rng.uniform(0.75, 0.9)
 
 
+def _beside_trail(
+    trail: Trail, rng: np.random.Generator, s_min_m: float
+) -> tuple[float, float, float]:
+    """A random place beside the trail: arc length, side and the half width there.
+
+    The arc length is uniform from ``s_min_m`` to the end, the side +1 (left) or -1 (right);
+    the caller picks how far from the edge.
+    """
+    s = rng.uniform(s_min_m, trail.length_m)
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    return s, side, trail.half_width_at(s, side)
+
+
 def _place_garden_occluders(
     trail: Trail, cfg: SceneConfig, seed: int, rgb: bool, bounds: tuple[float, float, float, float]
 ) -> list[Occluder]:
@@ -111,25 +124,10 @@ def _place_garden_occluders(
     for _ in range(n):
         kind = _GARDEN_KINDS[int(rng.choice(4, p=_GARDEN_P))]
         w, h = _garden_size(kind, rng)
-        s = rng.uniform(0.0, trail.length_m)
-        side = 1.0 if rng.random() < 0.5 else -1.0
-        x, y, yaw = trail.pose_at(s)
-        hw = float(
-            np.interp(
-                s, trail.s_m, trail.half_width_left_m if side > 0 else trail.half_width_right_m
-            )
-        )
+        s, side, hw = _beside_trail(trail, rng, 0.0)
         lat = side * (hw + cfg.occluder_clearance_m + 0.5 * w + rng.exponential(1.2))
-        cands.append(
-            (
-                kind,
-                x - lat * math.sin(yaw),
-                y + lat * math.cos(yaw),
-                w,
-                h,
-                cfg.occluder_clearance_m + 0.5 * w,
-            )
-        )
+        x, y, _ = trail.pose_at(s, lat)
+        cands.append((kind, x, y, w, h, cfg.occluder_clearance_m + 0.5 * w))
     # background trees and bushes at the garden's edge
     xmin, ymin, xmax, ymax = bounds
     nb = int(min(cfg.background_trees_per_100m2 * (xmax - xmin) * (ymax - ymin) / 100.0, 400))
@@ -187,17 +185,10 @@ def _garden_geometry(
         rng = _rng(seed, 40)
         n = int(rng.poisson(cfg.grass_patch_rate_per_m * trail.length_m))
         for _ in range(n):
-            s = rng.uniform(1.5, trail.length_m)
-            side = 1.0 if rng.random() < 0.5 else -1.0
-            x, y, yaw = trail.pose_at(s)
-            hw = float(
-                np.interp(
-                    s, trail.s_m, trail.half_width_left_m if side > 0 else trail.half_width_right_m
-                )
-            )
+            s, side, hw = _beside_trail(trail, rng, 1.5)
             rx, ry = rng.uniform(0.25, 1.2), rng.uniform(0.2, 0.7)
             lat = side * (hw + ry * rng.uniform(0.6, 2.5))
-            cx, cy = x - lat * math.sin(yaw), y + lat * math.cos(yaw)
+            cx, cy, yaw = trail.pose_at(s, lat)
             patches.append(_blob(rng, cx, cy, rx, ry, yaw + rng.uniform(-0.6, 0.6), rough=0.35))
     pmask = None
     if patches:

@@ -170,6 +170,11 @@ class Trail:
         yaw = float(np.interp(s, self.s_m, self.heading_rad))
         return x - lateral_m * math.sin(yaw), y + lateral_m * math.cos(yaw), yaw
 
+    def half_width_at(self, s_m: float, side: float) -> float:
+        """The trail's half width at arc length ``s_m`` on ``side`` (> 0 left, else right)."""
+        half = self.half_width_left_m if side > 0 else self.half_width_right_m
+        return float(np.interp(s_m, self.s_m, half))
+
     def end_reached(self, s_m: float, tolerance_m: float = 0.5) -> bool:
         """Whether arc length ``s_m`` is within ``tolerance_m`` of the end."""
         return bool(s_m >= self.length_m - tolerance_m)
