@@ -1,3 +1,4 @@
+import csv
 import json
 import sys
 
@@ -5,6 +6,7 @@ import cv2
 import pytest
 
 from trailnav.cli.main import main
+from trailnav.sim.experiment import wilson_interval
 
 
 def test_sim_grid_writes_every_output(tmp_path):
@@ -20,11 +22,35 @@ def test_sim_grid_writes_every_output(tmp_path):
     for name in ("runs.csv", "summary.md", "summary.json", "success_vs_speed.png", "config.yaml"):
         assert (out / name).exists(), name
     groups = json.loads((tmp_path / "s.json").read_text())["groups"]
+    assert json.loads((out / "summary.json").read_text())["groups"] == groups
     assert {g["filter"] for g in groups} == {"none", "improved"}
-    for g in groups:
-        assert g["trails"] == 2 and 0.0 <= g["ci95"][0] <= g["success_rate"] <= g["ci95"][1] <= 1.0
+    with (out / "runs.csv").open() as fh:
+        runs = list(csv.DictReader(fh))
+    assert len(runs) == 4
+    table = [
+        [c.strip() for c in line.strip("|").split("|")]
+        for line in (out / "summary.md").read_text().splitlines()[2:]
+    ]
+    assert len(table) == len(groups)
+    for g, cells in zip(groups, table, strict=True):
         assert g["perception"] == "oracle" and g["speed_m_s"] == 0.8
-    assert len((out / "runs.csv").read_text().splitlines()) == 1 + 4
+        mine = [r for r in runs if r["filter"] == g["filter"]]
+        # Oracle perception on 6 m trails: every run reaches the end.
+        assert g["trails"] == len(mine) == 2 and g["successes"] == 2 and g["success_rate"] == 1.0
+        assert all(r["success"] == "True" and r["outcome"] == "success" for r in mine)
+        assert g["ci95"] == pytest.approx(wilson_interval(2, 2), abs=1e-4)
+        assert g["mean_distance_m"] == pytest.approx(6.0, abs=0.05)
+        assert g["max_abs_lateral_m"] < 0.3  # well inside the trail's half width
+        # The markdown table says what summary.json says.
+        assert cells[:6] == [
+            "oracle",
+            g["filter"],
+            "0.8",
+            "2",
+            "100.0 %",
+            f"{100 * g['ci95'][0]:.1f}-100.0 %",
+        ]
+        assert cells[6] == f"{g['mean_distance_m']:.1f}" and cells[-1] == "-"
 
 
 def test_sim_video_records_one_run(tmp_path):

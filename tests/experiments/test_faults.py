@@ -41,11 +41,30 @@ def test_map_has_a_cell_per_rate_duration_filter_and_writes_its_files(tiny_map):
         (1.0, "improved"),
     }
     for c in result["cells"]:
-        assert c["trails"] == 2 and c["ci95"][0] <= c["success_rate"] <= c["ci95"][1]
+        k, n = c["successes"], c["trails"]
+        assert n == TINY.trails and 0 <= k <= n and c["success_rate"] == k / n
+        lo, hi = ex.wilson_interval(k, n)
+        assert c["ci95"] == pytest.approx([lo, hi], abs=1e-4) and lo <= k / n <= hi
     assert json.loads((out / "fault_map.json").read_text()) == result
     assert (out / "fault_map.png").stat().st_size > 0
+    # The table shows each cell's success and interval in percent, the JSON's numbers.
     text = (out / "fault_map.md").read_text()
-    assert "| 0 | none |" in text and "| 1 | improved |" in text and "## Verdict" in text
+    rows = {
+        (float(cells[0]), cells[1]): cells[2]
+        for line in text.splitlines()
+        if line.startswith("| ")
+        and (cells := [c.strip() for c in line.strip("|").split("|")])
+        and cells[0] != "rate"
+    }
+    assert set(rows) == {(c["rate"], c["filter"]) for c in result["cells"]}
+    for c in result["cells"]:
+        lo, hi = c["ci95"]
+        want = f"{100 * c['success_rate']:.0f} % ({100 * lo:.0f}-{100 * hi:.0f})"
+        if c["filter"] == TINY.baseline and c["success_rate"] < TINY.regime_below:
+            want += " *"
+        assert rows[(c["rate"], c["filter"])] == want
+    # The verdict counts the cells where learning only is below 80 % (rate 1 only).
+    assert "- `improved`: in 1 of 2 cells `none` is below 80 %" in text
 
 
 def test_without_faults_learning_only_follows_the_short_trails(tiny_map):
