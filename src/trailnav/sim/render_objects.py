@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
-from trailnav.sim.compositing import _copy_masked
+from trailnav.sim.compositing import _copy_masked, _split_rgba, _warp
 from trailnav.sim.config import RenderConfig
 from trailnav.sim.scene import Scene
 from trailnav.types import UNTRAVERSABLE
@@ -221,25 +221,9 @@ class _ObjectLayer:
         col: U8 | None = None
         if image is not None and o.rgb is not None:
             rgba = self._sprite_rgba(oi)
-            warped = cv2.warpPerspective(
-                rgba,
-                hinv,
-                size,
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=0,
-            )
-            a = cv2.extractChannel(warped, 3)
-            col = cv2.cvtColor(warped, cv2.COLOR_RGBA2RGB)
+            col, a = _split_rgba(_warp(rgba, hinv, size))
         else:
-            a = cv2.warpPerspective(
-                o.alpha,
-                hinv,
-                size,
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=0,
-            )
+            a = _warp(o.alpha, hinv, size)
         mask = a >= 128
         invz: F64 | None = None
         if clipped or depth_m is not None:

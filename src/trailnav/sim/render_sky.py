@@ -21,7 +21,7 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
-from trailnav.sim.compositing import _copy_masked, _lerp_u8
+from trailnav.sim.compositing import _copy_masked, _lerp_u8, _warp
 from trailnav.sim.config import RenderConfig
 from trailnav.sim.scene import Scene
 
@@ -173,14 +173,7 @@ class _SkyLayer:
         cam_w = self._camera_world_xy(cam, pose)
         hc = _plane_homography(cam, look.cloud_height_m) @ t_bw
         m = look.clouds.map_from_world(*cam_w) @ np.linalg.inv(hc)
-        dens = cv2.warpPerspective(
-            look.clouds.image,
-            m,
-            (w, n_max),
-            flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-            borderMode=cv2.BORDER_CONSTANT,
-            borderValue=0,
-        )
+        dens = _warp(look.clouds.image, m, (w, n_max))
         # cloud weight: a LUT on the density (cover threshold) times a fade near the horizon
         k8 = cv2.LUT(dens, self._cloud_lut(look.cloud_cover))
         fade_lo = np.clip(sin_lo * 12.0, 0.0, 1.0) * 255.0

@@ -32,7 +32,7 @@ from trailnav.camera import Camera
 from trailnav.config import CameraConfig
 from trailnav.errors import SimError
 from trailnav.sim.city import CITY_TRAIL
-from trailnav.sim.compositing import _copy_masked, _lerp_u8
+from trailnav.sim.compositing import _copy_masked, _lerp_u8, _split_rgba, _warp
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig, check_config
 from trailnav.sim.raster import CITYSCAPES_IDS, CITYSCAPES_TO_CLASS
 from trailnav.sim.render_objects import _ObjectLayer
@@ -264,38 +264,17 @@ class Renderer(_SkyLayer, _ObjectLayer):
         if want_rgb:
             # garden: RGBA raster whose alpha is the trail mask, one warp for colours and labels
             assert sc.ground_rgb is not None and sc.look is not None
-            ground = cv2.warpPerspective(
-                sc.ground_rgb,
-                m_raster,
-                (w, h),
-                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=(*sc.look.border_rgb, 0.0),
-            )
+            ground = _warp(sc.ground_rgb, m_raster, (w, h), (*sc.look.border_rgb, 0.0))
         if sc.ground_trav is not None:
             if ground is not None:
-                trav = cv2.extractChannel(ground, 3)
-                ground = cv2.cvtColor(ground, cv2.COLOR_RGBA2RGB)
+                ground, trav = _split_rgba(ground)
             else:
-                trav = cv2.warpPerspective(
-                    sc.ground_trav,
-                    m_raster,
-                    (w, h),
-                    flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                    borderMode=cv2.BORDER_CONSTANT,
-                    borderValue=0,
-                )
+                trav = _warp(sc.ground_trav, m_raster, (w, h))
             _, labels = cv2.threshold(trav, 127, 1, cv2.THRESH_BINARY_INV)
         else:
             assert sc.ground_ids is not None
-            ids = cv2.warpPerspective(
-                sc.ground_ids,
-                m_raster,
-                (w, h),
-                flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
-                borderMode=cv2.BORDER_CONSTANT,
-                borderValue=CITYSCAPES_IDS["terrain"],
-            )
+            terrain = CITYSCAPES_IDS["terrain"]
+            ids = _warp(sc.ground_ids, m_raster, (w, h), terrain, nearest=True)
             labels = cv2.LUT(ids, self._cs_lut)
 
         # ---- horizon: rows above it per column are sky
@@ -419,14 +398,12 @@ class Renderer(_SkyLayer, _ObjectLayer):
                     r1 = h - v0 if j == len(lvl) - 1 else (j + 1) * step
                     tex = pyramid[int(lvl[i])]
                     band = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, r0], [0.0, 0.0, 1.0]])
-                    cv2.warpPerspective(
+                    _warp(
                         tex.image,
                         tex.map_from_world(*cam_w) @ m_img @ band,
                         (w, r1 - r0),
+                        (128, 128, 128, 128),
                         dst=pair[r0:r1],  # in place: no band-sized copy
-                        flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                        borderMode=cv2.BORDER_CONSTANT,
-                        borderValue=(128, 128, 128, 128),
                     )
                     i = j + 1
                 det_t, det = cv2.extractChannel(pair, 0), cv2.extractChannel(pair, 1)
