@@ -533,3 +533,23 @@ def test_camera_info_tf_and_odometry_set_the_camera_and_the_filter_s_motion(
     # The configured mounting (0.30 m, 20 deg) would have measured other offsets.
     untilted = [{**s, "mount": "config"} for s in done]
     assert np.max(np.abs(np.subtract(replay_offsets(model, untilted, img, k), expected))) > 0.05
+
+
+def test_private_parameters_override_the_config_and_a_bad_one_is_named(monkeypatch) -> None:
+    from trailnav.errors import ConfigError
+    from trailnav.ros import node as ros_node
+    from trailnav.ros.config import NodeConfig
+
+    params: dict[str, object] = {"odom_timeout_s": "0.75", "camera_height_m": 0.6}
+    monkeypatch.setattr(ros_node.rospy, "has_param", lambda name: name[1:] in params)
+    monkeypatch.setattr(ros_node.rospy, "get_param", lambda name: params[name[1:]])
+    cfg = ros_node.resolve_config(NodeConfig(), {"base_frame": "body"})
+    assert cfg.odom_timeout_s == 0.75 and cfg.base_frame == "body"
+    assert cfg.navigation.camera.height_m == 0.6
+    params["camera_pitch_deg"] = "steep"
+    with pytest.raises(ConfigError, match="parameter ~camera_pitch_deg: expected a number"):
+        ros_node.resolve_config(NodeConfig(), {})
+    params.pop("camera_pitch_deg")
+    params["odom_timeout_s"] = [1]
+    with pytest.raises(ConfigError, match=r"parameter ~odom_timeout_s: expected float, got \[1\]"):
+        ros_node.resolve_config(NodeConfig(), {})

@@ -20,6 +20,7 @@ import signal
 import threading
 import time
 import xmlrpc.client
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -275,26 +276,27 @@ _PARAMS = {
 _CAMERA_PARAMS = {"camera_height_m": "height_m", "camera_pitch_deg": "pitch_deg"}
 
 
+def _private_param(key: str, typ: Callable[[Any], Any], expected: str) -> Any:
+    """The private parameter ``~key`` as ``typ``; ConfigError naming it when it is not one."""
+    raw = rospy.get_param(f"~{key}")
+    try:
+        return typ(raw)
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"parameter ~{key}: expected {expected}, got {raw!r}") from err
+
+
 def resolve_config(cfg: NodeConfig, flags: dict[str, Any]) -> NodeConfig:
     """``cfg`` (defaults or YAML) < private parameters (``~name``) < command-line flags."""
-    values: dict[str, Any] = {}
-    for key, typ in _PARAMS.items():
-        if rospy.has_param(f"~{key}"):
-            raw = rospy.get_param(f"~{key}")
-            try:
-                values[key] = typ(raw)
-            except (TypeError, ValueError) as err:
-                raise ConfigError(
-                    f"parameter ~{key}: expected {typ.__name__}, got {raw!r}"
-                ) from err
-    camera: dict[str, float] = {}
-    for key, field_name in _CAMERA_PARAMS.items():
-        if rospy.has_param(f"~{key}"):
-            raw = rospy.get_param(f"~{key}")
-            try:
-                camera[field_name] = float(raw)
-            except (TypeError, ValueError) as err:
-                raise ConfigError(f"parameter ~{key}: expected a number, got {raw!r}") from err
+    values: dict[str, Any] = {
+        key: _private_param(key, typ, typ.__name__)
+        for key, typ in _PARAMS.items()
+        if rospy.has_param(f"~{key}")
+    }
+    camera: dict[str, float] = {
+        field_name: _private_param(key, float, "a number")
+        for key, field_name in _CAMERA_PARAMS.items()
+        if rospy.has_param(f"~{key}")
+    }
     values.update(flags)
     out = replace(cfg, **values)
     if camera:
