@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import abc
 import logging
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,6 +113,23 @@ class FilePairs(SegmentationDataset):
     def item_name(self, index: int) -> str:
         """The image path."""
         return str(self.items[index][0])
+
+    def _labelled(self, pairs: Iterable[tuple[Path, Path]], what: str) -> list[tuple[Path, Path]]:
+        """The (image, label file) pairs whose label file exists.
+
+        A missing label file raises :class:`DatasetError` naming it (``what``: the kind of
+        file, e.g. ``"mask"``), or, with ``skip_bad``, is reported and left out.
+        """
+        kept = []
+        for img, lab in pairs:
+            if lab.is_file():
+                kept.append((img, lab))
+                continue
+            err = DatasetError(f"{lab}: {what} file not found for image {img}")
+            if not self.skip_bad:
+                raise err
+            self.report(str(img), err)
+        return kept
 
 
 class Subset(SegmentationDataset):

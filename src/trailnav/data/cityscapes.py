@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from trailnav.data.base import Sample, SegmentationDataset, check_pair
+from trailnav.data.base import FilePairs, Sample, check_pair
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import read_label, read_rgb
 from trailnav.data.taxonomy import apply_lut, cityscapes_lut
@@ -25,7 +25,7 @@ _LABEL_SUFFIX = "_gtFine_labelIds.png"
 _HINT = "is this a labelIds image (not color or trainIds)?"
 
 
-class CityscapesDataset(SegmentationDataset):
+class CityscapesDataset(FilePairs):
     """Cityscapes fine annotations of one split, as trailnav classes.
 
     Args:
@@ -56,27 +56,14 @@ class CityscapesDataset(SegmentationDataset):
                 f"{img_dir}: not found; expected the Cityscapes layout "
                 f"ROOT/leftImg8bit/{split}/CITY/*{_IMG_SUFFIX} with ROOT/gtFine/{split}/..."
             )
-        self.items: list[tuple[Path, Path]] = []
-        for img in sorted(img_dir.glob(f"*/*{_IMG_SUFFIX}")):
-            stem = img.name[: -len(_IMG_SUFFIX)]
-            lab = self.root / "gtFine" / split / img.parent.name / f"{stem}{_LABEL_SUFFIX}"
-            if not lab.is_file():
-                err = DatasetError(f"{lab}: label file not found for image {img}")
-                if not skip_bad:
-                    raise err
-                self.report(str(img), err)
-                continue
-            self.items.append((img, lab))
+        labels = self.root / "gtFine" / split
+        pairs = [
+            (img, labels / img.parent.name / f"{img.name[: -len(_IMG_SUFFIX)]}{_LABEL_SUFFIX}")
+            for img in sorted(img_dir.glob(f"*/*{_IMG_SUFFIX}"))
+        ]
+        self.items = self._labelled(pairs, "label")
         if not self.items:
             raise DatasetError(f"{img_dir}: no *{_IMG_SUFFIX} images with labels found")
-
-    def __len__(self) -> int:
-        """Number of image/label pairs."""
-        return len(self.items)
-
-    def item_name(self, index: int) -> str:
-        """The image path."""
-        return str(self.items[index][0])
 
     def load(self, index: int) -> Sample:
         """Read and relabel pair ``index``."""

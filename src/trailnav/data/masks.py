@@ -138,16 +138,9 @@ class MaskDataset(FilePairs):
         super().__init__(skip_bad=skip_bad)
         self.images_dir, self.masks_dir = Path(images), Path(masks)
         self.mapping = load_mapping(mapping)
-        self.items = []
         suffix = f"{self.mapping.mask_suffix}.png"
-        for img, mask in image_label_paths(self.images_dir, self.masks_dir, suffix):
-            if not mask.is_file():
-                err = DatasetError(f"{mask}: mask file not found for image {img}")
-                if not skip_bad:
-                    raise err
-                self.report(str(img), err)
-                continue
-            self.items.append((img, mask))
+        pairs = image_label_paths(self.images_dir, self.masks_dir, suffix)
+        self.items = self._labelled(pairs, "mask")
         if not self.items:
             raise DatasetError(f"{self.images_dir}: no images with masks found")
 
