@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig
-from trailnav.errors import CameraError
+from trailnav.errors import CameraError, ConfigError
 
 
 def default_camera() -> Camera:
@@ -87,15 +87,21 @@ def test_roll_tilts_the_horizon():
         ({"height_m": -0.1}, "height_m"),
         ({"hfov_deg": 0.0}, "hfov_deg"),
         ({"hfov_deg": float("nan")}, "hfov_deg"),
-        ({"pitch_deg": -60.0}, "horizon"),
-        ({"pitch_deg": 95.0}, "pitch"),
-        ({"fx_px": -5.0}, "focal"),
-        ({"width_px": 1}, "too small"),
+        ({"pitch_deg": 95.0}, "pitch_deg"),
+        ({"fx_px": -5.0}, "fx_px"),
+        ({"width_px": 1}, "width_px"),
     ],
 )
 def test_exception_impossible_parameters(kwargs, field):
-    with pytest.raises(CameraError, match=field):
-        Camera.from_config(CameraConfig(**kwargs))
+    with pytest.raises(ConfigError, match=f"^{field}: "):
+        CameraConfig(**kwargs)
+
+
+def test_exception_camera_that_sees_no_ground():
+    with pytest.raises(CameraError, match="horizon"):
+        Camera.from_config(CameraConfig(pitch_deg=-60.0))
+    with pytest.raises(CameraError, match="focal"):
+        Camera(width=64, height=48, fx=-5.0, fy=50.0, cx=32.0, cy=24.0, height_m=0.3, pitch_rad=0.3)
 
 
 @given(

@@ -66,8 +66,7 @@ def test_the_camera_info_topic_sits_beside_the_image_topic(image_topic, info_top
     ("field", "value"), [("odom_timeout_s", 0.0), ("watchdog_s", -1.0), ("base_height_m", 9.0)]
 )
 def test_node_settings_out_of_range_name_the_field(field, value) -> None:
-    from trailnav.errors import ConfigError
-    from trailnav.ros.config import NodeConfig, check_node_config
+    from trailnav.ros.config import NodeConfig
 
-    with pytest.raises(ConfigError, match=field):
-        check_node_config(NodeConfig(**{field: value}))
+    with pytest.raises(ConfigError, match=f"^{field}: "):
+        NodeConfig(**{field: value})

@@ -8,7 +8,9 @@ import importlib
 import pytest
 
 MODULES = (
+    "trailnav.config",
     "trailnav.data.boxes",
+    "trailnav.errors",
     "trailnav.sim.box_labels",
     "trailnav.experiments.report",
     "trailnav.navigation.arc",

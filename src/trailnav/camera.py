@@ -162,12 +162,12 @@ class Camera:
     # ----------------------------------------------------------------------------- builders
     @classmethod
     def from_config(cls, cfg: CameraConfig) -> Camera:
-        """Camera from a :class:`CameraConfig` (field of view or explicit intrinsics)."""
-        if not (isinstance(cfg.width_px, int) and isinstance(cfg.height_px, int)):
-            raise CameraError("camera.width_px/height_px: expected integers")
+        """Camera from a :class:`CameraConfig` (field of view or explicit intrinsics).
+
+        The config has checked its own fields; this raises :class:`CameraError` for a mounting
+        that sees no ground (the bottom image row above the horizon).
+        """
         if cfg.fx_px is None:
-            if not math.isfinite(cfg.hfov_deg) or not 1.0 <= cfg.hfov_deg < 179.0:
-                raise CameraError(f"camera.hfov_deg: expected 1-179 degrees, got {cfg.hfov_deg!r}")
             fx = (cfg.width_px / 2.0) / math.tan(math.radians(cfg.hfov_deg) / 2.0)
         else:
             fx = cfg.fx_px

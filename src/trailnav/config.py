@@ -1,15 +1,23 @@
 """Configuration: one frozen dataclass per component, units in the names.
 
-YAML files only fill these dataclasses; unknown keys are errors. :func:`to_dict` gives the
-resolved configuration that is written next to every run so results can be reproduced.
+Every config dataclass checks its own fields in ``__post_init__`` with the shared checks below
+(:func:`check_number`, :func:`check_positive`, :func:`check_probability`, :func:`check_int`,
+:func:`check_pair`, :func:`check_choice`, ...) and raises :class:`~trailnav.errors.ConfigError`
+naming the field, e.g. ``latency_s: expected a finite number >= 0, got -1``. YAML files only
+fill these dataclasses; unknown keys are errors, and :func:`from_dict` / :func:`load_yaml` name
+the full dotted path and the file (``nav.yaml: filter.improved.latency_s: ...``).
+:func:`to_dict` gives the resolved configuration that is written next to every run so results
+can be reproduced.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import types
 import typing
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, TypeVar
@@ -26,12 +34,178 @@ __all__ = [
     "GeometryConfig",
     "ImprovedFilterConfig",
     "NavigationConfig",
+    "check_bool",
+    "check_choice",
+    "check_fields",
+    "check_instance",
+    "check_int",
+    "check_nonnegative",
+    "check_number",
+    "check_pair",
+    "check_positive",
+    "check_probability",
     "from_dict",
     "load_yaml",
     "to_dict",
 ]
 
 T = TypeVar("T")
+
+
+# --------------------------------------------------------------------------------------------
+# checks shared by the config dataclasses' __post_init__ (here and in the subpackages)
+
+
+def _bounds(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
+    if lo is not None and hi is not None:
+        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {lo:g}"
+    if hi is not None:
+        return f"{'<' if hi_open else '<='} {hi:g}"
+    return ""
+
+
+def _within(v: float, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> bool:
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        return False
+    return hi is None or (v < hi if hi_open else v <= hi)
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
+def check_number(
+    name: str,
+    value: object,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    hint: str = "",
+) -> None:
+    """Raise :class:`ConfigError` at ``name`` unless ``value`` is a finite number in the bounds.
+
+    ``lo`` and ``hi`` are inclusive unless ``lo_open`` / ``hi_open``; ``hint`` ends the message.
+
+    >>> check_number("latency_s", -1, lo=0)
+    Traceback (most recent call last):
+    ...
+    trailnav.errors.ConfigError: latency_s: expected a finite number >= 0, got -1
+    """
+    if _is_real(value) and math.isfinite(value) and _within(value, lo, hi, lo_open, hi_open):  # type: ignore[arg-type]
+        return
+    bounds = _bounds(lo, hi, lo_open, hi_open)
+    what = f"a finite number {bounds}" if bounds else "a finite number"
+    raise ConfigError(f"expected {what}, got {value!r}" + (f" ({hint})" if hint else ""), path=name)
+
+
+def check_positive(name: str, value: object, hint: str = "") -> None:
+    """A finite number > 0 (a duration, a length, a gain, a limit)."""
+    check_number(name, value, lo=0.0, lo_open=True, hint=hint)
+
+
+def check_nonnegative(name: str, value: object, hint: str = "") -> None:
+    """A finite number >= 0."""
+    check_number(name, value, lo=0.0, hint=hint)
+
+
+def check_probability(name: str, value: object, hint: str = "") -> None:
+    """A finite number in [0, 1] (a probability, a weight, a fraction)."""
+    check_number(name, value, lo=0.0, hi=1.0, hint=hint)
+
+
+def check_int(name: str, value: object, lo: int | None = None, hi: int | None = None) -> None:
+    """An integer (not a bool, not a float) within ``[lo, hi]``.
+
+    >>> check_int("history", 0, lo=1)
+    Traceback (most recent call last):
+    ...
+    trailnav.errors.ConfigError: history: expected an integer >= 1, got 0
+    """
+    if _is_int(value) and _within(value, lo, hi, False, False):  # type: ignore[arg-type]
+        return
+    bounds = _bounds(lo, hi, False, False)
+    raise ConfigError(
+        f"expected an integer{' ' + bounds if bounds else ''}, got {value!r}", path=name
+    )
+
+
+def check_bool(name: str, value: object) -> None:
+    """``True`` or ``False`` (not a string such as ``"false"``, which is truthy)."""
+    if not isinstance(value, bool):
+        raise ConfigError(f"expected true/false, got {value!r}", path=name)
+
+
+def check_choice(name: str, value: object, choices: Iterable[object]) -> None:
+    """One of ``choices`` (a ``Literal`` field's values).
+
+    >>> check_choice("kind", "kalman", ("none", "paper", "improved"))
+    Traceback (most recent call last):
+    ...
+    trailnav.errors.ConfigError: kind: 'kalman' is not one of ['none', 'paper', 'improved']
+    """
+    options = list(choices)
+    if value not in options:
+        raise ConfigError(f"{value!r} is not one of {options}", path=name)
+
+
+def check_pair(
+    name: str,
+    value: object,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    integer: bool = False,
+) -> None:
+    """A ``(min, max)`` pair of finite numbers (integers with ``integer``), ordered and bounded.
+
+    ``lo <= min <= max <= hi``, where the bounds are given.
+
+    >>> check_pair("blob_duration_s", (1.0, 0.5), lo=0)
+    Traceback (most recent call last):
+    ...
+    trailnav.errors.ConfigError: blob_duration_s: expected (min, max) with 0 <= min <= max, ...
+    """
+    number = _is_int if integer else _is_real
+    ok = False
+    if isinstance(value, tuple | list) and len(value) == 2 and all(number(v) for v in value):
+        a, b = float(value[0]), float(value[1])
+        ok = math.isfinite(a) and math.isfinite(b) and a <= b
+        ok = ok and _within(a, lo, None, False, False) and _within(b, None, hi, False, False)
+    if not ok:
+        kind = "integers " if integer else ""
+        low = f"{lo:g} <= " if lo is not None else ""
+        high = f" <= {hi:g}" if hi is not None else ""
+        raise ConfigError(
+            f"expected (min, max) {kind}with {low}min <= max{high}, got {value!r}", path=name
+        )
+
+
+def check_instance(name: str, value: object, cls: type) -> None:
+    """A nested config of type ``cls`` (not a mapping: build those with :func:`from_dict`)."""
+    if not isinstance(value, cls):
+        raise ConfigError(
+            f"expected a {cls.__name__}, got {type(value).__name__} {value!r}"
+            + (
+                "; build nested configs from mappings with from_dict"
+                if isinstance(value, dict)
+                else ""
+            ),
+            path=name,
+        )
+
+
+def check_fields(cfg: object, check: Callable[[str, Any], None], *names: str) -> None:
+    """Apply ``check(name, value)`` to each named field of ``cfg``."""
+    for name in names:
+        check(name, getattr(cfg, name))
 
 
 @dataclass(frozen=True)
@@ -55,6 +229,21 @@ class CameraConfig:
     pitch_deg: float = 20.0  # positive: looking down
     roll_deg: float = 0.0  # positive: right side down (REP 103 roll about x)
     forward_offset_m: float = 0.20  # camera ahead of the body centre
+
+    def __post_init__(self) -> None:
+        check_int("width_px", self.width_px, lo=2)
+        check_int("height_px", self.height_px, lo=2)
+        check_number("hfov_deg", self.hfov_deg, lo=1.0, hi=179.0, hi_open=True)
+        for name in ("fx_px", "fy_px"):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name))
+        for name in ("cx_px", "cy_px"):
+            if getattr(self, name) is not None:
+                check_number(name, getattr(self, name))
+        check_positive("height_m", self.height_m, "the camera must be above the ground")
+        check_number("pitch_deg", self.pitch_deg, lo=-90.0, hi=90.0, lo_open=True, hi_open=True)
+        check_number("roll_deg", self.roll_deg, lo=-90.0, hi=90.0, lo_open=True, hi_open=True)
+        check_number("forward_offset_m", self.forward_offset_m)
 
 
 @dataclass(frozen=True)
@@ -151,6 +340,70 @@ class GeometryConfig:
     full_pixel_confidence: float = 0.7
     start_rows_weight: float = 1.0
 
+    def __post_init__(self) -> None:
+        check_int("downsample_width_px", self.downsample_width_px, lo=2)
+        check_int("row_step_px", self.row_step_px, lo=1)
+        check_int("min_run_width_px", self.min_run_width_px, lo=1)
+        check_int("join_tolerance_px", self.join_tolerance_px, lo=0)
+        check_int("min_rows", self.min_rows, lo=1)
+        check_int("fit_order", self.fit_order, lo=0)
+        check_positive("max_range_m", self.max_range_m)
+        check_fields(
+            self,
+            check_nonnegative,
+            "max_edge_jump_frac",
+            "fallback_width_m",
+            "near_m",
+            "min_trail_width_m",
+            "min_seen_length_m",
+        )
+        check_fields(
+            self,
+            check_probability,
+            "border_weight",
+            "inconsistent_weight",
+            "reconstructed_weight",
+            "width_memory_weight",
+            "expected_rows_fraction",
+            "min_width_rows_fraction",
+            "start_rows_weight",
+        )
+        check_number(
+            "far_m", self.far_m, lo=self.near_m, lo_open=True, hint=f"beyond near_m {self.near_m!r}"
+        )
+        check_number("start_search_fraction", self.start_search_fraction, 0.0, 1.0, lo_open=True)
+        check_number(
+            "max_trail_width_m",
+            self.max_trail_width_m,
+            lo=self.min_trail_width_m,
+            lo_open=True,
+            hint=f"wider than min_trail_width_m {self.min_trail_width_m!r}",
+        )
+        check_number(
+            "max_width_change_ratio",
+            self.max_width_change_ratio,
+            lo=1.0,
+            hint="a ratio: 1.5 is half again as wide or narrow",
+        )
+        check_probability("max_ground_fill_fraction", self.max_ground_fill_fraction)
+        check_number(
+            "zero_ground_fill_fraction",
+            self.zero_ground_fill_fraction,
+            lo=self.max_ground_fill_fraction,
+            hi=1.0,
+            lo_open=True,
+            hint=f"above max_ground_fill_fraction {self.max_ground_fill_fraction!r}",
+        )
+        check_probability("min_pixel_confidence", self.min_pixel_confidence)
+        check_number(
+            "full_pixel_confidence",
+            self.full_pixel_confidence,
+            lo=self.min_pixel_confidence,
+            hi=1.0,
+            lo_open=True,
+            hint=f"above min_pixel_confidence {self.min_pixel_confidence!r}",
+        )
+
 
 @dataclass(frozen=True)
 class CompensationConfig:
@@ -193,6 +446,13 @@ class CompensationConfig:
     sigma_offset_px: float = 24.0  # the same, in pixel space (per 160 px of width)
     min_weight: float = 0.3
     max_hold_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_int("poly_order", self.poly_order, lo=0)
+        check_int("history", self.history, lo=1)
+        check_fields(self, check_probability, "w_new", "yaw_w_new", "min_weight")
+        check_fields(self, check_positive, "sigma_yaw_rad", "sigma_offset_m", "sigma_offset_px")
+        check_nonnegative("max_hold_s", self.max_hold_s)
 
 
 @dataclass(frozen=True)
@@ -251,6 +511,33 @@ class ImprovedFilterConfig:
     width_memory: float = 0.3  # weight of a new frame's width in the remembered width
     curvature_prior_1_m: float = 0.5  # prior std of the curvature at (re)initialisation (0: none)
 
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            check_positive,
+            "sigma_offset_m",
+            "sigma_heading_rad",
+            "sigma_curvature_1_m",
+            "gate_chi2",
+            "max_coast_m",
+            "max_coast_heading_rad",
+            "max_coast_s",
+        )
+        check_fields(
+            self,
+            check_nonnegative,
+            "process_offset_m_per_sqrt_m",
+            "process_heading_rad_per_sqrt_m",
+            "process_curvature_1_m_per_sqrt_m",
+            "process_per_sqrt_s",
+            "latency_s",
+            "curvature_prior_1_m",
+        )
+        check_int("max_rejections", self.max_rejections, lo=0)
+        check_bool("use_confidence", self.use_confidence)
+        check_number("edge_sigma_scale", self.edge_sigma_scale, lo=1.0)
+        check_number("width_memory", self.width_memory, 0.0, 1.0, lo_open=True)
+
 
 FilterKind = Literal["none", "paper", "improved"]
 #: The path filters, by the name every CLI choice, grid, node parameter and report uses
@@ -261,6 +548,7 @@ FILTERS: dict[str, str] = {
     "improved": "improved filter",
 }
 assert tuple(FILTERS) == typing.get_args(FilterKind)
+GeometrySpace = Literal["metric", "pixel"]
 
 
 @dataclass(frozen=True)
@@ -268,10 +556,17 @@ class FilterConfig:
     """Which path filter runs (a name in :data:`FILTERS`) and each filter's settings."""
 
     kind: FilterKind = "improved"
-    geometry_space: Literal["metric", "pixel"] = "metric"
+    geometry_space: GeometrySpace = "metric"
     pixel_offset_scale_m: float = 0.5  # pixel space: lateral metres at half the image width
     paper: CompensationConfig = field(default_factory=CompensationConfig)
     improved: ImprovedFilterConfig = field(default_factory=ImprovedFilterConfig)
+
+    def __post_init__(self) -> None:
+        check_choice("kind", self.kind, FILTERS)
+        check_choice("geometry_space", self.geometry_space, typing.get_args(GeometrySpace))
+        check_positive("pixel_offset_scale_m", self.pixel_offset_scale_m)
+        check_instance("paper", self.paper, CompensationConfig)
+        check_instance("improved", self.improved, ImprovedFilterConfig)
 
 
 @dataclass(frozen=True)
@@ -338,6 +633,41 @@ class ControllerConfig:
     lost_yaw_decay_s: float = 0.5
     nominal_period_s: float = 0.25
 
+    def __post_init__(self) -> None:
+        check_positive("speed_m_s", self.speed_m_s, "the paper's robot trots at 0.2-1.0 m/s")
+        check_fields(
+            self,
+            check_positive,
+            "max_lateral_m_s",
+            "max_yaw_rate_rad_s",
+            "max_forward_accel_m_s2",
+            "max_lateral_accel_cmd_m_s2",
+            "max_yaw_accel_rad_s2",
+            "max_lateral_accel_m_s2",
+            "lost_yaw_decay_s",
+            "nominal_period_s",
+        )
+        check_fields(
+            self,
+            check_nonnegative,
+            "k_lateral_1_s",
+            "k_heading_1_s",
+            "k_offset_yaw_1_ms",
+            "curvature_feedforward",
+            "heading_lookahead_m",
+            "lost_stop_after_s",
+            "full_yaw_confidence",
+            "max_lateral_per_forward",
+        )
+        check_fields(
+            self,
+            check_probability,
+            "min_speed_fraction",
+            "min_confidence",
+            "yaw_floor_fraction",
+            "lost_slow_fraction",
+        )
+
 
 @dataclass(frozen=True)
 class NavigationConfig:
@@ -347,6 +677,12 @@ class NavigationConfig:
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
     filter: FilterConfig = field(default_factory=FilterConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+
+    def __post_init__(self) -> None:
+        check_instance("camera", self.camera, CameraConfig)
+        check_instance("geometry", self.geometry, GeometryConfig)
+        check_instance("filter", self.filter, FilterConfig)
+        check_instance("controller", self.controller, ControllerConfig)
 
 
 # --------------------------------------------------------------------------------------------
@@ -401,20 +737,42 @@ def _check_value(name: str, tp: Any, value: Any) -> Any:
 
 
 def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
-    """Fill dataclass ``cls`` from ``data``; unknown keys and wrong types raise ConfigError."""
+    """Fill dataclass ``cls`` from ``data``; unknown keys and wrong types raise ConfigError.
+
+    ``prefix`` is the dotted path of ``cls`` in the tree being built; every error names its
+    field under it, the checks of the dataclasses' ``__post_init__`` included.
+
+    >>> from_dict(NavigationConfig, {"filter": {"improved": {"latency_s": -1}}})
+    Traceback (most recent call last):
+    ...
+    trailnav.errors.ConfigError: filter.improved.latency_s: expected a finite number >= 0, got -1.0
+    """
     if not isinstance(data, dict):
         raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {data!r}")
     hints = typing.get_type_hints(cls)
-    fields = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    all_fields = dataclasses.fields(cls)  # type: ignore[arg-type]
+    fields = {f.name for f in all_fields}
     unknown = sorted(set(data) - fields)
     if unknown:
         raise ConfigError(
             f"{prefix or cls.__name__}: unknown key(s) {unknown}; valid keys are {sorted(fields)}"
         )
+    missing = [
+        f.name
+        for f in all_fields
+        if f.name not in data
+        and f.default is dataclasses.MISSING
+        and f.default_factory is dataclasses.MISSING
+    ]
+    if missing:
+        raise ConfigError(f"{prefix or cls.__name__}: missing key(s) {missing}")
     kwargs = {
         k: _check_value(f"{prefix}.{k}" if prefix else k, hints[k], v) for k, v in data.items()
     }
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except ConfigError as err:  # a __post_init__ check: name the field under this config
+        raise (err.within(prefix) if prefix else err) from err
 
 
 def load_yaml(cls: type[T], path: str | Path) -> T:
@@ -429,4 +787,4 @@ def load_yaml(cls: type[T], path: str | Path) -> T:
     try:
         return from_dict(cls, data)
     except ConfigError as err:
-        raise ConfigError(f"{path}: {err}") from err
+        raise err.in_file(path) from err

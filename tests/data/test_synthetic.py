@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from trailnav.data import BoxDataset, CityscapesDataset, MaskDataset
-from trailnav.data.errors import DatasetError
 from trailnav.data.io import read_label
+from trailnav.errors import ConfigError
 from trailnav.sim.dataset import (
     GenerateConfig,
     generate,
@@ -115,9 +115,9 @@ def test_same_seed_same_files(garden, tmp_path):
 
 
 def test_exception(tmp_path):
-    with pytest.raises(DatasetError, match="n: expected at least 1"):
+    with pytest.raises(ConfigError, match="^n: expected an integer >= 1"):
         generate(_cfg(n=0), tmp_path, progress=False)
-    with pytest.raises(DatasetError, match="box fractions"):
+    with pytest.raises(ConfigError, match="^max_box_fraction: "):
         generate(_cfg(min_box_fraction=0.6, max_box_fraction=0.5), tmp_path, progress=False)
 
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from trailnav.errors import SimError
+from trailnav.errors import ConfigError
 from trailnav.sim.faults import FaultConfig, FaultInjector
 from trailnav.types import SKY, TRAVERSABLE, UNTRAVERSABLE
 
@@ -49,7 +49,7 @@ def test_rates_are_respected_statistically():
 
 
 def test_exception_rate_outside_unit_interval():
-    with pytest.raises(SimError, match="blob_rate"):
+    with pytest.raises(ConfigError, match="^blob_rate: "):
         FaultInjector(FaultConfig(blob_rate=1.5), np.random.default_rng(0))
 
 
@@ -85,7 +85,7 @@ def test_wedge_widens_one_edge_more_with_distance():
     for v in range(60, 120):
         row = np.flatnonzero(out[v] == TRAVERSABLE)
         assert row.size == row.max() - row.min() + 1  # no gap: the edge is smooth, not a blob
-    with pytest.raises(SimError, match="wedge_duration_s"):
+    with pytest.raises(ConfigError, match="^wedge_duration_s: "):
         FaultInjector(FaultConfig(wedge_duration_s=(1.0, 0.5)), np.random.default_rng(0))
 
 

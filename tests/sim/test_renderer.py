@@ -6,7 +6,7 @@ import pytest
 
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig
-from trailnav.errors import SimError
+from trailnav.errors import ConfigError, SimError
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.renderer import Renderer, render_preview, trot_disturbance
 from trailnav.sim.scene import CITY_TRAIL, CITYSCAPES_TO_CLASS, Occluder, build_scene
@@ -174,5 +174,5 @@ def test_exception(scene, trail: Trail) -> None:
     lab = Renderer(build_scene(trail, FAST, seed=1, rgb=False), CAM, SMALL)
     with pytest.raises(SimError, match="rgb=False"):
         lab.render(trail.pose_at(1.0), rgb=True)
-    with pytest.raises(SimError, match="width_px"):
+    with pytest.raises(ConfigError, match="^width_px: "):
         Renderer(scene, CAM, RenderConfig(width_px=0))

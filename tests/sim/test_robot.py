@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from trailnav.errors import SimError
+from trailnav.errors import ConfigError
 from trailnav.sim.robot import Robot, RobotConfig, RobotState
 
 
@@ -51,5 +51,5 @@ def test_noise_is_reproducible_and_zero_when_standing():
 
 
 def test_exception_bad_lag():
-    with pytest.raises(SimError, match="lag_s"):
+    with pytest.raises(ConfigError, match="^lag_s: "):
         Robot(RobotConfig(lag_s=0.0), RobotState(0, 0, 0), np.random.default_rng(0))

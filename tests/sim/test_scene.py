@@ -3,7 +3,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from trailnav.errors import SimError
+from trailnav.errors import ConfigError, SimError
 from trailnav.sim.config import SceneConfig, TrailConfig
 from trailnav.sim.scene import CITY_TRAIL, CITYSCAPES_IDS, build_scene
 from trailnav.sim.trail import Trail
@@ -104,9 +104,9 @@ def test_city_street_has_road_sidewalk_buildings() -> None:
 
 
 def test_exception(trail: Trail) -> None:
-    with pytest.raises(SimError, match="domain"):
+    with pytest.raises(ConfigError, match="^domain: "):
         build_scene(trail, SceneConfig(domain="moon"), seed=0)  # type: ignore[arg-type]
-    with pytest.raises(SimError, match="resolution_m_px"):
+    with pytest.raises(ConfigError, match="^resolution_m_px: "):
         build_scene(trail, SceneConfig(resolution_m_px=0.0), seed=0)
     with pytest.raises(SimError, match="seed"):
         build_scene(trail, FAST, seed=-3)

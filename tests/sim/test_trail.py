@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from trailnav.errors import SimError
+from trailnav.errors import ConfigError, SimError
 from trailnav.sim.config import TrailConfig
 from trailnav.sim.trail import Trail
 
@@ -94,11 +94,11 @@ def test_contains_inside_outside_and_ends(trail: Trail) -> None:
 
 
 def test_exception() -> None:
-    with pytest.raises(SimError, match="length_m"):
+    with pytest.raises(ConfigError, match="^length_m: "):
         Trail(TrailConfig(length_m=-1.0))
-    with pytest.raises(SimError, match="length_m"):
+    with pytest.raises(ConfigError, match="^length_m: "):
         Trail(TrailConfig(length_m=float("nan")))
-    with pytest.raises(SimError, match="min_width_m"):
+    with pytest.raises(ConfigError, match="^min_width_m: "):
         Trail(TrailConfig(min_width_m=3.0, max_width_m=1.0))
     with pytest.raises(SimError, match="seed"):
         Trail(seed=-1)

@@ -16,6 +16,13 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from trailnav.config import (
+    check_fields,
+    check_nonnegative,
+    check_number,
+    check_pair,
+    check_probability,
+)
 from trailnav.data.errors import DatasetError
 from trailnav.types import IGNORE
 
@@ -67,6 +74,16 @@ class AugmentConfig:
     noise_std: float = 0.0
     jpeg_p: float = 0.0
     jpeg_quality: tuple[int, int] = (40, 95)
+
+    def __post_init__(self) -> None:
+        check_pair("scale_range", self.scale_range, lo=1e-3)
+        check_fields(self, check_probability, "hflip_p", "blur_p", "jpeg_p")
+        check_fields(self, check_probability, "brightness", "contrast", "saturation")
+        check_number("rotate_deg", self.rotate_deg, 0.0, 180.0)
+        check_number("hue_deg", self.hue_deg, 0.0, 180.0)
+        check_pair("blur_sigma_px", self.blur_sigma_px, lo=0.0)
+        check_nonnegative("noise_std", self.noise_std)
+        check_pair("jpeg_quality", self.jpeg_quality, lo=0, hi=100, integer=True)
 
 
 def _check(image: Image, label: Image) -> None:

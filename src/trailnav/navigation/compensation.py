@@ -49,7 +49,6 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.config import FilterConfig, GeometryConfig
-from trailnav.errors import ConfigError
 from trailnav.navigation.fits import chord_span, fit_path, path_at_body
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
@@ -172,25 +171,6 @@ class PaperCompensation:
     def __init__(
         self, cfg: FilterConfig, *, blend: bool = True, geometry: GeometryConfig | None = None
     ) -> None:
-        p = cfg.paper
-        for name in ("w_new", "yaw_w_new", "min_weight"):
-            v = getattr(p, name)
-            if not (math.isfinite(v) and 0.0 <= v <= 1.0):
-                raise ConfigError(f"filter.paper.{name}: expected a weight in [0, 1], got {v!r}")
-        for name in ("sigma_yaw_rad", "sigma_offset_m", "sigma_offset_px"):
-            v = getattr(p, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"filter.paper.{name}: expected a number > 0, got {v!r}")
-        if not isinstance(p.poly_order, int) or p.poly_order < 0:
-            raise ConfigError(
-                f"filter.paper.poly_order: expected an integer >= 0, got {p.poly_order!r}"
-            )
-        if not isinstance(p.history, int) or p.history < 1:
-            raise ConfigError(f"filter.paper.history: expected an integer >= 1, got {p.history!r}")
-        if not (math.isfinite(p.max_hold_s) and p.max_hold_s >= 0):
-            raise ConfigError(
-                f"filter.paper.max_hold_s: expected a number >= 0, got {p.max_hold_s!r}"
-            )
         self.cfg = cfg
         self.geometry = geometry or GeometryConfig()
         self.blend = blend

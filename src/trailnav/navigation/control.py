@@ -34,58 +34,9 @@ from __future__ import annotations
 import math
 
 from trailnav.config import ControllerConfig
-from trailnav.errors import ConfigError
 from trailnav.types import CommandStatus, PathEstimate, VelocityCommand
 
-__all__ = ["Controller", "check_controller_config", "rate_limit"]
-
-
-def check_controller_config(cfg: ControllerConfig) -> None:
-    """Raise :class:`~trailnav.errors.ConfigError` for impossible controller settings."""
-    if not (isinstance(cfg.speed_m_s, int | float) and math.isfinite(cfg.speed_m_s)) or (
-        cfg.speed_m_s <= 0
-    ):
-        raise ConfigError(
-            f"controller.speed_m_s: the forward speed must be a positive number, got "
-            f"{cfg.speed_m_s!r} (the paper's robot trots at 0.2-1.0 m/s)"
-        )
-    positive = (
-        "max_lateral_m_s",
-        "max_yaw_rate_rad_s",
-        "max_forward_accel_m_s2",
-        "max_lateral_accel_cmd_m_s2",
-        "max_yaw_accel_rad_s2",
-        "max_lateral_accel_m_s2",
-        "lost_yaw_decay_s",
-        "nominal_period_s",
-    )
-    for name in positive:
-        v = getattr(cfg, name)
-        if not (math.isfinite(v) and v > 0):
-            raise ConfigError(f"controller.{name}: expected a number > 0, got {v!r}")
-    finite = (
-        "k_lateral_1_s",
-        "k_heading_1_s",
-        "k_offset_yaw_1_ms",
-        "curvature_feedforward",
-        "lost_stop_after_s",
-        "heading_lookahead_m",
-        "full_yaw_confidence",
-        "max_lateral_per_forward",
-    )
-    for name in finite:
-        v = getattr(cfg, name)
-        if not math.isfinite(v) or v < 0:
-            raise ConfigError(f"controller.{name}: expected a finite number >= 0, got {v!r}")
-    for name in (
-        "min_speed_fraction",
-        "min_confidence",
-        "lost_slow_fraction",
-        "yaw_floor_fraction",
-    ):
-        v = getattr(cfg, name)
-        if not (math.isfinite(v) and 0.0 <= v <= 1.0):
-            raise ConfigError(f"controller.{name}: expected a fraction in [0, 1], got {v!r}")
+__all__ = ["Controller", "rate_limit"]
 
 
 def rate_limit(target: float, previous: float, max_rate: float, dt_s: float) -> float:
@@ -106,14 +57,10 @@ class Controller:
     """Path-following velocity controller with a trail-lost behaviour.
 
     Args:
-        cfg: gains, limits and the user's forward speed.
-
-    Raises:
-        ConfigError: non-positive speed or other impossible settings.
+        cfg: gains, limits and the user's forward speed (checked by :class:`ControllerConfig`).
     """
 
     def __init__(self, cfg: ControllerConfig) -> None:
-        check_controller_config(cfg)
         self.cfg = cfg
         self.reset()
 

@@ -114,43 +114,6 @@ class ImprovedFilter:
         c = cfg.improved
         g = geometry or GeometryConfig()
         self._chord = (float(g.near_m), float(g.far_m))
-        for name in (
-            "sigma_offset_m",
-            "sigma_heading_rad",
-            "sigma_curvature_1_m",
-            "gate_chi2",
-            "max_coast_s",
-            "max_coast_m",
-            "max_coast_heading_rad",
-        ):
-            v = getattr(c, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"filter.improved.{name}: expected a number > 0, got {v!r}")
-        for name in (
-            "curvature_prior_1_m",
-            "process_offset_m_per_sqrt_m",
-            "process_heading_rad_per_sqrt_m",
-            "process_curvature_1_m_per_sqrt_m",
-            "process_per_sqrt_s",
-            "latency_s",
-        ):
-            v = getattr(c, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"filter.improved.{name}: expected a number >= 0, got {v!r}")
-        if not (math.isfinite(c.edge_sigma_scale) and c.edge_sigma_scale >= 1.0):
-            raise ConfigError(
-                "filter.improved.edge_sigma_scale: expected a number >= 1, "
-                f"got {c.edge_sigma_scale!r}"
-            )
-        if not (math.isfinite(c.width_memory) and 0.0 < c.width_memory <= 1.0):
-            raise ConfigError(
-                f"filter.improved.width_memory: expected a number in (0, 1], got {c.width_memory!r}"
-            )
-        if not isinstance(c.max_rejections, int) or c.max_rejections < 0:
-            raise ConfigError(
-                "filter.improved.max_rejections: expected an integer >= 0, "
-                f"got {c.max_rejections!r}"
-            )
         self.cfg = c
         self._geometry = g
         self._r0 = np.array([c.sigma_offset_m, c.sigma_heading_rad, c.sigma_curvature_1_m]) ** 2

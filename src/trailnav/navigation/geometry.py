@@ -27,8 +27,8 @@ caches per-size tables):
    at that size numpy's fixed cost per call, not arithmetic, is what a frame pays.
    :func:`observe_trail` (:mod:`~trailnav.navigation.observation`) runs the steps on one map.
 
-This module holds :class:`TrailGeometry` and :func:`check_geometry_config`, and re-exports the
-pipeline's public functions, so all of them import from here.
+This module holds :class:`TrailGeometry` (its settings check themselves: :class:`GeometryConfig`)
+and re-exports the pipeline's public functions, so all of them import from here.
 
 Conventions: image ``u`` right, ``v`` down. The paper's formula is evaluated with image x to the
 right and y counted *upwards* from the start point (rows above it are positive), so
@@ -43,14 +43,11 @@ column gets the image border (``0`` or ``W - 1``) and is flagged ``*_at_border``
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
 from trailnav.config import GeometryConfig
-from trailnav.errors import ConfigError
 from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
 from trailnav.navigation.observation import (
     empty_observation,
@@ -74,7 +71,6 @@ __all__ = [
     "Runs",
     "TrackedTrail",
     "TrailGeometry",
-    "check_geometry_config",
     "chord_span",
     "empty_observation",
     "find_runs",
@@ -91,75 +87,6 @@ __all__ = [
 ]
 
 
-# --------------------------------------------------------------------------------- validation
-def check_geometry_config(cfg: GeometryConfig) -> None:
-    """Raise :class:`~trailnav.errors.ConfigError` for impossible geometry settings."""
-    ints = {
-        "downsample_width_px": (cfg.downsample_width_px, 2),
-        "row_step_px": (cfg.row_step_px, 1),
-        "min_run_width_px": (cfg.min_run_width_px, 1),
-        "join_tolerance_px": (cfg.join_tolerance_px, 0),
-        "min_rows": (cfg.min_rows, 1),
-        "fit_order": (cfg.fit_order, 0),
-    }
-    for name, (value, lo) in ints.items():
-        if not isinstance(value, int) or value < lo:
-            raise ConfigError(f"geometry.{name}: expected an integer >= {lo}, got {value!r}")
-    floats = {
-        "max_edge_jump_frac": cfg.max_edge_jump_frac,
-        "max_range_m": cfg.max_range_m,
-        "border_weight": cfg.border_weight,
-        "inconsistent_weight": cfg.inconsistent_weight,
-        "reconstructed_weight": cfg.reconstructed_weight,
-        "fallback_width_m": cfg.fallback_width_m,
-        "start_search_fraction": cfg.start_search_fraction,
-        "expected_rows_fraction": cfg.expected_rows_fraction,
-        "min_trail_width_m": cfg.min_trail_width_m,
-        "min_width_rows_fraction": cfg.min_width_rows_fraction,
-        "max_trail_width_m": cfg.max_trail_width_m,
-        "max_width_change_ratio": cfg.max_width_change_ratio,
-        "max_ground_fill_fraction": cfg.max_ground_fill_fraction,
-        "zero_ground_fill_fraction": cfg.zero_ground_fill_fraction,
-        "min_seen_length_m": cfg.min_seen_length_m,
-        "min_pixel_confidence": cfg.min_pixel_confidence,
-        "full_pixel_confidence": cfg.full_pixel_confidence,
-        "start_rows_weight": cfg.start_rows_weight,
-    }
-    for name, fvalue in floats.items():
-        if not (math.isfinite(fvalue) and fvalue >= 0):
-            raise ConfigError(f"geometry.{name}: expected a finite number >= 0, got {fvalue!r}")
-    if cfg.max_range_m <= 0:
-        raise ConfigError(f"geometry.max_range_m: must be > 0, got {cfg.max_range_m}")
-    if cfg.max_trail_width_m <= cfg.min_trail_width_m:
-        raise ConfigError(
-            f"geometry.max_trail_width_m ({cfg.max_trail_width_m}) must be larger than "
-            f"geometry.min_trail_width_m ({cfg.min_trail_width_m})"
-        )
-    if cfg.max_width_change_ratio < 1:
-        raise ConfigError(
-            "geometry.max_width_change_ratio: expected a ratio >= 1 (1.5: half again as wide "
-            f"or narrow), got {cfg.max_width_change_ratio}"
-        )
-    if not cfg.max_ground_fill_fraction < cfg.zero_ground_fill_fraction <= 1:
-        raise ConfigError(
-            "geometry.max_ground_fill_fraction < zero_ground_fill_fraction <= 1 expected, got "
-            f"{cfg.max_ground_fill_fraction} and {cfg.zero_ground_fill_fraction}"
-        )
-    if cfg.start_rows_weight > 1:
-        raise ConfigError(
-            f"geometry.start_rows_weight: expected a weight in [0, 1], got {cfg.start_rows_weight}"
-        )
-    if not cfg.min_pixel_confidence < cfg.full_pixel_confidence <= 1:
-        raise ConfigError(
-            "geometry.min_pixel_confidence < full_pixel_confidence <= 1 expected, got "
-            f"{cfg.min_pixel_confidence} and {cfg.full_pixel_confidence}"
-        )
-    if not 0 < cfg.start_search_fraction <= 1:
-        raise ConfigError(
-            f"geometry.start_search_fraction: expected (0, 1], got {cfg.start_search_fraction}"
-        )
-
-
 class TrailGeometry:
     """Holds a :class:`GeometryConfig` and a camera; measures the trail in class maps.
 
@@ -174,7 +101,6 @@ class TrailGeometry:
     _MAX_CACHED_SIZES = 8
 
     def __init__(self, cfg: GeometryConfig, camera: Camera) -> None:
-        check_geometry_config(cfg)
         self.cfg = cfg
         self.camera = camera
         self._tables: dict[tuple[int, int], _SizeTables] = {}

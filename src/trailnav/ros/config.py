@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import MutableMapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from trailnav.config import NavigationConfig
+from trailnav.config import (
+    NavigationConfig,
+    check_bool,
+    check_fields,
+    check_instance,
+    check_int,
+    check_number,
+    check_positive,
+)
 from trailnav.errors import ConfigError
 
 __all__ = [
@@ -16,7 +23,6 @@ __all__ = [
     "Node2Config",
     "NodeConfig",
     "camera_info_topic_for",
-    "check_node_config",
     "use_large_frame_profile",
 ]
 
@@ -78,6 +84,38 @@ class NodeConfig:
     base_height_m: float = 0.0
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
 
+    def __post_init__(self) -> None:
+        for name in (
+            "image_topic",
+            "cmd_topic",
+            "overlay_topic",
+            "status_topic",
+            "model",
+            "providers",
+            "camera_info_topic",
+            "odom_topic",
+            "base_frame",
+        ):
+            if not isinstance(getattr(self, name), str):
+                raise ConfigError(f"expected a string, got {getattr(self, name)!r}", path=name)
+        for name in ("image_topic", "cmd_topic", "base_frame"):
+            if not getattr(self, name).strip():
+                raise ConfigError("expected a name, got an empty string", path=name)
+        if self.compressed is not None:
+            check_bool("compressed", self.compressed)
+        check_fields(
+            self,
+            check_positive,
+            "watchdog_s",
+            "max_frame_age_s",
+            "watchdog_rate_hz",
+            "odom_timeout_s",
+        )
+        check_int("buff_size_bytes", self.buff_size_bytes, lo=1)
+        check_bool("use_tf", self.use_tf)
+        check_number("base_height_m", self.base_height_m, -2.0, 5.0)
+        check_instance("navigation", self.navigation, NavigationConfig)
+
     @property
     def subscribes_compressed(self) -> bool:
         """``compressed``, or (unset) whether the image topic ends in ``compressed``."""
@@ -117,15 +155,9 @@ class Node2Config(NodeConfig):
     status_topic: str = "~/status"
     twist_stamped: bool = False
 
-
-def check_node_config(cfg: NodeConfig) -> None:
-    """Raise :class:`~trailnav.errors.ConfigError` naming the first field that is out of range."""
-    for name in ("watchdog_s", "max_frame_age_s", "odom_timeout_s", "watchdog_rate_hz"):
-        value = getattr(cfg, name)
-        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"{name}: expected a positive number, got {value!r}")
-    if not math.isfinite(cfg.base_height_m) or not -2.0 <= cfg.base_height_m <= 5.0:
-        raise ConfigError(f"base_height_m: expected -2..5 m, got {cfg.base_height_m!r}")
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_bool("twist_stamped", self.twist_stamped)
 
 
 def use_large_frame_profile(env: MutableMapping[str, str] | None = None) -> str | None:

@@ -34,7 +34,7 @@ from trailnav.config import CameraConfig
 from trailnav.errors import ConfigError, TrailnavError
 from trailnav.io.overlay import annotate
 from trailnav.navigation.pipeline import NavigationPipeline
-from trailnav.ros.config import NodeConfig, check_node_config
+from trailnav.ros.config import NodeConfig
 from trailnav.ros.core import node_core
 from trailnav.segmentation.backends import load_segmenter
 from trailnav.types import VelocityCommand
@@ -301,7 +301,6 @@ def resolve_config(cfg: NodeConfig, flags: dict[str, Any]) -> NodeConfig:
         nav = out.navigation
         cam: CameraConfig = replace(nav.camera, **camera)  # type: ignore[arg-type]
         out = replace(out, navigation=replace(nav, camera=cam))
-    check_node_config(out)
     return out
 
 

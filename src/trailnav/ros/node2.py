@@ -68,7 +68,7 @@ from trailnav.config import FILTERS, NavigationConfig, load_yaml  # noqa: E402
 from trailnav.errors import ConfigError, TrailnavError  # noqa: E402
 from trailnav.io.overlay import annotate  # noqa: E402
 from trailnav.navigation.pipeline import NavigationPipeline  # noqa: E402
-from trailnav.ros.config import Node2Config, check_node_config  # noqa: E402
+from trailnav.ros.config import Node2Config  # noqa: E402
 from trailnav.ros.core import node_core  # noqa: E402
 from trailnav.segmentation.backends import load_segmenter  # noqa: E402
 from trailnav.types import VelocityCommand  # noqa: E402
@@ -238,7 +238,6 @@ def _apply(cfg: Node2Config, values: dict[str, Any]) -> Node2Config:
     if "compressed" in own and not own["compressed"]:
         own["compressed"] = cfg.compressed if cfg.compressed is not None else None
     out = replace(cfg, navigation=nav, **own)
-    check_node_config(out)
     Camera.from_config(out.navigation.camera)  # a bad camera fails at start, not per frame
     return out
 

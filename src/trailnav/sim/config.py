@@ -1,25 +1,36 @@
 """Simulator configuration: one frozen dataclass per component, units in the names.
 
-:func:`check_config` validates any of them and raises :class:`~trailnav.errors.SimError` naming
-the offending field, so a bad YAML value fails when the scene is built, not three calls later.
+Each checks its own fields when it is built and raises :class:`~trailnav.errors.ConfigError`
+naming the offending field (``length_m: expected a finite number > 0, got -1``), so a bad
+YAML value fails where it is read, not three calls later.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
+import typing
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
-from trailnav.errors import SimError
+from trailnav.config import (
+    check_bool,
+    check_choice,
+    check_fields,
+    check_int,
+    check_nonnegative,
+    check_positive,
+    check_probability,
+)
+from trailnav.errors import ConfigError
 
 __all__ = [
     "RenderConfig",
     "SceneConfig",
     "TrailConfig",
     "TrotConfig",
-    "check_config",
 ]
+
+Domain = Literal["garden", "city"]
+Look = Literal["procedural", "photo"]
 
 
 @dataclass(frozen=True)
@@ -60,6 +71,45 @@ class TrailConfig:
     sample_step_m: float = 0.05
     min_self_distance_m: float = 2.0
 
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            check_positive,
+            "length_m",
+            "min_width_m",
+            "max_width_m",
+            "width_wavelength_m",
+            "max_curvature_1_m",
+            "curvature_wavelength_m",
+            "ragged_wavelength_m",
+            "sample_step_m",
+        )
+        check_fields(
+            self,
+            check_nonnegative,
+            "curvature_std_1_m",
+            "straight_start_m",
+            "raggedness_m",
+            "min_self_distance_m",
+        )
+        if self.min_width_m > self.max_width_m:
+            raise ConfigError(
+                f"{self.min_width_m!r} is above max_width_m {self.max_width_m!r}",
+                path="min_width_m",
+            )
+        if self.max_width_m / 2 + self.raggedness_m >= 0.9 / self.max_curvature_1_m:
+            raise ConfigError(
+                f"the tightest turn radius {1 / self.max_curvature_1_m:.2f} m is smaller than "
+                "the half-width; lower max_curvature_1_m or max_width_m",
+                path="max_curvature_1_m",
+            )
+        if self.sample_step_m > self.length_m / 4:
+            raise ConfigError(
+                f"{self.sample_step_m!r} is too coarse for a trail of {self.length_m!r} m "
+                "(at most a quarter of length_m)",
+                path="sample_step_m",
+            )
+
 
 @dataclass(frozen=True)
 class SceneConfig:
@@ -92,8 +142,8 @@ class SceneConfig:
         car_density_per_m: city only: parked cars per metre of street.
     """
 
-    domain: Literal["garden", "city"] = "garden"
-    look: Literal["procedural", "photo"] = "procedural"
+    domain: Domain = "garden"
+    look: Look = "procedural"
     resolution_m_px: float = 0.025
     margin_m: float = 10.0
     max_raster_px: int = 16_000_000
@@ -112,6 +162,26 @@ class SceneConfig:
     road_width_m: float = 7.0
     sidewalk_width_m: float = 2.5
     car_density_per_m: float = 0.08
+
+    def __post_init__(self) -> None:
+        check_choice("domain", self.domain, typing.get_args(Domain))
+        check_choice("look", self.look, typing.get_args(Look))
+        check_fields(self, check_positive, "resolution_m_px", "haze_distance_m", "road_width_m")
+        check_int("max_raster_px", self.max_raster_px, lo=1)
+        check_fields(
+            self,
+            check_nonnegative,
+            "margin_m",
+            "occluder_density_per_m",
+            "occluder_clearance_m",
+            "background_trees_per_100m2",
+            "shadow_rate_per_m",
+            "grass_patch_rate_per_m",
+            "sidewalk_width_m",
+            "car_density_per_m",
+        )
+        check_fields(self, check_probability, "shadow_strength", "lighting_variation")
+        check_fields(self, check_bool, "occluders", "backdrop", "shadows", "trail_coloured_grass")
 
 
 @dataclass(frozen=True)
@@ -138,6 +208,18 @@ class TrotConfig:
     max_speed_m_s: float = 1.5
     motion_blur: bool = True
     blur_px_per_m_s: float = 6.0
+
+    def __post_init__(self) -> None:
+        check_fields(self, check_positive, "frequency_hz", "max_speed_m_s")
+        check_fields(
+            self,
+            check_nonnegative,
+            "bob_m_per_m_s",
+            "pitch_deg_per_m_s",
+            "roll_deg_per_m_s",
+            "blur_px_per_m_s",
+        )
+        check_bool("motion_blur", self.motion_blur)
 
 
 @dataclass(frozen=True)
@@ -166,65 +248,10 @@ class RenderConfig:
     exposure_jitter: float = 0.04
     max_occluder_distance_m: float = 40.0
 
-
-_POSITIVE = {
-    "length_m",
-    "min_width_m",
-    "max_width_m",
-    "width_wavelength_m",
-    "max_curvature_1_m",
-    "curvature_wavelength_m",
-    "ragged_wavelength_m",
-    "sample_step_m",
-    "resolution_m_px",
-    "max_raster_px",
-    "haze_distance_m",
-    "road_width_m",
-    "frequency_hz",
-    "max_speed_m_s",
-    "width_px",
-    "height_px",
-    "detail_range_m",
-    "max_occluder_distance_m",
-}
-_FRACTIONS = {"shadow_strength", "lighting_variation", "exposure_jitter"}
-
-
-def check_config(cfg: Any) -> None:
-    """Validate one of the simulator configs.
-
-    Raises:
-        SimError: naming the field, e.g. ``TrailConfig.length_m: must be > 0, got -1``.
-    """
-    name = type(cfg).__name__
-    for f in dataclasses.fields(cfg):
-        v = getattr(cfg, f.name)
-        if isinstance(v, (bool, str)):
-            continue
-        if not isinstance(v, int | float) or not math.isfinite(float(v)):
-            raise SimError(f"{name}.{f.name}: expected a finite number, got {v!r}")
-        if f.name in _POSITIVE and v <= 0:
-            raise SimError(f"{name}.{f.name}: must be > 0, got {v!r}")
-        if v < 0:
-            raise SimError(f"{name}.{f.name}: must be >= 0, got {v!r}")
-        if f.name in _FRACTIONS and v > 1:
-            raise SimError(f"{name}.{f.name}: must be within [0, 1], got {v!r}")
-    if isinstance(cfg, TrailConfig):
-        if cfg.min_width_m > cfg.max_width_m:
-            raise SimError(
-                f"TrailConfig.min_width_m: {cfg.min_width_m} is above max_width_m {cfg.max_width_m}"
-            )
-        if cfg.max_width_m / 2 + cfg.raggedness_m >= 0.9 / cfg.max_curvature_1_m:
-            raise SimError(
-                "TrailConfig.max_curvature_1_m: the tightest turn radius "
-                f"{1 / cfg.max_curvature_1_m:.2f} m is smaller than the half-width; "
-                "lower max_curvature_1_m or max_width_m"
-            )
-        if cfg.sample_step_m > cfg.length_m / 4:
-            raise SimError(f"TrailConfig.sample_step_m: {cfg.sample_step_m} is too coarse")
-    if isinstance(cfg, SceneConfig) and cfg.domain not in ("garden", "city"):
-        raise SimError(f"SceneConfig.domain: {cfg.domain!r} is not one of ['garden', 'city']")
-    if isinstance(cfg, RenderConfig) and (cfg.width_px < 8 or cfg.height_px < 8):
-        raise SimError(
-            f"RenderConfig.width_px/height_px: {cfg.width_px}x{cfg.height_px} is too small"
-        )
+    def __post_init__(self) -> None:
+        check_int("width_px", self.width_px, lo=8)
+        check_int("height_px", self.height_px, lo=8)
+        check_fields(self, check_bool, "rgb", "depth", "detail")
+        check_nonnegative("noise_std", self.noise_std)
+        check_fields(self, check_positive, "detail_range_m", "max_occluder_distance_m")
+        check_probability("exposure_jitter", self.exposure_jitter)

@@ -37,10 +37,19 @@ import numpy as np
 from tqdm import tqdm
 
 from trailnav.camera import Camera
-from trailnav.config import CameraConfig
+from trailnav.config import (
+    CameraConfig,
+    check_bool,
+    check_choice,
+    check_fields,
+    check_int,
+    check_nonnegative,
+    check_number,
+)
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import write_label, write_rgb
 from trailnav.data.writers import NamedBox, write_cityscapes_pair, write_coco, write_voc, write_yolo
+from trailnav.errors import ConfigError
 from trailnav.sim.box_labels import largest_rectangle, mask_boxes, negative_boxes, trail_boxes
 from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
@@ -94,7 +103,8 @@ class GenerateConfig:
         negative_boxes: garden only: also label some untraversable (``grass``) and ``sky``
             pixels with boxes (beyond the paper's path-only labels; see :func:`negative_boxes`).
         randomize: domain randomisation of scenes and cameras (off: default configs).
-        workers: worker processes (scenes are rendered in parallel; same files either way).
+        workers: worker processes (scenes are rendered in parallel; same files either way;
+            0 counts as 1).
     """
 
     domain: Literal["garden", "city"] = "garden"
@@ -116,29 +126,37 @@ class GenerateConfig:
     randomize: bool = True
     workers: int = 1
 
-
-def check_generate_config(cfg: GenerateConfig) -> None:
-    """Raise :class:`DatasetError` naming the first invalid field."""
-    if cfg.domain not in ("garden", "city"):
-        raise DatasetError(f"domain: {cfg.domain!r} is not one of ['garden', 'city']")
-    if cfg.box_format not in ("voc", "coco", "yolo"):
-        raise DatasetError(f"format: {cfg.box_format!r} is not one of ['voc', 'coco', 'yolo']")
-    for name in ("n", "width_px", "height_px", "frames_per_scene", "cameras_per_scene"):
-        if int(getattr(cfg, name)) < 1:
-            raise DatasetError(f"{name}: expected at least 1, got {getattr(cfg, name)}")
-    if cfg.width_px < 32 or cfg.height_px < 24:
-        raise DatasetError(f"image size {cfg.width_px}x{cfg.height_px}: expected >= 32x24")
-    if cfg.seed < 0:
-        raise DatasetError(f"seed: expected a non-negative integer, got {cfg.seed}")
-    if not cfg.speeds_m_s or any(not (math.isfinite(v) and v >= 0) for v in cfg.speeds_m_s):
-        raise DatasetError(f"speeds: expected non-negative numbers, got {list(cfg.speeds_m_s)}")
-    if not 0 < cfg.min_box_fraction <= cfg.max_box_fraction <= 1:
-        raise DatasetError(
-            f"box fractions {cfg.min_box_fraction}-{cfg.max_box_fraction}: expected "
-            "0 < min <= max <= 1"
+    def __post_init__(self) -> None:
+        check_choice("domain", self.domain, ("garden", "city"))
+        check_choice("look", self.look, ("procedural", "photo"))
+        check_choice("box_format", self.box_format, ("voc", "coco", "yolo"))
+        check_fields(
+            self,
+            lambda n, v: check_int(n, v, lo=1),
+            "n",
+            "frames_per_scene",
+            "cameras_per_scene",
+            "max_boxes",
         )
-    if cfg.max_boxes < 1:
-        raise DatasetError(f"max_boxes: expected at least 1, got {cfg.max_boxes}")
+        check_int("workers", self.workers, lo=0)
+        check_int("width_px", self.width_px, lo=32)
+        check_int("height_px", self.height_px, lo=24)
+        check_int("seed", self.seed, lo=0)
+        if not (isinstance(self.speeds_m_s, tuple) and self.speeds_m_s):
+            raise ConfigError(
+                f"expected at least one speed, got {self.speeds_m_s!r}", path="speeds_m_s"
+            )
+        for i, v in enumerate(self.speeds_m_s):
+            check_nonnegative(f"speeds_m_s[{i}]", v)
+        check_number("min_box_fraction", self.min_box_fraction, 0.0, 1.0, lo_open=True)
+        check_number(
+            "max_box_fraction",
+            self.max_box_fraction,
+            self.min_box_fraction,
+            1.0,
+            hint=f"at least min_box_fraction {self.min_box_fraction!r}",
+        )
+        check_fields(self, check_bool, "negative_boxes", "randomize")
 
 
 # ------------------------------------------------------------------------------------ scenes
@@ -399,10 +417,7 @@ def generate(
         The manifest (also written as ``out_dir/manifest.json``): config, per-frame records,
         scene plans, elapsed time and frames per second.
 
-    Raises:
-        DatasetError: an invalid configuration.
     """
-    check_generate_config(cfg)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()

@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from trailnav.errors import SimError
+from trailnav.config import check_fields, check_pair, check_probability
 from trailnav.types import TRAVERSABLE, UNTRAVERSABLE
 
 __all__ = ["FaultConfig", "FaultInjector"]
@@ -66,6 +66,15 @@ class FaultConfig:
     wedge_start_frac: tuple[float, float] = (0.7, 0.95)
     wedge_duration_s: tuple[float, float] = (0.0, 0.5)
 
+    def __post_init__(self) -> None:
+        check_fields(
+            self, check_probability, "blob_rate", "missing_rate", "drop_rate", "wedge_rate"
+        )
+        for name in ("blob_duration_s", "wedge_duration_s"):
+            check_pair(name, getattr(self, name), lo=0.0)
+        for name in ("blob_size_frac", "blob_row_frac", "wedge_spread_frac", "wedge_start_frac"):
+            check_pair(name, getattr(self, name), lo=0.0, hi=1.0)
+
     @classmethod
     def uniform(cls, rate: float, duration_s: tuple[float, float] = (0.0, 0.5)) -> FaultConfig:
         """Blob and false-edge episodes, missing chunks and dropped frames, each at ``rate``.
@@ -93,14 +102,6 @@ class FaultInjector:
     """Applies faults to class maps; deterministic given its generator."""
 
     def __init__(self, cfg: FaultConfig, rng: np.random.Generator) -> None:
-        for name in ("blob_rate", "missing_rate", "drop_rate", "wedge_rate"):
-            r = getattr(cfg, name)
-            if not (math.isfinite(r) and 0.0 <= r <= 1.0):
-                raise SimError(f"faults.{name}: expected a probability in [0, 1], got {r!r}")
-        for name in ("blob_duration_s", "wedge_duration_s"):
-            lo, hi = getattr(cfg, name)
-            if not 0.0 <= lo <= hi:
-                raise SimError(f"faults.{name}: expected 0 <= min <= max, got {(lo, hi)}")
         self.cfg = cfg
         self._rng = rng
         self._blob_until = -math.inf

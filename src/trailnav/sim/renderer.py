@@ -33,7 +33,7 @@ from trailnav.config import CameraConfig
 from trailnav.errors import SimError
 from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.compositing import _copy_masked, _lerp_u8
-from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig, check_config
+from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.raster import CITYSCAPES_IDS, CITYSCAPES_TO_CLASS
 from trailnav.sim.render_objects import _ObjectLayer
 from trailnav.sim.render_sky import _SkyLayer
@@ -141,8 +141,6 @@ class Renderer(_SkyLayer, _ObjectLayer):
         self.scene = scene
         self.cfg = render_cfg or RenderConfig()
         self.trot = trot_cfg or TrotConfig()
-        check_config(self.cfg)
-        check_config(self.trot)
         camera = camera or Camera.from_config(CameraConfig())
         self.camera = camera.scaled_to(self.cfg.width_px, self.cfg.height_px)
         w, h = self.cfg.width_px, self.cfg.height_px

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from trailnav.errors import SimError
+from trailnav.config import check_fields, check_nonnegative, check_positive
 from trailnav.types import BodyMotion
 
 __all__ = ["Robot", "RobotConfig", "RobotState"]
@@ -37,6 +37,10 @@ class RobotConfig:
     length_m: float = 0.40
     width_m: float = 0.25
 
+    def __post_init__(self) -> None:
+        check_fields(self, check_positive, "lag_s", "noise_corr_s", "length_m", "width_m")
+        check_fields(self, check_nonnegative, "noise_v_m_s", "noise_yaw_rate_rad_s")
+
 
 @dataclass
 class RobotState:
@@ -54,8 +58,6 @@ class Robot:
     """Planar body integrating velocity commands; reproducible from its generator."""
 
     def __init__(self, cfg: RobotConfig, start: RobotState, rng: np.random.Generator) -> None:
-        if cfg.lag_s <= 0 or cfg.noise_corr_s <= 0:
-            raise SimError("robot: lag_s and noise_corr_s must be positive")
         self.cfg = cfg
         self.state = start
         self._rng = rng

@@ -31,7 +31,7 @@ from trailnav.errors import SimError
 from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
 from trailnav.sim.city import CITY_TRAIL, _city
-from trailnav.sim.config import SceneConfig, check_config
+from trailnav.sim.config import SceneConfig
 from trailnav.sim.garden import (
     _SURFACE_DETAIL,
     SURFACES,
@@ -187,12 +187,11 @@ def build_scene(
         The :class:`Scene`.
 
     Raises:
-        SimError: for an invalid configuration or seed.
+        SimError: for an invalid trail or seed (the config checks itself when built).
     """
     cfg = cfg or SceneConfig()
     if not isinstance(trail, Trail):
         raise SimError(f"build_scene.trail: expected a Trail, got {type(trail).__name__}")
-    check_config(cfg)
     if not isinstance(seed, int | np.integer) or seed < 0:
         raise SimError(f"build_scene.seed: expected a non-negative integer, got {seed!r}")
     seed = int(seed)

@@ -15,7 +15,7 @@ import numpy.typing as npt
 from scipy.spatial import cKDTree
 
 from trailnav.errors import SimError
-from trailnav.sim.config import TrailConfig, check_config
+from trailnav.sim.config import TrailConfig
 
 __all__ = ["Trail", "TrailProjection", "smooth_noise"]
 
@@ -84,7 +84,6 @@ class Trail:
 
     def __init__(self, cfg: TrailConfig | None = None, seed: int = 0) -> None:
         cfg = cfg or TrailConfig()
-        check_config(cfg)
         if not isinstance(seed, int | np.integer) or seed < 0:
             raise SimError(f"Trail.seed: expected a non-negative integer, got {seed!r}")
         self.cfg = cfg

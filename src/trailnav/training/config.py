@@ -10,10 +10,21 @@ sim-to-real. YAML versions live in ``training/configs/``.
 from __future__ import annotations
 
 import dataclasses
+import typing
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from trailnav.config import (
+    check_bool,
+    check_choice,
+    check_fields,
+    check_instance,
+    check_int,
+    check_nonnegative,
+    check_positive,
+)
 from trailnav.data.transforms import AugmentConfig
+from trailnav.errors import ConfigError
 
 __all__ = [
     "DataSourceConfig",
@@ -21,6 +32,9 @@ __all__ = [
     "default_config",
     "paper_config",
 ]
+
+SourceKind = Literal["cityscapes", "voc", "coco", "yolo", "masks", "labelme"]
+SourceUse = Literal["train", "val", "split"]
 
 
 @dataclass(frozen=True)
@@ -47,17 +61,36 @@ class DataSourceConfig:
             augmentation, e.g. 0.25 for 2048x1024 Cityscapes frames with a 320x240 model.
     """
 
-    kind: Literal["cityscapes", "voc", "coco", "yolo", "masks", "labelme"]
+    kind: SourceKind
     root: str
     annotations: str = ""
     split: str = "train"
     mapping: str = ""
     names: tuple[str, ...] = ()
     weight: float = 1.0
-    use: Literal["train", "val", "split"] = "train"
+    use: SourceUse = "train"
     val_first: int = 0
     skip_bad: bool = False
     pre_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_choice("kind", self.kind, typing.get_args(SourceKind))
+        for name in ("root", "annotations", "split", "mapping"):
+            if not isinstance(getattr(self, name), str):
+                raise ConfigError(f"expected a string, got {getattr(self, name)!r}", path=name)
+        if not self.root:
+            raise ConfigError("expected the dataset's folder, got an empty string", path="root")
+        if self.kind in ("voc", "coco", "yolo", "masks") and not self.annotations:
+            raise ConfigError(f"a {self.kind} dataset needs its annotations", path="annotations")
+        if self.kind == "masks" and not self.mapping:
+            raise ConfigError("a masks dataset needs its mapping", path="mapping")
+        if not (isinstance(self.names, tuple) and all(isinstance(n, str) for n in self.names)):
+            raise ConfigError(f"expected a list of class names, got {self.names!r}", path="names")
+        check_positive("weight", self.weight)
+        check_choice("use", self.use, typing.get_args(SourceUse))
+        check_int("val_first", self.val_first, lo=0)
+        check_bool("skip_bad", self.skip_bad)
+        check_positive("pre_scale", self.pre_scale)
 
 
 @dataclass(frozen=True)
@@ -112,6 +145,41 @@ class TrainConfig:
     amp: bool = True
     tensorboard: bool = True
     progress: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.model, str) and self.model):
+            raise ConfigError(f"expected a registered model name, got {self.model!r}", path="model")
+        if not isinstance(self.init, str):
+            raise ConfigError(
+                f"expected a weights file or 'bundled', got {self.init!r}", path="init"
+            )
+        for name in ("input_height_px", "input_width_px"):
+            check_int(name, getattr(self, name), lo=8)
+            if getattr(self, name) % 8:
+                raise ConfigError(
+                    f"expected a multiple of 8 (three stride-2 stages), got {getattr(self, name)}",
+                    path=name,
+                )
+        if not isinstance(self.data, tuple):
+            raise ConfigError(f"expected a list of datasets, got {self.data!r}", path="data")
+        for i, src in enumerate(self.data):
+            check_instance(f"data[{i}]", src, DataSourceConfig)
+        check_instance("augment", self.augment, AugmentConfig)
+        check_fields(self, lambda n, v: check_int(n, v, lo=1), "epochs", "batch_size")
+        check_fields(
+            self,
+            lambda n, v: check_int(n, v, lo=0),
+            "samples_per_epoch",
+            "early_stopping_patience",
+            "seed",
+            "num_workers",
+        )
+        check_positive("lr", self.lr)
+        check_nonnegative("weight_decay", self.weight_decay)
+        check_choice("lr_schedule", self.lr_schedule, ("poly", "constant"))
+        check_choice("early_stopping_metric", self.early_stopping_metric, ("val_loss", "miou"))
+        check_choice("device", self.device, ("auto", "cpu", "cuda"))
+        check_fields(self, check_bool, "pretrained", "amp", "tensorboard", "progress")
 
 
 def paper_config(**overrides: Any) -> TrainConfig:

@@ -57,12 +57,10 @@ def open_source(src: DataSourceConfig, base_dir: Path | None = None) -> Segmenta
     if src.kind == "cityscapes":
         ds = CityscapesDataset(root, src.split, skip_bad=src.skip_bad)
     elif src.kind in ("voc", "coco", "yolo"):
-        if ann is None:
-            raise DatasetError(f"{src.kind} dataset at {root}: 'annotations' is required")
+        assert ann is not None  # DataSourceConfig requires annotations for this kind
         ds = BoxDataset(root, ann, src.kind, names=src.names or None, skip_bad=src.skip_bad)
     elif src.kind == "masks":
-        if ann is None or not src.mapping:
-            raise DatasetError(f"masks dataset at {root}: 'annotations' and 'mapping' are required")
+        assert ann is not None  # and a mapping (DataSourceConfig checks both)
         mapping = (
             src.mapping if src.mapping in packaged_mappings() else _resolve(src.mapping, base_dir)
         )
