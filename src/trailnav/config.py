@@ -20,7 +20,7 @@ import typing
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal, TypeGuard, TypeVar
 
 import yaml
 
@@ -72,11 +72,13 @@ def _within(v: float, lo: float | None, hi: float | None, lo_open: bool, hi_open
     return hi is None or (v < hi if hi_open else v <= hi)
 
 
-def _is_real(value: object) -> bool:
+def _is_real(value: object) -> TypeGuard[float]:
+    """A real number (numpy's included), not a bool."""
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def _is_int(value: object) -> bool:
+def _is_int(value: object) -> TypeGuard[int]:
+    """An integer (numpy's included), not a bool."""
     return isinstance(value, numbers.Integral) and not isinstance(value, bool)
 
 
@@ -99,7 +101,7 @@ def check_number(
     ...
     trailnav.errors.ConfigError: latency_s: expected a finite number >= 0, got -1
     """
-    if _is_real(value) and math.isfinite(value) and _within(value, lo, hi, lo_open, hi_open):  # type: ignore[arg-type]
+    if _is_real(value) and math.isfinite(value) and _within(value, lo, hi, lo_open, hi_open):
         return
     bounds = _bounds(lo, hi, lo_open, hi_open)
     what = f"a finite number {bounds}" if bounds else "a finite number"
@@ -129,7 +131,7 @@ def check_int(name: str, value: object, lo: int | None = None, hi: int | None = 
     ...
     trailnav.errors.ConfigError: history: expected an integer >= 1, got 0
     """
-    if _is_int(value) and _within(value, lo, hi, False, False):  # type: ignore[arg-type]
+    if _is_int(value) and _within(value, lo, hi, False, False):
         return
     bounds = _bounds(lo, hi, False, False)
     raise ConfigError(

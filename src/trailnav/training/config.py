@@ -174,7 +174,7 @@ class TrainConfig:
             "seed",
             "num_workers",
         )
-        check_positive("lr", self.lr)
+        check_nonnegative("lr", self.lr)
         check_nonnegative("weight_decay", self.weight_decay)
         check_choice("lr_schedule", self.lr_schedule, ("poly", "constant"))
         check_choice("early_stopping_metric", self.early_stopping_metric, ("val_loss", "miou"))
