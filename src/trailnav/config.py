@@ -44,6 +44,7 @@ __all__ = [
     "check_pair",
     "check_positive",
     "check_probability",
+    "check_str",
     "from_dict",
     "load_yaml",
     "to_dict",
@@ -143,6 +144,14 @@ def check_bool(name: str, value: object) -> None:
     """``True`` or ``False`` (not a string such as ``"false"``, which is truthy)."""
     if not isinstance(value, bool):
         raise ConfigError(f"expected true/false, got {value!r}", path=name)
+
+
+def check_str(name: str, value: object, *, nonempty: bool = False) -> None:
+    """A string (with ``nonempty``: one with more than white space: a topic, a folder)."""
+    if not isinstance(value, str):
+        raise ConfigError(f"expected a string, got {value!r}", path=name)
+    if nonempty and not value.strip():
+        raise ConfigError("expected a name, got an empty string", path=name)
 
 
 def check_choice(name: str, value: object, choices: Iterable[object]) -> None:

@@ -15,8 +15,8 @@ from trailnav.config import (
     check_int,
     check_number,
     check_positive,
+    check_str,
 )
-from trailnav.errors import ConfigError
 
 __all__ = [
     "DDS_PROFILE",
@@ -85,22 +85,18 @@ class NodeConfig:
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
 
     def __post_init__(self) -> None:
-        for name in (
-            "image_topic",
-            "cmd_topic",
+        for name in ("image_topic", "cmd_topic", "base_frame"):
+            check_str(name, getattr(self, name), nonempty=True)
+        check_fields(
+            self,
+            check_str,
             "overlay_topic",
             "status_topic",
             "model",
             "providers",
             "camera_info_topic",
             "odom_topic",
-            "base_frame",
-        ):
-            if not isinstance(getattr(self, name), str):
-                raise ConfigError(f"expected a string, got {getattr(self, name)!r}", path=name)
-        for name in ("image_topic", "cmd_topic", "base_frame"):
-            if not getattr(self, name).strip():
-                raise ConfigError("expected a name, got an empty string", path=name)
+        )
         if self.compressed is not None:
             check_bool("compressed", self.compressed)
         check_fields(

@@ -22,6 +22,7 @@ from trailnav.config import (
     check_int,
     check_nonnegative,
     check_positive,
+    check_str,
 )
 from trailnav.data.transforms import AugmentConfig
 from trailnav.errors import ConfigError
@@ -75,11 +76,8 @@ class DataSourceConfig:
 
     def __post_init__(self) -> None:
         check_choice("kind", self.kind, typing.get_args(SourceKind))
-        for name in ("root", "annotations", "split", "mapping"):
-            if not isinstance(getattr(self, name), str):
-                raise ConfigError(f"expected a string, got {getattr(self, name)!r}", path=name)
-        if not self.root:
-            raise ConfigError("expected the dataset's folder, got an empty string", path="root")
+        check_str("root", self.root, nonempty=True)
+        check_fields(self, check_str, "annotations", "split", "mapping")
         if self.kind in ("voc", "coco", "yolo", "masks") and not self.annotations:
             raise ConfigError(f"a {self.kind} dataset needs its annotations", path="annotations")
         if self.kind == "masks" and not self.mapping:
@@ -147,12 +145,8 @@ class TrainConfig:
     progress: bool = True
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.model, str) and self.model):
-            raise ConfigError(f"expected a registered model name, got {self.model!r}", path="model")
-        if not isinstance(self.init, str):
-            raise ConfigError(
-                f"expected a weights file or 'bundled', got {self.init!r}", path="init"
-            )
+        check_str("model", self.model, nonempty=True)
+        check_str("init", self.init)
         for name in ("input_height_px", "input_width_px"):
             check_int(name, getattr(self, name), lo=8)
             if getattr(self, name) % 8:
