@@ -37,4 +37,4 @@ def test_generate_cli(tmp_path, capsys):
 
 def test_exception(tmp_path, capsys):
     assert main(["generate", "--domain", "garden", "--n", "0", "--out", str(tmp_path)]) == 1
-    assert "n: expected at least 1" in capsys.readouterr().err
+    assert "n: expected an integer >= 1, got 0" in capsys.readouterr().err
