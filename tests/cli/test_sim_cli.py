@@ -154,12 +154,12 @@ def test_bench_ros_without_ros_says_what_to_install(target, module, words, monke
 @pytest.mark.parametrize(
     "yaml_text, words",
     [
-        ("perceptions: [lidar]\n", "perceptions: 'lidar' is not one of"),
-        ("filters: [kalman]\n", "filters: 'kalman' is not one of"),
-        ("trails: 0\n", "trails: expected an integer of at least 1, got 0"),
-        ("trails: -3\n", "trails: expected an integer of at least 1, got -3"),
+        ("perceptions: [lidar]\n", "perceptions[0]: 'lidar' is not one of"),
+        ("filters: [kalman]\n", "filters[0]: 'kalman' is not one of"),
+        ("trails: 0\n", "trails: expected an integer >= 1, got 0"),
+        ("trails: -3\n", "trails: expected an integer >= 1, got -3"),
         ("workers: -2\n", "workers: expected an integer >= 0"),
-        ("loop:\n  perception_hz: -4.0\n", "loop.perception_hz: expected a positive finite"),
+        ("loop:\n  perception_hz: -4.0\n", "loop.perception_hz: expected a finite number > 0"),
     ],
 )
 def test_yaml_that_would_do_nothing_or_the_wrong_thing_is_refused(

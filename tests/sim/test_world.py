@@ -5,7 +5,7 @@ from dataclasses import replace
 import pytest
 
 from trailnav.config import NavigationConfig
-from trailnav.errors import SimError
+from trailnav.errors import ConfigError, SimError
 from trailnav.sim.faults import FaultConfig
 from trailnav.sim.world import ClosedLoopConfig, FrameRecord, run_closed_loop
 
@@ -54,23 +54,23 @@ def test_latency_delays_the_first_command():
     assert res.time_s > fast.time_s
 
 
-def _speed(v):
-    return replace(NAV, controller=replace(NAV.controller, speed_m_s=v))
-
-
 @pytest.mark.parametrize(
-    "loop, nav, kwargs, match",
+    "changes, match",
     [
-        (SHORT, _speed(0.0), {}, "speed_m_s"),
-        (SHORT, _speed(-1.0), {}, "speed_m_s"),
-        (SHORT, _speed(float("nan")), {}, "speed_m_s"),
-        (replace(SHORT, perception_hz=0.0), NAV, {}, "perception_hz"),
-        (SHORT, NAV, {"faults": FaultConfig(), "segmenter": object()}, "either faults"),
+        ({"perception_hz": 0.0}, "perception_hz: expected a finite number > 0"),
+        ({"dt_s": float("nan")}, "dt_s: expected a finite number > 0"),
+        ({"latency_s": -0.1}, "latency_s: expected a finite number >= 0"),
+        ({"render_width_px": 4}, "render_width_px"),
     ],
 )
-def test_exception_bad_loop_config(loop, nav, kwargs, match):
-    with pytest.raises(SimError, match=match):
-        run_closed_loop(0, loop, nav, **kwargs)
+def test_bad_loop_config_is_refused_with_its_field(changes, match):
+    with pytest.raises(ConfigError, match=match):
+        replace(SHORT, **changes)
+
+
+def test_faults_and_a_segmenter_together_are_refused():
+    with pytest.raises(SimError, match="either faults or a segmenter"):
+        run_closed_loop(0, SHORT, NAV, faults=FaultConfig(), segmenter=object())
 
 
 def test_the_run_drives_the_navigation_pipeline_with_the_given_config(monkeypatch):

@@ -138,11 +138,7 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
     nav = cfg.navigation
     if args.geometry:
         nav = replace(nav, filter=replace(nav.filter, geometry_space=args.geometry))
-    from trailnav.sim.experiment import check_experiment
-
-    out = replace(cfg, loop=loop, navigation=nav, **top)
-    check_experiment(out)
-    return out
+    return replace(cfg, loop=loop, navigation=nav, **top)
 
 
 def cmd_sim(args: argparse.Namespace) -> int:

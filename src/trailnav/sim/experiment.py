@@ -27,7 +27,18 @@ from typing import Any
 import yaml
 from tqdm import tqdm
 
-from trailnav.config import FILTERS, NavigationConfig, to_dict
+from trailnav.config import (
+    FILTERS,
+    NavigationConfig,
+    check_choice,
+    check_instance,
+    check_int,
+    check_pair,
+    check_positive,
+    check_probability,
+    check_str,
+    to_dict,
+)
 from trailnav.errors import ConfigError
 from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
 from trailnav.sim.config import SceneConfig
@@ -41,7 +52,6 @@ __all__ = [
     "CellSetup",
     "ExperimentConfig",
     "cell_setup",
-    "check_experiment",
     "model_segmenter",
     "run_grid",
     "summarise",
@@ -81,39 +91,34 @@ class ExperimentConfig:
     robot: RobotConfig = field(default_factory=RobotConfig)
     workers: int = 0
 
+    def __post_init__(self) -> None:
+        check_int("trails", self.trails, lo=1)
+        check_int("seed0", self.seed0, lo=0)
+        check_int("workers", self.workers, lo=0)
+        for name, allowed in (("perceptions", PERCEPTIONS), ("filters", tuple(FILTERS))):
+            values = getattr(self, name)
+            if not isinstance(values, tuple | list) or not values:
+                raise ConfigError(f"expected at least one of {list(allowed)}", path=name)
+            for i, v in enumerate(values):
+                check_choice(f"{name}[{i}]", v, allowed)
+        if not isinstance(self.speeds_m_s, tuple | list) or not self.speeds_m_s:
+            raise ConfigError("expected at least one speed", path="speeds_m_s")
+        for i, v in enumerate(self.speeds_m_s):
+            check_positive(f"speeds_m_s[{i}]", v)
+        check_probability("fault_rate", self.fault_rate)
+        check_pair("fault_duration_s", self.fault_duration_s, lo=0.0)
+        if self.model_path is not None:
+            check_str("model_path", self.model_path, nonempty=True)
+        for name, cls in (
+            ("loop", ClosedLoopConfig),
+            ("scene", SceneConfig),
+            ("navigation", NavigationConfig),
+            ("robot", RobotConfig),
+        ):
+            check_instance(name, getattr(self, name), cls)
+
 
 PERCEPTIONS = ("oracle", "oracle+faults", "model")
-
-
-def check_experiment(cfg: ExperimentConfig) -> None:
-    """Refuse a grid that would do nothing or the wrong thing.
-
-    Raises:
-        ConfigError: an unknown perception mode or filter, no trails, negative workers, or a
-            speed or rate that is not a positive finite number.
-    """
-    for field_name, allowed in (("perceptions", PERCEPTIONS), ("filters", FILTERS)):
-        values = getattr(cfg, field_name)
-        if not values:
-            raise ConfigError(f"{field_name}: expected at least one of {list(allowed)}")
-        for v in values:
-            if v not in allowed:
-                raise ConfigError(f"{field_name}: {v!r} is not one of {list(allowed)}")
-    if not (isinstance(cfg.trails, int) and cfg.trails >= 1):
-        raise ConfigError(f"trails: expected an integer of at least 1, got {cfg.trails!r}")
-    if not (isinstance(cfg.workers, int) and cfg.workers >= 0):
-        raise ConfigError(f"workers: expected an integer >= 0 (0: all cores), got {cfg.workers!r}")
-    if not cfg.speeds_m_s or not all(math.isfinite(v) and v > 0 for v in cfg.speeds_m_s):
-        raise ConfigError(f"speeds_m_s: expected positive finite speeds, got {cfg.speeds_m_s}")
-    if not 0.0 <= cfg.fault_rate <= 1.0:
-        raise ConfigError(f"fault_rate: expected 0..1, got {cfg.fault_rate!r}")
-    loop = cfg.loop
-    for name in ("perception_hz", "dt_s", "run_length_m"):
-        v = getattr(loop, name)
-        if not (math.isfinite(v) and v > 0):
-            raise ConfigError(f"loop.{name}: expected a positive finite number, got {v!r}")
-    if not (math.isfinite(loop.latency_s) and loop.latency_s >= 0):
-        raise ConfigError(f"loop.latency_s: expected a finite number >= 0, got {loop.latency_s!r}")
 
 
 @dataclass(frozen=True)
@@ -236,7 +241,6 @@ def run_grid(
             stopped. One cache belongs to one configuration (the caller names it so).
         desc: the progress bar's label.
     """
-    check_experiment(cfg)
     cells = cells_of(cfg)
     results: dict[Cell, RunResult] = {}
     if cache is not None:

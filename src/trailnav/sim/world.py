@@ -31,7 +31,13 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
-from trailnav.config import NavigationConfig
+from trailnav.config import (
+    NavigationConfig,
+    check_fields,
+    check_int,
+    check_nonnegative,
+    check_positive,
+)
 from trailnav.errors import SimError
 from trailnav.navigation.pipeline import NavigationPipeline, Segmenter
 from trailnav.navigation.planner import PlannerOutput
@@ -87,6 +93,27 @@ class ClosedLoopConfig:
     stuck_window_s: float = 10.0
     stuck_min_progress_m: float = 0.3
     timeout_factor: float = 3.0
+
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            check_positive,
+            "run_length_m",
+            "perception_hz",
+            "dt_s",
+            "stuck_window_s",
+            "timeout_factor",
+        )
+        check_fields(
+            self,
+            check_nonnegative,
+            "latency_s",
+            "on_trail_tolerance_m",
+            "watchdog_s",
+            "stuck_min_progress_m",
+        )
+        check_int("render_width_px", self.render_width_px, lo=8)
+        check_int("render_height_px", self.render_height_px, lo=8)
 
 
 @dataclass(frozen=True)
@@ -226,14 +253,9 @@ def run_closed_loop(
     the renderer moves it with the trot disturbance, as the real body does.
 
     Raises:
-        SimError: a speed, rate or step that is not positive, or both faults and a segmenter
-            (faults are drawn on the rendered labels).
+        SimError: both faults and a segmenter (faults are drawn on the rendered labels).
     """
     speed = nav.controller.speed_m_s
-    if not (math.isfinite(speed) and speed > 0):
-        raise SimError(f"closed loop: controller.speed_m_s must be positive, got {speed!r}")
-    if loop.perception_hz <= 0 or loop.dt_s <= 0 or loop.latency_s < 0:
-        raise SimError("closed loop: perception_hz and dt_s must be > 0 and latency_s >= 0")
     if faults is not None and segmenter is not None:
         raise SimError(
             "closed loop: faults are drawn on the rendered labels (oracle perception); "
