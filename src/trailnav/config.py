@@ -225,6 +225,15 @@ class ImprovedFilterConfig:
     and, without votes, the estimate stays on the heading before the bend until the robot leaves
     the trail. Alternating frames (one vote each way) never flip the estimate.
 
+    Observation-rate governor: the estimate is only as good as the observations behind it, and
+    between two accepted observations the robot walks on the prediction alone. The filter keeps
+    the mean interval between accepted observations (time-weighted, time constant
+    ``observation_interval_tc_s``; the current interval counts as soon as it is longer than the
+    mean) and reports as its speed limit ``walk_per_observation_m`` divided by it: with every
+    frame accepted at 4 Hz that is 1.6 m/s (no limit at the robot's speeds); when half the
+    frames are dropped or rejected, the robot walks slower, so each accepted frame still covers
+    the same distance of trail. 0 turns it off.
+
     ``curvature_prior_1_m``: at (re)initialisation the frame's curvature, whose noise is scaled
     by ``(chord / span seen) ** 4``, is combined with a zero-mean prior of this standard
     deviation. Without it, a frame that saw half a metre of trail can fit the 2 1/m bound, and a
@@ -250,6 +259,8 @@ class ImprovedFilterConfig:
     edge_sigma_scale: float = 1.5  # one edge measures the trail this much less precisely
     width_memory: float = 0.3  # weight of a new frame's width in the remembered width
     curvature_prior_1_m: float = 0.5  # prior std of the curvature at (re)initialisation (0: none)
+    walk_per_observation_m: float = 0.4  # speed limit: this far per accepted observation (0: off)
+    observation_interval_tc_s: float = 2.0  # time constant of the mean interval between them
 
 
 FilterKind = Literal["none", "paper", "improved"]

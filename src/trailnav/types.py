@@ -8,6 +8,7 @@ left); image u right, v down, origin top-left; classes 0 traversable, 1 untraver
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -156,6 +157,9 @@ class PathEstimate:
         plausibility: how far the frames behind it look like a trail (the planner sets it from
             the geometry's ``TrailObservation.plausibility``; 1: nothing implausible). Below 1
             the controller bounds the yaw rate.
+        max_speed_m_s: the fastest forward speed at which the path is observed often enough
+            for this estimate (the improved filter's observation-rate governor); the controller
+            walks no faster. Infinite: no such limit.
     """
 
     valid: bool
@@ -169,6 +173,7 @@ class PathEstimate:
     chord_m: tuple[float, float] = (1.0, 2.5)
     at_body: tuple[float, float] | None = None
     plausibility: float = 1.0
+    max_speed_m_s: float = math.inf
 
 
 @dataclass(frozen=True)

@@ -209,3 +209,17 @@ def test_exception_bad_yaw_bound_settings() -> None:
         Controller(ControllerConfig(full_yaw_confidence=-1.0))
     cmd = Controller(CFG).update(replace(est(0.1), plausibility=math.nan), 0.0)
     assert cmd.status is CommandStatus.FAULT and cmd.vx == cmd.yaw_rate == 0.0
+
+
+def test_governor_speed_limit_slows_to_it_but_not_below_the_floor() -> None:
+    fast = ControllerConfig(speed_m_s=1.0)
+    free = run(Controller(fast), est(), 0.0, 20)[-1]
+    assert free.status is CommandStatus.TRACKING and free.vx == pytest.approx(1.0)
+    capped = run(Controller(fast), replace(est(), max_speed_m_s=0.55), 0.0, 20)[-1]
+    assert capped.status is CommandStatus.DEGRADED and "rarely" in capped.reason
+    assert capped.vx == pytest.approx(0.55)
+    floor = run(Controller(fast), replace(est(), max_speed_m_s=0.01), 0.0, 20)[-1]
+    assert floor.vx == pytest.approx(fast.min_speed_fraction * 1.0)
+    # A cap is a cap: low confidence slows below it as before, not twice.
+    low = run(Controller(fast), replace(est(conf=0.15), max_speed_m_s=0.55), 0.0, 20)[-1]
+    assert low.vx == pytest.approx(0.5)

@@ -341,3 +341,27 @@ def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it()
         improved(edge_sigma_scale=0.5)
     with pytest.raises(ConfigError, match="width_memory"):
         improved(width_memory=0.0)
+
+
+def test_governor_slows_the_robot_when_the_path_is_observed_rarely() -> None:
+    every, half = improved(), improved()  # 0.4 m per accepted observation
+    go = BodyMotion(1.0, 0.0, 0.0)
+    for i in range(40):  # 4 Hz for 10 s; ``half`` gets every other frame (the rest dropped)
+        a = every.update(meas(0.0), 0.25 * i, go)
+        if i % 2 == 0:
+            b = half.update(meas(0.0), 0.25 * i, go)
+    assert a.max_speed_m_s == pytest.approx(0.4 / 0.25)  # above the robot's speeds
+    assert b.max_speed_m_s == pytest.approx(0.4 / 0.5)
+    # While nothing is accepted the limit falls with the time since the last observation.
+    coast = every.update(None, 10.25, go)  # two frames since the last accepted one
+    assert coast.valid and coast.max_speed_m_s == pytest.approx(0.4 / 0.5)
+    off = improved(walk_per_observation_m=0.0)
+    for i in range(3):
+        assert off.update(meas(0.0), 0.5 * i, go).max_speed_m_s == math.inf
+
+
+def test_exception_bad_governor_settings() -> None:
+    with pytest.raises(ConfigError, match="walk_per_observation_m"):
+        improved(walk_per_observation_m=-0.1)
+    with pytest.raises(ConfigError, match="observation_interval_tc_s"):
+        improved(observation_interval_tc_s=0.0)

@@ -11,7 +11,8 @@ can steer without that.
 
     vx       = speed, reduced to sqrt(max_lateral_accel / |kappa|) in curves (floored at
                min_speed_fraction * speed) and, below min_confidence, by confidence / min_confidence
-               (same floor; status DEGRADED)
+               (same floor; status DEGRADED), then at most the estimate's ``max_speed_m_s`` (the
+               improved filter's observation-rate governor; same floor; status DEGRADED)
     vy       = k_lateral * d, at most max_lateral_per_forward * vx
     yaw_rate = k_heading * psi + k_offset_yaw * vx * d + curvature_feedforward * vx * kappa,
                at most max_yaw_rate * max(yaw_floor_fraction, min(plausibility, confidence /
@@ -177,6 +178,13 @@ class Controller:
                 status = CommandStatus.DEGRADED
                 reason = f"low confidence {conf:.2f}"
                 v *= max(cfg.min_speed_fraction, conf / cfg.min_confidence)
+            cap = max(estimate.max_speed_m_s, cfg.min_speed_fraction * speed)
+            if cap < v:
+                # The path is not observed often enough for this speed (the improved filter's
+                # observation-rate governor): walk no further per observation than it allows.
+                v = cap
+                status = CommandStatus.DEGRADED
+                reason = f"path observed too rarely for more than {cap:.2f} m/s"
             plaus = min(1.0, max(0.0, estimate.plausibility))
             seen = conf / cfg.full_yaw_confidence if cfg.full_yaw_confidence > 0 else 1.0
             wz_limit = cfg.max_yaw_rate_rad_s * max(cfg.yaw_floor_fraction, min(plaus, seen))

@@ -122,6 +122,7 @@ class ImprovedFilter:
             "max_coast_s",
             "max_coast_m",
             "max_coast_heading_rad",
+            "observation_interval_tc_s",
         ):
             v = getattr(c, name)
             if not (math.isfinite(v) and v > 0):
@@ -133,6 +134,7 @@ class ImprovedFilter:
             "process_curvature_1_m_per_sqrt_m",
             "process_per_sqrt_s",
             "latency_s",
+            "walk_per_observation_m",
         ):
             v = getattr(c, name)
             if not (math.isfinite(v) and v >= 0):
@@ -180,6 +182,7 @@ class ImprovedFilter:
         self.last_mahalanobis2 = math.nan
         self.width_m = 0.0  # remembered trail width (0: none yet)
         self.last_source = ""  # what the latest fused measurement was: midline, left or right
+        self.observation_interval_s = 0.0  # mean interval between accepted frames (0: none yet)
 
     # ------------------------------------------------------------------------------ steps
     def _predict(self, motion: BodyMotion, dt: float) -> None:
@@ -283,6 +286,7 @@ class ImprovedFilter:
             or self._coast_fraction(stamp_s - self._last_accept_s) > 1.0
         )
         accepted = False
+        prev_accept_s = self._last_accept_s
         self.last_mahalanobis2 = math.nan
         self.last_source = ""
         z = self._measurement(obs)
@@ -330,6 +334,8 @@ class ImprovedFilter:
                     self._remember_width(obs.width_m)
                     self.last_source = "midline"
                     accepted = True
+        if accepted:
+            self._count_interval(prev_accept_s, stamp_s)
         if self._x is not None and not (
             all(math.isfinite(v) for v in self._x.tolist())
             and abs(float(self._x[1])) < 0.5 * math.pi
@@ -382,6 +388,25 @@ class ImprovedFilter:
                 best = (z, h, r_edge, s_inv, innov, m2, chord, side)
         return best
 
+    def _count_interval(self, prev_s: float | None, stamp_s: float) -> None:
+        # Time-weighted mean of the intervals between accepted frames: a long interval weighs
+        # as much as the short ones it spans would.
+        if prev_s is None:
+            return
+        gap = stamp_s - prev_s
+        if self.observation_interval_s <= 0.0:
+            self.observation_interval_s = gap
+            return
+        a = 1.0 - math.exp(-gap / self.cfg.observation_interval_tc_s)
+        self.observation_interval_s += a * (gap - self.observation_interval_s)
+
+    def _max_speed(self, age_s: float) -> float:
+        """The observation-rate governor's speed limit (inf: none)."""
+        interval = max(self.observation_interval_s, age_s)
+        if self.cfg.walk_per_observation_m <= 0.0 or interval <= 0.0:
+            return math.inf
+        return self.cfg.walk_per_observation_m / interval
+
     def _coast_fraction(self, age_s: float) -> float:
         """How far the estimate has coasted, as a fraction of its nearest limit.
 
@@ -398,7 +423,8 @@ class ImprovedFilter:
         c = self.cfg
         if self._x is None or self._last_accept_s is None:
             return PathEstimate(False, 0.0, 0.0, 0.0, 0.0, stamp_s, accepted=False)
-        coast = self._coast_fraction(stamp_s - self._last_accept_s)
+        age = stamp_s - self._last_accept_s
+        coast = self._coast_fraction(age)
         valid = coast <= 1.0
         d, psi, kappa = float(self._x[0]), float(self._x[1]), float(self._x[2])
         if c.latency_s > 0:
@@ -417,6 +443,7 @@ class ImprovedFilter:
             coeffs=(d, math.tan(psi), 0.5 * kappa) if valid else (),
             chord_m=self._chord,
             at_body=(d, psi) if valid else None,
+            max_speed_m_s=self._max_speed(age),
         )
 
 
