@@ -47,7 +47,12 @@ def test_bad_class_map_fails_safe(camera: Camera) -> None:
         assert out.command.status is CommandStatus.FAULT and "class map" in out.command.reason
         assert (out.command.vx, out.command.vy, out.command.yaw_rate) == (0.0, 0.0, 0.0)
         assert out.observation is None and not out.estimate.valid
-    assert p.step(good, 1.0).command.status is CommandStatus.TRACKING
+    # After a second without an observation the robot walks on slowly (the improved filter's
+    # observation-rate governor), and at full speed again once frames come at 4 Hz.
+    back = p.step(good, 1.0).command
+    assert back.status is CommandStatus.DEGRADED and "rarely" in back.reason and back.vx > 0
+    later = [p.step(good, 1.0 + 0.25 * i).command for i in range(1, 9)]
+    assert later[-1].status is CommandStatus.TRACKING
     assert p.step(good, math.nan).command.status is CommandStatus.FAULT
     with pytest.raises(GeometryError):
         p.observe_strict(good.astype(np.float32))

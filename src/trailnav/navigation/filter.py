@@ -35,6 +35,12 @@ invalid and the next observation re-initialises it. The returned estimate is pre
 forward by ``latency_s`` with the current motion (the command acts that much after the image
 was taken); the internal state is not.
 
+Observation-rate governor: the estimate also carries a speed limit
+(``PathEstimate.max_speed_m_s``), ``walk_per_observation_m`` over the mean interval between
+accepted observations (time-weighted, time constant ``observation_interval_tc_s``) or over the
+time since the last one once that is longer, so that the robot walks about the same distance on
+prediction per accepted observation whatever the rate of dropped and rejected frames.
+
 The arc kinematics (prediction, chord measurement and its inverse) are pure functions in
 :mod:`trailnav.navigation.arc`; this module holds the filter that uses them.
 :func:`make_filter` picks the filter by ``FilterConfig.kind``.
@@ -108,6 +114,8 @@ class ImprovedFilter:
         width_m: the trail width remembered from accepted midline frames (0: none yet).
         last_source: what the latest frame's fused measurement was: ``midline``, ``left`` or
             ``right`` (an edge hypothesis), or ``""`` when nothing was fused.
+        observation_interval_s: the mean interval between accepted observations, which the
+            observation-rate governor divides ``walk_per_observation_m`` by (0: none yet).
     """
 
     def __init__(self, cfg: FilterConfig, geometry: GeometryConfig | None = None) -> None:
