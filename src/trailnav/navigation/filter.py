@@ -35,6 +35,12 @@ invalid and the next observation re-initialises it. The returned estimate is pre
 forward by ``latency_s`` with the current motion (the command acts that much after the image
 was taken); the internal state is not.
 
+Observation-rate governor: the estimate also carries a speed limit
+(``PathEstimate.max_speed_m_s``), ``walk_per_observation_m`` over the mean interval between
+accepted observations (time-weighted, time constant ``observation_interval_tc_s``) or over the
+time since the last one once that is longer, so that the robot walks about the same distance on
+prediction per accepted observation whatever the rate of dropped and rejected frames.
+
 The arc kinematics (prediction, chord measurement and its inverse) are pure functions in
 :mod:`trailnav.navigation.arc`; this module holds the filter that uses them.
 :func:`make_filter` picks the filter by ``FilterConfig.kind``.
@@ -108,6 +114,8 @@ class ImprovedFilter:
         width_m: the trail width remembered from accepted midline frames (0: none yet).
         last_source: what the latest frame's fused measurement was: ``midline``, ``left`` or
             ``right`` (an edge hypothesis), or ``""`` when nothing was fused.
+        observation_interval_s: the mean interval between accepted observations, which the
+            observation-rate governor divides ``walk_per_observation_m`` by (0: none yet).
     """
 
     def __init__(self, cfg: FilterConfig, geometry: GeometryConfig | None = None) -> None:
@@ -143,6 +151,7 @@ class ImprovedFilter:
         self.last_mahalanobis2 = math.nan
         self.width_m = 0.0  # remembered trail width (0: none yet)
         self.last_source = ""  # what the latest fused measurement was: midline, left or right
+        self.observation_interval_s = 0.0  # mean interval between accepted frames (0: none yet)
 
     # ------------------------------------------------------------------------------ steps
     def _predict(self, motion: BodyMotion, dt: float) -> None:
@@ -246,6 +255,7 @@ class ImprovedFilter:
             or self._coast_fraction(stamp_s - self._last_accept_s) > 1.0
         )
         accepted = False
+        prev_accept_s = self._last_accept_s
         self.last_mahalanobis2 = math.nan
         self.last_source = ""
         z = self._measurement(obs)
@@ -293,6 +303,8 @@ class ImprovedFilter:
                     self._remember_width(obs.width_m)
                     self.last_source = "midline"
                     accepted = True
+        if accepted:
+            self._count_interval(prev_accept_s, stamp_s)
         if self._x is not None and not (
             all(math.isfinite(v) for v in self._x.tolist())
             and abs(float(self._x[1])) < 0.5 * math.pi
@@ -345,6 +357,25 @@ class ImprovedFilter:
                 best = (z, h, r_edge, s_inv, innov, m2, chord, side)
         return best
 
+    def _count_interval(self, prev_s: float | None, stamp_s: float) -> None:
+        # Time-weighted mean of the intervals between accepted frames: a long interval weighs
+        # as much as the short ones it spans would.
+        if prev_s is None:
+            return
+        gap = stamp_s - prev_s
+        if self.observation_interval_s <= 0.0:
+            self.observation_interval_s = gap
+            return
+        a = 1.0 - math.exp(-gap / self.cfg.observation_interval_tc_s)
+        self.observation_interval_s += a * (gap - self.observation_interval_s)
+
+    def _max_speed(self, age_s: float) -> float:
+        """The observation-rate governor's speed limit (inf: none)."""
+        interval = max(self.observation_interval_s, age_s)
+        if self.cfg.walk_per_observation_m <= 0.0 or interval <= 0.0:
+            return math.inf
+        return self.cfg.walk_per_observation_m / interval
+
     def _coast_fraction(self, age_s: float) -> float:
         """How far the estimate has coasted, as a fraction of its nearest limit.
 
@@ -361,7 +392,8 @@ class ImprovedFilter:
         c = self.cfg
         if self._x is None or self._last_accept_s is None:
             return PathEstimate(False, 0.0, 0.0, 0.0, 0.0, stamp_s, accepted=False)
-        coast = self._coast_fraction(stamp_s - self._last_accept_s)
+        age = stamp_s - self._last_accept_s
+        coast = self._coast_fraction(age)
         valid = coast <= 1.0
         d, psi, kappa = float(self._x[0]), float(self._x[1]), float(self._x[2])
         if c.latency_s > 0:
@@ -380,6 +412,7 @@ class ImprovedFilter:
             coeffs=(d, math.tan(psi), 0.5 * kappa) if valid else (),
             chord_m=self._chord,
             at_body=(d, psi) if valid else None,
+            max_speed_m_s=self._max_speed(age),
         )
 
 
