@@ -10,8 +10,8 @@ from trailnav.camera import Camera
 from trailnav.config import CompensationConfig, FilterConfig, GeometryConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.compensation import (
-    LearningOnly,
     PaperCompensation,
+    PerFramePath,
     attenuation,
     paper_measurement,
 )
@@ -36,7 +36,7 @@ def grass_taken_for_trail(camera: Camera) -> TrailObservation:
 @pytest.mark.parametrize("space", ["metric", "pixel"])
 def test_single_outlier_moves_paper_estimate_much_less(camera: Camera, space: str) -> None:
     cfg = FilterConfig(kind="paper", geometry_space=space)  # type: ignore[arg-type]
-    paper, learn = PaperCompensation(cfg), LearningOnly(cfg)
+    paper, learn = PaperCompensation(cfg), PerFramePath(cfg)
     good = observe(camera, 0.0)
     for i in range(6):
         a, b = paper.update(good, 0.25 * i), learn.update(good, 0.25 * i)
@@ -75,7 +75,7 @@ def test_the_estimate_blends_the_new_frame_with_the_last_estimate(camera: Camera
 
 def test_learning_only_is_the_per_frame_value(camera: Camera) -> None:
     cfg = FilterConfig(kind="none")
-    f = LearningOnly(cfg)
+    f = PerFramePath(cfg)
     for off in (0.0, 0.2, -0.1):
         obs = observe(camera, off)
         est = f.update(obs, 0.0)
@@ -90,7 +90,7 @@ def test_learning_only_is_the_per_frame_value(camera: Camera) -> None:
 
 def test_pixel_space_signs_and_scale(camera: Camera) -> None:
     cfg = FilterConfig(kind="none", geometry_space="pixel", pixel_offset_scale_m=0.5)
-    f = LearningOnly(cfg)
+    f = PerFramePath(cfg)
     centred = f.update(observe(camera, 0.0), 0.0)
     assert abs(centred.lateral_offset_m) < 0.01 and abs(centred.heading_error_rad) < 0.01
     assert centred.curvature_1_m == 0.0
@@ -102,7 +102,7 @@ def test_pixel_space_signs_and_scale(camera: Camera) -> None:
 
 def test_hold_then_invalid_without_observations(camera: Camera) -> None:
     cfg = FilterConfig(kind="paper", paper=CompensationConfig(max_hold_s=0.6))
-    paper, learn = PaperCompensation(cfg), LearningOnly(cfg)
+    paper, learn = PaperCompensation(cfg), PerFramePath(cfg)
     obs = observe(camera, 0.1)
     paper.update(obs, 0.0)
     learn.update(obs, 0.0)
@@ -166,7 +166,7 @@ def test_a_real_jump_moves_the_estimate_on_its_first_frame(camera: Camera) -> No
     for i in range(6):
         est0 = paper.update(before, 0.25 * i)
     after = observe(camera, 0.7)  # the trail really is 0.7 m to the left now
-    target = LearningOnly(cfg).update(after, 0.0).lateral_offset_m
+    target = PerFramePath(cfg).update(after, 0.0).lateral_offset_m
     step = target - est0.lateral_offset_m
     est1 = paper.update(after, 1.5)
     assert paper.last_weights[0] == pytest.approx(cfg.paper.min_weight)  # attenuated to the floor

@@ -8,9 +8,9 @@ import pytest
 
 from trailnav.config import FilterConfig, ImprovedFilterConfig
 from trailnav.errors import ConfigError
-from trailnav.navigation.compensation import LearningOnly, PaperCompensation
+from trailnav.navigation.compensation import PaperCompensation, PerFramePath
 from trailnav.navigation.filter import (
-    ImprovedFilter,
+    MotionKalmanFilter,
     arc_from_chord,
     body_displacement,
     chord_measurement,
@@ -34,8 +34,8 @@ def meas(
     )
 
 
-def improved(**kw: object) -> ImprovedFilter:
-    return ImprovedFilter(FilterConfig(improved=replace(ImprovedFilterConfig(), **kw)))  # type: ignore[arg-type]
+def improved(**kw: object) -> MotionKalmanFilter:
+    return MotionKalmanFilter(FilterConfig(improved=replace(ImprovedFilterConfig(), **kw)))  # type: ignore[arg-type]
 
 
 def test_prediction_robot_moves_left() -> None:
@@ -289,10 +289,10 @@ def test_nan_observation_and_motion_ignored() -> None:
 
 
 def test_make_filter() -> None:
-    assert isinstance(make_filter(FilterConfig(kind="none")), LearningOnly)
+    assert isinstance(make_filter(FilterConfig(kind="none")), PerFramePath)
     p = make_filter(FilterConfig(kind="paper"))
-    assert isinstance(p, PaperCompensation) and not isinstance(p, LearningOnly)
-    assert isinstance(make_filter(FilterConfig(kind="improved")), ImprovedFilter)
+    assert isinstance(p, PaperCompensation) and not isinstance(p, PerFramePath)
+    assert isinstance(make_filter(FilterConfig(kind="improved")), MotionKalmanFilter)
     with pytest.raises(ConfigError, match="kind"):
         make_filter(FilterConfig(kind="kalman"))  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="gate_chi2"):

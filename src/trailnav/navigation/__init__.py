@@ -1,8 +1,8 @@
 """Navigation: trail geometry, path filters, controller, planner and the whole pipeline."""
 
-from trailnav.navigation.compensation import LearningOnly, PaperCompensation
+from trailnav.navigation.compensation import PaperCompensation, PerFramePath
 from trailnav.navigation.control import Controller
-from trailnav.navigation.filter import ImprovedFilter, PathFilter, make_filter
+from trailnav.navigation.filter import MotionKalmanFilter, PathFilter, make_filter
 from trailnav.navigation.geometry import TrailGeometry
 from trailnav.navigation.observation import observe_trail, validate_class_map
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
@@ -10,11 +10,11 @@ from trailnav.navigation.planner import Planner, PlannerOutput
 
 __all__ = [
     "Controller",
-    "ImprovedFilter",
-    "LearningOnly",
+    "MotionKalmanFilter",
     "NavigationPipeline",
     "PaperCompensation",
     "PathFilter",
+    "PerFramePath",
     "PipelineOutput",
     "Planner",
     "PlannerOutput",

@@ -53,9 +53,9 @@ from trailnav.navigation.fits import chord_span, fit_path, path_at_body
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
 __all__ = [
-    "LearningOnly",
     "PaperCompensation",
     "PaperMeasurement",
+    "PerFramePath",
     "attenuation",
     "paper_measurement",
 ]
@@ -290,7 +290,7 @@ class PaperCompensation:
         return self._estimate(stamp_s, accepted=True)
 
 
-class LearningOnly(PaperCompensation):
+class PerFramePath(PaperCompensation):
     """Learning only: the paper's per-frame fit and yaw without temporal blending.
 
     The outputs are defined exactly as in :class:`PaperCompensation`, so the two compare fairly.

@@ -63,13 +63,13 @@ from trailnav.navigation.arc import (
     chord_measurement,
     predict_path,
 )
-from trailnav.navigation.compensation import LearningOnly, PaperCompensation
+from trailnav.navigation.compensation import PaperCompensation, PerFramePath
 from trailnav.navigation.linalg3 import sym3_adjugate
 from trailnav.navigation.observation import one_edge_measurement
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
 __all__ = [
-    "ImprovedFilter",
+    "MotionKalmanFilter",
     "PathFilter",
     "arc_from_chord",
     "body_displacement",
@@ -97,7 +97,7 @@ class PathFilter(Protocol):
         ...
 
 
-class ImprovedFilter:
+class MotionKalmanFilter:
     """Motion-predicted, gated Kalman filter of (offset, heading, curvature).
 
     Args:
@@ -440,9 +440,9 @@ def make_filter(cfg: FilterConfig, geometry: GeometryConfig | None = None) -> Pa
     ``geometry`` gives the paper's filters the reference distances of the metric fit.
     """
     if cfg.kind == "none":
-        return LearningOnly(cfg, geometry)
+        return PerFramePath(cfg, geometry)
     if cfg.kind == "paper":
         return PaperCompensation(cfg, geometry=geometry)
     if cfg.kind == "improved":
-        return ImprovedFilter(cfg, geometry)
+        return MotionKalmanFilter(cfg, geometry)
     raise ConfigError(f"filter.kind: {cfg.kind!r} is not one of {list(FILTERS)}")

@@ -360,7 +360,7 @@ def one_edge_measurement(
     fitted and measured as :func:`observe_trail` does. A patch of grass or a verge taken for
     trail widens the trail on one side and leaves the other edge where it was, so when the
     midline disagrees with a tracked estimate, the untouched edge still agrees with it
-    (:class:`~trailnav.navigation.filter.ImprovedFilter` tries both).
+    (:class:`~trailnav.navigation.filter.MotionKalmanFilter` tries both).
 
     Returns:
         ``((offset, heading, curvature), chord_m)``, or None when the edge shows on fewer than
