@@ -137,9 +137,9 @@ def test_verdict_separates_only_when_the_intervals_do():
         ({"trails": 0}, "trails"),
     ],
 )
-def test_bad_grid_names_the_field(change, field, tmp_path):
+def test_bad_grid_names_the_field(change, field):
     with pytest.raises(ConfigError, match=field):
-        fm.run_fault_map(replace(TINY, **change), tmp_path, progress=False)
+        replace(TINY, **change)
 
 
 def test_cli_runs_a_map_from_a_config_and_rejects_bad_flags(tmp_path, capsys):

@@ -16,12 +16,19 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from trailnav.config import FILTERS, to_dict
+from trailnav.config import (
+    FILTERS,
+    check_choice,
+    check_int,
+    check_pair,
+    check_positive,
+    check_probability,
+    to_dict,
+)
 from trailnav.errors import ConfigError
 from trailnav.sim.experiment import ExperimentConfig, run_grid, summarise
 
@@ -60,32 +67,29 @@ class FaultMapGrid:
     regime_below: float = 0.8
     workers: int = 0
 
-    def validate(self) -> None:
-        """Raise ConfigError naming the first bad field."""
-        if self.trails < 1:
-            raise ConfigError(f"fault map: trails must be >= 1, got {self.trails}")
-        for r in self.rates:
-            if not (math.isfinite(r) and 0.0 <= r <= 1.0):
-                raise ConfigError(f"fault map: rates: expected probabilities in [0, 1], got {r!r}")
-        for lo, hi in self.durations_s:
-            if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo <= hi):
-                raise ConfigError(
-                    f"fault map: durations_s: expected 0 <= min <= max, got {(lo, hi)!r}"
-                )
-        for s in self.speeds_m_s:
-            if not (math.isfinite(s) and s > 0):
-                raise ConfigError(f"fault map: speeds_m_s: expected speeds > 0, got {s!r}")
-        bad = [f for f in self.filters if f not in FILTERS]
-        if bad:
-            raise ConfigError(
-                f"fault map: filters {bad} unknown; expected some of {tuple(FILTERS)}"
-            )
+    def __post_init__(self) -> None:
+        check_int("trails", self.trails, lo=1)
+        check_int("seed0", self.seed0, lo=0)
+        check_int("workers", self.workers, lo=0)
+        check_probability("regime_below", self.regime_below)
+        for name in ("speeds_m_s", "rates", "durations_s", "filters"):
+            v = getattr(self, name)
+            if not isinstance(v, tuple | list) or not v:
+                raise ConfigError("expected at least one value", path=name)
+        for i, v in enumerate(self.speeds_m_s):
+            check_positive(f"speeds_m_s[{i}]", v)
+        for i, r in enumerate(self.rates):
+            check_probability(f"rates[{i}]", r)
+        for i, d in enumerate(self.durations_s):
+            check_pair(f"durations_s[{i}]", d, lo=0.0)
+        for i, f in enumerate(self.filters):
+            check_choice(f"filters[{i}]", f, tuple(FILTERS))
         if self.baseline not in self.filters:
             raise ConfigError(
-                f"fault map: baseline {self.baseline!r} must be one of the filters {self.filters}"
+                f"{self.baseline!r} must be one of the filters {list(self.filters)} (the map "
+                "compares each filter with it)",
+                path="baseline",
             )
-        if not self.rates or not self.durations_s or not self.speeds_m_s:
-            raise ConfigError("fault map: rates, durations_s and speeds_m_s must not be empty")
 
 
 QUICK_FAULT_MAP = FaultMapGrid(trails=4, rates=(0.2, 0.5), durations_s=((0.0, 0.25), (1.0, 2.0)))
@@ -116,7 +120,6 @@ def run_fault_map(
         filter other than the baseline): the gain over the baseline, whether the intervals
         separate, and whether the baseline is in the regime (below ``regime_below``).
     """
-    grid.validate()
     base = base or ExperimentConfig()
     out.mkdir(parents=True, exist_ok=True)
     cells: list[dict[str, Any]] = []
