@@ -17,6 +17,7 @@ MODULES = (
     "trailnav.navigation.fits",
     "trailnav.navigation.linalg3",
     "trailnav.navigation.observation",
+    "trailnav.ros.config",
     "trailnav.segmentation.deploy",
     "trailnav.segmentation.registry",
     "trailnav.sim.renderer",

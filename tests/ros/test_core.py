@@ -104,3 +104,49 @@ def test_odometry_that_stops_gives_the_motion_back_to_the_last_command(tmp_path)
         assert any("odometry 0." in m and "s old on /odom" in m for _, m in rec.logs)
     finally:
         c.stopping = True
+
+
+class HeldRecorder(Recorder):
+    """A transport whose first publish waits until the test releases it (the worker is busy)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.entered = threading.Event()
+        self.release = threading.Event()
+
+    def publish(self, cmd, status, detail) -> None:  # type: ignore[no-untyped-def]
+        self.entered.set()
+        assert self.release.wait(timeout=30), "the test never released the worker"
+        super().publish(cmd, status, detail)
+
+
+def test_frames_that_arrive_while_the_worker_is_busy_are_counted_as_replaced(tmp_path) -> None:
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
+    rec = HeldRecorder()
+    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
+    c = NodeCore(
+        pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
+        max_frame_age_s=5.0,
+    )  # fmt: skip
+    img = scene("left", 160, 120)
+    msg = SimpleNamespace(encoding="rgb8", height=120, width=160, step=480, data=img.tobytes())
+    try:
+        c.offer(msg, time.time())
+        assert rec.entered.wait(timeout=10), "the worker never published the first frame"
+        for _ in range(3):  # the worker is still publishing frame 1: these share the slot
+            c.offer(msg, time.time())
+        rec.release.set()
+        with rec.new:
+            assert rec.new.wait_for(lambda: len(rec.status) >= 2, timeout=10), rec.status
+        last = rec.status[-1]
+        # 4 received: 2 answered (the first and the newest), 2 replaced, none lost unseen
+        assert (last["received"], last["processed"], last["replaced"]) == (4, 2, 2)
+        assert "lost" not in last  # this transport cannot tell what it lost
+        c.lost = 3  # a transport that can (rclpy's message-lost event) says so
+        c.offer(msg, time.time())
+        with rec.new:
+            assert rec.new.wait_for(lambda: len(rec.status) >= 3, timeout=10), rec.status
+        assert rec.status[-1]["lost"] == 3 and rec.status[-1]["received"] == 5
+    finally:
+        c.stopping = True
+        rec.release.set()

@@ -48,15 +48,18 @@ def ros2() -> dict[str, str]:
         for k, v in os.environ.items()
         if not k.startswith(("ROS_", "RMW_", "AMENT_", "FASTDDS_", "FASTRTPS_"))
     }
-    env.pop("PYTHONPATH", None)
     env.update(
         ROS_DOMAIN_ID=str(random.Random(os.getpid()).randrange(20, 200)),
         ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
         RMW_IMPLEMENTATION="rmw_fastrtps_cpp",
         PYTHONUNBUFFERED="1",
         TRAILNAV_ROS2_PYTHON=py,
+        # this checkout's trailnav, whichever one the ROS 2 environment has installed
+        PYTHONPATH=str(REPO / "src"),
         # The camera (the probe) uses the Fast DDS profile trailnav ships and the node uses
-        # by itself, as the README tells a robot's camera driver to.
+        # by itself, as the README tells a robot's camera driver to (Fast DDS 2 reads the
+        # FASTRTPS_ name, Fast DDS 3 the FASTDDS_ one).
+        FASTRTPS_DEFAULT_PROFILES_FILE=str(DDS_PROFILE),
         FASTDDS_DEFAULT_PROFILES_FILE=str(DDS_PROFILE),
     )
     return env
@@ -189,19 +192,30 @@ def test_a_camera_dropout_gives_a_zero_within_the_watchdog(ros2, node) -> None:
     assert twist_after and twist_after[-1][1:] == [0.0, 0.0, 0.0]
 
 
-def test_a_30_hz_flood_keeps_latency_bounded(ros2, node) -> None:
+def test_a_30_hz_flood_keeps_latency_bounded_and_accounts_for_every_frame(ros2, node) -> None:
     rec = probe(
         ros2, node,
-        [{"scene": "right", "seconds": 4, "hz": 30, "width": 640, "height": 480}], linger_s=1.0,
+        [{"scene": "none", "seconds": 1.0},  # the idle node's watchdog: its counters before
+         {"scene": "right", "seconds": 4, "hz": 30, "width": 640, "height": 480}], linger_s=1.0,
     )  # fmt: skip
     done = processed(rec)
     sent = len(rec["sent"])
     assert sent >= 90 and done, (sent, len(done))
-    # every frame was answered or dropped: nothing queues, the last answer follows the last frame
+    # nothing queues: the last answer follows the last frame
     last_sent = max(t for t, _ in rec["sent"])
     answered = [t for t, s in rec["status"] if "segment_ms" in s]
     assert max(answered) - last_sent < 0.5
     assert len(done) <= sent  # no frame is answered twice
+    # every 0.9 MB frame reaches the node or is reported lost by the middleware, and each one
+    # that reaches it is answered, replaced by a newer one or dropped as stale
+    flood_from = rec["phases"][1][1]
+    before = [s for t, s in rec["status"] if t < flood_from][-1]
+    after = rec["status"][-1][1]  # the watchdog's, after the last frame
+    delta = {k: after[k] - before[k] for k in ("received", "lost", "processed", "replaced")}
+    delta["dropped_old"] = after["dropped_old"] - before["dropped_old"]
+    assert delta["received"] + delta["lost"] == sent, (delta, sent)
+    assert delta["processed"] + delta["replaced"] + delta["dropped_old"] == delta["received"]
+    assert delta["processed"] == len(done), (delta, len(done))
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

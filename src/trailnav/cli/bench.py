@@ -117,7 +117,12 @@ def _bench_ros2_with(
         if args.seconds:
             cmd += ["--seconds", f"{args.seconds:g}"]
         env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
+        # This interpreter's path (Debian's ROS 1 packages) would shadow ROS 2's messages; a
+        # source checkout of trailnav goes along, so both halves measure the same code.
         env.pop("PYTHONPATH", None)
+        src = Path(__file__).resolve().parents[2]
+        if src.name == "src":
+            env["PYTHONPATH"] = str(src)
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
         if proc.returncode != 0 or not out.is_file():
             raise ConfigError(

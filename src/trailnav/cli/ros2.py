@@ -47,7 +47,8 @@ def add_parser(sub: Any) -> None:
         "--dds-profile-path",
         action="store_true",
         help="print the path of trailnav's Fast DDS profile for camera frames (export it as "
-        "FASTDDS_DEFAULT_PROFILES_FILE for the camera driver too) and exit",
+        "FASTRTPS_DEFAULT_PROFILES_FILE (Jazzy; FASTDDS_DEFAULT_PROFILES_FILE from Kilted on) "
+        "for the camera driver too) and exit",
     )
     p.set_defaults(func=cmd_ros2, ros_args=[])
 

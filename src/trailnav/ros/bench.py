@@ -47,6 +47,7 @@ from trailnav.sim.frames import trail_images
 __all__ = ["bench_ros", "roscore"]
 
 _NS = "trailnav_bench"
+_DRAIN_S = 0.3  # between warm-up and window: the warm-up's last frames are answered or dropped
 
 
 def _free_port() -> int:
@@ -163,7 +164,10 @@ def bench_ros(
         ``{"name", "value", "unit"}`` rows: ``baseline_pipeline_ms`` (this process),
         ``latency_median_ms_<R>hz``, ``latency_p99_ms_<R>hz``, ``latency_max_ms_<R>hz``,
         ``latency_growth_ms_<R>hz``, ``commands_per_frame_<R>hz``,
-        ``latency_ratio_<R>hz`` (median / baseline).
+        ``latency_ratio_<R>hz`` (median / baseline), and what became of the frames published
+        (:func:`~trailnav.ros.latency.rate_rows`):
+        ``frames_{sent,answered,dropped_stale,replaced,unaccounted}_<R>hz`` and
+        ``frames_accounted_<R>hz``.
 
     Raises:
         TrailnavError: roscore or the node did not come up, or no command came back.
@@ -203,7 +207,12 @@ def bench_ros(
                 period = 1.0 / rate
                 sent: set[float] = set()
                 n_sent = 0
+                before: dict[str, Any] | None = None
                 for phase, dur in (("warm-up", 2.0), ("measure", seconds)):
+                    if phase == "measure":
+                        time.sleep(_DRAIN_S)  # the warm-up's frames settle
+                        warm = listener.snapshot()[1]
+                        before = warm[-1] if warm else None  # the counters before the window
                     listener.clear()
                     t_end = time.monotonic() + dur
                     t_next = time.monotonic()
@@ -223,7 +232,7 @@ def bench_ros(
                 lat = np.asarray(latencies(twists, status, sent)) * 1e3
                 if lat.size == 0:
                     raise TrailnavError(f"bench ros: no command came back at {rate:g} Hz")
-                out += rate_rows(f"{rate:g}hz", lat, n_sent, base_ms, status)
+                out += rate_rows(f"{rate:g}hz", lat, n_sent, base_ms, status, before=before)
             for s in listener.subs:
                 s.unregister()
             pub.unregister()

@@ -3,9 +3,12 @@
 As ``bench ros`` (:mod:`trailnav.ros.bench`) for ROS 2: the trailnav node runs as a separate
 process (``python -m trailnav ros2``), this process is the camera and the listener, both on a
 ``ROS_DOMAIN_ID`` of their own with discovery limited to localhost. Frames are published with
-the sensor-data QoS the node subscribes with (best effort, keep last 1), stamped when
-published; Twists and statuses are received reliably. Rows are named as ``bench ros``'s with a
-``ros2_`` prefix, so ``bench ros --ros2-python`` can report both from one run.
+the best-effort QoS of a camera driver (keep last 1), stamped when published; Twists and statuses
+are received reliably. Both ends use trailnav's Fast DDS profile (shared memory that holds a
+whole frame). Rows are named as ``bench ros``'s with a ``ros2_`` prefix, so
+``bench ros --ros2-python`` can report both from one run; each rate also says what became of
+every frame published: answered, dropped as stale, replaced by a newer one, lost on the way
+(reported by Fast DDS) or unaccounted (gone without a trace).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from trailnav.sim.frames import trail_images
 __all__ = ["bench_ros2"]
 
 _NS = "trailnav_bench2"
+_DRAIN_S = 0.3  # between warm-up and window: the warm-up's last frames are answered or dropped
 
 
 def bench_ros2(
@@ -52,9 +56,9 @@ def bench_ros2(
         ``{"name", "value", "unit"}`` rows: ``ros2_baseline_pipeline_ms`` (this process) and,
         per rate ``R``, ``ros2_latency_{median,p99,max,growth}_ms_<R>hz``,
         ``ros2_commands_per_frame_<R>hz``, ``ros2_latency_ratio_<R>hz``,
-        ``ros2_frames_dropped_stale_<R>hz``, ``ros2_frames_replaced_<R>hz`` and
-        ``ros2_frames_accounted_<R>hz`` (answered + dropped as stale + replaced by a newer
-        frame, per frame published: below 1, frames were lost on the way).
+        ``ros2_frames_{sent,answered,dropped_stale,replaced,lost_reported,unaccounted}_<R>hz``
+        and ``ros2_frames_accounted_<R>hz`` (answered + dropped as stale + replaced by a newer
+        frame + reported lost, per frame published: below 1, frames vanished unreported).
 
     Raises:
         TrailnavError: the node did not come up, or no command came back.
@@ -146,8 +150,13 @@ def bench_ros2(
             period = 1.0 / rate
             sent: set[float] = set()
             n_sent = 0
+            before: dict[str, Any] | None = None
             for phase, dur in (("warm-up", 2.0), ("measure", seconds)):
+                if phase == "measure":
+                    spin_until(time.monotonic() + _DRAIN_S)  # the warm-up's frames settle
                 with lock:
+                    if phase == "measure" and status:
+                        before = status[-1]  # the node's counters before the window
                     twists.clear()
                     status.clear()
                 t_end = time.monotonic() + dur
@@ -168,7 +177,7 @@ def bench_ros2(
             lat = np.asarray(latencies(tw, st, sent)) * 1e3
             if lat.size == 0:
                 raise TrailnavError(f"bench ros2: no command came back at {rate:g} Hz")
-            out += rate_rows(f"{rate:g}hz", lat, n_sent, base, st, prefix="ros2_")
+            out += rate_rows(f"{rate:g}hz", lat, n_sent, base, st, prefix="ros2_", before=before)
     finally:
         node_proc.send_signal(signal.SIGTERM)
         try:

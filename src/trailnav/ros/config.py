@@ -131,14 +131,26 @@ def check_node_config(cfg: NodeConfig) -> None:
 def use_large_frame_profile(env: MutableMapping[str, str] | None = None) -> str | None:
     """Point Fast DDS at :data:`DDS_PROFILE` unless the user chose a profile or another RMW.
 
+    Fast DDS 2 (ROS 2 Jazzy) reads ``FASTRTPS_DEFAULT_PROFILES_FILE`` only, Fast DDS 3 (Kilted
+    and later) ``FASTDDS_DEFAULT_PROFILES_FILE``: both are set, to the user's profile where one
+    of them names it (so that it is in force whichever Fast DDS runs), else to trailnav's.
     Call before ``rclpy.init``; the processes it starts inherit it. Returns the profile now in
     force through these variables (the user's, trailnav's) or None (another middleware).
+
+    Example:
+        >>> env = {"FASTDDS_DEFAULT_PROFILES_FILE": "/robot/dds.xml"}
+        >>> use_large_frame_profile(env)
+        '/robot/dds.xml'
+        >>> env["FASTRTPS_DEFAULT_PROFILES_FILE"]
+        '/robot/dds.xml'
     """
     env = os.environ if env is None else env
+    chosen = next((env[var] for var in _PROFILE_VARS if env.get(var)), None)
+    if chosen is None:
+        if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") != "rmw_fastrtps_cpp":
+            return None
+        chosen = str(DDS_PROFILE)
     for var in _PROFILE_VARS:
-        if env.get(var):
-            return env[var]
-    if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") != "rmw_fastrtps_cpp":
-        return None
-    env["FASTDDS_DEFAULT_PROFILES_FILE"] = str(DDS_PROFILE)
-    return str(DDS_PROFILE)
+        if not env.get(var):
+            env[var] = chosen
+    return chosen

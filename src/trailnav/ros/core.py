@@ -70,10 +70,16 @@ def status_dict(
     out: PipelineOutput | None,
     sources: dict[str, Any] | None = None,
     replaced: int = 0,
+    received: int = 0,
+    lost: int | None = None,
 ) -> dict[str, Any]:
     """The JSON status published beside every command.
 
-    ``sources`` says where the camera model, its mounting and the filter's motion came from.
+    The counters run from the node's start: frames ``received`` from the transport,
+    ``processed``, ``dropped_old`` (stale when picked up), ``replaced`` (by a newer frame
+    before the worker picked them up) and, where the transport can tell, ``lost`` (frames the
+    middleware saw but never received whole). ``sources`` says where the camera model, its
+    mounting and the filter's motion came from.
     """
     status: dict[str, Any] = {
         "stamp": cmd.stamp,
@@ -85,7 +91,10 @@ def status_dict(
         "processed": processed,
         "dropped_old": dropped_old,
         "replaced": replaced,
+        "received": received,
     }
+    if lost is not None:
+        status["lost"] = lost
     if out is not None:
         status["segment_ms"] = round(out.segment_ms, 2)
         status["plan_ms"] = round(out.plan_ms, 3)
@@ -182,6 +191,8 @@ class NodeCore:
         self.processed = 0
         self.dropped_old = 0
         self.replaced = 0  # frames a newer one replaced before the worker picked them up
+        self.received = 0  # frames offered by the transport
+        self.lost: int | None = None  # lost on the way (None: the transport cannot tell)
         self._worker = threading.Thread(target=self._loop, name="trailnav-worker", daemon=True)
         self._worker.start()
 
@@ -190,6 +201,7 @@ class NodeCore:
         """A received message with its header stamp (0: none): the newest replaces the rest."""
         self.image_frame = str(getattr(getattr(msg, "header", None), "frame_id", "") or "")
         with self._lock:
+            self.received += 1
             if self._newest is not None:
                 self.replaced += 1
             self._newest = (msg, stamp_s, time.monotonic())
@@ -369,7 +381,16 @@ class NodeCore:
         """Publish ``cmd`` with its status (nothing once :meth:`final_zero` was called)."""
         if self.stopping:
             return
-        status = status_dict(cmd, self.processed, self.dropped_old, out, sources, self.replaced)
+        status = status_dict(
+            cmd,
+            self.processed,
+            self.dropped_old,
+            out,
+            sources,
+            self.replaced,
+            self.received,
+            self.lost,
+        )
         self.transport.publish(cmd, status, (img, out) if out is not None else None)
 
     def final_zero(self, reason: str) -> None:

@@ -71,12 +71,16 @@ def rate_rows(
     base_ms: float,
     status: list[dict[str, Any]] | None = None,
     prefix: str = "",
+    before: dict[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
     """The rows of one camera rate.
 
-    Latency median / p99 / max / growth, commands per frame, and (from the node's counters
-    over the window) the frames it dropped as stale or as replaced by a newer one before it
-    could start them.
+    Latency median / p99 / max / growth and commands per frame; then what became of the
+    ``n_sent`` frames, from the node's counters over the window (``before``: the node's last
+    status before the window, else its first status in it): answered (a command traced to the
+    frame), dropped as stale or replaced by a newer frame before the worker could start them,
+    lost on the way and reported so by the middleware (where the transport can tell), and
+    unaccounted (sent, but neither received nor reported lost: gone silently).
     """
     third = max(1, lat_ms.size // 3)
     median = float(np.median(lat_ms))
@@ -92,12 +96,25 @@ def rate_rows(
         f"latency_ratio_{tag}": (median / base_ms, "x"),
     }
     counted = [s for s in status or [] if "dropped_old" in s]
+    if before is not None and "dropped_old" in before:
+        counted.insert(0, before)
     if len(counted) >= 2:
         first, last = counted[0], counted[-1]
-        stale = int(last["dropped_old"]) - int(first["dropped_old"])
-        replaced = int(last.get("replaced", 0)) - int(first.get("replaced", 0))
-        accounted = (lat_ms.size + stale + replaced) / max(1, n_sent)
+
+        def delta(key: str) -> int:
+            return int(last.get(key, 0)) - int(first.get(key, 0))
+
+        stale, replaced = delta("dropped_old"), delta("replaced")
+        lost = delta("lost")
+        accounted = lat_ms.size + stale + replaced + lost
+        rows[f"frames_sent_{tag}"] = (float(n_sent), "frames")
+        rows[f"frames_answered_{tag}"] = (float(lat_ms.size), "frames")
         rows[f"frames_dropped_stale_{tag}"] = (float(stale), "frames")
         rows[f"frames_replaced_{tag}"] = (float(replaced), "frames")
-        rows[f"frames_accounted_{tag}"] = (accounted, "x")
+        if "lost" in last:
+            rows[f"frames_lost_reported_{tag}"] = (float(lost), "frames")
+        if "received" in last:
+            unaccounted = n_sent - delta("received") - lost
+            rows[f"frames_unaccounted_{tag}"] = (float(unaccounted), "frames")
+        rows[f"frames_accounted_{tag}"] = (accounted / max(1, n_sent), "x")
     return [{"name": prefix + k, "value": v, "unit": u} for k, (v, u) in rows.items()]

@@ -2,10 +2,13 @@
 
 The frame handling is the shared :class:`~trailnav.ros.core.NodeCore` (the same newest-frame
 slot, worker, stale-frame rule and watchdog as the ROS 1 node); this module is its rclpy
-transport. QoS: the image subscription is best effort, keep last 1 (sensor data); the command
-is reliable, keep last 1. The node also listens to the camera's ``sensor_msgs/CameraInfo`` and,
-when ``odom_topic`` is set, ``nav_msgs/Odometry`` (both best effort, which matches reliable and
-best-effort publishers), and looks the camera's mounting up in TF once a second where the
+transport. QoS: the image subscription is best effort, keep last 5 (ROS 2's sensor-data
+profile: it matches reliable and best-effort cameras); the command is reliable, keep last 1.
+The status counts every frame: received (then answered, replaced by a newer one or dropped as
+stale) or lost on the way, as Fast DDS reports when a frame never arrives whole. The node
+also listens to the camera's ``sensor_msgs/CameraInfo`` and, when ``odom_topic`` is set,
+``nav_msgs/Odometry`` (both best effort, which matches reliable and best-effort publishers),
+and looks the camera's mounting up in TF once a second where the
 environment has ``tf2_ros`` (a sourced ``/opt/ros/jazzy``; the pip wheels have none: the
 mounting then comes from the ``camera_height_m`` / ``camera_pitch_deg`` parameters).
 
@@ -52,6 +55,7 @@ from rcl_interfaces.msg import (  # noqa: E402
     FloatingPointRange,
     ParameterDescriptor,
 )
+from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import (  # noqa: E402
@@ -73,10 +77,16 @@ from trailnav.ros.core import node_core  # noqa: E402
 from trailnav.segmentation.backends import load_segmenter  # noqa: E402
 from trailnav.types import VelocityCommand  # noqa: E402
 
-__all__ = ["PARAMETERS", "TrailnavNode2", "run_node2"]
+__all__ = ["IMAGE_QOS", "PARAMETERS", "SENSOR_QOS", "TrailnavNode2", "run_node2"]
 
 SENSOR_QOS = QoSProfile(
     depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+# The image: best effort (matches reliable and best-effort cameras), keep last 5 as ROS 2's
+# sensor-data profile, so that frames arriving while the executor is busy are taken (and
+# counted as replaced by the core) rather than overwritten unseen in the middleware's history.
+IMAGE_QOS = QoSProfile(
+    depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
 )
 COMMAND_QOS = QoSProfile(
     depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
@@ -252,8 +262,13 @@ class TrailnavNode2:
         compressed = cfg.subscribes_compressed
         self.transport = _Rclpy(node, cfg, pipeline)
         self.core = node_core(pipeline, self.transport, cfg)
+        self.core.lost = 0
         self.sub = node.create_subscription(
-            CompressedImage if compressed else Image, cfg.image_topic, self._on_image, SENSOR_QOS
+            CompressedImage if compressed else Image,
+            cfg.image_topic,
+            self._on_image,
+            IMAGE_QOS,
+            event_callbacks=SubscriptionEventCallbacks(message_lost=self._on_lost),
         )
         self.extra_subs: list[Any] = []
         info_topic = cfg.resolved_camera_info_topic
@@ -290,6 +305,10 @@ class TrailnavNode2:
 
     def _on_image(self, msg: Any) -> None:
         self.core.offer(msg, _stamp(msg.header.stamp))
+
+    def _on_lost(self, info: Any) -> None:
+        """The middleware saw frames that never arrived whole (a gap in its sequence numbers)."""
+        self.core.lost = int(info.total_count)
 
     def _on_camera_info(self, msg: Any) -> None:
         self.core.camera_info(msg.width, msg.height, msg.k, msg.header.frame_id, msg.d)
