@@ -87,7 +87,7 @@ def bench_ros2(
         env=dict(os.environ),
         stdout=log,
         stderr=subprocess.STDOUT,
-        start_new_session=False,  # a session of its own loses frames (docs/results.md)
+        start_new_session=False,  # in the benchmark's session: a Ctrl-C stops both
     )  # fmt: skip
     rclpy.init()
     node = rclpy.create_node("trailnav_bench2_camera")

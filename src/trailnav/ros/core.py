@@ -31,6 +31,9 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, Protocol
 
+import numpy as np
+import numpy.typing as npt
+
 from trailnav.camera import Camera, MountPose, mount_from_transform
 from trailnav.errors import TrailnavError
 from trailnav.io.images import decode_compressed, decode_ros_image
@@ -121,6 +124,17 @@ def node_core(pipeline: NavigationPipeline, transport: Transport, cfg: NodeConfi
         odom_timeout_s=cfg.odom_timeout_s,
         base_height_m=cfg.base_height_m,
     )
+
+
+def _as_array(data: Any) -> npt.NDArray[np.uint8]:
+    """A message's ``data`` as a flat uint8 array, without a copy where it is a buffer.
+
+    rospy gives ``bytes``, rclpy an ``array.array('B')``: both are viewed in place.
+    """
+    try:
+        return np.frombuffer(data, dtype=np.uint8)
+    except (TypeError, ValueError):  # a sequence of ints, not a buffer
+        return np.asarray(data, dtype=np.uint8).ravel()
 
 
 def _same_mount(a: MountPose, b: MountPose, tol: float = 1e-4) -> bool:
@@ -433,12 +447,11 @@ class NodeCore:
             return
         where = self.image_topic
         try:
+            data = _as_array(msg.data)
             if self.compressed:
-                img = decode_compressed(bytes(msg.data), where)
+                img = decode_compressed(data, where)
             else:
-                img = decode_ros_image(
-                    msg.encoding, msg.height, msg.width, msg.step, bytes(msg.data), where
-                )
+                img = decode_ros_image(msg.encoding, msg.height, msg.width, msg.step, data, where)
         except TrailnavError as err:
             self.transport.log("warn", f"trailnav: {err} -> zero velocity")
             self._last_processed = time.monotonic()
