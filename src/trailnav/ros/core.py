@@ -31,6 +31,9 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, Protocol
 
+import numpy as np
+import numpy.typing as npt
+
 from trailnav.camera import Camera, MountPose, mount_from_transform
 from trailnav.errors import TrailnavError
 from trailnav.io.images import decode_compressed, decode_ros_image
@@ -70,10 +73,16 @@ def status_dict(
     out: PipelineOutput | None,
     sources: dict[str, Any] | None = None,
     replaced: int = 0,
+    received: int = 0,
+    lost: int | None = None,
 ) -> dict[str, Any]:
     """The JSON status published beside every command.
 
-    ``sources`` says where the camera model, its mounting and the filter's motion came from.
+    The counters run from the node's start: frames ``received`` from the transport,
+    ``processed``, ``dropped_old`` (stale when picked up), ``replaced`` (by a newer frame
+    before the worker picked them up) and, where the transport can tell, ``lost`` (frames the
+    middleware saw but never received whole). ``sources`` says where the camera model, its
+    mounting and the filter's motion came from.
     """
     status: dict[str, Any] = {
         "stamp": cmd.stamp,
@@ -85,7 +94,10 @@ def status_dict(
         "processed": processed,
         "dropped_old": dropped_old,
         "replaced": replaced,
+        "received": received,
     }
+    if lost is not None:
+        status["lost"] = lost
     if out is not None:
         status["segment_ms"] = round(out.segment_ms, 2)
         status["plan_ms"] = round(out.plan_ms, 3)
@@ -112,6 +124,17 @@ def node_core(pipeline: NavigationPipeline, transport: Transport, cfg: NodeConfi
         odom_timeout_s=cfg.odom_timeout_s,
         base_height_m=cfg.base_height_m,
     )
+
+
+def _as_array(data: Any) -> npt.NDArray[np.uint8]:
+    """A message's ``data`` as a flat uint8 array, without a copy where it is a buffer.
+
+    rospy gives ``bytes``, rclpy an ``array.array('B')``: both are viewed in place.
+    """
+    try:
+        return np.frombuffer(data, dtype=np.uint8)
+    except (TypeError, ValueError):  # a sequence of ints, not a buffer
+        return np.asarray(data, dtype=np.uint8).ravel()
 
 
 def _same_mount(a: MountPose, b: MountPose, tol: float = 1e-4) -> bool:
@@ -182,6 +205,8 @@ class NodeCore:
         self.processed = 0
         self.dropped_old = 0
         self.replaced = 0  # frames a newer one replaced before the worker picked them up
+        self.received = 0  # frames offered by the transport
+        self.lost: int | None = None  # lost on the way (None: the transport cannot tell)
         self._worker = threading.Thread(target=self._loop, name="trailnav-worker", daemon=True)
         self._worker.start()
 
@@ -190,6 +215,7 @@ class NodeCore:
         """A received message with its header stamp (0: none): the newest replaces the rest."""
         self.image_frame = str(getattr(getattr(msg, "header", None), "frame_id", "") or "")
         with self._lock:
+            self.received += 1
             if self._newest is not None:
                 self.replaced += 1
             self._newest = (msg, stamp_s, time.monotonic())
@@ -369,7 +395,16 @@ class NodeCore:
         """Publish ``cmd`` with its status (nothing once :meth:`final_zero` was called)."""
         if self.stopping:
             return
-        status = status_dict(cmd, self.processed, self.dropped_old, out, sources, self.replaced)
+        status = status_dict(
+            cmd,
+            self.processed,
+            self.dropped_old,
+            out,
+            sources,
+            self.replaced,
+            self.received,
+            self.lost,
+        )
         self.transport.publish(cmd, status, (img, out) if out is not None else None)
 
     def final_zero(self, reason: str) -> None:
@@ -412,12 +447,11 @@ class NodeCore:
             return
         where = self.image_topic
         try:
+            data = _as_array(msg.data)
             if self.compressed:
-                img = decode_compressed(bytes(msg.data), where)
+                img = decode_compressed(data, where)
             else:
-                img = decode_ros_image(
-                    msg.encoding, msg.height, msg.width, msg.step, bytes(msg.data), where
-                )
+                img = decode_ros_image(msg.encoding, msg.height, msg.width, msg.step, data, where)
         except TrailnavError as err:
             self.transport.log("warn", f"trailnav: {err} -> zero velocity")
             self._last_processed = time.monotonic()
