@@ -38,6 +38,7 @@ from trailnav.camera import Camera, MountPose, mount_from_transform
 from trailnav.errors import TrailnavError
 from trailnav.io.images import decode_compressed, decode_ros_image
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
+from trailnav.navigation.watchdog import Watchdog
 from trailnav.ros.config import NodeConfig
 from trailnav.types import BodyMotion, CommandStatus, Frame, VelocityCommand
 
@@ -178,11 +179,11 @@ class NodeCore:
         self.image_topic = image_topic
         self.compressed = compressed
         self.watchdog_s = watchdog_s
+        self._watchdog = Watchdog(watchdog_s, now_s=time.monotonic())
         self.max_frame_age_s = max_frame_age_s
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._newest: tuple[Any, float, float] | None = None
-        self._last_processed = time.monotonic()
         self._stale: str | None = None  # the watchdog's reason while it is zeroing
         self._last_old: tuple[float, float] | None = None  # (age s, monotonic) of a dropped frame
         self.camera_info_topic = camera_info_topic
@@ -369,7 +370,7 @@ class NodeCore:
     def watchdog(self) -> None:
         """Zero command when no frame was processed for ``watchdog_s`` (the transport's timer)."""
         now = time.monotonic()
-        if now - self._last_processed <= self.watchdog_s:
+        if not self._watchdog.expired(now):
             return
         old = self._last_old
         if old is not None and now - old[1] <= self.watchdog_s:
@@ -454,7 +455,7 @@ class NodeCore:
                 img = decode_ros_image(msg.encoding, msg.height, msg.width, msg.step, data, where)
         except TrailnavError as err:
             self.transport.log("warn", f"trailnav: {err} -> zero velocity")
-            self._last_processed = time.monotonic()
+            self._watchdog.kick(time.monotonic())
             self.publish(VelocityCommand.zero(stamp, CommandStatus.FAULT, str(err)))
             return
         with self._lock:
@@ -480,13 +481,13 @@ class NodeCore:
                 "intrinsics do not fit this image"
             )
             self.warn_once(f"size-{img.shape[:2]}", f"trailnav: {reason} -> zero velocity")
-            self._last_processed = time.monotonic()
+            self._watchdog.kick(time.monotonic())
             self.publish(self.pipeline.planner.fault(stamp, reason))  # ramps up again after
             return
         motion, motion_src = self._motion()
         out = self.pipeline.step(Frame(img, stamp, self.processed), motion)
         self.processed += 1
-        self._last_processed = time.monotonic()
+        self._watchdog.kick(time.monotonic())
         if self._stale is not None:
             self.transport.log("info", "trailnav: frames are back")
             self._stale = None
