@@ -36,6 +36,8 @@ def test_bench_ros_measures_image_to_twist_latency(tmp_path: Path, tiny_onnx_mod
     assert res["latency_p99_ms_10hz"] <= res["latency_max_ms_10hz"]
     assert 0.3 < res["commands_per_frame_10hz"] <= 1.0
     assert res["baseline_pipeline_ms"] > 0.0
+    # the node's own share (frame received -> command published) is part of the latency
+    assert 0.0 < res["node_median_ms_10hz"] < res["latency_median_ms_10hz"]
 
 
 def test_bench_ros_with_ros2_reports_both_from_one_run(tmp_path: Path, tiny_onnx_model: Path):
@@ -51,7 +53,7 @@ def test_bench_ros_with_ros2_reports_both_from_one_run(tmp_path: Path, tiny_onnx
         [
             sys.executable, "-m", "trailnav", "bench", "ros", "--model", str(tiny_onnx_model),
             "--rates", "10", "--seconds", "3", "--sizes", "320x240", "--ros2-python", str(py2),
-            "--json", str(out),
+            "--threads", "1", "--json", str(out),
         ],
         env=env,
         capture_output=True,
@@ -63,6 +65,7 @@ def test_bench_ros_with_ros2_reports_both_from_one_run(tmp_path: Path, tiny_onnx
     for prefix in ("", "ros2_"):
         assert 0.0 < res[f"{prefix}latency_median_ms_10hz"] <= res[f"{prefix}latency_p99_ms_10hz"]
         assert 0.3 < res[f"{prefix}commands_per_frame_10hz"] <= 1.0
+        assert 0.0 < res[f"{prefix}node_median_ms_10hz"] < res[f"{prefix}latency_median_ms_10hz"]
     # answered + dropped as stale + replaced by a newer frame, per frame sent
     assert res["ros2_frames_accounted_10hz"] >= res["ros2_commands_per_frame_10hz"]
     assert res["ros2_frames_accounted_10hz"] <= 1.0 + 1e-9

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from trailnav.ros.config import DDS_PROFILE, use_large_frame_profile
+import pytest
+
+from trailnav.errors import ConfigError
+from trailnav.ros.config import DDS_PROFILE, NodeConfig, use_large_frame_profile
 
 VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
@@ -25,3 +28,10 @@ def test_another_middleware_gets_no_fast_dds_profile() -> None:
     env = {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}
     assert use_large_frame_profile(env) is None
     assert not any(v in env for v in VARS)
+
+
+def test_threads_are_onnx_runtime_s_default_unless_set() -> None:
+    assert NodeConfig().inference_threads is None
+    assert NodeConfig(threads=3).inference_threads == 3
+    with pytest.raises(ConfigError, match=r"threads: expected an integer in \[0, 256\], got -1"):
+        NodeConfig(threads=-1)

@@ -80,6 +80,8 @@ def test_a_frame_that_does_not_fit_the_camera_info_gets_a_zero_with_both_sizes(c
     assert "image 160x120, but /cam/camera_info says 320x240" in st["reason"]
     ok = send(c, rec, 320, 240)
     assert ok["camera"] == "camera_info" and ok["status"] != "fault"
+    # a processed frame's status says how long the node held it (a fault's has no pipeline)
+    assert 0.0 < ok["segment_ms"] < ok["node_ms"] and "node_ms" not in st
 
 
 def test_odometry_that_stops_gives_the_motion_back_to_the_last_command(tmp_path) -> None:

@@ -540,11 +540,16 @@ def test_private_parameters_override_the_config_and_a_bad_one_is_named(monkeypat
     from trailnav.ros import node as ros_node
     from trailnav.ros.config import NodeConfig
 
-    params: dict[str, object] = {"odom_timeout_s": "0.75", "camera_height_m": 0.6}
+    params: dict[str, object] = {
+        "odom_timeout_s": "0.75",
+        "camera_height_m": 0.6,
+        "threads": 1,
+    }
     monkeypatch.setattr(ros_node.rospy, "has_param", lambda name: name[1:] in params)
     monkeypatch.setattr(ros_node.rospy, "get_param", lambda name: params[name[1:]])
     cfg = ros_node.resolve_config(NodeConfig(), {"base_frame": "body"})
     assert cfg.odom_timeout_s == 0.75 and cfg.base_frame == "body"
+    assert cfg.inference_threads == 1
     assert cfg.navigation.camera.height_m == 0.6
     params["camera_pitch_deg"] = "steep"
     with pytest.raises(ConfigError, match="parameter ~camera_pitch_deg: expected a number"):

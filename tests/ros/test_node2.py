@@ -130,12 +130,15 @@ def probe(env: dict[str, str], name: str, phases: list[dict], linger_s: float = 
 @pytest.fixture(scope="module")
 def node(ros2: dict[str, str], colour_model: Path) -> Iterator[str]:
     name = "trailnav_r2"
-    proc = start_node(ros2, colour_model, name, "--ros-args", "-p", "watchdog_s:=0.5")
+    proc = start_node(
+        ros2, colour_model, name, "--ros-args", "-p", "watchdog_s:=0.5", "-p", "threads:=1"
+    )
     try:
         yield name
     finally:
         code, out = stop_node(proc)
         assert code == 0, out[-2000:]
+        assert "colours.onnx on CPUExecutionProvider, 1 thread" in out, out[-2000:]
 
 
 def processed(record: dict) -> list[dict]:

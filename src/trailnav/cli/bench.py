@@ -64,7 +64,10 @@ def add_parser(sub: Any) -> None:
         help="segment / pipeline: WxH sizes (default 320x240 640x480; ros: 640x480)",
     )
     p.add_argument(
-        "--threads", type=int, help="segment / pipeline: intra-op threads (default: all cores)"
+        "--threads",
+        type=int,
+        help="segment / pipeline: intra-op threads (default: all cores); ros / ros2: the "
+        "node's and the baseline's (default: ONNX Runtime's)",
     )
     p.add_argument(
         "--model", help="pipeline / ros / ros2: ONNX model (default: the bundled int8 model)"
@@ -120,6 +123,7 @@ def _bench_ros(
         rates_hz=tuple(args.rates or (15.0, 30.0)),
         seconds=args.seconds or 20.0,
         size=size,
+        threads=args.threads or 0,
     )
 
 
@@ -144,6 +148,8 @@ def _bench_ros2_with(
             cmd += ["--rates", *(f"{r:g}" for r in args.rates)]
         if args.seconds:
             cmd += ["--seconds", f"{args.seconds:g}"]
+        if args.threads:
+            cmd += ["--threads", str(args.threads)]
         env = {k: v for k, v in os.environ.items() if not k.startswith("ROS_")}
         # This interpreter's path (Debian's ROS 1 packages) would shadow ROS 2's messages; a
         # source checkout of trailnav goes along, so both halves measure the same code.

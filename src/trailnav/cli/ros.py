@@ -26,7 +26,7 @@ def add_parser(sub: Any) -> None:
         description="Subscribe to a camera topic (newest frame only), publish Twist commands, "
         "an overlay image (~overlay) and a JSON status (~status). Settings come from, in "
         "increasing priority: defaults, --config YAML (NodeConfig), private parameters "
-        "(~image_topic, ~cmd_topic, ~model, ~providers, ~watchdog_s, ~max_frame_age_s, "
+        "(~image_topic, ~cmd_topic, ~model, ~providers, ~threads, ~watchdog_s, ~max_frame_age_s, "
         "~compressed, ~camera_info_topic, ~odom_topic, ~odom_timeout_s, ~use_tf, ~base_frame, "
         "~base_height_m, ~camera_height_m, ~camera_pitch_deg), flags. The camera's intrinsics "
         "come from its CameraInfo, its mounting from TF (base_frame -> the image's frame) and "
@@ -49,6 +49,11 @@ def add_node_arguments(p: argparse.ArgumentParser, config_class: str) -> None:
     p.add_argument(
         "--providers", help="ONNX Runtime execution providers: cpu (default), auto, or a list"
     )
+    p.add_argument(
+        "--threads",
+        type=int,
+        help="ONNX Runtime CPU threads (default 0: ONNX Runtime's, one per physical core)",
+    )
     p.add_argument("--image-topic", help="camera topic")
     p.add_argument("--cmd-topic", help="velocity command output topic")
     p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
@@ -67,6 +72,7 @@ def node_flags(args: argparse.Namespace) -> dict[str, Any]:
     flags = {
         "model": args.model,
         "providers": args.providers,
+        "threads": args.threads,
         "image_topic": args.image_topic,
         "cmd_topic": args.cmd_topic,
         "compressed": args.compressed,

@@ -17,11 +17,11 @@ examples:
   trailnav ros2 --config node.yaml                     # Node2Config from YAML
   trailnav ros2 --odom-topic /odom                     # the filter moves with the odometry
 parameters (ros2 param list /trailnav; each has a description and, where numeric, a range):
-  image_topic compressed cmd_topic twist_stamped model providers config speed_m_s filter
+  image_topic compressed cmd_topic twist_stamped model providers threads config speed_m_s filter
   watchdog_s max_frame_age_s camera_info_topic odom_topic odom_timeout_s use_tf base_frame
   base_height_m camera_height_m camera_pitch_deg
-QoS: image, camera_info and odometry best effort, keep last 1; command and status reliable,
-keep last 1.
+QoS: image best effort, keep last 5 (ROS 2's sensor-data profile); camera_info and odometry
+best effort, keep last 1; command and status reliable, keep last 1.
 """
 
 

@@ -151,6 +151,7 @@ def bench_ros(
     rates_hz: tuple[float, ...] = (15.0, 30.0),
     seconds: float = 20.0,
     size: tuple[int, int] = (640, 480),
+    threads: int = 0,
 ) -> list[dict[str, Any]]:
     """Latency from image published to Twist received, per camera rate.
 
@@ -159,6 +160,8 @@ def bench_ros(
         rates_hz: camera rates to measure, each for ``seconds`` after a 2 s warm-up.
         seconds: measured window per rate.
         size: (width, height) of the published frames.
+        threads: the node's ONNX Runtime threads (0: ONNX Runtime's default); the baseline
+            uses as many.
 
     Returns:
         ``{"name", "value", "unit"}`` rows: ``baseline_pipeline_ms`` (this process),
@@ -174,7 +177,7 @@ def bench_ros(
     """
     w, h = size
     frames = trail_images(12, (w, h))
-    base_ms = baseline_ms(model, frames)
+    base_ms = baseline_ms(model, frames, threads)
     out: list[dict[str, Any]] = [{"name": "baseline_pipeline_ms", "value": base_ms, "unit": "ms"}]
 
     with tempfile.TemporaryDirectory(prefix="trailnav_bench_ros_") as home, roscore(home) as env:
@@ -185,6 +188,7 @@ def bench_ros(
             [
                 sys.executable, "-m", "trailnav", "ros", "--model", model, "--name", _NS,
                 "--image-topic", image_topic, "--cmd-topic", cmd_topic,
+                "--threads", str(threads),
             ],
             env=env,
             stdout=subprocess.DEVNULL,

@@ -43,6 +43,7 @@ def bench_ros2(
     rates_hz: tuple[float, ...] = (15.0, 30.0),
     seconds: float = 20.0,
     size: tuple[int, int] = (640, 480),
+    threads: int = 0,
 ) -> list[dict[str, Any]]:
     """Latency from image published to Twist received over DDS, per camera rate.
 
@@ -51,6 +52,8 @@ def bench_ros2(
         rates_hz: camera rates to measure, each for ``seconds`` after a 2 s warm-up.
         seconds: measured window per rate.
         size: (width, height) of the published frames.
+        threads: the node's ONNX Runtime threads (0: ONNX Runtime's default); the baseline
+            uses as many.
 
     Returns:
         ``{"name", "value", "unit"}`` rows: ``ros2_baseline_pipeline_ms`` (this process) and,
@@ -70,7 +73,7 @@ def bench_ros2(
 
     w, h = size
     frames = trail_images(12, (w, h))
-    base = baseline_ms(model, frames)
+    base = baseline_ms(model, frames, threads)
     out: list[dict[str, Any]] = [{"name": "ros2_baseline_pipeline_ms", "value": base, "unit": "ms"}]
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(20, 200)))
@@ -83,6 +86,7 @@ def bench_ros2(
             sys.executable, "-m", "trailnav", "ros2", "--model", model, "--name", _NS,
             "--image-topic", image_topic, "--cmd-topic", cmd_topic,
             "--camera-info-topic", "none",
+        "--threads", str(threads),
         ],
         env=dict(os.environ),
         stdout=log,

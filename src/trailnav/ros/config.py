@@ -46,6 +46,9 @@ class NodeConfig:
         model: ONNX model file; empty for the bundled model.
         providers: ONNX Runtime execution providers: ``cpu``, ``auto`` (TensorRT, CUDA, CPU:
             those installed) or a comma-separated list of provider names.
+        threads: ONNX Runtime intra-op threads on the CPU (0: ONNX Runtime's default, one
+            per physical core); fewer leave cores to the camera driver and the locomotion
+            controller on the same computer.
         watchdog_s: no frame for this long -> zero Twist, repeated until frames return.
         max_frame_age_s: frames older than this when processing starts are dropped.
         buff_size_bytes: receive buffer; must hold at least one frame or rospy drops data.
@@ -72,6 +75,7 @@ class NodeConfig:
     status_topic: str = "~status"
     model: str = ""
     providers: str = "cpu"
+    threads: int = 0
     watchdog_s: float = 0.5
     max_frame_age_s: float = 0.25
     watchdog_rate_hz: float = 20.0
@@ -108,9 +112,15 @@ class NodeConfig:
             "odom_timeout_s",
         )
         check_int("buff_size_bytes", self.buff_size_bytes, lo=1)
+        check_int("threads", self.threads, lo=0, hi=256)
         check_bool("use_tf", self.use_tf)
         check_number("base_height_m", self.base_height_m, -2.0, 5.0)
         check_instance("navigation", self.navigation, NavigationConfig)
+
+    @property
+    def inference_threads(self) -> int | None:
+        """``threads`` for ONNX Runtime; None (``threads`` 0) for its default."""
+        return self.threads or None
 
     @property
     def subscribes_compressed(self) -> bool:

@@ -40,9 +40,10 @@ from trailnav.io.images import decode_compressed, decode_ros_image
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
 from trailnav.navigation.watchdog import Watchdog
 from trailnav.ros.config import NodeConfig
+from trailnav.segmentation.backends import load_segmenter
 from trailnav.types import BodyMotion, CommandStatus, Frame, VelocityCommand
 
-__all__ = ["NodeCore", "Transport", "node_core", "status_dict"]
+__all__ = ["NodeCore", "Transport", "node_core", "node_pipeline", "status_dict"]
 
 
 class Transport(Protocol):
@@ -109,6 +110,20 @@ def status_dict(
     if sources:
         status.update(sources)
     return status
+
+
+def node_pipeline(cfg: NodeConfig) -> tuple[NavigationPipeline, str]:
+    """The pipeline ``cfg`` asks for (its model loaded) and a line saying what runs it.
+
+    Raises:
+        TrailnavError: the model or a provider cannot be loaded, or the navigation config is bad.
+    """
+    segmenter = load_segmenter(cfg.model, cfg.providers, cfg.inference_threads)
+    pipeline = NavigationPipeline(segmenter, cfg.navigation, watchdog_s=cfg.watchdog_s)
+    n = cfg.inference_threads
+    threads = "ONNX Runtime's default threads" if n is None else f"{n} thread{'s' * (n != 1)}"
+    line = f"trailnav: {segmenter.path.name} on {', '.join(segmenter.providers)}, {threads}"
+    return pipeline, line
 
 
 def node_core(pipeline: NavigationPipeline, transport: Transport, cfg: NodeConfig) -> NodeCore:
@@ -491,4 +506,6 @@ class NodeCore:
         if self._stale is not None:
             self.transport.log("info", "trailnav: frames are back")
             self._stale = None
-        self.publish(out.command, out, img, self._sources(motion_src))
+        # the node's own share of the latency: the frame's arrival to its command's publication
+        node_ms = round(1e3 * (time.monotonic() - received_mono), 2)
+        self.publish(out.command, out, img, {"node_ms": node_ms, **self._sources(motion_src)})

@@ -14,6 +14,7 @@ import numpy.typing as npt
 
 from trailnav.errors import TrailnavError
 from trailnav.navigation.pipeline import NavigationPipeline
+from trailnav.ros.config import NodeConfig
 from trailnav.segmentation.backends import OnnxSegmenter
 from trailnav.types import Frame
 
@@ -36,9 +37,13 @@ def wait_until(
     raise TrailnavError(f"{who}: timed out after {timeout_s:.0f} s waiting for {what}")
 
 
-def baseline_ms(model: str, frames: list[npt.NDArray[np.uint8]]) -> float:
-    """The pipeline's own median time per frame on ``frames``, in this process (ms)."""
-    pipe = NavigationPipeline(OnnxSegmenter(model))
+def baseline_ms(model: str, frames: list[npt.NDArray[np.uint8]], threads: int = 0) -> float:
+    """The pipeline's own median time per frame on ``frames``, in this process (ms).
+
+    ``threads``: ONNX Runtime threads, as a node's ``threads`` (0: ONNX Runtime's default).
+    """
+    n = NodeConfig(threads=threads).inference_threads
+    pipe = NavigationPipeline(OnnxSegmenter(model, num_threads=n))
     pipe.step(Frame(frames[0], 0.0, 0))
     times = []
     for i in range(30):
@@ -75,11 +80,13 @@ def rate_rows(
 ) -> list[dict[str, Any]]:
     """The rows of one camera rate.
 
-    Latency median / p99 / max / growth and commands per frame; then what became of the
-    ``n_sent`` frames, from the node's counters over the window (``before``: the node's last
-    status before the window, else its first status in it): answered (a command traced to the
-    frame), dropped as stale or replaced by a newer frame before the worker could start them,
-    lost on the way and reported so by the middleware (where the transport can tell), and
+    Latency median / p99 / max / growth, commands per frame and the node's own median
+    (``node_ms`` in its status: the frame's arrival at the node to its command); then what
+    became of the ``n_sent`` frames, from the node's counters over the window (``before``: the
+    node's last status before the window, else its first status in it): answered (a command
+    traced to the frame), dropped as stale or replaced by a newer frame before the worker could
+    start them, lost on the way and reported so by the middleware (where the transport can
+    tell), and
     unaccounted (sent, but neither received nor reported lost: gone silently).
     """
     third = max(1, lat_ms.size // 3)
@@ -95,6 +102,9 @@ def rate_rows(
         f"commands_per_frame_{tag}": (lat_ms.size / max(1, n_sent), "x"),
         f"latency_ratio_{tag}": (median / base_ms, "x"),
     }
+    in_node = [float(s["node_ms"]) for s in status or [] if "node_ms" in s]
+    if in_node:  # frame received by the node -> command published: the rest is transport
+        rows[f"node_median_ms_{tag}"] = (float(np.median(in_node)), "ms")
     counted = [s for s in status or [] if "dropped_old" in s]
     if before is not None and "dropped_old" in before:
         counted.insert(0, before)

@@ -36,8 +36,7 @@ from trailnav.errors import ConfigError, TrailnavError
 from trailnav.io.overlay import annotate
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.ros.config import NodeConfig
-from trailnav.ros.core import node_core
-from trailnav.segmentation.backends import load_segmenter
+from trailnav.ros.core import node_core, node_pipeline
 from trailnav.types import VelocityCommand
 
 __all__ = ["EXIT_MASTER_RESTARTED", "TrailnavNode", "run_node"]
@@ -262,6 +261,7 @@ _PARAMS = {
     "cmd_topic": str,
     "model": str,
     "providers": str,
+    "threads": int,
     "watchdog_s": float,
     "max_frame_age_s": float,
     "compressed": bool,
@@ -313,13 +313,12 @@ def run_node(cfg: NodeConfig, flags: dict[str, Any], name: str = "trailnav") -> 
     try:
         cfg = resolve_config(cfg, flags)
         Camera.from_config(cfg.navigation.camera)  # a bad camera fails here, not per frame
-        pipeline = NavigationPipeline(
-            load_segmenter(cfg.model, cfg.providers), cfg.navigation, watchdog_s=cfg.watchdog_s
-        )
+        pipeline, runs_on = node_pipeline(cfg)
     except TrailnavError as err:
         rospy.logfatal("trailnav: %s", err)
         rospy.signal_shutdown(str(err))
         return 1
+    rospy.loginfo(runs_on)
     stop = threading.Event()
     signals: list[str] = []
 

@@ -53,6 +53,7 @@ import rclpy  # noqa: E402  (optional by design, after the preload)
 from geometry_msgs.msg import Twist, TwistStamped  # noqa: E402
 from rcl_interfaces.msg import (  # noqa: E402
     FloatingPointRange,
+    IntegerRange,
     ParameterDescriptor,
 )
 from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
@@ -73,8 +74,7 @@ from trailnav.errors import ConfigError, TrailnavError  # noqa: E402
 from trailnav.io.overlay import annotate  # noqa: E402
 from trailnav.navigation.pipeline import NavigationPipeline  # noqa: E402
 from trailnav.ros.config import Node2Config  # noqa: E402
-from trailnav.ros.core import node_core  # noqa: E402
-from trailnav.segmentation.backends import load_segmenter  # noqa: E402
+from trailnav.ros.core import node_core, node_pipeline  # noqa: E402
 from trailnav.types import VelocityCommand  # noqa: E402
 
 __all__ = ["IMAGE_QOS", "PARAMETERS", "SENSOR_QOS", "TrailnavNode2", "run_node2"]
@@ -100,6 +100,7 @@ PARAMETERS: dict[str, tuple[type, str, tuple[float, float] | None]] = {
     "twist_stamped": (bool, "publish geometry_msgs/TwistStamped instead of Twist", None),
     "model": (str, "ONNX model file (empty: the bundled int8 model)", None),
     "providers": (str, "ONNX Runtime providers: cpu, auto, or a comma-separated list", None),
+    "threads": (int, "ONNX Runtime CPU threads (0: its default, one per physical core)", (0, 256)),
     "config": (str, "navigation configuration YAML (NavigationConfig; empty: defaults)", None),
     "speed_m_s": (float, "forward speed asked for, m/s", (0.05, 2.0)),
     "filter": (str, "path filter: none (learning only), paper or improved", None),
@@ -199,7 +200,11 @@ def declare_parameters(node: Node, cfg: Node2Config) -> Node2Config:
     for name, (typ, description, bounds) in PARAMETERS.items():
         default = _default(cfg, name)
         desc = ParameterDescriptor(description=description)
-        if bounds is not None:
+        if bounds is not None and typ is int:
+            desc.integer_range = [
+                IntegerRange(from_value=int(bounds[0]), to_value=int(bounds[1]), step=1)
+            ]
+        elif bounds is not None:
             desc.floating_point_range = [
                 FloatingPointRange(from_value=bounds[0], to_value=bounds[1], step=0.0)
             ]
@@ -357,12 +362,11 @@ def run_node2(
         try:
             cfg = declare_parameters(node, cfg)
             cfg = _apply(cfg, flags)
-            pipeline = NavigationPipeline(
-                load_segmenter(cfg.model, cfg.providers), cfg.navigation, watchdog_s=cfg.watchdog_s
-            )
+            pipeline, runs_on = node_pipeline(cfg)
         except TrailnavError as err:
             node.get_logger().fatal(f"trailnav: {err}")
             return 1
+        node.get_logger().info(runs_on)
         trail = TrailnavNode2(node, cfg, pipeline)
         executor = SingleThreadedExecutor()
         executor.add_node(node)

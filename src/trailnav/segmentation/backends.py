@@ -339,6 +339,7 @@ class OnnxSegmenter(Segmenter):
             )
         self.input_name = inputs[0].name
         self.providers = self.session.get_providers()
+        self.num_threads = num_threads
 
     def logits(self, batch: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
         """Run the session on (1, 3, h, w)."""
@@ -399,15 +400,17 @@ def parse_providers(text: str) -> str | list[str] | None:
     return [p.strip() for p in text.split(",") if p.strip()]
 
 
-def load_segmenter(model: str | Path, providers: str = "cpu") -> OnnxSegmenter:
+def load_segmenter(
+    model: str | Path, providers: str = "cpu", num_threads: int | None = None
+) -> OnnxSegmenter:
     """The ONNX Runtime segmenter for ``model`` (empty: the bundled int8 model).
 
     ``providers``: ``cpu``, ``auto`` (TensorRT, CUDA, CPU: those installed) or a comma-separated
-    list of provider names.
+    list of provider names. ``num_threads``: intra-op threads (None: ONNX Runtime's default).
 
     Raises:
         ModelError: the model file is missing, truncated or not a trailnav model, or a named
             execution provider is not installed.
     """
     path = Path(model) if str(model) else bundled_model_path("int8")
-    return OnnxSegmenter(path, providers=parse_providers(providers))
+    return OnnxSegmenter(path, providers=parse_providers(providers), num_threads=num_threads)
