@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from trailnav.errors import ConfigError
 from trailnav.segmentation import ModelError, create_model
 from trailnav.segmentation.efficientnet import (
     EfficientNetLite,
@@ -52,5 +53,5 @@ def test_segmenter_output_size_at_robot_resolutions():
 def test_exception():
     with pytest.raises(ModelError, match="no pretrained weights"):
         create_model("erfnet_pegasus_lite", pretrained=True)
-    with pytest.raises(ModelError, match="multiples of 8"):
+    with pytest.raises(ConfigError, match="input_size: .*multiples of 8"):
         create_model("efficientnet_lite0_fpn", input_size=(100, 64))

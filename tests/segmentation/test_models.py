@@ -1,6 +1,7 @@
 import pytest
 import torch
 
+from trailnav.errors import ConfigError
 from trailnav.segmentation import ModelError, create_model, list_models
 from trailnav.segmentation.models import count_parameters
 
@@ -66,7 +67,7 @@ def test_configurable_blocks():
 
 
 def test_exception():
-    with pytest.raises(ModelError, match="multiples of 8"):
+    with pytest.raises(ConfigError, match="input_size: expected .* multiples of 8"):
         create_model("erfnet", input_size=(50, 64))
     m = create_model("erfnet").eval()
     with pytest.raises(ModelError, match="multiples of 8"):
@@ -77,16 +78,22 @@ def test_channels_set_the_stage_widths_and_bad_widths_are_rejected():
     m = create_model("erfnet_pegasus_lite")
     assert m.config.channels == (16, 32, 64)
     assert m.stage64[0].conv3x1_1.in_channels == 32 and m.stage128[0].conv3x1_1.in_channels == 64
-    with pytest.raises(ModelError, match="channels"):
+    with pytest.raises(ConfigError, match="channels: expected 3 increasing widths"):
         create_model("erfnet", channels=(16, 64))
-    with pytest.raises(ModelError, match="channels"):
+    with pytest.raises(ConfigError, match="channels: expected 3 increasing widths"):
         create_model("erfnet", channels=(64, 32, 128))
+    with pytest.raises(ConfigError, match="decoder_blocks: expected 2 block counts"):
+        create_model("erfnet", decoder_blocks=(2, -1))
+    with pytest.raises(ConfigError, match="encoder_blocks: expected an integer >= 0"):
+        create_model("erfnet", encoder_blocks=-1)
 
 
 @pytest.mark.parametrize("name", list_models())
 def test_every_model_rejects_no_classes_and_sizes_not_divisible_by_8(name):
-    with pytest.raises(ModelError, match="num_classes must be >= 1, got 0"):
+    with pytest.raises(ConfigError, match="num_classes: expected an integer >= 1, got 0"):
         create_model(name, num_classes=0)
     for size in ((240, 322), (0, 320), (-8, 320)):
-        with pytest.raises(ModelError, match=r"multiples of 8, got \(" + str(size[0])):
+        with pytest.raises(
+            ConfigError, match=r"input_size: .*multiples of 8, got \(" + str(size[0])
+        ):
             create_model(name, input_size=size)

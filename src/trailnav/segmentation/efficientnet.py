@@ -25,6 +25,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from trailnav.config import check_int
 from trailnav.segmentation.errors import ModelError
 from trailnav.segmentation.models import check_input, check_model_shape
 from trailnav.segmentation.registry import register_model
@@ -176,8 +177,7 @@ class LiteSegConfig:
 
     def __post_init__(self) -> None:
         check_model_shape(self.num_classes, self.input_size)
-        if self.fpn_channels < 1:
-            raise ModelError(f"fpn_channels must be >= 1, got {self.fpn_channels}")
+        check_int("fpn_channels", self.fpn_channels, lo=1)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (JSON-ready) that rebuilds this config."""

@@ -25,6 +25,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from trailnav.config import check_int
+from trailnav.errors import ConfigError
 from trailnav.segmentation.errors import ModelError
 from trailnav.segmentation.registry import register_model
 
@@ -75,14 +77,19 @@ class ERFNetConfig:
 
     def __post_init__(self) -> None:
         check_model_shape(self.num_classes, self.input_size)
-        if self.encoder_blocks < 0 or self.dilated_rounds < 0 or min(self.decoder_blocks) < 0:
-            raise ModelError("block counts must be >= 0")
-        if len(self.decoder_blocks) != 2:
-            raise ModelError(f"decoder_blocks must have 2 entries, got {self.decoder_blocks}")
+        check_int("encoder_blocks", self.encoder_blocks, lo=0)
+        check_int("dilated_rounds", self.dilated_rounds, lo=0)
+        blocks = tuple(self.decoder_blocks)
+        if len(blocks) != 2 or not all(isinstance(b, int) and b >= 0 for b in blocks):
+            raise ConfigError(
+                f"expected 2 block counts >= 0 (64-ch, 16-ch), got {self.decoder_blocks}",
+                path="decoder_blocks",
+            )
         c2, c4, c8 = self.channels if len(self.channels) == 3 else (0, 0, 0)
         if not 3 < c2 < c4 < c8:
-            raise ModelError(
-                f"channels must be 3 increasing widths > 3 (1/2, 1/4, 1/8), got {self.channels}"
+            raise ConfigError(
+                f"expected 3 increasing widths > 3 (1/2, 1/4, 1/8), got {self.channels}",
+                path="channels",
             )
 
     def to_dict(self) -> dict[str, Any]:
@@ -204,15 +211,16 @@ class ERFNet(nn.Module):
 
 
 def check_model_shape(num_classes: int, input_size: tuple[int, int]) -> None:
-    """Raise ModelError unless there is a class and (height, width) are positive multiples of 8.
+    """Raise ConfigError unless there is a class and (height, width) are positive multiples of 8.
 
     Every architecture here downsamples three times by 2, so its input size must divide by 8.
     """
-    if num_classes < 1:
-        raise ModelError(f"num_classes must be >= 1, got {num_classes}")
+    check_int("num_classes", num_classes, lo=1)
     h, w = input_size
     if h <= 0 or w <= 0 or h % 8 or w % 8:
-        raise ModelError(f"input_size (height, width) must be multiples of 8, got {(h, w)}")
+        raise ConfigError(
+            f"expected (height, width), positive multiples of 8, got {(h, w)}", path="input_size"
+        )
 
 
 def check_input(x: torch.Tensor) -> None:
