@@ -35,7 +35,7 @@ def test_bench_ros_measures_image_to_twist_latency(tmp_path: Path, tiny_onnx_mod
     assert 0.0 < res["latency_median_ms_10hz"] <= res["latency_p99_ms_10hz"]
     assert res["latency_p99_ms_10hz"] <= res["latency_max_ms_10hz"]
     assert 0.3 < res["commands_per_frame_10hz"] <= 1.0
-    assert res["baseline_pipeline_ms"] > 0.0
+    assert res["baseline_pipeline_ms"] > 0.0 and res["baseline_pipeline_ms_10hz"] > 0.0
     # the node's own share (frame received -> command published) is part of the latency
     assert 0.0 < res["node_median_ms_10hz"] < res["latency_median_ms_10hz"]
 

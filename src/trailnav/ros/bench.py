@@ -41,7 +41,7 @@ from sensor_msgs.msg import Image
 from std_msgs.msg import String
 
 from trailnav.errors import TrailnavError
-from trailnav.ros.latency import baseline_ms, latencies, rate_rows, wait_until
+from trailnav.ros.latency import baseline_rows, latencies, rate_rows, wait_until
 from trailnav.sim.frames import trail_images
 
 __all__ = ["bench_ros", "roscore"]
@@ -164,9 +164,11 @@ def bench_ros(
             uses as many.
 
     Returns:
-        ``{"name", "value", "unit"}`` rows: ``baseline_pipeline_ms`` (this process),
+        ``{"name", "value", "unit"}`` rows: ``baseline_pipeline_ms`` (this process, frames
+        back to back) and ``baseline_pipeline_ms_<R>hz`` (one frame per camera period),
         ``latency_median_ms_<R>hz``, ``latency_p99_ms_<R>hz``, ``latency_max_ms_<R>hz``,
-        ``latency_growth_ms_<R>hz``, ``commands_per_frame_<R>hz``,
+        ``latency_growth_ms_<R>hz``, ``node_median_ms_<R>hz`` (frame received by the node to
+        its command published), ``commands_per_frame_<R>hz``,
         ``latency_ratio_<R>hz`` (median / baseline), and what became of the frames published
         (:func:`~trailnav.ros.latency.rate_rows`):
         ``frames_{sent,answered,dropped_stale,replaced,unaccounted}_<R>hz`` and
@@ -177,8 +179,8 @@ def bench_ros(
     """
     w, h = size
     frames = trail_images(12, (w, h))
-    base_ms = baseline_ms(model, frames, threads)
-    out: list[dict[str, Any]] = [{"name": "baseline_pipeline_ms", "value": base_ms, "unit": "ms"}]
+    out = baseline_rows(model, frames, threads, rates_hz)
+    base_ms = float(out[0]["value"])
 
     with tempfile.TemporaryDirectory(prefix="trailnav_bench_ros_") as home, roscore(home) as env:
         for key in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME"):

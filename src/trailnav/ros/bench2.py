@@ -28,7 +28,7 @@ import numpy as np
 
 from trailnav.errors import TrailnavError
 from trailnav.ros.config import use_large_frame_profile
-from trailnav.ros.latency import baseline_ms, latencies, rate_rows, wait_until
+from trailnav.ros.latency import baseline_rows, latencies, rate_rows, wait_until
 from trailnav.ros.node2 import SENSOR_QOS, rclpy  # the middleware is preloaded there
 from trailnav.sim.frames import trail_images
 
@@ -56,9 +56,11 @@ def bench_ros2(
             uses as many.
 
     Returns:
-        ``{"name", "value", "unit"}`` rows: ``ros2_baseline_pipeline_ms`` (this process) and,
-        per rate ``R``, ``ros2_latency_{median,p99,max,growth}_ms_<R>hz``,
-        ``ros2_commands_per_frame_<R>hz``, ``ros2_latency_ratio_<R>hz``,
+        ``{"name", "value", "unit"}`` rows: ``ros2_baseline_pipeline_ms`` (this process, frames
+        back to back) and, per rate ``R``, ``ros2_baseline_pipeline_ms_<R>hz`` (one frame per
+        camera period), ``ros2_latency_{median,p99,max,growth}_ms_<R>hz``,
+        ``ros2_node_median_ms_<R>hz`` (the node's own share), ``ros2_commands_per_frame_<R>hz``,
+        ``ros2_latency_ratio_<R>hz``,
         ``ros2_frames_{sent,answered,dropped_stale,replaced,lost_reported,unaccounted}_<R>hz``
         and ``ros2_frames_accounted_<R>hz`` (answered + dropped as stale + replaced by a newer
         frame + reported lost, per frame published: below 1, frames vanished unreported).
@@ -73,8 +75,8 @@ def bench_ros2(
 
     w, h = size
     frames = trail_images(12, (w, h))
-    base = baseline_ms(model, frames, threads)
-    out: list[dict[str, Any]] = [{"name": "ros2_baseline_pipeline_ms", "value": base, "unit": "ms"}]
+    out = baseline_rows(model, frames, threads, rates_hz, prefix="ros2_")
+    base = float(out[0]["value"])
 
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randrange(20, 200)))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

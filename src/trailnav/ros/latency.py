@@ -18,7 +18,7 @@ from trailnav.ros.config import NodeConfig
 from trailnav.segmentation.backends import OnnxSegmenter
 from trailnav.types import Frame
 
-__all__ = ["baseline_ms", "latencies", "rate_rows", "wait_until"]
+__all__ = ["baseline_ms", "baseline_rows", "latencies", "rate_rows", "wait_until"]
 
 
 def wait_until(
@@ -37,20 +37,47 @@ def wait_until(
     raise TrailnavError(f"{who}: timed out after {timeout_s:.0f} s waiting for {what}")
 
 
-def baseline_ms(model: str, frames: list[npt.NDArray[np.uint8]], threads: int = 0) -> float:
+def baseline_ms(
+    model: str, frames: list[npt.NDArray[np.uint8]], threads: int = 0, period_s: float = 0.0
+) -> float:
     """The pipeline's own median time per frame on ``frames``, in this process (ms).
 
     ``threads``: ONNX Runtime threads, as a node's ``threads`` (0: ONNX Runtime's default).
+    ``period_s``: 0, frames back to back; else one frame every ``period_s``, as a camera
+    delivers them (the cores idle between frames, which can make each one slower).
     """
     n = NodeConfig(threads=threads).inference_threads
     pipe = NavigationPipeline(OnnxSegmenter(model, num_threads=n))
     pipe.step(Frame(frames[0], 0.0, 0))
     times = []
+    start = time.perf_counter()
     for i in range(30):
+        if period_s > 0.0:
+            time.sleep(max(0.0, start + (i + 1) * period_s - time.perf_counter()))
         t0 = time.perf_counter()
         pipe.step(Frame(frames[i % len(frames)], 0.25 * (i + 1), i + 1))
         times.append(time.perf_counter() - t0)
     return 1e3 * float(np.median(times))
+
+
+def baseline_rows(
+    model: str,
+    frames: list[npt.NDArray[np.uint8]],
+    threads: int,
+    rates_hz: tuple[float, ...],
+    prefix: str = "",
+) -> list[dict[str, Any]]:
+    """The pipeline alone, in this process: back to back, and at each camera rate.
+
+    Rows ``baseline_pipeline_ms`` (frames back to back) and, per rate ``R``,
+    ``baseline_pipeline_ms_<R>hz`` (one frame per camera period), names after ``prefix``.
+    """
+    back_to_back = baseline_ms(model, frames, threads)
+    rows = [{"name": f"{prefix}baseline_pipeline_ms", "value": back_to_back}]
+    for rate in rates_hz:
+        value = baseline_ms(model, frames, threads, 1.0 / rate)
+        rows.append({"name": f"{prefix}baseline_pipeline_ms_{rate:g}hz", "value": value})
+    return [{**r, "unit": "ms"} for r in rows]
 
 
 def latencies(twists: list[float], status: list[dict[str, Any]], sent: set[float]) -> list[float]:
