@@ -8,7 +8,8 @@ import importlib
 import pytest
 
 MODULES = (
-    "trailnav.config",
+    "trailnav.config.checks",
+    "trailnav.config.loading",
     "trailnav.data.boxes",
     "trailnav.errors",
     "trailnav.sim.box_labels",

@@ -1,222 +1,35 @@
-"""Configuration: one frozen dataclass per component, units in the names.
-
-Every config dataclass checks its own fields in ``__post_init__`` with the shared checks below
-(:func:`check_number`, :func:`check_positive`, :func:`check_probability`, :func:`check_int`,
-:func:`check_pair`, :func:`check_choice`, ...) and raises :class:`~trailnav.errors.ConfigError`
-naming the field, e.g. ``latency_s: expected a finite number >= 0, got -1``. YAML files only
-fill these dataclasses; unknown keys are errors, and :func:`from_dict` / :func:`load_yaml` name
-the full dotted path and the file (``nav.yaml: filter.improved.latency_s: ...``).
-:func:`to_dict` gives the resolved configuration that is written next to every run so results
-can be reproduced.
-"""
+"""The camera's and the navigation pipeline's configuration, one frozen dataclass per component."""
 
 from __future__ import annotations
 
-import dataclasses
-import math
-import numbers
-import types
 import typing
-from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal, TypeGuard, TypeVar
+from typing import Literal
 
-import yaml
-
-from trailnav.errors import ConfigError
+from trailnav.config.checks import (
+    check_bool,
+    check_choice,
+    check_fields,
+    check_instance,
+    check_int,
+    check_nonnegative,
+    check_number,
+    check_positive,
+    check_probability,
+)
 
 __all__ = [
+    "FILTERS",
     "CameraConfig",
     "CompensationConfig",
     "ControllerConfig",
     "FilterConfig",
+    "FilterKind",
     "GeometryConfig",
+    "GeometrySpace",
     "ImprovedFilterConfig",
     "NavigationConfig",
-    "check_bool",
-    "check_choice",
-    "check_fields",
-    "check_instance",
-    "check_int",
-    "check_nonnegative",
-    "check_number",
-    "check_pair",
-    "check_positive",
-    "check_probability",
-    "check_str",
-    "from_dict",
-    "load_yaml",
-    "to_dict",
 ]
-
-T = TypeVar("T")
-
-
-# --------------------------------------------------------------------------------------------
-# checks shared by the config dataclasses' __post_init__ (here and in the subpackages)
-
-
-def _bounds(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
-    if lo is not None and hi is not None:
-        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-    if lo is not None:
-        return f"{'>' if lo_open else '>='} {lo:g}"
-    if hi is not None:
-        return f"{'<' if hi_open else '<='} {hi:g}"
-    return ""
-
-
-def _within(v: float, lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> bool:
-    if lo is not None and (v <= lo if lo_open else v < lo):
-        return False
-    return hi is None or (v < hi if hi_open else v <= hi)
-
-
-def _is_real(value: object) -> TypeGuard[float]:
-    """A real number (numpy's included), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
-def _is_int(value: object) -> TypeGuard[int]:
-    """An integer (numpy's included), not a bool."""
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def check_number(
-    name: str,
-    value: object,
-    lo: float | None = None,
-    hi: float | None = None,
-    *,
-    lo_open: bool = False,
-    hi_open: bool = False,
-    hint: str = "",
-) -> None:
-    """Raise :class:`ConfigError` at ``name`` unless ``value`` is a finite number in the bounds.
-
-    ``lo`` and ``hi`` are inclusive unless ``lo_open`` / ``hi_open``; ``hint`` ends the message.
-
-    >>> check_number("latency_s", -1, lo=0)
-    Traceback (most recent call last):
-    ...
-    trailnav.errors.ConfigError: latency_s: expected a finite number >= 0, got -1
-    """
-    if _is_real(value) and math.isfinite(value) and _within(value, lo, hi, lo_open, hi_open):
-        return
-    bounds = _bounds(lo, hi, lo_open, hi_open)
-    what = f"a finite number {bounds}" if bounds else "a finite number"
-    raise ConfigError(f"expected {what}, got {value!r}" + (f" ({hint})" if hint else ""), path=name)
-
-
-def check_positive(name: str, value: object, hint: str = "") -> None:
-    """A finite number > 0 (a duration, a length, a gain, a limit)."""
-    check_number(name, value, lo=0.0, lo_open=True, hint=hint)
-
-
-def check_nonnegative(name: str, value: object, hint: str = "") -> None:
-    """A finite number >= 0."""
-    check_number(name, value, lo=0.0, hint=hint)
-
-
-def check_probability(name: str, value: object, hint: str = "") -> None:
-    """A finite number in [0, 1] (a probability, a weight, a fraction)."""
-    check_number(name, value, lo=0.0, hi=1.0, hint=hint)
-
-
-def check_int(name: str, value: object, lo: int | None = None, hi: int | None = None) -> None:
-    """An integer (not a bool, not a float) within ``[lo, hi]``.
-
-    >>> check_int("history", 0, lo=1)
-    Traceback (most recent call last):
-    ...
-    trailnav.errors.ConfigError: history: expected an integer >= 1, got 0
-    """
-    if _is_int(value) and _within(value, lo, hi, False, False):
-        return
-    bounds = _bounds(lo, hi, False, False)
-    raise ConfigError(
-        f"expected an integer{' ' + bounds if bounds else ''}, got {value!r}", path=name
-    )
-
-
-def check_bool(name: str, value: object) -> None:
-    """``True`` or ``False`` (not a string such as ``"false"``, which is truthy)."""
-    if not isinstance(value, bool):
-        raise ConfigError(f"expected true/false, got {value!r}", path=name)
-
-
-def check_str(name: str, value: object, *, nonempty: bool = False) -> None:
-    """A string (with ``nonempty``: one with more than white space: a topic, a folder)."""
-    if not isinstance(value, str):
-        raise ConfigError(f"expected a string, got {value!r}", path=name)
-    if nonempty and not value.strip():
-        raise ConfigError("expected a name, got an empty string", path=name)
-
-
-def check_choice(name: str, value: object, choices: Iterable[object]) -> None:
-    """One of ``choices`` (a ``Literal`` field's values).
-
-    >>> check_choice("kind", "kalman", ("none", "paper", "improved"))
-    Traceback (most recent call last):
-    ...
-    trailnav.errors.ConfigError: kind: 'kalman' is not one of ['none', 'paper', 'improved']
-    """
-    options = list(choices)
-    if value not in options:
-        raise ConfigError(f"{value!r} is not one of {options}", path=name)
-
-
-def check_pair(
-    name: str,
-    value: object,
-    lo: float | None = None,
-    hi: float | None = None,
-    *,
-    integer: bool = False,
-) -> None:
-    """A ``(min, max)`` pair of finite numbers (integers with ``integer``), ordered and bounded.
-
-    ``lo <= min <= max <= hi``, where the bounds are given.
-
-    >>> check_pair("blob_duration_s", (1.0, 0.5), lo=0)
-    Traceback (most recent call last):
-    ...
-    trailnav.errors.ConfigError: blob_duration_s: expected (min, max) with 0 <= min <= max, ...
-    """
-    number = _is_int if integer else _is_real
-    ok = False
-    if isinstance(value, tuple | list) and len(value) == 2 and all(number(v) for v in value):
-        a, b = float(value[0]), float(value[1])
-        ok = math.isfinite(a) and math.isfinite(b) and a <= b
-        ok = ok and _within(a, lo, None, False, False) and _within(b, None, hi, False, False)
-    if not ok:
-        kind = "integers " if integer else ""
-        low = f"{lo:g} <= " if lo is not None else ""
-        high = f" <= {hi:g}" if hi is not None else ""
-        raise ConfigError(
-            f"expected (min, max) {kind}with {low}min <= max{high}, got {value!r}", path=name
-        )
-
-
-def check_instance(name: str, value: object, cls: type) -> None:
-    """A nested config of type ``cls`` (not a mapping: build those with :func:`from_dict`)."""
-    if not isinstance(value, cls):
-        raise ConfigError(
-            f"expected a {cls.__name__}, got {type(value).__name__} {value!r}"
-            + (
-                "; build nested configs from mappings with from_dict"
-                if isinstance(value, dict)
-                else ""
-            ),
-            path=name,
-        )
-
-
-def check_fields(cfg: object, check: Callable[[str, Any], None], *names: str) -> None:
-    """Apply ``check(name, value)`` to each named field of ``cfg``."""
-    for name in names:
-        check(name, getattr(cfg, name))
 
 
 @dataclass(frozen=True)
@@ -707,108 +520,3 @@ class NavigationConfig:
         check_instance("geometry", self.geometry, GeometryConfig)
         check_instance("filter", self.filter, FilterConfig)
         check_instance("controller", self.controller, ControllerConfig)
-
-
-# --------------------------------------------------------------------------------------------
-# dict / YAML <-> dataclasses
-
-
-def to_dict(cfg: Any) -> dict[str, Any]:
-    """The resolved configuration as plain data (for YAML/JSON)."""
-    return dataclasses.asdict(cfg)
-
-
-def _check_value(name: str, tp: Any, value: Any) -> Any:
-    origin = typing.get_origin(tp)
-    args = typing.get_args(tp)
-    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
-        if not isinstance(value, dict):
-            raise ConfigError(f"{name}: expected a mapping for {tp.__name__}, got {value!r}")
-        return from_dict(tp, value, prefix=name)
-    if origin is Literal:
-        if value not in args:
-            raise ConfigError(f"{name}: {value!r} is not one of {list(args)}")
-        return value
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        inner = [a for a in args if a is not type(None)]
-        return _check_value(name, inner[0], value)
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{name}: expected true/false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{name}: expected an integer, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{name}: expected a number, got {value!r}")
-        if not math.isfinite(float(value)):
-            raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{name}: expected a string, got {value!r}")
-        return value
-    if origin is tuple:
-        if not isinstance(value, list | tuple):
-            raise ConfigError(f"{name}: expected a list, got {value!r}")
-        elem = args[0] if args else Any
-        return tuple(_check_value(f"{name}[{i}]", elem, v) for i, v in enumerate(value))
-    return value
-
-
-def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
-    """Fill dataclass ``cls`` from ``data``; unknown keys and wrong types raise ConfigError.
-
-    ``prefix`` is the dotted path of ``cls`` in the tree being built; every error names its
-    field under it, the checks of the dataclasses' ``__post_init__`` included.
-
-    >>> from_dict(NavigationConfig, {"filter": {"improved": {"latency_s": -1}}})
-    Traceback (most recent call last):
-    ...
-    trailnav.errors.ConfigError: filter.improved.latency_s: expected a finite number >= 0, got -1.0
-    """
-    if not isinstance(data, dict):
-        raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {data!r}")
-    hints = typing.get_type_hints(cls)
-    all_fields = dataclasses.fields(cls)  # type: ignore[arg-type]
-    fields = {f.name for f in all_fields}
-    unknown = sorted(set(data) - fields)
-    if unknown:
-        raise ConfigError(
-            f"{prefix or cls.__name__}: unknown key(s) {unknown}; valid keys are {sorted(fields)}"
-        )
-    missing = [
-        f.name
-        for f in all_fields
-        if f.name not in data
-        and f.default is dataclasses.MISSING
-        and f.default_factory is dataclasses.MISSING
-    ]
-    if missing:
-        raise ConfigError(f"{prefix or cls.__name__}: missing key(s) {missing}")
-    kwargs = {
-        k: _check_value(f"{prefix}.{k}" if prefix else k, hints[k], v) for k, v in data.items()
-    }
-    try:
-        return cls(**kwargs)
-    except ConfigError as err:  # a __post_init__ check: name the field under this config
-        raise (err.within(prefix) if prefix else err) from err
-
-
-def load_yaml(cls: type[T], path: str | Path) -> T:
-    """Read a YAML file into dataclass ``cls``, naming the file in any error."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read config file ({err.strerror})") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from err
-    try:
-        return from_dict(cls, data)
-    except ConfigError as err:
-        raise err.in_file(path) from err
