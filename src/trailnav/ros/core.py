@@ -118,9 +118,9 @@ def node_pipeline(cfg: NodeConfig) -> tuple[NavigationPipeline, str]:
     Raises:
         TrailnavError: the model or a provider cannot be loaded, or the navigation config is bad.
     """
-    segmenter = load_segmenter(cfg.model, cfg.providers, cfg.inference_threads)
-    pipeline = NavigationPipeline(segmenter, cfg.navigation, watchdog_s=cfg.watchdog_s)
     n = cfg.inference_threads
+    segmenter = load_segmenter(cfg.model, cfg.providers, n)
+    pipeline = NavigationPipeline(segmenter, cfg.navigation, watchdog_s=cfg.watchdog_s)
     threads = "ONNX Runtime's default threads" if n is None else f"{n} thread{'s' * (n != 1)}"
     line = f"trailnav: {segmenter.path.name} on {', '.join(segmenter.providers)}, {threads}"
     return pipeline, line
