@@ -311,8 +311,16 @@ def test_closed_form_innovation_inverse_matches_a_solver() -> None:
         _inv_sym3(np.zeros((3, 3)))  # singular: the general solver's error, not a silent inf
 
 
-def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it() -> None:
-    """A confident, persistent false edge on the right: the untouched left edge keeps the trail."""
+@pytest.mark.parametrize("edge_point_gate", [0.0, 6.63])
+def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it(
+    edge_point_gate: float,
+) -> None:
+    """A confident, persistent false edge on the right: the untouched left edge keeps the trail.
+
+    The frame's midline fails the gate. With edge points, the centreline rebuilt from the
+    points inside theirs also keeps the far rows' false right edges (the prediction is
+    uncertain that far ahead), so the left-edge hypothesis, nearer the prediction, is fused.
+    """
     from trailnav.camera import Camera
     from trailnav.config import CameraConfig, GeometryConfig
     from trailnav.navigation.geometry import TrailGeometry
@@ -326,7 +334,7 @@ def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it()
     geo = TrailGeometry(GeometryConfig(), cam)
     # The fault's midline measures the trail 0.4 m to the right of where it is: beyond the gate.
     assert geo.observe(faulty).lateral_offset_m == pytest.approx(-0.3, abs=0.05)
-    f = improved()
+    f = improved(edge_point_gate_chi2=edge_point_gate)
     t = 0.0
     for _ in range(6):
         est = f.update(geo.observe(clean, t), t)
@@ -336,11 +344,54 @@ def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it()
         est = f.update(replace(geo.observe(faulty, t), confidence=1.0), t)
         t += 0.25
         assert est.accepted and f.last_source == "left"  # measured from the untouched edge
+        assert est.heading_error_rad == pytest.approx(0.0, abs=0.02)
     assert est.lateral_offset_m == pytest.approx(0.1, abs=0.03)
+    assert f.width_m == pytest.approx(1.0, abs=0.05)  # the false rows' width is not remembered
     with pytest.raises(ConfigError, match="edge_sigma_scale"):
         improved(edge_sigma_scale=0.5)
     with pytest.raises(ConfigError, match="width_memory"):
         improved(width_memory=0.0)
+
+
+def test_edge_points_keep_most_of_a_false_edge_near_the_robot_out_of_the_estimate() -> None:
+    """Grass taken for trail along the right edge, 0.5-1.6 m ahead and 0.3 m out, for 1 s.
+
+    The frame's midline is biased 0.3 m to the right but passes the frame's gate, so without
+    edge points the estimate follows it; with them, the near rows' right edges fail their own
+    gate (the prediction is precise that close) and the estimate stays nearer the trail.
+    """
+    from trailnav.camera import Camera
+    from trailnav.config import CameraConfig, GeometryConfig
+    from trailnav.navigation.geometry import TrailGeometry
+    from trailnav.types import TRAVERSABLE
+
+    from .conftest import draw_ground_trail
+
+    cam = Camera.from_config(CameraConfig())
+    clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)
+    grass = draw_ground_trail(cam, 640, 480, -0.2, 0.0, x_start_m=0.5, x_end_m=1.6)
+    faulty = np.where(grass == TRAVERSABLE, grass, clean)
+    geo = TrailGeometry(GeometryConfig(), cam)
+    assert geo.observe(faulty).lateral_offset_m == pytest.approx(-0.2, abs=0.05)
+    error = {}
+    for gate in (0.0, 6.63):
+        f = improved(edge_point_gate_chi2=gate)
+        t = 0.0
+        for _ in range(6):
+            f.update(replace(geo.observe(clean, t), confidence=1.0), t)
+            t += 0.25
+        for _ in range(4):
+            est = f.update(replace(geo.observe(faulty, t), confidence=1.0), t)
+            t += 0.25
+            assert est.accepted and f.last_source == ("edges" if gate else "midline")
+        error[gate] = abs(est.lateral_offset_m - 0.1)
+        assert f.width_m == pytest.approx(1.0, abs=0.05)
+    assert error[0.0] > 0.25  # the whole frame's midline, fused
+    assert error[6.63] < 0.7 * error[0.0]
+    with pytest.raises(ConfigError, match="edge_point_gate_chi2"):
+        improved(edge_point_gate_chi2=-1.0)
+    with pytest.raises(ConfigError, match="edge_point_sigma_m"):
+        improved(edge_point_sigma_m=0.0)
 
 
 def test_governor_slows_the_robot_when_the_path_is_observed_rarely() -> None:

@@ -294,11 +294,25 @@ class ImprovedFilterConfig:
 
     Edge hypotheses: when the midline measurement falls beyond the gate, the trail is measured
     again from its left edge alone and from its right edge alone, with the width remembered from
-    accepted midline frames (``width_memory`` weighs each new one); the one nearer the
+    accepted frames that show both edges (``width_memory`` weighs each new one); the one nearer the
     prediction is fused instead of the midline, with its noise scaled by ``edge_sigma_scale``
     squared, if it passes the gate. Grass taken for trail on one side (a patch against the edge,
     the verge along it) widens the trail and leaves the other edge in place; this is data
     association between the explanations of a too-wide trail, not a looser gate.
+
+    Edge points: each row's left and right edge on the ground is also gated on its own against
+    the predicted edge (the predicted centreline half the remembered width to its side; 1 dof,
+    ``edge_point_gate_chi2``, with the prediction's variance at that distance plus
+    ``edge_point_sigma_m`` squared), and the centreline is rebuilt from the edges inside (a
+    row's midpoint where both are, half the width inside the one that is, weighed down by
+    ``edge_sigma_scale`` squared). When the frame's midline passes the frame's gate, this
+    cleaned centreline is fused instead, if it passes too: grass taken for trail near the robot
+    moves some rows of one edge, and the filter keeps the rest of the frame instead of its
+    bias. When the midline fails, the cleaned centreline is one more explanation beside the two
+    edge hypotheses, and the one nearest the prediction that passes is fused. Far ahead the
+    prediction is uncertain (its curvature), so false edges there pass their gate; that part of
+    the frame is then no cleaner than its midline. With fewer than half the rows that show an
+    edge (or than ``min_rows``) inside, there is no cleaned centreline. 0 turns it off.
 
     Rival votes: the rejected observations that agree with each other form a rival estimate, and
     an accepted frame takes one vote from it instead of clearing it, so the rival wins when its
@@ -345,12 +359,15 @@ class ImprovedFilterConfig:
     curvature_prior_1_m: float = 0.5  # prior std of the curvature at (re)initialisation (0: none)
     walk_per_observation_m: float = 0.4  # speed limit: this far per accepted observation (0: off)
     observation_interval_tc_s: float = 2.0  # time constant of the mean interval between them
+    edge_point_gate_chi2: float = 6.63  # chi-square, 1 dof, p = 0.99, per edge point (0: off)
+    edge_point_sigma_m: float = 0.05  # an edge point's lateral noise on the ground
 
     def __post_init__(self) -> None:
         check_fields(
             self,
             check_positive,
             "sigma_offset_m",
+            "edge_point_sigma_m",
             "sigma_heading_rad",
             "sigma_curvature_1_m",
             "gate_chi2",
@@ -369,6 +386,7 @@ class ImprovedFilterConfig:
             "process_per_sqrt_s",
             "latency_s",
             "curvature_prior_1_m",
+            "edge_point_gate_chi2",
         )
         check_int("max_rejections", self.max_rejections, lo=0)
         check_bool("use_confidence", self.use_confidence)

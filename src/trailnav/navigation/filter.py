@@ -23,17 +23,19 @@ constant-curvature trail). The covariance is propagated with the Jacobian of the
 lane-keeping model ``F = [[1, s, s^2/2], [0, 1, s], [0, 0, 1]]`` (``s`` the arc length travelled
 along the trail) and grows with distance travelled and with time (``Q``).
 
-Update: measurement noise ``R = diag(sigma^2) / c^2`` (``c`` the observation's confidence,
-floored at 0.05, when ``use_confidence``). An observation whose innovation has a squared
-Mahalanobis distance above ``gate_chi2`` is rejected (e.g. a frame where grass is taken for
-trail); more than ``max_rejections`` rejected frames in a row that agree with each other
-re-initialise the filter from the latest (the trail really changed). The estimate coasts
-on its prediction while no observation is accepted, for at most ``max_coast_m`` travelled,
-``max_coast_heading_rad`` turned or ``max_coast_s`` (a robot that barely moves), whichever
-comes first; its confidence falls linearly towards that limit, beyond it the estimate is
-invalid and the next observation re-initialises it. The returned estimate is predicted
-forward by ``latency_s`` with the current motion (the command acts that much after the image
-was taken); the internal state is not.
+Update: measurement noise ``R = diag(sigma^2) / c^2`` (``c`` the observation's confidence, floored
+at 0.05, when ``use_confidence``). Besides the frame's midline, the filter measures the centreline
+rebuilt from the edge points that pass their own gate against the predicted edges, and from each
+edge alone (:class:`~trailnav.config.ImprovedFilterConfig` says which is fused). An observation
+whose innovation has a squared Mahalanobis distance above ``gate_chi2`` is rejected (e.g. a frame
+where grass is taken for trail); more than ``max_rejections`` rejected frames in a row that agree
+with each other re-initialise the filter from the latest (the trail really changed). The estimate
+coasts on its prediction while no observation is accepted, for at most ``max_coast_m`` travelled,
+``max_coast_heading_rad`` turned or ``max_coast_s`` (a robot that barely moves), whichever comes
+first; its confidence falls linearly towards that limit, beyond it the estimate is invalid and the
+next observation re-initialises it. The returned estimate is predicted forward by ``latency_s``
+with the current motion (the command acts that much after the image was taken); the internal state
+is not.
 
 Observation-rate governor: the estimate also carries a speed limit
 (``PathEstimate.max_speed_m_s``), ``walk_per_observation_m`` over the mean interval between
@@ -64,6 +66,7 @@ from trailnav.navigation.arc import (
     predict_path,
 )
 from trailnav.navigation.compensation import PaperCompensation, PerFramePath
+from trailnav.navigation.fits import chord_span, fit_path, path_at_body
 from trailnav.navigation.linalg3 import sym3_adjugate
 from trailnav.navigation.observation import one_edge_measurement
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
@@ -112,7 +115,8 @@ class MotionKalmanFilter:
         rejections: the rival's votes: rejected observations that agree with each other, in a
             row, or (``rival_votes``) less one for each accepted frame since the rival appeared.
         width_m: the trail width remembered from accepted midline frames (0: none yet).
-        last_source: what the latest frame's fused measurement was: ``midline``, ``left`` or
+        last_source: what the latest frame's fused measurement was: ``midline``, ``edges``
+            (the centreline rebuilt from the edge points inside their gate), ``left`` or
             ``right`` (an edge hypothesis), or ``""`` when nothing was fused.
         observation_interval_s: the mean interval between accepted observations, which the
             observation-rate governor divides ``walk_per_observation_m`` by (0: none yet).
@@ -150,7 +154,7 @@ class MotionKalmanFilter:
         self._rejected: _F64 | None = None  # the last rejected observation, moved with the body
         self.last_mahalanobis2 = math.nan
         self.width_m = 0.0  # remembered trail width (0: none yet)
-        self.last_source = ""  # what the latest fused measurement was: midline, left or right
+        self.last_source = ""  # the latest fused measurement: midline, edges, left or right
         self.observation_interval_s = 0.0  # mean interval between accepted frames (0: none yet)
 
     # ------------------------------------------------------------------------------ steps
@@ -276,10 +280,29 @@ class MotionKalmanFilter:
                 self.last_mahalanobis2 = m2
                 inside = m2 <= c.gate_chi2
                 source = "midline"
-                if not inside:
+                width = obs.width_m
+                points = self._edge_points(obs, r) if c.edge_point_gate_chi2 > 0 else None
+                cleaned = None
+                width_p = 0.0
+                if points is not None:
+                    zp, rp, chord_p, width_p = points
+                    hp, innov_p, _, s_inv_p, m2_p = self._innovation(zp, chord_p, rp)
+                    if m2_p <= c.gate_chi2:
+                        cleaned = (zp, hp, rp, s_inv_p, innov_p, m2_p, chord_p, "edges")
+                if inside and cleaned is not None:  # the frame's midline, cleaned of false edges
+                    z, h, r, s_inv, innov, m2, chord, source = cleaned
+                    width = width_p
+                elif not inside:
+                    # The frame as a whole disagrees: the explanation nearest the prediction.
                     alt = self._edge_alternative(obs, r)
-                    if alt is not None:
-                        z, h, r, s_inv, innov, m2, chord, source = alt
+                    best = min(
+                        (a for a in (cleaned, alt) if a is not None),
+                        key=lambda a: a[5],
+                        default=None,
+                    )
+                    if best is not None:
+                        z, h, r, s_inv, innov, m2, chord, source = best
+                        width = width_p if source == "edges" else obs.width_m
                         inside = True
                 if inside:
                     gain = self._p @ h.T @ s_inv  # (3, 3)
@@ -296,8 +319,8 @@ class MotionKalmanFilter:
                         self._rejected = None
                     accepted = True
                     self.last_source = source
-                    if source == "midline":
-                        self._remember_width(obs.width_m)
+                    if source in ("midline", "edges"):
+                        self._remember_width(width)
                 elif self._reject(z, r, chord):
                     self._init(z, r, chord, stamp_s, conf)
                     self._remember_width(obs.width_m)
@@ -356,6 +379,73 @@ class MotionKalmanFilter:
             if m2 <= self.cfg.gate_chi2 and (best is None or m2 < best[5]):
                 best = (z, h, r_edge, s_inv, innov, m2, chord, side)
         return best
+
+    def _edge_points(
+        self, obs: TrailObservation, r: _F64
+    ) -> tuple[_F64, _F64, tuple[float, float], float] | None:
+        """The centreline rebuilt from the edge points that agree with the prediction.
+
+        Each row's left and right edge on the ground is compared with the predicted edge (the
+        predicted centreline half the remembered width to its side) by a 1-dof gate on its
+        lateral residual, with the prediction's variance at that distance plus
+        ``edge_point_sigma_m`` squared. A row with both edges inside gives its midpoint, a
+        row with one the centre half the width inside that edge. Grass taken for trail moves
+        some rows of one edge: those rows keep the other edge, the rest keep both.
+
+        Returns the measurement, its noise variances, its chord and the width of the rows
+        with both edges inside (0: none), or None without a remembered width or when fewer
+        than ``min_rows`` rows, or fewer than half the rows that show an edge, have one inside.
+        """
+        c, g = self.cfg, self._geometry
+        n = obs.edge_valid.shape[0] if obs.edge_valid.ndim == 2 else 0
+        if self.width_m <= 0.0 or n == 0:
+            return None
+        assert self._x is not None and self._p is not None
+        d, psi, kappa = (float(v) for v in self._x)
+        t = math.tan(psi)
+        e, valid = obs.edges_body_m, obs.edge_valid
+        s2 = c.edge_point_sigma_m**2
+        inside = []
+        for k, sign in ((0, 1.0), (1, -1.0)):
+            x, y = e[:, 2 * k], e[:, 2 * k + 1]
+            slope = t + kappa * x
+            pred = d + t * x + 0.5 * kappa * x * x + sign * 0.5 * self.width_m * np.hypot(1, slope)
+            jac = np.stack([np.ones_like(x), x * (1.0 + t * t), 0.5 * x * x], axis=1)
+            var = np.einsum("ni,ij,nj->n", jac, self._p, jac) + s2
+            inside.append(valid[:, k] & ((y - pred) ** 2 <= c.edge_point_gate_chi2 * var))
+        left, right = inside
+        both, one = left & right, left ^ right
+        rows = int(np.count_nonzero(both | one))
+        seen = int(np.count_nonzero(valid[:, 0] | valid[:, 1]))
+        if rows < max(g.min_rows, 2, (seen + 1) // 2):
+            return None
+        half = 0.5 * self.width_m
+        xs, ys, ws = [], [], []
+        for i in np.flatnonzero(both | one).tolist():
+            xl, yl, xr, yr = e[i].tolist()
+            if both[i]:
+                xs.append(0.5 * (xl + xr))
+                ys.append(0.5 * (yl + yr))
+                ws.append(1.0)
+                continue
+            x, y, sign = (xl, yl, -1.0) if left[i] else (xr, yr, 1.0)
+            xs.append(x)
+            ys.append(y + sign * half * math.hypot(1.0, t + kappa * x))
+            ws.append(1.0 / c.edge_sigma_scale**2)
+        cx, cy = np.array(xs), np.array(ys)
+        coef = fit_path(cx, cy, np.array(ws), g.fit_order)
+        x_lo, x_hi = float(cx.min()), float(cx.max())
+        z = np.array(path_at_body(coef, g.near_m, g.far_m, x_lo, x_hi))
+        if not np.all(np.isfinite(z)):
+            return None
+        single = float(np.count_nonzero(one)) / rows
+        noise = r * (1.0 + (c.edge_sigma_scale**2 - 1.0) * single)
+        width = 0.0
+        if np.any(both):
+            slope_b = t + kappa * 0.5 * (e[both, 0] + e[both, 2])
+            width = float(np.median((e[both, 1] - e[both, 3]) / np.hypot(1.0, slope_b)))
+        chord = chord_span(g.near_m, g.far_m, x_lo, x_hi)
+        return z, noise, _checked_chord(chord, self._chord), width
 
     def _count_interval(self, prev_s: float | None, stamp_s: float) -> None:
         # Time-weighted mean of the intervals between accepted frames: a long interval weighs
