@@ -178,9 +178,15 @@ def test_watchdog_publishes_zero_when_frames_stop(node, frames) -> None:
         # Not before the watchdog time, by the node's own clock: the frame's capture stamp
         # precedes its processing, after which the watchdog waits 0.5 s.
         assert stop["stamp"] - last["stamp"] >= 0.5 - 1e-3
-        with lis.lock:
-            twist = lis.twists[-1][1]
-        assert (twist.linear.x, twist.linear.y, twist.angular.z) == (0.0, 0.0, 0.0)
+
+        # The status and the Twist travel on their own connections: the stopped status can
+        # arrive before its Twist does, so wait for the zero on /cmd_vel itself.
+        def zero_twist() -> bool:
+            with lis.lock:
+                twist = lis.twists[-1][1]
+            return (twist.linear.x, twist.linear.y, twist.angular.z) == (0.0, 0.0, 0.0)
+
+        wait_for(zero_twist, 5, "a zero Twist on /cmd_vel after the stopped status")
     finally:
         lis.close()
 
@@ -387,11 +393,16 @@ def test_a_stopped_node_sends_a_zero_twist_last(ros_env, frames, sig) -> None:
         finally:
             streamer.close()
         wait_for(lambda: any("shutdown" in s["reason"] for s in lis.status), 5, "the status")
+
+        def zero_last() -> bool:  # the Twist travels on its own connection, beside the status
+            with lis.lock:
+                last = lis.twists[-1][1]
+            return (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
+
+        wait_for(zero_last, 5, "the zero Twist sent at shutdown")
         with lis.lock:
-            last = lis.twists[-1][1]
             final = lis.status[-1]
         lis.close()
-        assert (last.linear.x, last.linear.y, last.angular.z) == (0.0, 0.0, 0.0)
         assert final["reason"] == f"shutdown ({sig.name})" and final["vx"] == 0.0
         assert proc.returncode == 0
         assert f"{sig.name} -> zero velocity" in out.decode()
