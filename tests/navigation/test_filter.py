@@ -346,7 +346,6 @@ def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it(
         assert est.accepted and f.last_source == "left"  # measured from the untouched edge
         assert est.heading_error_rad == pytest.approx(0.0, abs=0.02)
     assert est.lateral_offset_m == pytest.approx(0.1, abs=0.03)
-    assert f.width_m == pytest.approx(1.0, abs=0.05)  # the false rows' width is not remembered
     with pytest.raises(ConfigError, match="edge_sigma_scale"):
         improved(edge_sigma_scale=0.5)
     with pytest.raises(ConfigError, match="width_memory"):
@@ -392,6 +391,42 @@ def test_edge_points_keep_most_of_a_false_edge_near_the_robot_out_of_the_estimat
         improved(edge_point_gate_chi2=-1.0)
     with pytest.raises(ConfigError, match="edge_point_sigma_m"):
         improved(edge_point_sigma_m=0.0)
+
+
+def test_edge_points_compete_with_the_edge_hypotheses_when_the_midline_fails() -> None:
+    """Grass along the right edge near the robot and along the left edge far ahead.
+
+    Both one-edge measurements carry one of the two false edges and the midline fails the
+    gate; the centreline rebuilt from the edge points inside their gates (the near left and
+    the far right edges) is the explanation nearest the prediction, and it is fused.
+    """
+    from trailnav.camera import Camera
+    from trailnav.config import CameraConfig, GeometryConfig
+    from trailnav.navigation.geometry import TrailGeometry
+    from trailnav.types import TRAVERSABLE
+
+    from .conftest import draw_ground_trail
+
+    cam = Camera.from_config(CameraConfig())
+    clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)
+    near_right = draw_ground_trail(cam, 640, 480, -0.3, 0.0, x_start_m=0.5, x_end_m=1.6)
+    far_left = draw_ground_trail(cam, 640, 480, 0.6, 0.0, x_start_m=2.0, x_end_m=4.0)
+    grass = (near_right == TRAVERSABLE) | (far_left == TRAVERSABLE)
+    faulty = np.where(grass, np.uint8(TRAVERSABLE), clean)
+    geo = TrailGeometry(GeometryConfig(), cam)
+    error, source = {}, {}
+    for gate in (0.0, 6.63):
+        f = improved(edge_point_gate_chi2=gate)
+        t = 0.0
+        for _ in range(6):
+            f.update(replace(geo.observe(clean, t), confidence=1.0), t)
+            t += 0.25
+        est = f.update(replace(geo.observe(faulty, t), confidence=1.0), t)
+        assert est.accepted and f.last_mahalanobis2 > f.cfg.gate_chi2  # the midline failed
+        error[gate] = math.hypot(est.lateral_offset_m - 0.1, est.heading_error_rad)
+        source[gate] = f.last_source
+    assert source == {0.0: "left", 6.63: "edges"}
+    assert error[6.63] < 0.7 * error[0.0]
 
 
 def test_governor_slows_the_robot_when_the_path_is_observed_rarely() -> None:

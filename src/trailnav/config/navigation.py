@@ -294,11 +294,12 @@ class ImprovedFilterConfig:
 
     Edge hypotheses: when the midline measurement falls beyond the gate, the trail is measured
     again from its left edge alone and from its right edge alone, with the width remembered from
-    accepted frames that show both edges (``width_memory`` weighs each new one); the one nearer the
-    prediction is fused instead of the midline, with its noise scaled by ``edge_sigma_scale``
-    squared, if it passes the gate. Grass taken for trail on one side (a patch against the edge,
-    the verge along it) widens the trail and leaves the other edge in place; this is data
-    association between the explanations of a too-wide trail, not a looser gate.
+    accepted midline and edge-point frames (``width_memory`` weighs each new one); the one
+    nearer the prediction is fused instead of the midline, with its noise scaled by
+    ``edge_sigma_scale`` squared, if it passes the gate. Grass taken for trail on one side (a
+    patch against the edge, the verge along it) widens the trail and leaves the other edge in
+    place; this is data association between the explanations of a too-wide trail, not a looser
+    gate.
 
     Edge points: each row's left and right edge on the ground is also gated on its own against
     the predicted edge (the predicted centreline half the remembered width to its side; 1 dof,
@@ -307,12 +308,14 @@ class ImprovedFilterConfig:
     row's midpoint where both are, half the width inside the one that is, weighed down by
     ``edge_sigma_scale`` squared). When the frame's midline passes the frame's gate, this
     cleaned centreline is fused instead, if it passes too: grass taken for trail near the robot
-    moves some rows of one edge, and the filter keeps the rest of the frame instead of its
-    bias. When the midline fails, the cleaned centreline is one more explanation beside the two
-    edge hypotheses, and the one nearest the prediction that passes is fused. Far ahead the
+    moves some rows of one edge, and the filter keeps the rest of the frame instead of its bias.
+    When the midline fails, the cleaned centreline is one more explanation beside the two edge
+    hypotheses, and the one nearest the prediction that passes is fused. Far ahead the
     prediction is uncertain (its curvature), so false edges there pass their gate; that part of
-    the frame is then no cleaner than its midline. With fewer than half the rows that show an
-    edge (or than ``min_rows``) inside, there is no cleaned centreline. 0 turns it off.
+    the frame is then no cleaner than its midline. The predicted edges use the near-body
+    parabola of the arc (``y = d + tan(psi) x + kappa x^2 / 2``), which in a bend walked at an
+    angle departs from the arc by a decimetre within 2 m. With fewer than half the rows that
+    show an edge (or than ``min_rows``) inside, there is no cleaned centreline. 0 turns it off.
 
     Rival votes: the rejected observations that agree with each other form a rival estimate, and
     an accepted frame takes one vote from it instead of clearing it, so the rival wins when its

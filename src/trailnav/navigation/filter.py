@@ -114,7 +114,9 @@ class MotionKalmanFilter:
             none).
         rejections: the rival's votes: rejected observations that agree with each other, in a
             row, or (``rival_votes``) less one for each accepted frame since the rival appeared.
-        width_m: the trail width remembered from accepted midline frames (0: none yet).
+        width_m: the trail width remembered from accepted frames (0: none yet): a midline
+            frame's median width, or an edge-point frame's median over the rows whose two
+            edges are inside their gates; one-edge frames leave it as it is.
         last_source: what the latest frame's fused measurement was: ``midline``, ``edges``
             (the centreline rebuilt from the edge points inside their gate), ``left`` or
             ``right`` (an edge hypothesis), or ``""`` when nothing was fused.
