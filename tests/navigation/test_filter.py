@@ -17,7 +17,7 @@ from trailnav.navigation.filter import (
     make_filter,
     predict_path,
 )
-from trailnav.navigation.geometry import empty_observation
+from trailnav.navigation.geometry import TrailGeometry, empty_observation
 from trailnav.types import BodyMotion, TrailObservation
 
 
@@ -352,6 +352,42 @@ def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it(
         improved(width_memory=0.0)
 
 
+def grass_on_a_trail(
+    *patches: tuple[float, float, float],
+) -> tuple[TrailGeometry, np.ndarray, np.ndarray]:
+    """A 1 m straight trail 0.1 m left of the robot, and a copy with grass taken for trail.
+
+    Each patch ``(offset_m, x_start_m, x_end_m)`` is another 1 m trail centred ``offset_m``
+    left, between those distances ahead, added to the traversable pixels. Returns the geometry
+    (the default 640x480 camera), the clean class map and the faulty one.
+    """
+    from trailnav.camera import Camera
+    from trailnav.config import CameraConfig, GeometryConfig
+    from trailnav.types import TRAVERSABLE
+
+    from .conftest import draw_ground_trail
+
+    cam = Camera.from_config(CameraConfig())
+    clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)
+    faulty = clean.copy()
+    for offset, x0, x1 in patches:
+        grass = draw_ground_trail(cam, 640, 480, offset, 0.0, x_start_m=x0, x_end_m=x1)
+        faulty[grass == TRAVERSABLE] = TRAVERSABLE
+    return TrailGeometry(GeometryConfig(), cam), clean, faulty
+
+
+def tracking(
+    geo: TrailGeometry, clean: np.ndarray, **kw: object
+) -> tuple[MotionKalmanFilter, float]:
+    """An improved filter (settings ``kw``) after 1.5 s of confident clean frames; the next t."""
+    f = improved(**kw)
+    t = 0.0
+    for _ in range(6):
+        f.update(replace(geo.observe(clean, t), confidence=1.0), t)
+        t += 0.25
+    return f, t
+
+
 def test_edge_points_keep_most_of_a_false_edge_near_the_robot_out_of_the_estimate() -> None:
     """Grass taken for trail along the right edge, 0.5-1.6 m ahead and 0.3 m out, for 1 s.
 
@@ -359,26 +395,11 @@ def test_edge_points_keep_most_of_a_false_edge_near_the_robot_out_of_the_estimat
     edge points the estimate follows it; with them, the near rows' right edges fail their own
     gate (the prediction is precise that close) and the estimate stays nearer the trail.
     """
-    from trailnav.camera import Camera
-    from trailnav.config import CameraConfig, GeometryConfig
-    from trailnav.navigation.geometry import TrailGeometry
-    from trailnav.types import TRAVERSABLE
-
-    from .conftest import draw_ground_trail
-
-    cam = Camera.from_config(CameraConfig())
-    clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)
-    grass = draw_ground_trail(cam, 640, 480, -0.2, 0.0, x_start_m=0.5, x_end_m=1.6)
-    faulty = np.where(grass == TRAVERSABLE, grass, clean)
-    geo = TrailGeometry(GeometryConfig(), cam)
+    geo, clean, faulty = grass_on_a_trail((-0.2, 0.5, 1.6))
     assert geo.observe(faulty).lateral_offset_m == pytest.approx(-0.2, abs=0.05)
     error = {}
     for gate in (0.0, 6.63):
-        f = improved(edge_point_gate_chi2=gate)
-        t = 0.0
-        for _ in range(6):
-            f.update(replace(geo.observe(clean, t), confidence=1.0), t)
-            t += 0.25
+        f, t = tracking(geo, clean, edge_point_gate_chi2=gate)
         for _ in range(4):
             est = f.update(replace(geo.observe(faulty, t), confidence=1.0), t)
             t += 0.25
@@ -400,27 +421,10 @@ def test_edge_points_compete_with_the_edge_hypotheses_when_the_midline_fails() -
     gate; the centreline rebuilt from the edge points inside their gates (the near left and
     the far right edges) is the explanation nearest the prediction, and it is fused.
     """
-    from trailnav.camera import Camera
-    from trailnav.config import CameraConfig, GeometryConfig
-    from trailnav.navigation.geometry import TrailGeometry
-    from trailnav.types import TRAVERSABLE
-
-    from .conftest import draw_ground_trail
-
-    cam = Camera.from_config(CameraConfig())
-    clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)
-    near_right = draw_ground_trail(cam, 640, 480, -0.3, 0.0, x_start_m=0.5, x_end_m=1.6)
-    far_left = draw_ground_trail(cam, 640, 480, 0.6, 0.0, x_start_m=2.0, x_end_m=4.0)
-    grass = (near_right == TRAVERSABLE) | (far_left == TRAVERSABLE)
-    faulty = np.where(grass, np.uint8(TRAVERSABLE), clean)
-    geo = TrailGeometry(GeometryConfig(), cam)
+    geo, clean, faulty = grass_on_a_trail((-0.3, 0.5, 1.6), (0.6, 2.0, 4.0))
     error, source = {}, {}
     for gate in (0.0, 6.63):
-        f = improved(edge_point_gate_chi2=gate)
-        t = 0.0
-        for _ in range(6):
-            f.update(replace(geo.observe(clean, t), confidence=1.0), t)
-            t += 0.25
+        f, t = tracking(geo, clean, edge_point_gate_chi2=gate)
         est = f.update(replace(geo.observe(faulty, t), confidence=1.0), t)
         assert est.accepted and f.last_mahalanobis2 > f.cfg.gate_chi2  # the midline failed
         error[gate] = math.hypot(est.lateral_offset_m - 0.1, est.heading_error_rad)

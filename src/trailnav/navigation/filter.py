@@ -66,9 +66,8 @@ from trailnav.navigation.arc import (
     predict_path,
 )
 from trailnav.navigation.compensation import PaperCompensation, PerFramePath
-from trailnav.navigation.fits import chord_span, fit_path, path_at_body
 from trailnav.navigation.linalg3 import sym3_adjugate
-from trailnav.navigation.observation import one_edge_measurement
+from trailnav.navigation.observation import centreline_measurement, one_edge_measurement
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
 __all__ = [
@@ -399,8 +398,7 @@ class MotionKalmanFilter:
         than ``min_rows`` rows, or fewer than half the rows that show an edge, have one inside.
         """
         c, g = self.cfg, self._geometry
-        n = obs.edge_valid.shape[0] if obs.edge_valid.ndim == 2 else 0
-        if self.width_m <= 0.0 or n == 0:
+        if self.width_m <= 0.0 or obs.edge_valid.ndim != 2 or obs.edge_valid.shape[0] == 0:
             return None
         assert self._x is not None and self._p is not None
         d, psi, kappa = (float(v) for v in self._x)
@@ -434,11 +432,8 @@ class MotionKalmanFilter:
             xs.append(x)
             ys.append(y + sign * half * math.hypot(1.0, t + kappa * x))
             ws.append(1.0 / c.edge_sigma_scale**2)
-        cx, cy = np.array(xs), np.array(ys)
-        coef = fit_path(cx, cy, np.array(ws), g.fit_order)
-        x_lo, x_hi = float(cx.min()), float(cx.max())
-        z = np.array(path_at_body(coef, g.near_m, g.far_m, x_lo, x_hi))
-        if not np.all(np.isfinite(z)):
+        meas = centreline_measurement(np.array(xs), np.array(ys), np.array(ws), g)
+        if meas is None:
             return None
         single = float(np.count_nonzero(one)) / rows
         noise = r * (1.0 + (c.edge_sigma_scale**2 - 1.0) * single)
@@ -446,8 +441,7 @@ class MotionKalmanFilter:
         if np.any(both):
             slope_b = t + kappa * 0.5 * (e[both, 0] + e[both, 2])
             width = float(np.median((e[both, 1] - e[both, 3]) / np.hypot(1.0, slope_b)))
-        chord = chord_span(g.near_m, g.far_m, x_lo, x_hi)
-        return z, noise, _checked_chord(chord, self._chord), width
+        return np.array(meas[0]), noise, _checked_chord(meas[1], self._chord), width
 
     def _count_interval(self, prev_s: float | None, stamp_s: float) -> None:
         # Time-weighted mean of the intervals between accepted frames: a long interval weighs

@@ -26,6 +26,7 @@ from trailnav.navigation.runs import _sample_columns, _trail_runs, track_trail
 from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE, TrailObservation
 
 __all__ = [
+    "centreline_measurement",
     "empty_observation",
     "observe_trail",
     "one_edge_measurement",
@@ -379,9 +380,25 @@ def one_edge_measurement(
     bx, by = _beside_edge(
         obs.edges_body_m[sel, 2 * k].tolist(), obs.edges_body_m[sel, 2 * k + 1].tolist(), inward
     )
-    cx, cy = np.array(bx), np.array(by)
-    coef = fit_path(cx, cy, np.ones(cx.size), cfg.fit_order)
-    x_lo, x_hi = min(bx), max(bx)
+    cx = np.array(bx)
+    return centreline_measurement(cx, np.array(by), np.ones(cx.size), cfg)
+
+
+def centreline_measurement(
+    x: npt.NDArray[np.float64],
+    y: npt.NDArray[np.float64],
+    w: npt.NDArray[np.float64],
+    cfg: GeometryConfig,
+) -> tuple[tuple[float, float, float], tuple[float, float]] | None:
+    """The look-ahead measurement of centreline points ``(x, y)`` on the ground (weights ``w``).
+
+    Fitted and measured as :func:`observe_trail` does (:func:`fit_path`, :func:`path_at_body`).
+
+    Returns:
+        ``((offset, heading, curvature), chord_m)``, or None when the fit is not finite.
+    """
+    coef = fit_path(x, y, w, cfg.fit_order)
+    x_lo, x_hi = float(x.min()), float(x.max())
     z = path_at_body(coef, cfg.near_m, cfg.far_m, x_lo, x_hi)
     if not all(math.isfinite(v) for v in z):
         return None
