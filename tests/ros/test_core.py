@@ -152,3 +152,51 @@ def test_frames_that_arrive_while_the_worker_is_busy_are_counted_as_replaced(tmp
     finally:
         c.stopping = True
         rec.release.set()
+
+
+class OverlapRecorder(HeldRecorder):
+    """A held transport that also records a publish entered while another is in progress."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.busy = False
+        self.overlapped = threading.Event()
+
+    def publish(self, cmd, status, detail) -> None:  # type: ignore[no-untyped-def]
+        if self.busy:
+            self.overlapped.set()
+        self.busy = True
+        try:
+            super().publish(cmd, status, detail)
+        finally:
+            self.busy = False
+
+
+def test_the_final_zero_waits_for_a_command_being_published_and_goes_out_last(tmp_path) -> None:
+    """Shutdown while the worker publishes a frame's command: the zero follows it, never
+    precedes it (a frame's command after the zero would leave the robot walking)."""
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
+    rec = OverlapRecorder()
+    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
+    c = NodeCore(
+        pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
+        max_frame_age_s=5.0,
+    )  # fmt: skip
+    img = scene("left", 160, 120)
+    msg = SimpleNamespace(encoding="rgb8", height=120, width=160, step=480, data=img.tobytes())
+    try:
+        c.offer(msg, time.time())
+        assert rec.entered.wait(timeout=10), "the worker never published the frame"
+        stopper = threading.Thread(target=c.final_zero, args=("shutdown (SIGINT)",))
+        stopper.start()
+        # the zero must not enter the transport while the frame's command is going out
+        assert not rec.overlapped.wait(timeout=0.5)
+        rec.release.set()
+        stopper.join(timeout=10)
+        assert not stopper.is_alive() and not rec.overlapped.is_set()
+        reasons = [s["reason"] for s in rec.status]
+        assert len(reasons) == 2 and reasons[1] == "shutdown (SIGINT)" != reasons[0]
+        assert rec.status[1]["vx"] == 0.0 and rec.status[1]["status"] == "stopped"
+    finally:
+        c.stopping = True
+        rec.release.set()

@@ -218,6 +218,8 @@ class NodeCore:
         self._odom_lost = False
         self.image_frame = ""  # the frame_id of the latest image: TF looks the camera up by it
         self.stopping = False
+        # Held while a command goes out: the worker's command cannot follow the final zero.
+        self._publish_lock = threading.Lock()
         self.processed = 0
         self.dropped_old = 0
         self.replaced = 0  # frames a newer one replaced before the worker picked them up
@@ -409,6 +411,16 @@ class NodeCore:
         sources: dict[str, Any] | None = None,
     ) -> None:
         """Publish ``cmd`` with its status (nothing once :meth:`final_zero` was called)."""
+        with self._publish_lock:
+            self._publish(cmd, out, img, sources)
+
+    def _publish(
+        self,
+        cmd: VelocityCommand,
+        out: PipelineOutput | None,
+        img: Any,
+        sources: dict[str, Any] | None,
+    ) -> None:
         if self.stopping:
             return
         status = status_dict(
@@ -424,9 +436,14 @@ class NodeCore:
         self.transport.publish(cmd, status, (img, out) if out is not None else None)
 
     def final_zero(self, reason: str) -> None:
-        """Publish the last command, a zero with ``reason``; nothing is published after it."""
-        self.publish(VelocityCommand.zero(self.transport.now(), CommandStatus.STOPPED, reason))
-        self.stopping = True
+        """Publish the last command, a zero with ``reason``; nothing is published after it.
+
+        A frame's command being published on the worker meanwhile goes out first, not after.
+        """
+        with self._publish_lock:
+            zero = VelocityCommand.zero(self.transport.now(), CommandStatus.STOPPED, reason)
+            self._publish(zero, None, None, None)
+            self.stopping = True
 
     # ------------------------------------------------------------------------ worker
     def _loop(self) -> None:

@@ -71,6 +71,29 @@ def _twist(cmd: VelocityCommand) -> Twist:
     return t
 
 
+def _connections(pub: rospy.Publisher) -> list[Any]:
+    """The live connections of ``pub`` (rospy internals: none where they are not there)."""
+    impl = getattr(pub, "impl", None)
+    return [c for c in list(getattr(impl, "connections", ())) if not c.done]
+
+
+def _sent_counts(pub: rospy.Publisher) -> dict[Any, int]:
+    """Messages written so far to each live connection of ``pub``."""
+    return {c.id: int(c.stat_num_msg) for c in _connections(pub)}
+
+
+def _written(pub: rospy.Publisher, before: dict[Any, int]) -> bool:
+    """Whether each live connection in ``before`` wrote more since and has nothing queued.
+
+    rospy's queued connections write on their own thread; a closed connection counts as done.
+    """
+    return not any(
+        c.stat_num_msg <= before[c.id] or getattr(c, "_queue", None)
+        for c in _connections(pub)
+        if c.id in before
+    )
+
+
 class _Rospy:
     """The :class:`~trailnav.ros.core.Transport` over rospy."""
 
@@ -80,6 +103,8 @@ class _Rospy:
         self.cmd_pub = rospy.Publisher(cfg.cmd_topic, Twist, queue_size=1)
         self.overlay_pub = rospy.Publisher(cfg.overlay_topic, Image, queue_size=1)
         self.status_pub = rospy.Publisher(cfg.status_topic, String, queue_size=1)
+        # Messages written to each connection before the last publish (see TrailnavNode.stop).
+        self.sent_before: dict[Any, dict[Any, int]] = {}
 
     def now(self) -> float:
         return float(rospy.get_time())
@@ -99,6 +124,7 @@ class _Rospy:
     def publish(
         self, cmd: VelocityCommand, status: dict[str, Any], detail: tuple[Any, Any] | None
     ) -> None:
+        self.sent_before = {p: _sent_counts(p) for p in (self.cmd_pub, self.status_pub)}
         self.cmd_pub.publish(_twist(cmd))
         self.status_pub.publish(String(data=json.dumps(status)))
         if detail is not None and self.overlay_pub.get_num_connections() > 0:
@@ -203,27 +229,21 @@ class TrailnavNode:
 
     # ------------------------------------------------------------------------ stopping
     def stop(self, reason: str, exit_code: int = 0) -> None:
-        """Publish a zero Twist with ``reason``, wait until it is out, stop publishing."""
+        """Publish a zero Twist and its status with ``reason``; stop publishing.
+
+        Waits (<= 2 s) until both are written to every subscriber's connection.
+        """
         if self.core.stopping:
             return
         self.exit_code, self.exit_reason = exit_code, reason
-        before = self._sent_counts()
         self.core.final_zero(reason)  # nothing after the zero command
-        deadline = time.monotonic() + 1.0
-        while time.monotonic() < deadline:
-            now = self._sent_counts()
-            if all(now.get(k, n + 1) > n for k, n in before.items()):
-                break
+        before = self.transport.sent_before  # the counts when the zero was published
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline and not all(
+            _written(pub, counts) for pub, counts in before.items()
+        ):
             time.sleep(0.01)
         rospy.loginfo("trailnav: zero velocity published on %s", self.cfg.cmd_topic)
-
-    def _sent_counts(self) -> dict[Any, int]:
-        """Messages written to each live connection of the command publisher."""
-        try:
-            conns = self.cmd_pub.impl.get_stats()[1]
-            return {c[0]: int(c[2]) for c in conns if c[-1]}
-        except Exception:  # rospy internals; without them the wait is skipped
-            return {}
 
     def check_master(self, expected_pid: int | None) -> int | None:
         """One look at the master; returns the pid to expect next time.

@@ -333,12 +333,13 @@ class TrailnavNode2:
             )
 
     def stop(self, reason: str) -> None:
-        """Publish a zero command with ``reason``, wait (<= 1 s) until it is acknowledged."""
+        """Publish a zero command with ``reason``; wait (<= 1 s each) for it and its status."""
         if self.core.stopping:
             return
         self.core.final_zero(reason)
-        with contextlib.suppress(Exception):  # older rclpy: the publish is all there is
-            self.transport.cmd_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=1.0))
+        for pub in (self.transport.cmd_pub, self.transport.status_pub):
+            with contextlib.suppress(Exception):  # older rclpy: the publish is all there is
+                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=1.0))
         self.node.get_logger().info(f"trailnav: zero velocity published on {self.cfg.cmd_topic}")
 
 

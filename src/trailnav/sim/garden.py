@@ -280,7 +280,7 @@ def _garden_rgb(
         d, li = _SURFACE_RGB[name]
         light[k + 1] = tx.jitter_rgb(li, rng, 10, 0.3, 0.15)
         dark[k + 1] = np.asarray(light[k + 1]) * np.asarray(d) / np.asarray(li)
-    sec = cv2.dilate(sec, np.ones((5, 5), np.uint8))  # cover the anti-aliased rim
+    sec = np.asarray(cv2.dilate(sec, np.ones((5, 5), np.uint8)), np.uint8)  # cover the rim
     n_t = tx.value_noise(rng, (h, w), 0.6 / res, 3)
     n_f = tx.value_noise(rng, (h, w), 0.08 / res, 1)
     t = np.clip(0.7 * n_t + 0.3 * n_f, 0, 1)[..., None]
@@ -307,8 +307,8 @@ def _garden_rgb(
     # grass creeping in along the edges (still labelled trail)
     soft = cv2.GaussianBlur(trail_mask, (0, 0), 0.12 / res).astype(np.float32) / 255.0
     edge = np.clip((0.85 - soft) * 3.0, 0, 1)[..., None] * rng.uniform(0.2, 0.7)
-    surf = surf * (1 - edge) + grass * edge
-    img = grass * (1 - a) + surf * a
+    edged = surf * (1 - edge) + grass * edge
+    img = grass * (1 - a) + edged * a
     if pmask is not None:  # trail-coloured grass: trail colours with grass structure
         p = (pmask.astype(np.float32) / 255.0)[..., None]
         lum = (0.55 + 0.45 * n_mid / max(float(n_mid.mean()), 1e-3))[..., None]
