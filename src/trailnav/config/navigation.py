@@ -124,6 +124,12 @@ class GeometryConfig:
             ahead; above this it falls to 0 at ``zero_ground_fill_fraction``. In the
             simulator's closed loop (oracle, 1.0 m/s) trails fill 0.22-0.69 (median 0.51); a
             meadow called traversable, with a few bushes in the distance, 0.7-0.97.
+        max_trail_curvature_1_m: a trail that bends tighter than this (the curvature of the
+            frame's fit, 1 / radius) is taken for one only with doubt, 0 at twice it (the fit's
+            own limit is 2 1/m): open ground or grass called traversable, cut by a ragged
+            edge, fits as a hairpin. The simulator's trails bend at up to 0.35 1/m and the
+            tightest real trail photo in tests/data/real_photos fits at 0.46; with perfect
+            perception in closed loop, frames fit at up to 0.8. 0: not judged.
         min_seen_length_m: trail seen over less ground than this (nearest to farthest midpoint
             on the ground) is a patch, not a path to follow; 0 at none. In the simulator's
             closed loop (oracle) a trail is seen over 2.2-2.9 m.
@@ -160,6 +166,7 @@ class GeometryConfig:
     max_ground_fill_fraction: float = 0.7
     zero_ground_fill_fraction: float = 0.85
     min_seen_length_m: float = 1.0
+    max_trail_curvature_1_m: float = 1.0
     min_pixel_confidence: float = 0.5
     full_pixel_confidence: float = 0.7
     start_rows_weight: float = 1.0
@@ -180,6 +187,7 @@ class GeometryConfig:
             "near_m",
             "min_trail_width_m",
             "min_seen_length_m",
+            "max_trail_curvature_1_m",
         )
         check_fields(
             self,

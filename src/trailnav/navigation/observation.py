@@ -220,6 +220,7 @@ def observe_trail(
             pixel_confidence=pix_term if confidence is not None else None,
             start_row=tr.row_index[0],
             start_rows=tab.max_start_row + 1,
+            curvature_1_m=curvature,
         )
         conf = min(1.0, max(0.0, row_term * consistency_term * border_term * pix_term))
     # Per-row fields in two arrays (their rows are the fields): two conversions instead of nine.
@@ -277,6 +278,7 @@ def trail_plausibility(
     pixel_confidence: float | None,
     start_row: int,
     start_rows: int,
+    curvature_1_m: float = 0.0,
 ) -> tuple[float, str]:
     """How far a tracked trail looks like a walkable trail: ``(plausibility, reasons)``.
 
@@ -294,6 +296,7 @@ def trail_plausibility(
         pixel_confidence: the segmenter's mean confidence inside the trail (None: no map).
         start_row: the sampled row (0 the bottom one) the trail starts in.
         start_rows: how many sampled rows the start is looked for in.
+        curvature_1_m: the curvature of the frame's fitted path (left turn +).
 
     >>> from trailnav.config import GeometryConfig
     >>> p, why = trail_plausibility(GeometryConfig(), width_m=4.2, width_rows_fraction=0.5,
@@ -318,6 +321,9 @@ def trail_plausibility(
                 terms.append(
                     (2.0 - ratio / r, f"width {width_m:.2f} m against {prior_width_m:.2f} m")
                 )
+    k_max, k_abs = cfg.max_trail_curvature_1_m, abs(curvature_1_m)
+    if k_max > 0 and k_abs > k_max:
+        terms.append((2.0 - k_abs / k_max, f"bends at {1.0 / k_abs:.2f} m radius"))
     if seen_length_m < cfg.min_seen_length_m:
         terms.append(
             (seen_length_m / cfg.min_seen_length_m, f"seen {seen_length_m:.2f} m ahead only")
