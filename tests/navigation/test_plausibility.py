@@ -119,6 +119,7 @@ def test_plausibility_terms_fall_from_their_thresholds() -> None:
         "seen_length_m": (0.5, 0.5, "ahead only"),
         "start_row": (8, 0.5, "above the bottom"),
         "prior_width_m": (3.0, 2.0 - 3.0 / cfg.max_width_change_ratio, "against"),
+        "curvature_1_m": (-1.5, 0.5, "bends at 0.67 m radius"),  # 1.5x max_trail_curvature
     }
     for key, (value, expected, words) in cases.items():
         args = {**ok, key: value}
@@ -134,6 +135,13 @@ def test_plausibility_terms_fall_from_their_thresholds() -> None:
     few = {**ok, "width_rows_fraction": 0.1}
     assert trail_plausibility(cfg, **{**few, "width_m": 0.1})[0] == 1.0  # type: ignore[arg-type]
     assert trail_plausibility(cfg, **{**few, "width_m": 4.5})[0] == 0.0  # type: ignore[arg-type]
+    # The bend: a left and a right turn alike, 0 at twice the limit, not judged when it is 0.
+    bend = trail_plausibility(cfg, **{**ok, "curvature_1_m": 1.5})  # type: ignore[arg-type]
+    assert bend == trail_plausibility(cfg, **{**ok, "curvature_1_m": -1.5})  # type: ignore[arg-type]
+    assert trail_plausibility(cfg, **{**ok, "curvature_1_m": 2.0})[0] == pytest.approx(0.0)  # type: ignore[arg-type]
+    assert trail_plausibility(cfg, **{**ok, "curvature_1_m": 0.9})[0] == 1.0  # type: ignore[arg-type]
+    off = GeometryConfig(max_trail_curvature_1_m=0.0)
+    assert trail_plausibility(off, **{**ok, "curvature_1_m": 2.0}) == (1.0, "")  # type: ignore[arg-type]
     # No confidence map, unknown width: not judged.
     p, why = trail_plausibility(cfg, **{**ok, "width_m": 0.0, "pixel_confidence": None})  # type: ignore[arg-type]
     assert (p, why) == (1.0, "")

@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from trailnav.config import NavigationConfig
 from trailnav.data.polygons import PolygonDataset
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
 from trailnav.training.evaluate import evaluate
-from trailnav.types import IGNORE, TRAVERSABLE, Frame
+from trailnav.types import IGNORE, TRAVERSABLE, CommandStatus, Frame
 
 REAL = Path(__file__).parents[1] / "data" / "real_photos"
 
@@ -65,3 +66,30 @@ def test_commanded_turn_follows_the_labelled_trail(photos):
         assert np.sign(step) == -np.sign(offset), (s.name, offset, out[-1])
         checked += 1
     assert checked >= 3
+
+
+def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photos):
+    """Photos without a path (the forest floors), and the one where the model takes the lawn
+    for the path (traversable IoU < 0.6), give slow, gently steered commands that say why;
+    on the trails the model segments well (IoU >= 0.75) the robot walks at its speed, unless
+    it sees too little of them (the city sidewalk, seen 0.4 m ahead with the default camera)."""
+    seg = OnnxSegmenter(bundled_model_path("int8"))
+    res = evaluate(seg, photos)
+    ctl = NavigationConfig().controller
+    crawl = ctl.min_speed_fraction * ctl.speed_m_s
+    gentle = ctl.yaw_floor_fraction * ctl.max_yaw_rate_rad_s
+    slowed = walked = 0
+    for i in range(len(photos)):
+        s, iou = photos[i], res.per_image[i]["iou"]["traversable"]
+        pipe = NavigationPipeline(seg)
+        cmds = [pipe.step(Frame(s.image, 0.25 * k, k)).command for k in range(8)]
+        if iou is None or iou < 0.6:
+            for c in cmds:
+                assert c.status is CommandStatus.DEGRADED and "not like a trail" in c.reason, s.name
+                assert c.vx <= crawl + 1e-9 and abs(c.yaw_rate) <= gentle + 1e-9, (s.name, c)
+            slowed += 1
+        elif iou >= 0.75 and "seen" not in cmds[-1].reason:
+            assert cmds[-1].status is CommandStatus.TRACKING, (s.name, cmds[-1])
+            assert cmds[-1].vx == pytest.approx(ctl.speed_m_s), s.name
+            walked += 1
+    assert slowed >= 3 and walked >= 5
