@@ -129,7 +129,8 @@ class GeometryConfig:
             own limit is 2 1/m): open ground or grass called traversable, cut by a ragged
             edge, fits as a hairpin. The simulator's trails bend at up to 0.35 1/m and the
             tightest real trail photo in tests/data/real_photos fits at 0.46; with perfect
-            perception in closed loop, frames fit at up to 0.8. 0: not judged.
+            perception in closed loop 37 of 396,000 frames fit tighter than 1 1/m (200 trails
+            at 0.2-1.0 m/s). 0: not judged.
         min_seen_length_m: trail seen over less ground than this (nearest to farthest midpoint
             on the ground) is a patch, not a path to follow; 0 at none. In the simulator's
             closed loop (oracle) a trail is seen over 2.2-2.9 m.
