@@ -110,6 +110,7 @@ def test_plausibility_terms_fall_from_their_thresholds() -> None:
         pixel_confidence=0.9,
         start_row=0,
         start_rows=16,
+        curvature_1_m=0.3,
     )
     assert trail_plausibility(cfg, **ok) == (1.0, "")  # type: ignore[arg-type]
     cases = {
@@ -166,6 +167,9 @@ def test_exception_bad_plausibility_config(camera: Camera) -> None:
         TrailGeometry(GeometryConfig(max_trail_width_m=0.2), camera)
     with pytest.raises(ConfigError, match="full_pixel_confidence"):
         TrailGeometry(GeometryConfig(min_pixel_confidence=0.8), camera)
+    for bad in (-0.5, 2.0):  # the fit never bends beyond 2 1/m: such a limit would judge nothing
+        with pytest.raises(ConfigError, match="max_trail_curvature_1_m.*fit's limit"):
+            GeometryConfig(max_trail_curvature_1_m=bad)
 
 
 @pytest.mark.parametrize("scene", ["field_traversable", "corridor", "blobs"])

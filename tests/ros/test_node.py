@@ -569,3 +569,30 @@ def test_private_parameters_override_the_config_and_a_bad_one_is_named(monkeypat
     params["odom_timeout_s"] = [1]
     with pytest.raises(ConfigError, match=r"parameter ~odom_timeout_s: expected float, got \[1\]"):
         ros_node.resolve_config(NodeConfig(), {})
+
+
+def test_the_shutdown_wait_ends_only_when_the_zero_is_on_the_wire() -> None:
+    """rospy's queued connection takes its queue, sends, then counts: the zero is out only
+    once the count went up, the queue is empty and the writer waits for data again."""
+    from collections import deque
+    from types import SimpleNamespace
+
+    from trailnav.ros.node import _sent_counts, _written
+
+    def conn(cid: int, sent: int, queued: int = 0, idle: bool = True, done: bool = False):
+        cond = SimpleNamespace(_waiters=deque([object()] if idle else []))
+        return SimpleNamespace(
+            id=cid, stat_num_msg=sent, done=done, _queue=[b"m"] * queued, _cond_data_available=cond
+        )
+
+    def pub(*conns):
+        return SimpleNamespace(impl=SimpleNamespace(connections=list(conns)))
+
+    before = _sent_counts(pub(conn(1, 5), conn(2, 7), conn(3, 1, done=True)))
+    assert before == {1: 5, 2: 7}  # closed connections are not waited for
+    assert not _written(pub(conn(1, 5), conn(2, 8)), before)  # 1 has not sent since
+    assert not _written(pub(conn(1, 6, queued=1), conn(2, 8)), before)  # the zero still queued
+    assert not _written(pub(conn(1, 6, idle=False), conn(2, 8)), before)  # the zero being sent
+    assert _written(pub(conn(1, 6), conn(2, 8), conn(4, 0)), before)  # 4 came later: not waited
+    assert _written(pub(conn(1, 5, done=True), conn(2, 8)), before)  # 1 closed meanwhile
+    assert _sent_counts(SimpleNamespace()) == {} and _written(SimpleNamespace(), before)

@@ -92,4 +92,4 @@ def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photo
             assert cmds[-1].status is CommandStatus.TRACKING, (s.name, cmds[-1])
             assert cmds[-1].vx == pytest.approx(ctl.speed_m_s), s.name
             walked += 1
-    assert slowed >= 3 and walked >= 5
+    assert (slowed, walked) == (3, 6)  # nothing left out: the sidewalk is the tenth photo

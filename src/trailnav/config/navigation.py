@@ -188,7 +188,6 @@ class GeometryConfig:
             "near_m",
             "min_trail_width_m",
             "min_seen_length_m",
-            "max_trail_curvature_1_m",
         )
         check_fields(
             self,
@@ -205,6 +204,14 @@ class GeometryConfig:
             "far_m", self.far_m, lo=self.near_m, lo_open=True, hint=f"beyond near_m {self.near_m!r}"
         )
         check_number("start_search_fraction", self.start_search_fraction, 0.0, 1.0, lo_open=True)
+        check_number(
+            "max_trail_curvature_1_m",
+            self.max_trail_curvature_1_m,
+            0.0,
+            2.0,
+            hi_open=True,
+            hint="0 (not judged) or below the fit's limit of 2 1/m",
+        )
         check_number(
             "max_trail_width_m",
             self.max_trail_width_m,

@@ -278,7 +278,7 @@ def trail_plausibility(
     pixel_confidence: float | None,
     start_row: int,
     start_rows: int,
-    curvature_1_m: float = 0.0,
+    curvature_1_m: float,
 ) -> tuple[float, str]:
     """How far a tracked trail looks like a walkable trail: ``(plausibility, reasons)``.
 
@@ -302,7 +302,7 @@ def trail_plausibility(
     >>> p, why = trail_plausibility(GeometryConfig(), width_m=4.2, width_rows_fraction=0.5,
     ...     prior_width_m=None,
     ...     fill_fraction=0.5, seen_length_m=3.0, pixel_confidence=0.9, start_row=0,
-    ...     start_rows=16)
+    ...     start_rows=16, curvature_1_m=0.1)
     >>> round(p, 2), why
     (0.2, 'trail 4.20 m wide')
     """

@@ -441,9 +441,11 @@ class NodeCore:
         A frame's command being published on the worker meanwhile goes out first, not after.
         """
         with self._publish_lock:
-            zero = VelocityCommand.zero(self.transport.now(), CommandStatus.STOPPED, reason)
-            self._publish(zero, None, None, None)
-            self.stopping = True
+            try:
+                zero = VelocityCommand.zero(self.transport.now(), CommandStatus.STOPPED, reason)
+                self._publish(zero, None, None, None)
+            finally:
+                self.stopping = True  # even when the transport failed: nothing after this
 
     # ------------------------------------------------------------------------ worker
     def _loop(self) -> None:

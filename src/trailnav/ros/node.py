@@ -6,7 +6,7 @@ has a queue of one and a receive buffer big enough for a whole frame. The node a
 the camera's ``sensor_msgs/CameraInfo``, looks the camera's mounting up in TF once a second
 (``tf2_ros``, when installed) and, when ``odom_topic`` is set, reads ``nav_msgs/Odometry``.
 
-On SIGINT or SIGTERM the node publishes a zero Twist (and waits, at most a second, until it has
+On SIGINT or SIGTERM the node publishes a zero Twist (and waits, at most 2 s, until it has
 gone out on every connection) before it shuts down. It watches the ROS master: when the master
 restarts (a new process answers at the same address), this node's registrations are gone and no
 new subscriber could reach it, so it publishes a zero Twist, logs why and exits with status 3
@@ -74,24 +74,34 @@ def _twist(cmd: VelocityCommand) -> Twist:
 def _connections(pub: rospy.Publisher) -> list[Any]:
     """The live connections of ``pub`` (rospy internals: none where they are not there)."""
     impl = getattr(pub, "impl", None)
-    return [c for c in list(getattr(impl, "connections", ())) if not c.done]
+    return [c for c in list(getattr(impl, "connections", ())) if not getattr(c, "done", True)]
 
 
 def _sent_counts(pub: rospy.Publisher) -> dict[Any, int]:
-    """Messages written so far to each live connection of ``pub``."""
-    return {c.id: int(c.stat_num_msg) for c in _connections(pub)}
+    """Messages written so far to each live connection of ``pub`` ({}: no statistics, no wait)."""
+    try:
+        return {c.id: int(c.stat_num_msg) for c in _connections(pub)}
+    except (AttributeError, TypeError, ValueError):
+        return {}
 
 
 def _written(pub: rospy.Publisher, before: dict[Any, int]) -> bool:
-    """Whether each live connection in ``before`` wrote more since and has nothing queued.
+    """Whether each live connection in ``before`` wrote since, queues nothing and is idle.
 
-    rospy's queued connections write on their own thread; a closed connection counts as done.
+    rospy's queued connections write on their own thread, which takes the queue before it
+    sends and counts the message after: an empty queue alone does not mean the last message is
+    out. The writer waits on the connection's condition when it has sent everything. A closed
+    connection counts as done.
     """
-    return not any(
-        c.stat_num_msg <= before[c.id] or getattr(c, "_queue", None)
-        for c in _connections(pub)
-        if c.id in before
-    )
+    for c in _connections(pub):
+        if c.id not in before:
+            continue
+        if c.stat_num_msg <= before[c.id] or getattr(c, "_queue", None):
+            return False
+        cond = getattr(c, "_cond_data_available", None)
+        if cond is not None and not getattr(cond, "_waiters", True):
+            return False  # still sending
+    return True
 
 
 class _Rospy:
@@ -239,11 +249,18 @@ class TrailnavNode:
         self.core.final_zero(reason)  # nothing after the zero command
         before = self.transport.sent_before  # the counts when the zero was published
         deadline = time.monotonic() + 2.0
-        while time.monotonic() < deadline and not all(
-            _written(pub, counts) for pub, counts in before.items()
-        ):
+        while not (out := all(_written(pub, counts) for pub, counts in before.items())):
+            if time.monotonic() >= deadline:
+                break
             time.sleep(0.01)
-        rospy.loginfo("trailnav: zero velocity published on %s", self.cfg.cmd_topic)
+        if out:
+            rospy.loginfo("trailnav: zero velocity published on %s", self.cfg.cmd_topic)
+        else:
+            rospy.logwarn(
+                "trailnav: zero velocity published on %s, but not written to every subscriber "
+                "within 2 s",
+                self.cfg.cmd_topic,
+            )
 
     def check_master(self, expected_pid: int | None) -> int | None:
         """One look at the master; returns the pid to expect next time.

@@ -20,8 +20,8 @@ rclpy comes from the environment: a sourced ``/opt/ros/jazzy`` (Ubuntu's apt pac
 library is loaded by name at run time from the environment's ``lib/``; it is preloaded here so
 that no ``LD_LIBRARY_PATH`` is needed.
 
-On SIGINT or SIGTERM the node publishes a zero command, waits (at most a second) until the
-subscribers have acknowledged it, and exits 0.
+On SIGINT or SIGTERM the node publishes a zero command, waits (at most a second each) until the
+subscribers have acknowledged it and its status, and exits 0.
 """
 
 from __future__ import annotations
@@ -147,7 +147,6 @@ class _Rclpy:
         self.cmd_pub = node.create_publisher(msg_type, cfg.cmd_topic, COMMAND_QOS)
         self.overlay_pub = node.create_publisher(Image, cfg.overlay_topic, SENSOR_QOS)
         self.status_pub = node.create_publisher(String, cfg.status_topic, COMMAND_QOS)
-        self._lock = threading.Lock()
 
     def now(self) -> float:
         return float(self.node.get_clock().now().nanoseconds) * 1e-9
@@ -172,26 +171,25 @@ class _Rclpy:
     def publish(
         self, cmd: VelocityCommand, status: dict[str, Any], detail: tuple[Any, Any] | None
     ) -> None:
-        twist = _twist(cmd)
-        with self._lock:  # the worker and the watchdog timer both publish
-            if self.cfg.twist_stamped:
-                msg = TwistStamped()
-                msg.header.stamp = self.node.get_clock().now().to_msg()
-                msg.header.frame_id = self.cfg.base_frame
-                msg.twist = twist
-                self.cmd_pub.publish(msg)
-            else:
-                self.cmd_pub.publish(twist)
-            self.status_pub.publish(String(data=json.dumps(status)))
-            if detail is not None and self.overlay_pub.get_subscription_count() > 0:
-                img, out = detail
-                vis = annotate(img, out, self.pipeline.planner.camera)
-                m = Image()
-                m.header.stamp = self.node.get_clock().now().to_msg()
-                m.height, m.width = int(vis.shape[0]), int(vis.shape[1])
-                m.encoding, m.step = "rgb8", int(vis.shape[1] * 3)
-                m.data = vis.tobytes()
-                self.overlay_pub.publish(m)
+        twist = _twist(cmd)  # NodeCore serialises the worker's and the watchdog's publishes
+        if self.cfg.twist_stamped:
+            msg = TwistStamped()
+            msg.header.stamp = self.node.get_clock().now().to_msg()
+            msg.header.frame_id = self.cfg.base_frame
+            msg.twist = twist
+            self.cmd_pub.publish(msg)
+        else:
+            self.cmd_pub.publish(twist)
+        self.status_pub.publish(String(data=json.dumps(status)))
+        if detail is not None and self.overlay_pub.get_subscription_count() > 0:
+            img, out = detail
+            vis = annotate(img, out, self.pipeline.planner.camera)
+            m = Image()
+            m.header.stamp = self.node.get_clock().now().to_msg()
+            m.height, m.width = int(vis.shape[0]), int(vis.shape[1])
+            m.encoding, m.step = "rgb8", int(vis.shape[1] * 3)
+            m.data = vis.tobytes()
+            self.overlay_pub.publish(m)
 
 
 def declare_parameters(node: Node, cfg: Node2Config) -> Node2Config:
@@ -337,10 +335,15 @@ class TrailnavNode2:
         if self.core.stopping:
             return
         self.core.final_zero(reason)
+        acked = True
         for pub in (self.transport.cmd_pub, self.transport.status_pub):
             with contextlib.suppress(Exception):  # older rclpy: the publish is all there is
-                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=1.0))
-        self.node.get_logger().info(f"trailnav: zero velocity published on {self.cfg.cmd_topic}")
+                acked = bool(pub.wait_for_all_acked(rclpy.duration.Duration(seconds=1.0))) and acked
+        log, topic = self.node.get_logger(), self.cfg.cmd_topic
+        if acked:
+            log.info(f"trailnav: zero velocity published on {topic}")
+        else:
+            log.warning(f"trailnav: zero velocity published on {topic}, not acknowledged in 1 s")
 
 
 def run_node2(
