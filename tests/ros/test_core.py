@@ -122,9 +122,9 @@ class HeldRecorder(Recorder):
         super().publish(cmd, status, detail)
 
 
-def test_frames_that_arrive_while_the_worker_is_busy_are_counted_as_replaced(tmp_path) -> None:
+def held_core(tmp_path, rec: HeldRecorder) -> tuple[NodeCore, SimpleNamespace]:  # type: ignore[no-untyped-def]
+    """A node core over ``rec``, and a frame message for it."""
     model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
-    rec = HeldRecorder()
     pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
     c = NodeCore(
         pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
@@ -132,6 +132,12 @@ def test_frames_that_arrive_while_the_worker_is_busy_are_counted_as_replaced(tmp
     )  # fmt: skip
     img = scene("left", 160, 120)
     msg = SimpleNamespace(encoding="rgb8", height=120, width=160, step=480, data=img.tobytes())
+    return c, msg
+
+
+def test_frames_that_arrive_while_the_worker_is_busy_are_counted_as_replaced(tmp_path) -> None:
+    rec = HeldRecorder()
+    c, msg = held_core(tmp_path, rec)
     try:
         c.offer(msg, time.time())
         assert rec.entered.wait(timeout=10), "the worker never published the first frame"
@@ -175,15 +181,8 @@ class OverlapRecorder(HeldRecorder):
 def test_the_final_zero_waits_for_a_command_being_published_and_goes_out_last(tmp_path) -> None:
     """Shutdown while the worker publishes a frame's command: the zero follows it, never
     precedes it (a frame's command after the zero would leave the robot walking)."""
-    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
     rec = OverlapRecorder()
-    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
-    c = NodeCore(
-        pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
-        max_frame_age_s=5.0,
-    )  # fmt: skip
-    img = scene("left", 160, 120)
-    msg = SimpleNamespace(encoding="rgb8", height=120, width=160, step=480, data=img.tobytes())
+    c, msg = held_core(tmp_path, rec)
     try:
         c.offer(msg, time.time())
         assert rec.entered.wait(timeout=10), "the worker never published the frame"
