@@ -113,8 +113,6 @@ class _Rospy:
         self.cmd_pub = rospy.Publisher(cfg.cmd_topic, Twist, queue_size=1)
         self.overlay_pub = rospy.Publisher(cfg.overlay_topic, Image, queue_size=1)
         self.status_pub = rospy.Publisher(cfg.status_topic, String, queue_size=1)
-        # Messages written to each connection before the last publish (see TrailnavNode.stop).
-        self.sent_before: dict[Any, dict[Any, int]] = {}
 
     def now(self) -> float:
         return float(rospy.get_time())
@@ -134,7 +132,6 @@ class _Rospy:
     def publish(
         self, cmd: VelocityCommand, status: dict[str, Any], detail: tuple[Any, Any] | None
     ) -> None:
-        self.sent_before = {p: _sent_counts(p) for p in (self.cmd_pub, self.status_pub)}
         self.cmd_pub.publish(_twist(cmd))
         self.status_pub.publish(String(data=json.dumps(status)))
         if detail is not None and self.overlay_pub.get_num_connections() > 0:
@@ -246,8 +243,11 @@ class TrailnavNode:
         if self.core.stopping:
             return
         self.exit_code, self.exit_reason = exit_code, reason
+        # Counted here, off the per-frame path: a frame's command may still go out before the
+        # zero, but the wait also needs empty queues and idle writers, which come after the zero.
+        pubs = (self.transport.cmd_pub, self.transport.status_pub)
+        before = {pub: _sent_counts(pub) for pub in pubs}
         self.core.final_zero(reason)  # nothing after the zero command
-        before = self.transport.sent_before  # the counts when the zero was published
         deadline = time.monotonic() + 2.0
         while not (out := all(_written(pub, counts) for pub, counts in before.items())):
             if time.monotonic() >= deadline:
