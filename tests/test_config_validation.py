@@ -152,7 +152,10 @@ def test_exception_bad_data_source_names_its_path(kwargs, path) -> None:
 def test_the_message_says_what_was_expected_and_what_came() -> None:
     with pytest.raises(ConfigError) as info:
         ImprovedFilterConfig(latency_s=-1)
-    assert str(info.value) == "latency_s: expected a finite number >= 0, got -1"
+    assert str(info.value) == (
+        "latency_s: expected a finite number in [0, 2] s, got -1 "
+        "(the estimate is predicted this far ahead)"
+    )
     with pytest.raises(ConfigError, match=r"^kind: 'kalman' is not one of \['none', 'paper'"):
         FilterConfig(kind="kalman")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match=r"^history: expected an integer >= 1, got 0$"):
@@ -199,7 +202,8 @@ def test_exception_bad_value_in_a_yaml_file_names_the_file_and_the_full_path(tmp
     with pytest.raises(ConfigError) as info:
         load_yaml(NavigationConfig, p)
     assert str(info.value) == (
-        f"{p}: filter.improved.latency_s: expected a finite number >= 0, got -1.0"
+        f"{p}: filter.improved.latency_s: expected a finite number in [0, 2] s, got -1.0 "
+        "(the estimate is predicted this far ahead)"
     )
     assert (info.value.file, info.value.path) == (str(p), "filter.improved.latency_s")
     node = tmp_path / "node.yaml"

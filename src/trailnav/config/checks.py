@@ -26,6 +26,7 @@ __all__ = [
     "check_positive",
     "check_probability",
     "check_str",
+    "shown",
 ]
 
 
@@ -43,6 +44,16 @@ def _within(v: float, lo: float | None, hi: float | None, lo_open: bool, hi_open
     if lo is not None and (v <= lo if lo_open else v < lo):
         return False
     return hi is None or (v < hi if hi_open else v <= hi)
+
+
+def shown(value: object, limit: int = 80) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a message never holds a whole YAML tree).
+
+    >>> shown(list(range(100)), 20)
+    '[0, 1, 2, 3, 4, 5...'
+    """
+    text = repr(value)
+    return text if len(text) <= limit else text[: max(0, limit - 3)] + "..."
 
 
 def _is_real(value: object) -> TypeGuard[float]:
@@ -64,10 +75,12 @@ def check_number(
     lo_open: bool = False,
     hi_open: bool = False,
     hint: str = "",
+    unit: str = "",
 ) -> None:
     """Raise :class:`ConfigError` at ``name`` unless ``value`` is a finite number in the bounds.
 
-    ``lo`` and ``hi`` are inclusive unless ``lo_open`` / ``hi_open``; ``hint`` ends the message.
+    ``lo`` and ``hi`` are inclusive unless ``lo_open`` / ``hi_open``; ``unit`` follows the
+    bounds and ``hint`` ends the message.
 
     >>> check_number("latency_s", -1, lo=0)
     Traceback (most recent call last):
@@ -77,8 +90,12 @@ def check_number(
     if _is_real(value) and math.isfinite(value) and _within(value, lo, hi, lo_open, hi_open):
         return
     bounds = _bounds(lo, hi, lo_open, hi_open)
+    if bounds and unit:
+        bounds = f"{bounds} {unit}"
     what = f"a finite number {bounds}" if bounds else "a finite number"
-    raise ConfigError(f"expected {what}, got {value!r}" + (f" ({hint})" if hint else ""), path=name)
+    raise ConfigError(
+        f"expected {what}, got {shown(value)}" + (f" ({hint})" if hint else ""), path=name
+    )
 
 
 def check_positive(name: str, value: object, hint: str = "") -> None:
@@ -108,20 +125,20 @@ def check_int(name: str, value: object, lo: int | None = None, hi: int | None = 
         return
     bounds = _bounds(lo, hi, False, False)
     raise ConfigError(
-        f"expected an integer{' ' + bounds if bounds else ''}, got {value!r}", path=name
+        f"expected an integer{' ' + bounds if bounds else ''}, got {shown(value)}", path=name
     )
 
 
 def check_bool(name: str, value: object) -> None:
     """``True`` or ``False`` (not a string such as ``"false"``, which is truthy)."""
     if not isinstance(value, bool):
-        raise ConfigError(f"expected true/false, got {value!r}", path=name)
+        raise ConfigError(f"expected true/false, got {shown(value)}", path=name)
 
 
 def check_str(name: str, value: object, *, nonempty: bool = False) -> None:
     """A string (with ``nonempty``: one with more than white space: a topic, a folder)."""
     if not isinstance(value, str):
-        raise ConfigError(f"expected a string, got {value!r}", path=name)
+        raise ConfigError(f"expected a string, got {shown(value)}", path=name)
     if nonempty and not value.strip():
         raise ConfigError("expected a name, got an empty string", path=name)
 
@@ -136,7 +153,7 @@ def check_choice(name: str, value: object, choices: Iterable[object]) -> None:
     """
     options = list(choices)
     if value not in options:
-        raise ConfigError(f"{value!r} is not one of {options}", path=name)
+        raise ConfigError(f"{shown(value)} is not one of {options}", path=name)
 
 
 def check_pair(
@@ -167,7 +184,7 @@ def check_pair(
         low = f"{lo:g} <= " if lo is not None else ""
         high = f" <= {hi:g}" if hi is not None else ""
         raise ConfigError(
-            f"expected (min, max) {kind}with {low}min <= max{high}, got {value!r}", path=name
+            f"expected (min, max) {kind}with {low}min <= max{high}, got {shown(value)}", path=name
         )
 
 
@@ -175,7 +192,7 @@ def check_instance(name: str, value: object, cls: type) -> None:
     """A nested config of type ``cls`` (not a mapping: build those with :func:`from_dict`)."""
     if not isinstance(value, cls):
         raise ConfigError(
-            f"expected a {cls.__name__}, got {type(value).__name__} {value!r}"
+            f"expected a {cls.__name__}, got {type(value).__name__} {shown(value)}"
             + (
                 "; build nested configs from mappings with from_dict"
                 if isinstance(value, dict)

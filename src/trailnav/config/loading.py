@@ -75,7 +75,7 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
     >>> from_dict(NavigationConfig, {"filter": {"improved": {"latency_s": -1}}})
     Traceback (most recent call last):
     ...
-    trailnav.errors.ConfigError: filter.improved.latency_s: expected a finite number >= 0, got -1.0
+    trailnav.errors.ConfigError: filter.improved.latency_s: expected a finite number in [0, 2]...
     """
     if not isinstance(data, dict):
         raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {data!r}")

@@ -17,6 +17,7 @@ from trailnav.config.checks import (
     check_positive,
     check_probability,
 )
+from trailnav.config.limits import check_limits
 
 __all__ = [
     "FILTERS",
@@ -292,7 +293,7 @@ class CompensationConfig:
         check_int("history", self.history, lo=1)
         check_fields(self, check_probability, "w_new", "yaw_w_new", "min_weight")
         check_fields(self, check_positive, "sigma_yaw_rad", "sigma_offset_m", "sigma_offset_px")
-        check_nonnegative("max_hold_s", self.max_hold_s)
+        check_limits(self, "filter.paper")
 
 
 @dataclass(frozen=True)
@@ -390,20 +391,14 @@ class ImprovedFilterConfig:
             "sigma_heading_rad",
             "sigma_curvature_1_m",
             "gate_chi2",
-            "max_coast_m",
-            "max_coast_heading_rad",
-            "max_coast_s",
-            "observation_interval_tc_s",
         )
         check_fields(
             self,
             check_nonnegative,
-            "walk_per_observation_m",
             "process_offset_m_per_sqrt_m",
             "process_heading_rad_per_sqrt_m",
             "process_curvature_1_m_per_sqrt_m",
             "process_per_sqrt_s",
-            "latency_s",
             "curvature_prior_1_m",
             "edge_point_gate_chi2",
         )
@@ -411,6 +406,7 @@ class ImprovedFilterConfig:
         check_bool("use_confidence", self.use_confidence)
         check_number("edge_sigma_scale", self.edge_sigma_scale, lo=1.0)
         check_number("width_memory", self.width_memory, 0.0, 1.0, lo_open=True)
+        check_limits(self, "filter.improved")
 
 
 FilterKind = Literal["none", "paper", "improved"]
@@ -508,31 +504,7 @@ class ControllerConfig:
     nominal_period_s: float = 0.25
 
     def __post_init__(self) -> None:
-        check_positive("speed_m_s", self.speed_m_s, "the paper's robot trots at 0.2-1.0 m/s")
-        check_fields(
-            self,
-            check_positive,
-            "max_lateral_m_s",
-            "max_yaw_rate_rad_s",
-            "max_forward_accel_m_s2",
-            "max_lateral_accel_cmd_m_s2",
-            "max_yaw_accel_rad_s2",
-            "max_lateral_accel_m_s2",
-            "lost_yaw_decay_s",
-            "nominal_period_s",
-        )
-        check_fields(
-            self,
-            check_nonnegative,
-            "k_lateral_1_s",
-            "k_heading_1_s",
-            "k_offset_yaw_1_ms",
-            "curvature_feedforward",
-            "heading_lookahead_m",
-            "lost_stop_after_s",
-            "full_yaw_confidence",
-            "max_lateral_per_forward",
-        )
+        check_limits(self, "controller")
         check_fields(
             self,
             check_probability,
@@ -540,6 +512,7 @@ class ControllerConfig:
             "min_confidence",
             "yaw_floor_fraction",
             "lost_slow_fraction",
+            "full_yaw_confidence",
         )
 
 

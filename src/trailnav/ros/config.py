@@ -14,9 +14,10 @@ from trailnav.config import (
     check_instance,
     check_int,
     check_number,
-    check_positive,
     check_str,
 )
+from trailnav.config.limits import check_limits
+from trailnav.errors import ConfigError
 
 __all__ = [
     "DDS_PROFILE",
@@ -50,6 +51,8 @@ class NodeConfig:
             per physical core); fewer leave cores to the camera driver and the locomotion
             controller on the same computer.
         watchdog_s: no frame for this long -> zero Twist, repeated until frames return.
+        watchdog_rate_hz: how often the watchdog looks; at least two looks per ``watchdog_s``,
+            so that the zero comes at most half a watchdog period late.
         max_frame_age_s: frames older than this when processing starts are dropped.
         buff_size_bytes: receive buffer; must hold at least one frame or rospy drops data.
         camera_info_topic: sensor_msgs/CameraInfo with the camera's intrinsics and image size;
@@ -103,14 +106,14 @@ class NodeConfig:
         )
         if self.compressed is not None:
             check_bool("compressed", self.compressed)
-        check_fields(
-            self,
-            check_positive,
-            "watchdog_s",
-            "max_frame_age_s",
-            "watchdog_rate_hz",
-            "odom_timeout_s",
-        )
+        check_limits(self, "node")
+        if self.watchdog_rate_hz * self.watchdog_s < 2.0:
+            raise ConfigError(
+                f"expected at least {2.0 / self.watchdog_s:g} Hz, two looks per watchdog_s "
+                f"({self.watchdog_s:g} s), got {self.watchdog_rate_hz:g} Hz (the zero command "
+                "would come up to a timer period late)",
+                path="watchdog_rate_hz",
+            )
         check_int("buff_size_bytes", self.buff_size_bytes, lo=1)
         check_int("threads", self.threads, lo=0, hi=256)
         check_bool("use_tf", self.use_tf)
