@@ -183,11 +183,30 @@ def test_lateral_velocity_stays_below_half_the_forward_speed_at_low_speed() -> N
         Controller(ControllerConfig(max_lateral_per_forward=-1.0))
 
 
+def test_the_lateral_cap_holds_from_standstill_while_the_forward_speed_ramps_up() -> None:
+    """From a start or a reset vx ramps up under its rate limit: vy never outruns half of it."""
+    c = Controller(CFG)
+    e = PathEstimate(True, -0.4, 0.0, 0.0, 1.0, 0.0)
+    for restart in (False, True):
+        if restart:
+            c.fault(10.0, "a bad frame")
+        t0 = 10.0 if restart else 0.0
+        cmds = [c.update(e, t0 + 0.25 * (i + 1)) for i in range(8)]
+        for cmd in cmds:
+            assert cmd.status is CommandStatus.TRACKING
+            assert abs(cmd.vy) <= CFG.max_lateral_per_forward * cmd.vx + 1e-12, cmd
+        assert cmds[0].vx == pytest.approx(0.25) and cmds[-1].vy == pytest.approx(-0.3)
+
+
 def test_implausible_or_barely_seen_estimates_turn_gently() -> None:
-    """The yaw rate is bounded by plausibility and by very low confidence; 0.3 only slows."""
+    """The yaw rate is bounded by plausibility and by very low confidence; 0.3 only slows.
+
+    What does not look like a trail (plausibility below one half) walks at most half the speed,
+    even when the filter is confident."""
     cfg = CFG
     # (plausibility, confidence) -> the bound's fraction of max_yaw_rate_rad_s
     cases = {(0.0, 0.0): 0.3, (0.5, 0.45): 0.5, (0.9, 0.81): 0.9, (1.0, 0.06): 0.4}
+    cases |= {(0.45, 0.45): 0.45}
     cases |= {(1.0, 0.1): 0.1 / 0.15, (1.0, 0.15): 1.0, (1.0, 0.9): 1.0}
     for (plaus, conf), cap in cases.items():
         ctl = Controller(cfg)
@@ -195,11 +214,13 @@ def test_implausible_or_barely_seen_estimates_turn_gently() -> None:
         for k in range(8):  # past the rate limits
             cmd = ctl.update(e, 0.25 * k)
         assert cmd.yaw_rate == pytest.approx(cap * cfg.max_yaw_rate_rad_s), (plaus, conf)
-        assert cmd.status is (
-            CommandStatus.DEGRADED if conf < cfg.min_confidence else CommandStatus.TRACKING
-        )
-        slow = max(cfg.min_speed_fraction, conf / cfg.min_confidence)
-        assert cmd.vx == pytest.approx(cfg.speed_m_s * min(1.0, slow))
+        implausible = plaus < cfg.implausible_plausibility
+        doubtful = conf < cfg.min_confidence or implausible
+        assert cmd.status is (CommandStatus.DEGRADED if doubtful else CommandStatus.TRACKING)
+        slow = min(1.0, max(cfg.min_speed_fraction, conf / cfg.min_confidence))
+        if implausible:  # not like a trail: at most a careful walk
+            slow = min(slow, cfg.implausible_speed_fraction)
+        assert cmd.vx == pytest.approx(cfg.speed_m_s * slow)
 
 
 def test_exception_bad_yaw_bound_settings() -> None:

@@ -106,7 +106,7 @@ def trail_left(camera: Camera) -> np.ndarray:
 def rig(trail_left: np.ndarray):  # type: ignore[no-untyped-def]
     clock = FakeClock()
     seg = FaultySegmenter(trail_left, clock)
-    pipe = NavigationPipeline(seg, watchdog_s=WATCHDOG_S, clock=clock)
+    pipe = NavigationPipeline(seg, watchdog_s=WATCHDOG_S, clock=clock, image_checks=False)
     img = np.zeros((480, 640, 3), np.uint8)
     cmds = [pipe.step(Frame(img, PERIOD_S * i, i)).command for i in range(8)]
     assert cmds[-1].status is CommandStatus.TRACKING and cmds[-1].vx > 0.1  # walking
@@ -165,7 +165,7 @@ def test_segmenter_faults_give_a_zero_command_and_say_why(rig, caplog, name) -> 
 
 
 def test_nan_logits_through_the_real_backend_path_never_track(caplog) -> None:
-    pipe = NavigationPipeline(NanLogits())
+    pipe = NavigationPipeline(NanLogits(), image_checks=False)
     img = np.zeros((48, 64, 3), np.uint8)
     with caplog.at_level(logging.WARNING, logger="trailnav.navigation.pipeline"):
         for i in range(6):
@@ -189,7 +189,7 @@ def test_repeated_stamps_are_dropped_with_a_zero_command(rig, caplog) -> None:
 
 def test_a_bag_whose_frames_share_one_stamp_does_not_gain_confidence(trail_left) -> None:
     clock = FakeClock()
-    pipe = NavigationPipeline(FaultySegmenter(trail_left, clock), clock=clock)
+    pipe = NavigationPipeline(FaultySegmenter(trail_left, clock), clock=clock, image_checks=False)
     img = np.zeros((480, 640, 3), np.uint8)
     cmds = [pipe.step(Frame(img, 12.5, i)).command for i in range(8)]
     for c in cmds[1:]:  # the first frame is the only one with a stamp of its own

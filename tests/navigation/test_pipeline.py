@@ -35,7 +35,7 @@ def frames(n: int, period_s: float = 0.25) -> list[Frame]:
 
 
 def test_a_trail_to_the_left_steers_left(trail_left: np.ndarray) -> None:
-    pipe = NavigationPipeline(MapSegmenter(trail_left))
+    pipe = NavigationPipeline(MapSegmenter(trail_left), image_checks=False)
     outs = [pipe.step(f) for f in frames(8)]
     cmd = outs[-1].command
     assert cmd.status is CommandStatus.TRACKING
@@ -45,8 +45,8 @@ def test_a_trail_to_the_left_steers_left(trail_left: np.ndarray) -> None:
 
 def test_frame_stamps_drive_it_not_wall_time(trail_left: np.ndarray) -> None:
     a, b = (
-        NavigationPipeline(MapSegmenter(trail_left)),
-        NavigationPipeline(MapSegmenter(trail_left)),
+        NavigationPipeline(MapSegmenter(trail_left), image_checks=False),
+        NavigationPipeline(MapSegmenter(trail_left), image_checks=False),
     )
     ca = [a.step(f).command for f in frames(6)]
     cb = [b.step(f).command for f in frames(6)]
@@ -54,18 +54,20 @@ def test_frame_stamps_drive_it_not_wall_time(trail_left: np.ndarray) -> None:
         (c.vx, c.vy, c.yaw_rate, c.stamp) for c in cb
     ]
     # A slower camera (same frames, 0.5 s apart) gives other rate-limited commands.
-    c = NavigationPipeline(MapSegmenter(trail_left))
+    c = NavigationPipeline(MapSegmenter(trail_left), image_checks=False)
     cc = [c.step(f).command for f in frames(6, period_s=0.5)]
     assert cc[1].vx != ca[1].vx
 
 
 def test_bad_frames_and_segmenter_errors_give_a_zero_fault_command(trail_left: np.ndarray) -> None:
-    pipe = NavigationPipeline(MapSegmenter(trail_left))
+    pipe = NavigationPipeline(MapSegmenter(trail_left), image_checks=False)
     bad = Frame(np.zeros((480, 640), np.float32), 0.0, 7)  # type: ignore[arg-type]
     out = pipe.step(bad)
     assert out.command.status is CommandStatus.FAULT and "frame 7" in out.command.reason
     assert (out.command.vx, out.command.vy, out.command.yaw_rate) == (0.0, 0.0, 0.0)
-    broken = NavigationPipeline(MapSegmenter(trail_left, fail=RuntimeError("ORT failed")))
+    broken = NavigationPipeline(
+        MapSegmenter(trail_left, fail=RuntimeError("ORT failed")), image_checks=False
+    )
     out = broken.step(frames(1)[0])
     assert out.command.status is CommandStatus.FAULT
     assert "segmentation failed: ORT failed" in out.command.reason

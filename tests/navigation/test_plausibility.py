@@ -55,7 +55,11 @@ def test_non_trail_frames_give_no_tracking_and_a_bounded_yaw_rate(
     cfg = NavigationConfig(filter=FilterConfig(kind=kind))  # type: ignore[arg-type]
     limit = cfg.controller.max_yaw_rate_rad_s
     for seed in SEEDS:
-        outs = run(NavigationPipeline(SceneSegmenter(NON_TRAIL[scene], camera, seed), cfg))
+        outs = run(
+            NavigationPipeline(
+                SceneSegmenter(NON_TRAIL[scene], camera, seed), cfg, image_checks=False
+            )
+        )
         for i, out in enumerate(outs):
             cmd = out.command
             where = f"{scene} seed {seed} frame {i}: {cmd}"
@@ -83,7 +87,7 @@ def test_trail_frames_still_track(camera: Camera, name: str) -> None:
     def scene(cam: Camera, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         return m, conf
 
-    outs = run(NavigationPipeline(SceneSegmenter(scene, camera, 0)))
+    outs = run(NavigationPipeline(SceneSegmenter(scene, camera, 0), image_checks=False))
     for out in outs:
         assert out.command.status is CommandStatus.TRACKING, (name, out.command)
         assert out.planner is not None and out.planner.observation is not None
@@ -93,7 +97,9 @@ def test_trail_frames_still_track(camera: Camera, name: str) -> None:
 
 
 def test_degraded_reason_says_what_is_implausible(camera: Camera) -> None:
-    outs = run(NavigationPipeline(SceneSegmenter(NON_TRAIL["corridor"], camera, 0)), 4)
+    outs = run(
+        NavigationPipeline(SceneSegmenter(NON_TRAIL["corridor"], camera, 0), image_checks=False), 4
+    )
     cmd = outs[-1].command
     assert cmd.status is CommandStatus.DEGRADED
     assert "not like a trail" in cmd.reason and "m wide" in cmd.reason, cmd.reason
@@ -188,7 +194,7 @@ def test_a_trail_then_a_non_trail_scene_degrades(camera: Camera, scene: str) -> 
         state["i"] += 1
         return (trail, sure) if state["i"] <= 8 else NON_TRAIL[scene](cam, rng)
 
-    outs = run(NavigationPipeline(SceneSegmenter(seq, camera, 0)))
+    outs = run(NavigationPipeline(SceneSegmenter(seq, camera, 0), image_checks=False))
     limit = NavigationConfig().controller.max_yaw_rate_rad_s
     assert all(o.command.status is CommandStatus.TRACKING for o in outs[:8])
     assert max(abs(o.command.yaw_rate) for o in outs[:8]) > 0.5 * limit

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trailnav.config import NavigationConfig
+from trailnav.config import NavigationConfig, SceneConfig
 from trailnav.data.polygons import PolygonDataset
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
@@ -17,6 +17,9 @@ from trailnav.training.evaluate import evaluate
 from trailnav.types import IGNORE, TRAVERSABLE, CommandStatus, Frame
 
 REAL = Path(__file__).parents[1] / "data" / "real_photos"
+# A still photo repeated stands for a live camera here: the frozen-camera rule (a camera driver
+# re-sending its last image) is held off; tests/navigation/test_scene.py tests it.
+STILL = NavigationConfig(scene=SceneConfig(frozen_after_s=10.0))
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +63,7 @@ def test_commanded_turn_follows_the_labelled_trail(photos):
         offset = labelled_direction(s.label)
         if abs(offset) < 0.08:  # straight ahead (or no trail): no clear direction to check
             continue
-        pipe = NavigationPipeline(seg)
+        pipe = NavigationPipeline(seg, STILL)
         out = [pipe.step(Frame(s.image, 0.25 * k, k)).command for k in range(6)]
         step = lateral_step_m(out[-1])
         assert np.sign(step) == -np.sign(offset), (s.name, offset, out[-1])
@@ -81,7 +84,7 @@ def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photo
     slowed = walked = 0
     for i in range(len(photos)):
         s, iou = photos[i], res.per_image[i]["iou"]["traversable"]
-        pipe = NavigationPipeline(seg)
+        pipe = NavigationPipeline(seg, STILL)
         cmds = [pipe.step(Frame(s.image, 0.25 * k, k)).command for k in range(8)]
         if iou is None or iou < 0.6:
             for c in cmds:

@@ -39,6 +39,7 @@ from trailnav.config.navigation import (
     GeometrySpace,
     ImprovedFilterConfig,
     NavigationConfig,
+    SceneConfig,
 )
 
 __all__ = [
@@ -52,6 +53,7 @@ __all__ = [
     "GeometrySpace",
     "ImprovedFilterConfig",
     "NavigationConfig",
+    "SceneConfig",
     "check_bool",
     "check_choice",
     "check_fields",

@@ -12,8 +12,12 @@ can steer without that.
     vx       = speed, reduced to sqrt(max_lateral_accel / |kappa|) in curves (floored at
                min_speed_fraction * speed) and, below min_confidence, by confidence / min_confidence
                (same floor; status DEGRADED), then at most the estimate's ``max_speed_m_s`` (the
-               improved filter's observation-rate governor; same floor; status DEGRADED)
-    vy       = k_lateral * d, at most max_lateral_per_forward * vx
+               improved filter's observation-rate governor; same floor; status DEGRADED), and
+               at most implausible_speed_fraction * speed when the estimate's plausibility is
+               below implausible_plausibility (what is seen does not look like a trail;
+               status DEGRADED)
+    vy       = k_lateral * d, at most max_lateral_per_forward * vx (the vx of the same command,
+               after its rate limit)
     yaw_rate = k_heading * psi + k_offset_yaw * vx * d + curvature_feedforward * vx * kappa,
                at most max_yaw_rate * max(yaw_floor_fraction, min(plausibility, confidence /
                full_yaw_confidence)): what does not look like a trail (the geometry's
@@ -80,6 +84,13 @@ class Controller:
             stamp_s if math.isfinite(stamp_s) else 0.0, CommandStatus.FAULT, reason
         )
 
+    def stop(self, stamp_s: float, reason: str) -> VelocityCommand:
+        """A zero STOPPED command decided outside the controller (no trail scene for long)."""
+        self._vx = self._vy = self._wz = 0.0
+        if math.isfinite(stamp_s):
+            self._stamp = stamp_s
+        return VelocityCommand.zero(stamp_s, CommandStatus.STOPPED, reason)
+
     def update(self, estimate: PathEstimate, stamp_s: float) -> VelocityCommand:
         """The command for ``estimate`` at time ``stamp_s`` (frame clock, seconds)."""
         cfg = self.cfg
@@ -133,6 +144,11 @@ class Controller:
                 status = CommandStatus.DEGRADED
                 reason = f"path observed too rarely for more than {cap:.2f} m/s"
             plaus = min(1.0, max(0.0, estimate.plausibility))
+            if plaus < cfg.implausible_plausibility and v > cfg.implausible_speed_fraction * speed:
+                # What is seen does not look like a trail: never more than a careful walk.
+                v = cfg.implausible_speed_fraction * speed
+                status = CommandStatus.DEGRADED
+                reason = reason or f"plausibility {plaus:.2f}"
             seen = conf / cfg.full_yaw_confidence if cfg.full_yaw_confidence > 0 else 1.0
             wz_limit = cfg.max_yaw_rate_rad_s * max(cfg.yaw_floor_fraction, min(plaus, seen))
             if estimate.at_body is not None:
@@ -170,9 +186,12 @@ class Controller:
         # Rate limits, then the limits again (rounding must not step over them).
         vx = rate_limit(vx_t, self._vx, cfg.max_forward_accel_m_s2, dt)
         self._vx = min(speed, max(0.0, vx))
-        self._vy = _clip(
-            rate_limit(vy_t, self._vy, cfg.max_lateral_accel_cmd_m_s2, dt), cfg.max_lateral_m_s
-        )
+        vy_limit = cfg.max_lateral_m_s
+        if estimate.valid and cfg.max_lateral_per_forward > 0:
+            # Against the forward speed actually commanded: from standstill (a start, a reset)
+            # vx ramps up under its rate limit while vy's target was capped by the target speed.
+            vy_limit = min(vy_limit, cfg.max_lateral_per_forward * self._vx)
+        self._vy = _clip(rate_limit(vy_t, self._vy, cfg.max_lateral_accel_cmd_m_s2, dt), vy_limit)
         self._wz = _clip(
             rate_limit(wz_t, self._wz, cfg.max_yaw_accel_rad_s2, dt), cfg.max_yaw_rate_rad_s
         )

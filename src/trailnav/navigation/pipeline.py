@@ -31,6 +31,7 @@ from trailnav.camera import Camera
 from trailnav.config import NavigationConfig
 from trailnav.errors import ConfigError, TrailnavError
 from trailnav.navigation.planner import Planner, PlannerOutput
+from trailnav.navigation.scene import SceneCheck
 from trailnav.types import (
     IGNORE,
     SKY,
@@ -112,6 +113,9 @@ class NavigationPipeline:
             its own time, which stands still while a frame is processed (it models the delay
             with its latency), so a slow host never changes a run.
         camera: the camera the class maps come from (default: from ``cfg.camera``).
+        image_checks: judge the image itself in the scene check (texture, brightness, a
+            frozen camera); False where the frame is not what the class map was made from
+            (the simulator's ground-truth perception renders no camera image).
     """
 
     def __init__(
@@ -122,12 +126,14 @@ class NavigationPipeline:
         watchdog_s: float = 0.5,
         clock: Callable[[], float] = time.perf_counter,
         camera: Camera | None = None,
+        image_checks: bool = True,
     ) -> None:
         if not (math.isfinite(watchdog_s) and watchdog_s > 0):
             raise ConfigError(f"watchdog_s: expected a positive number, got {watchdog_s!r}")
         self.cfg = cfg or NavigationConfig()
         self.segmenter = segmenter
         self.planner = Planner(self.cfg, camera=camera)
+        self.scene = SceneCheck(self.cfg.scene, image_checks=image_checks)
         self.watchdog_s = watchdog_s
         self._clock = clock
         self._last_stamp: float | None = None
@@ -136,6 +142,7 @@ class NavigationPipeline:
     def reset(self) -> None:
         """Forget the path history (new run, or after a long gap)."""
         self.planner.reset()
+        self.scene.reset()
         self._last_stamp = None
         self._frame_hw = None
 
@@ -223,7 +230,17 @@ class NavigationPipeline:
                 f"frame {frame.frame_id}: bad segmentation: {bad}",
                 seg_ms=1e3 * (t1 - t0),
             )
-        out = self.planner.step(seg.class_map, stamp, motion=motion, confidence=seg.confidence)
+        if motion is not None:
+            walking = abs(motion.vx_m_s) > self.cfg.scene.moving_speed_m_s
+        else:
+            last = self.planner.last_command
+            walking = last is not None and abs(last.vx) > self.cfg.scene.moving_speed_m_s
+        why = self.scene.check(img, seg.class_map, stamp, moving=walking)
+        if why:
+            log.info("frame %d: not a trail scene: %s", frame.frame_id, why)
+        out = self.planner.step(
+            seg.class_map, stamp, motion=motion, confidence=seg.confidence, not_a_scene=why
+        )
         t2 = self._clock()
         if out.command.status is CommandStatus.FAULT:
             log.warning("frame %d: %s", frame.frame_id, out.command.reason)

@@ -72,6 +72,7 @@ class Planner:
         self._last_command: VelocityCommand | None = None
         self._plausibility = 1.0  # of the last frame that showed a trail
         self._implausible = ""
+        self._no_scene_since: float | None = None  # when the scene check started failing
 
     def reset(self) -> None:
         """Forget the filter state and the last command (standstill)."""
@@ -79,6 +80,12 @@ class Planner:
         self.controller.reset()
         self._last_command = None
         self._plausibility, self._implausible = 1.0, ""
+        self._no_scene_since = None
+
+    @property
+    def last_command(self) -> VelocityCommand | None:
+        """The command of the last step (None: none since the start or a reset)."""
+        return self._last_command
 
     def set_camera(self, camera: Camera) -> None:
         """Turn class maps into geometry with ``camera`` from the next frame on.
@@ -119,6 +126,7 @@ class Planner:
         stamp_s: float,
         motion: BodyMotion | None = None,
         confidence: npt.NDArray[np.floating] | None = None,
+        not_a_scene: str = "",
     ) -> PlannerOutput:
         """One frame: measure the trail, update the filter, compute the command.
 
@@ -128,6 +136,10 @@ class Planner:
             motion: the body's velocity since the previous frame (odometry); None uses the
                 last command this planner issued (commands are held between frames).
             confidence: optional (H, W) per-pixel segmentation confidence in [0, 1].
+            not_a_scene: why the frame is not a trail scene at all
+                (:class:`~trailnav.navigation.scene.SceneCheck`; empty: it is). Such a frame is
+                not measured: the filter coasts, the command is at most a DEGRADED crawl, and
+                after ``scene.stop_after_s`` of such frames the robot stops (STOPPED).
 
         Returns:
             The command, estimate and observation; never raises for bad input.
@@ -139,6 +151,9 @@ class Planner:
             motion = (
                 BodyMotion(last.vx, last.vy, last.yaw_rate) if last is not None else BodyMotion()
             )
+        if not_a_scene:
+            return self._no_scene(stamp_s, motion, not_a_scene)
+        self._no_scene_since = None
         try:
             obs = self.geometry.observe(class_map, stamp_s, confidence)
         except TrailnavError as err:
@@ -165,3 +180,23 @@ class Planner:
             cmd = replace(cmd, reason=f"{cmd.reason} (not like a trail: {self._implausible})")
         self._last_command = cmd
         return PlannerOutput(cmd, est, obs)
+
+    def _no_scene(self, stamp_s: float, motion: BodyMotion, why: str) -> PlannerOutput:
+        """The command for a frame that is not a trail scene: a crawl, then a stop."""
+        if self._no_scene_since is None or stamp_s < self._no_scene_since:
+            self._no_scene_since = stamp_s
+        lasted = stamp_s - self._no_scene_since
+        try:
+            est = self.filter.update(None, stamp_s, motion)  # coast; the frame is not measured
+            if lasted >= self.cfg.scene.stop_after_s:
+                cmd = self.controller.stop(stamp_s, f"not a trail scene for {lasted:.2f} s: {why}")
+            else:
+                cmd = self.controller.update(
+                    replace(est, confidence=0.0, plausibility=0.0), stamp_s
+                )
+                cmd = replace(cmd, reason=f"{cmd.reason} (not a trail scene: {why})")
+        except Exception as err:  # fail safe on the robot: never leave the last command running
+            log.exception("planner: internal error")
+            return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
+        self._last_command = cmd
+        return PlannerOutput(cmd, est, None)

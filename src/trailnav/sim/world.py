@@ -285,7 +285,11 @@ def run_closed_loop(
         segmenter = oracle
     t = 0.0
     # Simulated time stands still while a frame is processed: ``latency_s`` is the delay.
-    pipeline = NavigationPipeline(segmenter, nav, clock=lambda: t, camera=camera)
+    # The ground-truth perception renders no camera image: the scene check judges its class
+    # maps only.
+    pipeline = NavigationPipeline(
+        segmenter, nav, clock=lambda: t, camera=camera, image_checks=oracle is None
+    )
     blank = np.zeros((loop.render_height_px, loop.render_width_px, 3), np.uint8)
 
     x0, y0, yaw0 = trail.start_pose()
