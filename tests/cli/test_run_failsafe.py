@@ -109,3 +109,16 @@ def test_a_bag_whose_frames_share_one_stamp_drops_the_repeats(
     for r in rows[1:]:
         assert r["status"] == "fault" and "repeats the previous frame's" in r["reason"]
         assert float(r["vx_m_s"]) == float(r["vy_m_s"]) == float(r["yaw_rate_rad_s"]) == 0.0
+
+
+def test_a_bag_without_images_is_refused_with_the_reason(tmp_path, tiny_onnx_model, capsys):
+    from helpers.bagtools import write_ros1_bag
+
+    topic, msgtype = "/camera/color/image_raw", "sensor_msgs/msg/Image"
+    bag = write_ros1_bag(tmp_path / "empty.bag", topic, [], msgtype)
+    out = tmp_path / "out"
+    args = ["run", "--source", str(bag), "--model", str(tiny_onnx_model), "--out", str(out)]
+    assert main([*args, "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "empty.bag" in err and "no image" in err and "Traceback" not in err
+    assert not out.exists()

@@ -167,8 +167,11 @@ class BagSource:
             raise SourceError(
                 f"{self.path}: topic {topic!r} carries {bad[0]}, expected one of {IMAGE_TYPES}"
             )
-        for _ in self._frames(limit=1):  # an encoding we cannot decode fails here, not later
-            pass
+        first = list(self._frames(limit=1))  # an encoding we cannot decode fails here
+        if not first:
+            raise SourceError(
+                f"{self.path}: topic {topic!r} holds no image that can be read; nothing to replay"
+            )
 
     def __len__(self) -> int:
         return self._count
