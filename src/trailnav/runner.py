@@ -12,18 +12,26 @@
 
 Every frame's command goes to ``commands.csv`` / ``commands.json``; the annotated frames to
 ``overlay.mp4``; optionally the images and Twists to a ROS 1 bag (``out.bag``) or a ROS 2 MCAP
-bag folder (``out_mcap/``); rates and statuses to ``summary.json``. Whatever goes wrong (the
-source, a sink, an interrupt), the last command written is a zero one with the reason, and what
-was written so far is kept.
+bag folder (``out_mcap/``); rates and statuses to ``summary.json``. An output folder that is or
+holds the source is refused. The outputs are written in a staging folder inside ``out`` and
+renamed into place at the end. Whatever goes wrong (the source, a failed write, SIGINT or
+SIGTERM), the last command written is a zero one with the reason, and every output that could
+be finished is kept; a source without a frame, or a run whose every frame faulted, is a failure
+too (``rc`` 1).
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
 import logging
+import os
 import shutil
+import signal
+import tempfile
+import threading
 import time
 from collections import Counter
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,13 +43,24 @@ from trailnav.io import SourceError
 from trailnav.io import open_source as open_io_source
 from trailnav.io.images import SinkError
 from trailnav.io.overlay import annotate
-from trailnav.io.sinks import BagSink, CommandLog, VideoSink
+from trailnav.io.sinks import BagSink, CommandLog, VideoSink, json_safe, write_json
 from trailnav.io.sources import FrameSource, check_fps
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.sim.source import SimSource
 from trailnav.types import CommandStatus, VelocityCommand
 
-__all__ = ["BAG_NAMES", "OUTPUTS", "Replay", "open_source", "prepare_out", "replay"]
+__all__ = [
+    "BAG_NAMES",
+    "OUTPUTS",
+    "STAGING_PREFIX",
+    "Interrupted",
+    "Replay",
+    "check_out",
+    "commit_outputs",
+    "open_source",
+    "prepare_out",
+    "replay",
+]
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +68,7 @@ OUTPUTS = (
     "commands.csv", "commands.json", "summary.json", "overlay.mp4", "out.bag", "out_mcap"
 )  # fmt: skip
 BAG_NAMES = {"ros1": "out.bag", "mcap": "out_mcap"}
+STAGING_PREFIX = ".trailnav-partial-"  # OUT/.trailnav-partial-XXXX: outputs being written
 
 
 def open_source(spec: str | Path, topic: str | None = None, fps: float = 4.0) -> FrameSource:
@@ -70,8 +90,38 @@ def open_source(spec: str | Path, topic: str | None = None, fps: float = 4.0) ->
     return open_io_source(spec, topic=topic, fps=fps)
 
 
-def prepare_out(out: Path, video: bool, bag: str | None) -> None:
-    """Create the output folder; remove a previous run's outputs that this run does not write.
+def check_out(out: Path, source: FrameSource) -> None:
+    """Refuse an output folder that is, or holds, the source's file or folder.
+
+    ``--source d/out.bag --out d`` would replace or remove its own input; ``--source
+    d/overlay.mp4 --out d`` would write over the video it reads. Sources without a path
+    (``sim:SEED``, ``realsense``) pass.
+
+    Raises:
+        SinkError: naming both paths, before anything is written or removed.
+    """
+    path = getattr(source, "path", None)
+    if path is None:
+        return
+    src, dst = Path(path).resolve(), out.resolve()
+    if src == dst:
+        raise SinkError(
+            f"--out {out} is the source {path}: the run would write into its own input; "
+            "choose an --out outside the source"
+        )
+    if dst in src.parents:
+        raise SinkError(
+            f"--out {out} holds the source {path}: the run could write over, replace or "
+            "remove its own input; choose an --out that does not hold the source"
+        )
+
+
+def prepare_out(out: Path) -> Path:
+    """Create the output folder and, in it, the staging folder this run writes into.
+
+    Outputs are written in ``OUT/.trailnav-partial-XXXX/`` under their final names and renamed
+    into ``OUT`` at the end, so a run that dies never leaves a half-written file under a final
+    name; a staging folder left by a killed run is reported, not removed.
 
     Raises:
         SinkError: the folder cannot be created (an existing file, a read-only parent).
@@ -80,33 +130,127 @@ def prepare_out(out: Path, video: bool, bag: str | None) -> None:
         raise SinkError(f"--out {out}: exists and is not a folder; choose another --out")
     try:
         out.mkdir(parents=True, exist_ok=True)
+        left = sorted(p.name for p in out.glob(STAGING_PREFIX + "*"))
+        staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
     except OSError as err:
         raise SinkError(
             f"--out {out}: cannot create the output folder ({err.strerror or err}); "
             "choose a writable --out"
         ) from err
-    writes = {"commands.csv", "commands.json", "summary.json"}
-    writes |= {"overlay.mp4"} if video else set()
-    writes |= {BAG_NAMES[bag]} if bag else set()
-    old = [name for name in OUTPUTS if (out / name).exists()]
-    stale = [name for name in old if name not in writes]
+    if left:
+        log.warning(
+            "--out %s holds %s, left by a run that did not finish (killed?); remove it when "
+            "its partial outputs are not needed",
+            out,
+            ", ".join(left),
+        )
+    return staging
+
+
+def commit_outputs(out: Path, staging: Path, names: list[str]) -> dict[str, str]:
+    """Rename the finished outputs ``names`` from ``staging`` into ``out``; remove the others.
+
+    A previous run's output that this run did not write (another bag format, ``--no-video``,
+    an output that failed) is removed, so ``out`` never mixes two runs. ``summary.json``,
+    written last, is left to the caller.
+
+    Returns:
+        for each output that could not be put in place, why.
+    """
+    failed: dict[str, str] = {}
+    old = [
+        name
+        for name in OUTPUTS
+        if name != "summary.json" and ((out / name).exists() or (out / name).is_symlink())
+    ]
+    for name in names:
+        src, dst = staging / name, out / name
+        try:
+            if dst.is_dir() and not dst.is_symlink():
+                shutil.rmtree(dst)
+            elif src.is_dir() and (dst.exists() or dst.is_symlink()):
+                dst.unlink()
+            os.replace(src, dst)
+        except OSError as err:
+            failed[name] = f"{dst}: cannot put it in place ({err.strerror or err})"
+    stale = [name for name in old if name not in names]
     for name in stale:
         try:
-            if (out / name).is_dir():
+            if (out / name).is_dir() and not (out / name).is_symlink():
                 shutil.rmtree(out / name)
             else:
                 (out / name).unlink()
         except OSError as err:
-            raise SinkError(
-                f"{out / name}: cannot remove this output of a previous run ({err.strerror})"
-            ) from err
+            failed[name] = f"{out / name}: cannot remove this output of a previous run ({err})"
+    replaced = [name for name in old if name in names]
     if old:
         log.warning(
             "--out %s holds a previous run's outputs: %s%s",
             out,
-            "replacing " + ", ".join(n for n in old if n in writes) if set(old) & writes else "",
-            ("; removed " + ", ".join(stale) + " (this run does not write them)") if stale else "",
+            "replacing " + ", ".join(replaced) if replaced else "",
+            ("; " if replaced else "")
+            + ("removed " + ", ".join(stale) + " (this run does not write them)")
+            if stale
+            else "",
         )
+    return failed
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived during :func:`replay`."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _Signals:
+    """SIGINT and SIGTERM raise :class:`Interrupted` while a replay runs.
+
+    A signal that arrives while a frame's outputs are written (:meth:`shielded`) is raised
+    once they are, so no sink is left halfway through a write; once the run is ``stopping``
+    (writing its final zero command and finishing its outputs), further signals are logged
+    and ignored. Handlers are installed from the main thread only, and a signal the process
+    ignores (``nohup``) stays ignored.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.stopping = False
+        self._pending: int | None = None
+        self._shield = 0
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _Signals:
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                if signal.getsignal(sig) is not signal.SIG_IGN:
+                    self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+    def _handle(self, signum: int, _frame: Any) -> None:
+        if self.stopping:
+            log.warning("%s: already stopping; finishing the outputs", signal.Signals(signum).name)
+        elif self._shield:
+            self._pending = signum
+        else:
+            raise Interrupted(signum)
+
+    @contextlib.contextmanager
+    def shielded(self) -> Iterator[None]:
+        self._shield += 1
+        try:
+            yield
+        finally:
+            self._shield -= 1
+        if self._pending is not None and not self._shield:
+            signum, self._pending = self._pending, None
+            raise Interrupted(signum)
 
 
 @dataclass(frozen=True)
@@ -114,8 +258,11 @@ class Replay:
     """What :func:`replay` did.
 
     Attributes:
-        summary: as written to ``summary.json`` (frames, rates, statuses, the error if any).
-        rc: the exit status: 0 every frame processed, 1 a failure, 130 interrupted.
+        summary: as written to ``summary.json`` (frames, rates, statuses, the error if any,
+            the outputs not written and why).
+        rc: the exit status: 0 every frame processed; 1 a failure (the source, an output, no
+            frame read, every frame a fault); 128 + the signal when interrupted (130 SIGINT,
+            143 SIGTERM).
     """
 
     summary: dict[str, Any]
@@ -134,85 +281,171 @@ def replay(
 ) -> Replay:
     """Run ``pipeline`` over every frame of ``source`` and write the outputs into ``out``.
 
+    Whatever ends the run early (the source, a failed write, SIGINT or SIGTERM), the last
+    command is a zero one with the reason, and every output that could be finished is
+    renamed into place (the video playable, the bag indexed); an output whose writes failed
+    is not, and ``summary["not_written"]`` says why.
+
     Args:
         source: the frames (their stamps drive the filter, so a replay is deterministic).
         pipeline: the segmenter and planner.
-        out: output folder; a previous run's outputs there are replaced or removed.
+        out: output folder; a previous run's outputs there are replaced or removed at the end.
+            It must not be, or hold, the source.
         video: write ``overlay.mp4`` (at the source's frame rate where it has one, else ``fps``).
         bag: ``"ros1"`` (``out.bag``), ``"mcap"`` (``out_mcap/``) or None.
         fps: the overlay's frame rate for sources without one.
         progress: show a progress bar.
 
     Raises:
-        SinkError: the output folder or the bag cannot be created (nothing has been sent).
+        SinkError: ``out`` is or holds the source, or the output folder or the bag cannot be
+            created (nothing has been sent or removed).
     """
-    prepare_out(out, video=video, bag=bag)
+    check_out(out, source)
+    staging = prepare_out(out)
+    try:
+        with _Signals() as signals:
+            return _replay(source, pipeline, out, staging, signals, video, bag, fps, progress)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def _replay(
+    source: FrameSource,
+    pipeline: NavigationPipeline,
+    out: Path,
+    staging: Path,
+    signals: _Signals,
+    video: bool,
+    bag: str | None,
+    fps: float,
+    progress: bool,
+) -> Replay:
     # The bag first: a folder where no bag can be written fails before commands.csv exists.
-    bag_sink = BagSink(out / BAG_NAMES[bag], fmt=bag) if bag else None
+    bag_sink = BagSink(staging / BAG_NAMES[bag], fmt=bag) if bag else None
     video_fps = float(getattr(source, "fps", fps) or fps)
     try:
         video_fps = check_fps(video_fps, f"{source.name}: frame rate")
     except SourceError as err:
         log.warning("%s; the overlay video plays at %g frames/s", err, fps)
         video_fps = fps
-    video_sink = VideoSink(out / "overlay.mp4", fps=video_fps) if video else None
-    commands = CommandLog(out / "commands.csv", out / "commands.json")
+    video_sink = VideoSink(staging / "overlay.mp4", fps=video_fps) if video else None
+    commands = CommandLog(staging / "commands.csv")
+    sinks: dict[str, CommandLog | VideoSink | BagSink] = {"commands.csv": commands}
+    if video_sink is not None:
+        sinks["overlay.mp4"] = video_sink
+    if bag_sink is not None and bag is not None:
+        sinks[BAG_NAMES[bag]] = bag_sink
+    not_written: dict[str, str] = {}  # output -> why it is not in place
     statuses: Counter[str] = Counter()
+    first_fault: str | None = None
     seg_ms: list[float] = []
     plan_ms: list[float] = []
     n = 0
     last_stamp = 0.0
     error: str | None = None
+    failure = ""  # what failed, for the output that failed
     rc = 0
+
+    def shown(text: str) -> str:  # messages name the outputs' final paths
+        return text.replace(f"{staging}{os.sep}", f"{out}{os.sep}")
+
     t0 = time.perf_counter()
     try:
         for frame in tqdm(source, total=len(source) or None, disable=not progress, unit="frame"):
             res = pipeline.step(frame)
             cmd = res.command
             last_stamp = frame.stamp_s
-            commands.write(frame.frame_id, cmd)
-            statuses[cmd.status.value] += 1
-            seg_ms.append(res.segment_ms)
-            plan_ms.append(res.plan_ms)
-            n += 1
-            if video_sink is not None:  # every frame, faults included (dimmed, with the reason)
-                video_sink.write(annotate(frame.image, res, pipeline.planner.camera))
-            if bag_sink is not None:
-                bag_sink.write(frame.image, frame.stamp_s, cmd)
+            with signals.shielded():  # a signal now is raised after this frame's writes
+                commands.write(frame.frame_id, cmd)
+                statuses[cmd.status.value] += 1
+                if cmd.status is CommandStatus.FAULT and first_fault is None:
+                    first_fault = cmd.reason
+                seg_ms.append(res.segment_ms)
+                plan_ms.append(res.plan_ms)
+                n += 1
+                if video_sink is not None:  # every frame, faults included (dimmed, the reason)
+                    video_sink.write(annotate(frame.image, res, pipeline.planner.camera))
+                if bag_sink is not None:
+                    bag_sink.write(frame.image, frame.stamp_s, cmd)
     except (Exception, KeyboardInterrupt) as err:
-        # Fail safe, whatever went wrong (the source, a sink, a bug): the last command is a
-        # zero one with the reason, and what was written so far is kept.
-        if isinstance(err, KeyboardInterrupt):
+        # Fail safe, whatever went wrong (the source, a sink, a bug, a signal): the last
+        # command is a zero one with the reason, and what was written so far is kept.
+        signals.stopping = True
+        if isinstance(err, Interrupted):
+            name = signal.Signals(err.signum).name
+            error, rc = f"interrupted ({name}) after {n} frames", 128 + err.signum
+        elif isinstance(err, KeyboardInterrupt):
             error, rc = f"interrupted after {n} frames", 130
         elif isinstance(err, SourceError):
             error, rc = f"source {source.name} failed after {n} frames: {err}", 1
         elif isinstance(err, TrailnavError | OSError):
-            error, rc = f"failed after {n} frames: {err}", 1
+            error, rc = f"failed after {n} frames: {shown(str(err))}", 1
         else:
-            error, rc = f"failed after {n} frames: {type(err).__name__}: {err}", 1
+            error, rc = f"failed after {n} frames: {type(err).__name__}: {shown(str(err))}", 1
             log.exception("unexpected error")
         log.error("%s -> zero velocity", error)
-        stop = VelocityCommand.zero(last_stamp, CommandStatus.FAULT, error)
+        failure = shown(str(err))
+    signals.stopping = True
+    if error is None and n == 0:
+        error, rc = f"no frames read from {source.name}", 1
+        log.error("%s -> zero velocity", error)
+    closed: set[str] = set()
+
+    def stop(reason: str) -> None:
+        """The final zero command, with the reason, to the commands and the bag if open."""
+        zero = VelocityCommand.zero(last_stamp, CommandStatus.FAULT, reason)
         # Each fail-safe write on its own: a sink that just failed may fail again.
-        writes = [("commands", lambda: commands.write(-1, stop))]
-        if bag_sink is not None:
-            writes.append(("bag", lambda: bag_sink.write_command(last_stamp, stop)))
+        writes: list[tuple[str, Callable[[], None]]] = [
+            ("commands", lambda: commands.write(-1, zero))
+        ]
+        if bag_sink is not None and not bag_sink.failed and "bag" not in closed:
+            writes.append(("bag", lambda: bag_sink.write_command(last_stamp, zero)))
         for what, write in writes:
             try:
                 write()
             except Exception as err2:  # reported; the other outputs are still written
-                log.error("could not write the zero command to the %s: %s", what, err2)
-    finally:
-        for sink in (commands, video_sink, bag_sink):
-            if sink is None:
-                continue
-            try:
-                sink.close()
-            except Exception as err3:  # reported; the other sinks are still closed
-                log.error("could not close %s: %s", type(sink).__name__, err3)
-                error = error or f"could not close {type(sink).__name__}: {err3}"
-                rc = rc or 1
+                log.error("could not write the zero command to the %s: %s", what, shown(str(err2)))
+
+    if error is not None:
+        # An output whose writes failed goes first: on a full disk that frees room for the
+        # zero command and the summaries.
+        for name, sink in sinks.items():
+            if sink.failed and not isinstance(sink, CommandLog):
+                sink.discard()
+                not_written[name] = failure
+        stop(error)
+    elif statuses[CommandStatus.FAULT.value] == n:
+        error, rc = f"every one of {n} frames faulted: first reason: {first_fault}", 1
+        log.error("%s", error)
+    # The video and the bag are finished before the commands, so that a failure there (the
+    # bag's index on a full disk) still ends the commands with a zero one.
+    for name, sink in [*list(sinks.items())[1:], ("commands.csv", commands)]:
+        if name in not_written:
+            continue
+        try:
+            sink.close()
+        except Exception as err3:  # reported; the other sinks are still closed
+            not_written[name] = shown(str(err3))
+            log.error("could not finish %s: %s", name, not_written[name])
+            sink.discard()
+            if error is None and sink is not commands:
+                error, rc = not_written[name], 1
+                stop(error)
+        closed.add("bag" if sink is bag_sink else name)
+    try:
+        write_json(staging / "commands.json", {"commands": commands.rows}, indent=1)
+    except SinkError as err4:
+        not_written["commands.json"] = shown(str(err4))
+        log.error("%s", not_written["commands.json"])
     wall = time.perf_counter() - t0
+    if video_sink is not None and "overlay.mp4" not in not_written and not video_sink.frames:
+        not_written["overlay.mp4"] = "no frame to write"
+    finished = [
+        name
+        for name in ("commands.csv", "commands.json", "overlay.mp4", BAG_NAMES.get(bag or ""))
+        if name and name not in not_written and (staging / name).exists()
+    ]
+    not_written.update(commit_outputs(out, staging, finished))
     summary: dict[str, Any] = {
         "source": source.name,
         "frames": n,
@@ -222,9 +455,20 @@ def replay(
         "plan_ms_median": round(sorted(plan_ms)[len(plan_ms) // 2], 3) if plan_ms else None,
         "statuses": dict(statuses),
         "error": error,
+        "not_written": not_written,
     }
     if video_sink is not None:
         summary["video_frames"] = video_sink.frames
         summary["video_frames_resized"] = video_sink.resized
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    return Replay(summary, rc if error else 0)
+    try:
+        write_json(staging / "summary.json", summary)
+        os.replace(staging / "summary.json", out / "summary.json")
+    except (SinkError, OSError) as err5:
+        not_written["summary.json"] = shown(str(err5))
+        log.error("%s", not_written["summary.json"])
+        with contextlib.suppress(OSError):  # a previous run's summary would be taken for this one's
+            (out / "summary.json").unlink(missing_ok=True)
+    if not_written and error is None:
+        error, rc = "outputs not written: " + "; ".join(not_written.values()), 1
+        summary["error"] = error
+    return Replay(json_safe(summary), rc if error else 0)

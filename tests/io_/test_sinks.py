@@ -1,13 +1,15 @@
 import csv
 import json
+from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
 from trailnav.io import BagSource, VideoSource
 from trailnav.io.images import SinkError
-from trailnav.io.sinks import BagSink, CommandLog, VideoSink
+from trailnav.io.sinks import BagSink, CommandLog, VideoSink, write_json
 from trailnav.types import CommandStatus, VelocityCommand
 
 
@@ -61,3 +63,55 @@ def test_video_sink_roundtrip(tmp_path):
     sink.close()
     assert sink.frames == 4
     assert len(list(VideoSource(tmp_path / "v.mp4"))) == 4
+
+
+def test_command_log_on_a_full_disk_names_the_file(tmp_path):
+    # /dev/full fails every write with ENOSPC, as a full disk does.
+    with pytest.raises(SinkError, match=r"/dev/full: cannot write the command log \(No space"):
+        CommandLog(Path("/dev/full"))
+    log = CommandLog(tmp_path / "cmd.csv", Path("/dev/full"))
+    log.write(0, cmd(0))
+    with pytest.raises(SinkError, match=r"/dev/full: cannot write \(No space left on device\)"):
+        log.close()
+
+
+def test_json_outputs_are_strict_json_with_null_for_non_finite_numbers(tmp_path):
+    with CommandLog(tmp_path / "cmd.csv", tmp_path / "cmd.json") as log:
+        log.write(0, VelocityCommand(float("nan"), 0.0, float("inf"), 0.0, CommandStatus.FAULT))
+    text = (tmp_path / "cmd.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    row = json.loads(text)["commands"][0]
+    assert row["vx_m_s"] is None and row["yaw_rate_rad_s"] is None and row["vy_m_s"] == 0.0
+    write_json(tmp_path / "s.json", {"iou": np.float32("nan"), "m": [1.0, -np.inf]})
+    assert json.loads((tmp_path / "s.json").read_text()) == {"iou": None, "m": [1.0, None]}
+    with pytest.raises(SinkError, match="/dev/full"):
+        write_json(Path("/dev/full"), {"a": 1})
+
+
+def test_video_sink_that_cannot_write_is_an_error_and_discards_its_file(tmp_path):
+    full = tmp_path / "full.mp4"
+    full.symlink_to("/dev/full")
+    sink = VideoSink(full, fps=4.0)
+    with pytest.raises(SinkError, match="full.mp4: OpenCV cannot open an mp4 writer"):
+        sink.write(np.zeros((48, 64, 3), np.uint8))
+    assert sink.failed
+    # A video whose file is cut short is not taken for a finished one at close.
+    path = tmp_path / "v.mp4"
+    sink = VideoSink(path, fps=4.0)
+    for i in range(3):
+        sink.write(np.full((48, 64, 3), 60 * i, np.uint8))
+    sink._writer.release()  # finish it, then lose its end, as a full disk does
+    path.write_bytes(path.read_bytes()[:200])
+    sink._writer = cv2.VideoWriter()
+    with pytest.raises(SinkError, match="v.mp4: the finished video holds 0 of the 3 frames"):
+        sink.close()
+    sink.discard()
+    assert not path.exists()
+
+
+def test_bag_sink_never_replaces_an_existing_path(tmp_path):
+    path = tmp_path / "out.bag"
+    path.write_bytes(b"the input bag")
+    with pytest.raises(SinkError, match="out.bag: exists"):
+        BagSink(path)
+    assert path.read_bytes() == b"the input bag"

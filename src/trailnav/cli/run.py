@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
 from trailnav.config import NavigationConfig, load_yaml
 from trailnav.io.sources import check_fps
 from trailnav.navigation.pipeline import NavigationPipeline
-from trailnav.runner import open_source, replay
+from trailnav.runner import check_out, open_source, replay
 from trailnav.segmentation.backends import load_segmenter
 
 __all__ = ["add_parser", "cmd_run", "load_navigation_config"]
@@ -35,7 +36,11 @@ def add_parser(sub: Any) -> None:
         description="Process every frame of the source (frame stamps drive the filter, so a "
         "replay is deterministic); write commands.csv, commands.json, overlay.mp4 and, with "
         "--bag, a ROS 1 bag (or with --bag mcap a ROS 2 MCAP bag) with the images and /cmd_vel "
-        "Twists; print rates and a summary.",
+        "Twists; print rates and a summary. Outputs are written in a hidden staging folder in "
+        "--out and renamed into place at the end. SIGINT and SIGTERM stop the run with a final "
+        "zero command and finished outputs (exit 130 / 143); a failed write (a full disk) stops "
+        "it with a zero command and an error naming the file; a run with no frame read, or "
+        "whose every frame faulted, exits 1.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -58,7 +63,8 @@ def add_parser(sub: Any) -> None:
         "--out",
         type=Path,
         default=Path("runs/run"),
-        help="output folder (a previous run's outputs there are replaced or removed)",
+        help="output folder, which must not be or hold the source (a previous run's outputs "
+        "there are replaced or removed at the end)",
     )
     p.add_argument("--no-video", action="store_true", help="do not write overlay.mp4")
     p.add_argument(
@@ -87,11 +93,16 @@ PROVIDERS_HELP = (
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    """Run the pipeline over the source; 0 when every frame was processed."""
+    """Run the pipeline over the source; 0 when every frame was processed.
+
+    1 when the source or an output failed, no frame was read or every frame faulted (the
+    reason on stderr and in the summary's ``error``), 130 / 143 after SIGINT / SIGTERM.
+    """
     # Everything that can be wrong with the inputs fails here, before any command is sent.
     check_fps(args.fps, "--fps")
     nav = load_navigation_config(args.config)
     source = open_source(args.source, topic=args.topic, fps=args.fps)
+    check_out(args.out, source)
     pipeline = NavigationPipeline(load_segmenter(args.model, args.providers), nav)
     result = replay(
         source,
@@ -103,4 +114,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         progress=not args.quiet,
     )
     print(json.dumps(result.summary, indent=2))
+    if result.rc:
+        print(f"trailnav run: error: {result.summary['error']}", file=sys.stderr)
     return result.rc

@@ -2,16 +2,22 @@
 
 The bag is ROS 1 (``out.bag``) or a ROS 2 bag in MCAP storage (``out_mcap/``).
 Sinks write as they go and are closed in a ``finally`` by the runner, so a run that dies
-midway keeps everything written so far.
+midway keeps everything written so far. Every write is checked: one that fails (a full disk,
+OpenCV's video writer refusing a frame) raises :class:`SinkError` naming the file and the
+cause, and marks the sink ``failed``; :meth:`discard` then removes what it wrote. JSON is
+strict (:func:`write_json`): NaN and infinities are written as null.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import logging
 import math
+import os
 import shutil
+from collections.abc import Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -24,9 +30,44 @@ from trailnav.io.images import SinkError
 from trailnav.io.overlay import open_video
 from trailnav.types import VelocityCommand
 
-__all__ = ["BAG_FORMATS", "BagSink", "CommandLog", "VideoSink"]
+__all__ = ["BAG_FORMATS", "BagSink", "CommandLog", "VideoSink", "json_safe", "write_json"]
 
 log = logging.getLogger(__name__)
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` with every NaN or infinite float (numpy's included) replaced by None.
+
+    >>> json_safe({"iou": float("nan"), "n": [1, float("inf"), 0.5]})
+    {'iou': None, 'n': [1, None, 0.5]}
+    """
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value
+
+
+def write_json(path: Path, value: Any, indent: int | None = 2) -> None:
+    """Write ``value`` as strict JSON (non-finite numbers as null), flushed to the disk.
+
+    Raises:
+        SinkError: the file cannot be written (naming it and the cause: a full disk, ...).
+    """
+    text = json.dumps(json_safe(value), indent=indent, allow_nan=False)
+    try:
+        with path.open("w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as err:
+        raise SinkError(f"{path}: cannot write ({err.strerror or err})") from err
+
+
+def _os_error(path: Path, what: str, err: OSError) -> SinkError:
+    return SinkError(f"{path}: cannot {what} ({err.strerror or err})")
 
 
 class CommandLog:
@@ -35,18 +76,32 @@ class CommandLog:
     FIELDS = ("frame", "stamp_s", "vx_m_s", "vy_m_s", "yaw_rate_rad_s", "status", "reason")
 
     def __init__(self, csv_path: Path, json_path: Path | None = None) -> None:
+        self.path = csv_path
         try:
             csv_path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = csv_path.open("w", newline="")
         except OSError as err:
             raise SinkError(f"{csv_path}: cannot write the command log ({err.strerror})") from err
         self._csv = csv.writer(self._fh)
-        self._csv.writerow(self.FIELDS)
         self._json_path = json_path
         self.rows: list[dict[str, Any]] = []
+        self.failed = False
+        self._flushed(lambda: self._csv.writerow(self.FIELDS))
+
+    def _flushed(self, write: Any) -> None:
+        try:
+            write()
+            self._fh.flush()
+        except OSError as err:
+            self.failed = True
+            raise _os_error(self.path, "write the command log", err) from err
 
     def write(self, frame_id: int, cmd: VelocityCommand) -> None:
-        """Append one command."""
+        """Append one command (the CSV row is flushed at once).
+
+        Raises:
+            SinkError: the row cannot be written (a full disk, ...).
+        """
         row = {
             "frame": frame_id,
             "stamp_s": round(cmd.stamp, 6),
@@ -57,15 +112,51 @@ class CommandLog:
             "reason": cmd.reason,
         }
         self.rows.append(row)
-        self._csv.writerow(row.values())
-        self._fh.flush()
+        self._flushed(lambda: self._csv.writerow(row.values()))
 
     def close(self) -> None:
-        """Close the CSV and write the JSON list."""
+        """Close the CSV (synced to the disk) and write the JSON list.
+
+        After a failed write the CSV is written again from the rows kept in memory, so a
+        log whose disk filled up and then had room again (the failed video removed) is
+        complete, its final zero row included.
+
+        Raises:
+            SinkError: either file cannot be finished.
+        """
         if not self._fh.closed:
-            self._fh.close()
+            try:
+                self._fh.flush()
+                os.fsync(self._fh.fileno())
+            except OSError:
+                self.failed = True
+            finally:
+                try:
+                    self._fh.close()
+                except OSError:  # what it held is rewritten below
+                    self.failed = True
+        if self.failed:
+            try:
+                with self.path.open("w", newline="") as fh:
+                    writer = csv.writer(fh)
+                    writer.writerow(self.FIELDS)
+                    writer.writerows(row.values() for row in self.rows)
+                    fh.flush()
+                    os.fsync(fh.fileno())
+            except OSError as err:
+                raise _os_error(self.path, "write the command log", err) from err
+            self.failed = False
         if self._json_path is not None:
-            self._json_path.write_text(json.dumps({"commands": self.rows}, indent=1))
+            write_json(self._json_path, {"commands": self.rows}, indent=1)
+
+    def discard(self) -> None:
+        """Close without finishing and remove both files (after a failed write)."""
+        if not self._fh.closed:
+            with contextlib.suppress(OSError):  # the data is being thrown away
+                self._fh.close()
+        for path in (self.path, self._json_path):
+            if path is not None:
+                path.unlink(missing_ok=True)
 
     def __enter__(self) -> CommandLog:
         return self
@@ -76,11 +167,24 @@ class CommandLog:
         self.close()
 
 
+def _space(path: Path) -> str:
+    """What the disk holding ``path`` has left, for an error message."""
+    try:
+        free = shutil.disk_usage(path.parent).free
+    except OSError:
+        return "the free space of its disk is unknown"
+    if free < 1 << 20:
+        return f"no space left on the device: {free} bytes free"
+    return f"{free / 1e6:.0f} MB free on its disk"
+
+
 class VideoSink:
     """An mp4 of annotated frames (RGB in), opened on the first frame's size.
 
     A frame of another size (a source whose frame size changes) is resized to the video's and
     counted in ``resized``, with a warning at the first: OpenCV's writer would drop it silently.
+    Every frame's write is checked (OpenCV's writer only warns), and :meth:`close` reads the
+    finished file's frame count back, so a video cut short by a full disk is an error.
 
     Raises:
         SinkError: ``fps`` is not a positive finite rate of at most 1000 frames/s.
@@ -100,12 +204,25 @@ class VideoSink:
         self._size: tuple[int, int] | None = None  # (width, height)
         self.frames = 0
         self.resized = 0
+        self.failed = False
+
+    def _fail(self, message: str) -> SinkError:
+        self.failed = True
+        return SinkError(f"{self.path}: {message} ({_space(self.path)})")
 
     def write(self, image_rgb: npt.NDArray[np.uint8]) -> None:
-        """Append one frame (resized to the video's size where it differs)."""
+        """Append one frame (resized to the video's size where it differs).
+
+        Raises:
+            SinkError: the writer cannot be opened or did not take the frame (a full disk).
+        """
         h, w = image_rgb.shape[:2]
         if self._writer is None:
-            self._writer = open_video(self.path, self.fps, (w, h))
+            try:
+                self._writer = open_video(self.path, self.fps, (w, h))
+            except SinkError as err:
+                self.failed = True
+                raise SinkError(f"{err} ({_space(self.path)})") from err
             self._size = (w, h)
         elif (w, h) != self._size:
             assert self._size is not None
@@ -123,14 +240,38 @@ class VideoSink:
                 cv2.resize(image_rgb, self._size, interpolation=cv2.INTER_AREA), np.uint8
             )
             self.resized += 1
-        self._writer.write(np.ascontiguousarray(image_rgb[:, :, ::-1]))
+        ok: Any = self._writer.write(np.ascontiguousarray(image_rgb[:, :, ::-1]))
+        # OpenCV 5 returns whether the frame went out; OpenCV 4 returns None, and a full disk
+        # is all that can be seen from here (the frame count is checked at close either way).
+        if ok is False or (ok is None and shutil.disk_usage(self.path.parent).free == 0):
+            raise self._fail(f"OpenCV could not write frame {self.frames} of the video")
         self.frames += 1
 
     def close(self) -> None:
-        """Finish the file."""
+        """Finish the file and check that it holds every frame written.
+
+        Raises:
+            SinkError: the finished file is not a video of every frame (a full disk).
+        """
+        if self._writer is None:
+            return
+        self._writer.release()
+        self._writer = None
+        cap = cv2.VideoCapture(str(self.path))
+        found = int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) if cap.isOpened() else 0
+        cap.release()
+        if found < self.frames:
+            raise self._fail(
+                f"the finished video holds {found} of the {self.frames} frames written, "
+                "OpenCV could not finish it"
+            )
+
+    def discard(self) -> None:
+        """Close without finishing and remove the file (after a failed write)."""
         if self._writer is not None:
             self._writer.release()
             self._writer = None
+        self.path.unlink(missing_ok=True)
 
 
 BAG_FORMATS = ("ros1", "mcap")
@@ -139,8 +280,12 @@ BAG_FORMATS = ("ros1", "mcap")
 class BagSink:
     """A bag with the input images and the geometry_msgs/Twist commands beside them.
 
+    Every write is checked: a failed one (a full disk) raises :class:`SinkError` and marks
+    the sink ``failed``.
+
     Args:
-        path: ``out.bag`` for a ROS 1 bag; for ``mcap`` a ROS 2 bag folder (``metadata.yaml``
+        path: a new path (an existing one is refused, never replaced): ``out.bag`` for a ROS 1
+            bag; for ``mcap`` a ROS 2 bag folder (``metadata.yaml``
             and ``<folder name>.mcap``, the file Foxglove opens directly).
         fmt: ``ros1`` (rosbag v2.0) or ``mcap`` (ROS 2 bag, MCAP storage, CDR messages).
         image_topic, cmd_topic: where the images (rgb8) and the Twists go.
@@ -166,13 +311,11 @@ class BagSink:
         self.fmt = fmt
         self._ros1 = fmt == "ros1"
         self._ts = get_typestore(Stores.ROS1_NOETIC if self._ros1 else Stores.ROS2_JAZZY)
-        if path.is_dir():
-            shutil.rmtree(path)
-        elif path.exists():
-            path.unlink()
-        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.exists():  # never a bag over a file that might be the input
+            raise SinkError(f"{path}: exists; a bag is written to a new path only")
         writer: Any
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
             if self._ros1:
                 writer = Writer1(path)
             else:
@@ -180,7 +323,8 @@ class BagSink:
             writer.open()
         except Exception as err:
             raise SinkError(f"{path}: cannot write a bag here ({err})") from err
-        self._writer = writer
+        self._writer: Any = writer
+        self.failed = False
         self._img = writer.add_connection(image_topic, "sensor_msgs/msg/Image", typestore=self._ts)
         self._cmd = writer.add_connection(cmd_topic, "geometry_msgs/msg/Twist", typestore=self._ts)
         self._seq = 0
@@ -211,9 +355,18 @@ class BagSink:
             data=np.ascontiguousarray(image_rgb).reshape(-1),
         )
         t_ns = max(int(stamp_s * 1e9), 1)
-        self._writer.write(self._img, t_ns, self._serialize(img))
+        self._write(self._img, t_ns, self._serialize(img))
         self.write_command(stamp_s, cmd)
         self._seq += 1
+
+    def _write(self, connection: Any, t_ns: int, data: bytes) -> None:
+        if self._writer is None:
+            raise SinkError(f"{self.path}: the bag is closed")
+        try:
+            self._writer.write(connection, t_ns, data)
+        except OSError as err:
+            self.failed = True
+            raise _os_error(self.path, "write to the bag", err) from err
 
     def write_command(self, stamp_s: float, cmd: VelocityCommand) -> None:
         """Write a Twist alone (the zero command that ends a run whose source failed)."""
@@ -223,10 +376,36 @@ class BagSink:
             linear=vec(x=cmd.vx, y=cmd.vy, z=0.0), angular=vec(x=0.0, y=0.0, z=cmd.yaw_rate)
         )
         t_ns = max(int(stamp_s * 1e9), 1)
-        self._writer.write(self._cmd, t_ns, self._serialize(twist))
+        self._write(self._cmd, t_ns, self._serialize(twist))
 
     def close(self) -> None:
-        """Finish the bag (its index, or the ROS 2 bag's metadata, is written here)."""
+        """Finish the bag (its index, or the ROS 2 bag's metadata, is written here).
+
+        Raises:
+            SinkError: the index or the metadata cannot be written (a full disk).
+        """
         if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+            writer, self._writer = self._writer, None
+            try:
+                writer.close()
+            except OSError as err:
+                self.failed = True
+                raise _os_error(self.path, "finish the bag", err) from err
+
+    def discard(self) -> None:
+        """Remove the bag without finishing it (after a failed write).
+
+        Its files are emptied first: an open file that is only unlinked keeps its space.
+        """
+        files = sorted(self.path.rglob("*")) if self.path.is_dir() else [self.path]
+        for f in files:
+            with contextlib.suppress(OSError):
+                if f.is_file():
+                    os.truncate(f, 0)
+        if self.path.is_dir():
+            shutil.rmtree(self.path, ignore_errors=True)
+        else:
+            self.path.unlink(missing_ok=True)
+        # Not the writer's close: it would write its buffered chunk and index again. Its file
+        # handles close with it.
+        self._writer = None
