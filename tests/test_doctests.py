@@ -10,6 +10,7 @@ import pytest
 MODULES = (
     "trailnav.config.checks",
     "trailnav.config.loading",
+    "trailnav.config.yamlfile",
     "trailnav.data.boxes",
     "trailnav.errors",
     "trailnav.sim.box_labels",

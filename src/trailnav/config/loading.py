@@ -9,8 +9,7 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
-import yaml
-
+from trailnav.config.yamlfile import brief, read_yaml
 from trailnav.errors import ConfigError
 
 __all__ = ["from_dict", "load_yaml", "to_dict"]
@@ -28,11 +27,11 @@ def _check_value(name: str, tp: Any, value: Any) -> Any:
     args = typing.get_args(tp)
     if dataclasses.is_dataclass(tp) and isinstance(tp, type):
         if not isinstance(value, dict):
-            raise ConfigError(f"{name}: expected a mapping for {tp.__name__}, got {value!r}")
+            raise ConfigError(f"{name}: expected a mapping for {tp.__name__}, got {brief(value)}")
         return from_dict(tp, value, prefix=name)
     if origin is Literal:
         if value not in args:
-            raise ConfigError(f"{name}: {value!r} is not one of {list(args)}")
+            raise ConfigError(f"{name}: {brief(value)} is not one of {list(args)}")
         return value
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
@@ -41,25 +40,25 @@ def _check_value(name: str, tp: Any, value: Any) -> Any:
         return _check_value(name, inner[0], value)
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{name}: expected true/false, got {value!r}")
+            raise ConfigError(f"{name}: expected true/false, got {brief(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{name}: expected an integer, got {value!r}")
+            raise ConfigError(f"{name}: expected an integer, got {brief(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{name}: expected a number, got {value!r}")
+            raise ConfigError(f"{name}: expected a number, got {brief(value)}")
         if not math.isfinite(float(value)):
-            raise ConfigError(f"{name}: expected a finite number, got {value!r}")
+            raise ConfigError(f"{name}: expected a finite number, got {brief(value)}")
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{name}: expected a string, got {value!r}")
+            raise ConfigError(f"{name}: expected a string, got {brief(value)}")
         return value
     if origin is tuple:
         if not isinstance(value, list | tuple):
-            raise ConfigError(f"{name}: expected a list, got {value!r}")
+            raise ConfigError(f"{name}: expected a list, got {brief(value)}")
         elem = args[0] if args else Any
         return tuple(_check_value(f"{name}[{i}]", elem, v) for i, v in enumerate(value))
     return value
@@ -78,14 +77,15 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
     trailnav.errors.ConfigError: filter.improved.latency_s: expected a finite number >= 0, got -1.0
     """
     if not isinstance(data, dict):
-        raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {data!r}")
+        raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {brief(data)}")
     hints = typing.get_type_hints(cls)
     all_fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     fields = {f.name for f in all_fields}
-    unknown = sorted(set(data) - fields)
+    unknown = sorted(set(data) - fields, key=str)
     if unknown:
         raise ConfigError(
-            f"{prefix or cls.__name__}: unknown key(s) {unknown}; valid keys are {sorted(fields)}"
+            f"{prefix or cls.__name__}: unknown key(s) {brief(unknown)}; "
+            f"valid keys are {sorted(fields)}"
         )
     missing = [
         f.name
@@ -106,14 +106,14 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
 
 
 def load_yaml(cls: type[T], path: str | Path) -> T:
-    """Read a YAML file into dataclass ``cls``, naming the file in any error."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except OSError as err:
-        raise ConfigError(f"{path}: cannot read config file ({err.strerror})") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from err
+    """Read a YAML file into dataclass ``cls``, naming the file in any error.
+
+    The file is read by :func:`~trailnav.config.yamlfile.read_yaml`: aliases, merge keys and
+    duplicate keys are refused, and ``1e6`` is a number.
+    """
+    data = read_yaml(path)
+    if data is None:
+        data = {}
     try:
         return from_dict(cls, data)
     except ConfigError as err:

@@ -31,11 +31,12 @@ from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-import yaml
 
+from trailnav.config.yamlfile import read_yaml
 from trailnav.data.base import Sample, SegmentationDataset
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import IMAGE_EXTENSIONS, read_rgb
+from trailnav.errors import ConfigError
 from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE
 
 __all__ = [
@@ -324,9 +325,12 @@ class BoxDataset(SegmentationDataset):
             p = folder / "data.yaml"
             if p.is_file():
                 try:
-                    raw: Any = (yaml.safe_load(p.read_text()) or {}).get("names")
-                except yaml.YAMLError as err:
-                    raise DatasetError(f"{p}: not valid YAML ({err})") from err
+                    data: Any = read_yaml(p) or {}
+                except ConfigError as err:
+                    raise DatasetError(str(err)) from err
+                if not isinstance(data, dict):
+                    raise DatasetError(f"{p}: expected a mapping with a 'names' list or mapping")
+                raw = data.get("names")
                 if isinstance(raw, dict):
                     return [str(raw[k]) for k in sorted(raw, key=int)]
                 if isinstance(raw, list):

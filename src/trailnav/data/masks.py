@@ -27,12 +27,13 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import yaml
 
+from trailnav.config.yamlfile import read_yaml
 from trailnav.data.base import FilePairs, Sample, check_pair
 from trailnav.data.errors import DatasetError
 from trailnav.data.io import image_label_paths, read_label, read_rgb
 from trailnav.data.taxonomy import INVALID, apply_lut, class_id
+from trailnav.errors import ConfigError
 
 __all__ = ["MaskDataset", "MaskMapping", "load_mapping", "packaged_mappings"]
 
@@ -106,14 +107,14 @@ def load_mapping(mapping: str | Path | Mapping[str, Any]) -> MaskMapping:
     path = Path(mapping)
     if not path.exists() and str(mapping) in packaged_mappings():
         path = _PACKAGED / f"{mapping}.yaml"
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError as err:
+    if not path.exists():
         raise DatasetError(
             f"{path}: mapping file not found (shipped mappings: {', '.join(packaged_mappings())})"
-        ) from err
-    except (OSError, yaml.YAMLError) as err:
-        raise DatasetError(f"{path}: cannot read the mapping YAML ({err})") from err
+        )
+    try:
+        data = read_yaml(path)
+    except ConfigError as err:
+        raise DatasetError(str(err)) from err
     return _parse_mapping(data, str(path))
 
 
