@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 from pathlib import Path
 from typing import Any
 
+from trailnav.cli.arguments import IMAGE_SUFFIXES, check_output_file, positive_int
 from trailnav.errors import ConfigError
 
 __all__ = ["add_parser", "cmd_eval", "dataset_from_args"]
@@ -32,6 +35,9 @@ examples:
 images/ + labels/ with --mapping (CamVid: --mapping camvid) -> masks;
 annotations/*.xml -> voc; annotations.json -> coco; labels_yolo/ -> yolo; *.json in labels/ or
 beside the images -> labelme (LabelMe polygons).
+
+In --json a metric that is undefined (a class in neither the labels nor the predictions) is
+null. When no image has a labelled pixel, nothing is scored and eval exits with code 1.
 """
 
 KINDS = ("auto", "cityscapes", "voc", "coco", "yolo", "masks", "labelme")
@@ -61,13 +67,19 @@ def add_parser(sub: Any) -> None:
         default="full",
         help="a generated garden set: evaluate on its full labels or its boxes",
     )
-    p.add_argument("--limit", type=int, help="evaluate only the first N images")
+    p.add_argument("--limit", type=positive_int, help="evaluate only the first N images")
     p.add_argument("--skip-bad", action="store_true", help="report and skip bad files")
-    p.add_argument("--json", type=Path, help="write the metrics as JSON here")
-    p.add_argument("--overlay", type=Path, help="write a raw | prediction | label grid (PNG)")
-    p.add_argument("--overlay-count", type=int, default=6, help="rows of the overlay grid")
+    p.add_argument(
+        "--json", type=Path, help="write the metrics as JSON here (null where undefined)"
+    )
+    p.add_argument(
+        "--overlay",
+        type=Path,
+        help="write a raw | prediction | label grid (.png, .jpg, .bmp, .tif or .webp)",
+    )
+    p.add_argument("--overlay-count", type=positive_int, default=6, help="rows of the overlay grid")
     p.add_argument("--device", default="cpu", help="torch device for --checkpoint")
-    p.add_argument("--threads", type=int, help="ONNX Runtime intra-op threads")
+    p.add_argument("--threads", type=positive_int, help="ONNX Runtime intra-op threads")
     p.set_defaults(func=cmd_eval)
 
 
@@ -131,6 +143,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from trailnav.segmentation.backends import OnnxSegmenter, Segmenter
     from trailnav.training.evaluate import evaluate
 
+    if args.json is not None:
+        check_output_file(args.json, "--json")
+    if args.overlay is not None:
+        check_output_file(args.overlay, "--overlay", IMAGE_SUFFIXES)
     dataset = dataset_from_args(args)
     seg: Segmenter
     if args.model is not None:
@@ -150,9 +166,18 @@ def cmd_eval(args: argparse.Namespace) -> int:
         overlay_count=args.overlay_count,
     )
     m = res.metrics
+    if m.pixels == 0:
+        print(
+            f"trailnav eval: error: {args.data}: none of the {res.images} evaluated images has a "
+            "labelled pixel (every label is ignore, 255), so nothing was scored; check the "
+            "labels, --kind, --labels and --mapping",
+            file=sys.stderr,
+        )
+        return 1
     print(f"{what} on {res.images} images of {args.data} ({type(dataset).__name__}):")
     for name, iou in zip(m.class_names, m.iou, strict=True):
-        print(f"  IoU {name:<14} {iou:.4f}")
+        shown = f"{iou:.4f}" if math.isfinite(iou) else "n/a (in neither labels nor predictions)"
+        print(f"  IoU {name:<14} {shown}")
     print(f"  mIoU               {m.miou:.4f}")
     trav = res.mean_image_iou(m.class_names[0])
     if trav is not None:

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from trailnav.cli.arguments import check_output_file, input_side_px, positive_int
 from trailnav.errors import ConfigError
 
 __all__ = ["add_parser", "calibration_frames", "cmd_export"]
@@ -39,8 +40,16 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--checkpoint", type=Path, required=True, help="a training checkpoint (.pt)")
     p.add_argument("--out", type=Path, required=True, help="the fp32 .onnx file")
-    p.add_argument("--height", type=int, help="input height (default: the checkpoint's)")
-    p.add_argument("--width", type=int, help="input width (default: the checkpoint's)")
+    p.add_argument(
+        "--height",
+        type=input_side_px,
+        help="input height, a multiple of 8 up to 2048 (default: the checkpoint's)",
+    )
+    p.add_argument(
+        "--width",
+        type=input_side_px,
+        help="input width, a multiple of 8 up to 2048 (default: the checkpoint's)",
+    )
     p.add_argument("--int8", action="store_true", help="also write a static int8 model")
     p.add_argument("--int8-out", type=Path, help="the int8 file (default OUT stem + _int8)")
     p.add_argument("--calibration", type=Path, help="folder of calibration images")
@@ -51,7 +60,10 @@ def add_parser(sub: Any) -> None:
         "(TrainConfig.init); the bundled model's are trailnav/models/bundled_weights.pt",
     )
     p.add_argument(
-        "--calibration-frames", type=int, default=64, help="calibration images used (default 64)"
+        "--calibration-frames",
+        type=positive_int,
+        default=64,
+        help="calibration images used (default 64)",
     )
     p.set_defaults(func=cmd_export)
 
@@ -84,15 +96,19 @@ def cmd_export(args: argparse.Namespace) -> int:
     from trailnav.segmentation.export import export_onnx, quantize_int8
     from trailnav.training.checkpoint import model_from_checkpoint
 
+    if args.calibration is not None and not args.int8:
+        raise ConfigError("--calibration is only used with --int8")
+    out8 = args.int8_out or args.out.with_name(f"{args.out.stem}_int8{args.out.suffix}")
+    check_output_file(args.out, "--out")
+    if args.int8:
+        check_output_file(out8, "--int8-out")
+    if args.weights_out is not None:
+        check_output_file(args.weights_out, "--weights-out")
     model: Any = model_from_checkpoint(args.checkpoint)
     h0, w0 = model.config.input_size
     size = (args.height or h0, args.width or w0)
-    if args.calibration is not None and not args.int8:
-        raise ConfigError("--calibration is only used with --int8")
     frames = None
     if args.int8:
-        if args.calibration_frames < 1:
-            raise ConfigError("--calibration-frames: expected at least 1")
         frames = calibration_frames(args.calibration, args.calibration_frames, size)
     rep = export_onnx(model, args.out, input_size=size, check_images=frames[:4] if frames else None)
     print(
@@ -102,7 +118,6 @@ def cmd_export(args: argparse.Namespace) -> int:
     )
     if args.int8:
         assert frames is not None
-        out8 = args.int8_out or args.out.with_name(f"{args.out.stem}_int8{args.out.suffix}")
         q = quantize_int8(args.out, out8, frames)
         src = args.calibration or "rendered garden frames"
         print(

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from pathlib import Path
 from typing import Any
 
+from trailnav.cli.arguments import check_output_dir, check_output_file
 from trailnav.errors import ConfigError
 
 __all__ = ["add_parser", "cmd_train", "resolve_config_path"]
@@ -23,7 +23,9 @@ examples:
 presets (src/trailnav/training/configs/): default, paper, sim, bundled, bundled_refine, site.
 Relative dataset paths in a
 config are taken from --data-root (default: the current folder). The run folder gets
-config.yaml (the resolved config), last.pt / best.pt, history.json, loss.png, tensorboard/.
+config.yaml (the resolved config), last.pt / best.pt, history.json, loss.png, tensorboard/
+(null in the JSON files where a metric is undefined). A training epoch or a validation set
+without one labelled pixel (every label ignore) stops the run with an error.
 """
 
 
@@ -106,6 +108,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from trailnav.training.loop import train
 
     out = args.out or Path("runs/train") / path.stem
+    check_output_dir(out, "--out")
+    if args.json is not None:
+        check_output_file(args.json, "--json")
     summary = train(
         cfg,
         out,
@@ -134,8 +139,13 @@ def cmd_train(args: argparse.Namespace) -> int:
             f"last epoch: train loss {last['train_loss']:.4f}, val loss {last['val_loss']:.4f}, "
             f"mIoU {last['miou']:.3f}, traversable IoU {trav:.3f}"
         )
-    print(f"checkpoints: {summary['checkpoint']}, {summary['best_checkpoint']}")
+    if summary["best_checkpoint"] is not None:
+        print(f"checkpoints: {summary['checkpoint']}, {summary['best_checkpoint']}")
+    else:
+        print(f"checkpoint: {summary['checkpoint']} (no epoch was best: no best.pt)")
     if args.json:
+        from trailnav.training.metrics import json_text
+
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(summary, indent=1, default=str))
+        args.json.write_text(json_text(summary, default=str))
     return 0

@@ -6,7 +6,6 @@ import torch; :func:`evaluate_checkpoint` does, through the torch backend.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,8 +17,9 @@ import numpy.typing as npt
 
 from trailnav.data.base import BadItem, SegmentationDataset
 from trailnav.data.errors import DatasetError
+from trailnav.io.images import SinkError
 from trailnav.segmentation.backends import Segmenter
-from trailnav.training.metrics import ConfusionMatrix, SegmentationMetrics
+from trailnav.training.metrics import ConfusionMatrix, SegmentationMetrics, json_text
 from trailnav.types import CLASS_COLORS_RGB, IGNORE
 
 __all__ = ["EvalResult", "colour_class_map", "evaluate", "evaluate_checkpoint", "overlay_grid"]
@@ -125,13 +125,25 @@ def evaluate(
         tuple(per_image),
     )
     if json_path is not None:
-        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
-        Path(json_path).write_text(json.dumps(result.as_dict(), indent=1))
+        path = Path(json_path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json_text(result.as_dict()))
+        except OSError as err:
+            raise SinkError(f"{path}: cannot write the metrics ({err.strerror or err})") from err
     if overlay_path is not None and panels:
         grid = overlay_grid([p[0] for p in panels], [p[1] for p in panels], [p[2] for p in panels])
         out = Path(overlay_path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        cv2.imwrite(str(out), np.ascontiguousarray(grid[:, :, ::-1]))
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            ok = cv2.imwrite(str(out), np.ascontiguousarray(grid[:, :, ::-1]))
+        except (OSError, cv2.error) as err:
+            raise SinkError(f"{out}: cannot write the overlay image ({err})") from err
+        if not ok:
+            raise SinkError(
+                f"{out}: OpenCV could not write the overlay image (a writable folder and an "
+                "image extension such as .png?)"
+            )
     return result
 
 

@@ -14,7 +14,6 @@ statistics are summed over processes, and only rank 0 writes files.
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import math
 import os
@@ -33,6 +32,7 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 
 from trailnav.config import to_dict
 from trailnav.data.base import SegmentationDataset
+from trailnav.data.errors import DatasetError
 from trailnav.data.mixing import MixedDataset, weighted_indices
 from trailnav.data.transforms import augment, resize_pair, to_chw_float
 from trailnav.segmentation.errors import ModelError
@@ -40,7 +40,7 @@ from trailnav.segmentation.registry import create_model
 from trailnav.training.checkpoint import load_checkpoint, load_init_weights, save_checkpoint
 from trailnav.training.config import TrainConfig
 from trailnav.training.datasets import build_datasets
-from trailnav.training.metrics import ConfusionMatrix, metrics_from_confusion
+from trailnav.training.metrics import ConfusionMatrix, json_text, metrics_from_confusion
 from trailnav.training.plots import plot_losses
 from trailnav.types import CLASS_NAMES, IGNORE
 
@@ -295,7 +295,13 @@ def train(
             record: dict[str, Any] = {"epoch": epoch + 1, "lr": optimizer.param_groups[0]["lr"]}
             if distributed:
                 dist.all_reduce(stats)
-            record["train_loss"] = float(stats[0]) / max(float(stats[1]), 1.0)
+            if float(stats[1]) == 0:
+                raise DatasetError(
+                    f"epoch {epoch + 1}: none of the {n_draws} training samples drawn has a "
+                    "labelled pixel (every label is ignore, 255), so there is nothing to learn; "
+                    "check the labels and the mapping of the training sources"
+                )
+            record["train_loss"] = float(stats[0]) / float(stats[1])
             if val_loader is not None:
                 record.update(
                     _validate(model, val_loader, device, use_amp, distributed)
@@ -335,7 +341,7 @@ def train(
                 if is_best:
                     save_checkpoint(state, out / "best.pt")
                 save_checkpoint(state, out / "last.pt")
-                (out / "history.json").write_text(json.dumps(history, indent=1))
+                (out / "history.json").write_text(json_text(history))
                 plot_losses({"run": history}, out / "loss.png")
                 if writer is not None:
                     for k, v in record.items():
@@ -356,7 +362,7 @@ def train(
         "last": history[-1] if history else {},
         "stopped_early": stopped_early,
         "checkpoint": str(out / "last.pt"),
-        "best_checkpoint": str(out / "best.pt"),
+        "best_checkpoint": str(out / "best.pt") if (out / "best.pt").is_file() else None,
         "time_s": time.monotonic() - start,
         "world_size": world,
     }
@@ -422,8 +428,14 @@ def _validate(
     if distributed:
         dist.all_reduce(matrix)
         dist.all_reduce(stats)
+    if float(stats[1]) == 0:
+        raise DatasetError(
+            "validation: none of the validation images has a labelled pixel (every label is "
+            "ignore, 255), so no epoch can be scored; check the labels and the mapping of the "
+            "sources with use: val"
+        )
     m = metrics_from_confusion(matrix.numpy().astype(np.int64))
-    out = {"val_loss": float(stats[0] / stats[1]) if stats[1] > 0 else float("nan")}
+    out = {"val_loss": float(stats[0] / stats[1])}
     out["miou"] = m.miou
     out["pixel_accuracy"] = m.pixel_accuracy
     for name, v in zip(m.class_names, m.iou, strict=True):

@@ -7,15 +7,24 @@ the mean, as in the Cityscapes evaluation.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import json
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from trailnav.types import CLASS_NAMES, IGNORE
 
-__all__ = ["ConfusionMatrix", "SegmentationMetrics", "confusion_matrix", "metrics_from_confusion"]
+__all__ = [
+    "ConfusionMatrix",
+    "SegmentationMetrics",
+    "confusion_matrix",
+    "json_text",
+    "metrics_from_confusion",
+]
 
 
 def confusion_matrix(
@@ -50,7 +59,7 @@ class SegmentationMetrics:
     pixels: int = 0
 
     def as_dict(self) -> dict[str, float | int | dict[str, float]]:
-        """Plain data for JSON (NaN IoUs become None-free floats 'nan')."""
+        """Plain data (an absent class's IoU is NaN; :func:`json_text` writes it as null)."""
         return {
             "miou": self.miou,
             "pixel_accuracy": self.pixel_accuracy,
@@ -98,3 +107,24 @@ class ConfusionMatrix:
     def compute(self, class_names: Sequence[str] = CLASS_NAMES) -> SegmentationMetrics:
         """The metrics so far."""
         return metrics_from_confusion(self.matrix, class_names)
+
+
+def _finite(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def json_text(data: Any, *, default: Callable[[Any], Any] | None = None) -> str:
+    """``data`` as strict JSON (indented): every NaN or infinite float is written as null.
+
+    ``json.dumps`` writes ``NaN``, which most JSON parsers refuse.
+
+    >>> json_text({"miou": float("nan"), "iou": [0.5, float("inf")]}).split()
+    ['{', '"miou":', 'null,', '"iou":', '[', '0.5,', 'null', ']', '}']
+    """
+    return json.dumps(_finite(data), indent=1, allow_nan=False, default=default)
