@@ -11,7 +11,8 @@ Layers, lowest first (a module may import its own package and any lower layer):
 8. ``cli``; 9. ``__main__``.
 
 An import inside a function is allowed in ``cli`` (each subcommand loads what it runs) and,
-elsewhere, only of a module that needs torch, ROS or onnx when imported: those are optional.
+elsewhere, only of a module that needs torch, ROS, onnx or scipy (the simulator's) when
+imported: those are optional.
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ LAYERS = {
     "cli": 8,
     "__main__": 9,
 }
-OPTIONAL = ("torch", "rospy", "rclpy", "rosgraph", "onnx", "tf2_ros")  # heavy by design
+# heavy by design; scipy is the simulator's (the 'sim' extra), which the runtime does without
+OPTIONAL = ("torch", "rospy", "rclpy", "rosgraph", "onnx", "tf2_ros", "scipy")
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,6 @@ from trailnav.io.overlay import annotate
 from trailnav.io.sinks import BagSink, CommandLog, VideoSink
 from trailnav.io.sources import FrameSource, check_fps
 from trailnav.navigation.pipeline import NavigationPipeline
-from trailnav.sim.source import SimSource
 from trailnav.types import CommandStatus, VelocityCommand
 
 __all__ = ["BAG_NAMES", "OUTPUTS", "Replay", "open_source", "prepare_out", "replay"]
@@ -66,6 +65,12 @@ def open_source(spec: str | Path, topic: str | None = None, fps: float = 4.0) ->
             seed = int(text[4:])
         except ValueError:
             raise SourceError(f"{text}: expected sim:SEED with an integer seed") from None
+        try:  # the simulator (and its scipy) only when a simulated source is asked for
+            from trailnav.sim.source import SimSource
+        except ImportError as err:
+            raise SourceError(
+                f"{text}: the simulator needs the 'sim' extra (pip install 'trailnav[sim]'): {err}"
+            ) from err
         return SimSource(seed, fps=fps)
     return open_io_source(spec, topic=topic, fps=fps)
 

@@ -44,9 +44,10 @@ def test_the_runtime_segments_and_plans_with_torch_unimportable():
     assert out.stdout.startswith("ok")
 
 
-def test_trailnav_run_on_a_video_needs_neither_plots_nor_scikit_image_nor_torch(tmp_path):
+def test_trailnav_run_on_a_video_needs_neither_plots_nor_the_simulator_nor_torch(tmp_path):
     """``pip install 'trailnav[runtime]'`` is enough for ``trailnav run`` on a video: the run
-    goes through the bundled model with matplotlib, scikit-image and torch unimportable."""
+    goes through the bundled model with matplotlib, scikit-image, scipy (the simulator's) and
+    torch unimportable."""
     import json
 
     import cv2
@@ -67,7 +68,7 @@ def test_trailnav_run_on_a_video_needs_neither_plots_nor_scikit_image_nor_torch(
     code = "\n".join(
         [
             "import sys",
-            "for name in ('torch', 'matplotlib', 'skimage'):",
+            "for name in ('torch', 'matplotlib', 'skimage', 'scipy'):",
             "    sys.modules[name] = None  # any import of them now raises ImportError",
             "from trailnav.cli.main import main",
             f"rc = main(['run', '--source', {str(video)!r}, '--out', {str(tmp_path / 'out')!r},"
