@@ -4,30 +4,30 @@ from __future__ import annotations
 
 import doctest
 import importlib
+from pathlib import Path
 
 import pytest
 
-MODULES = (
-    "trailnav.config.checks",
-    "trailnav.config.loading",
-    "trailnav.config.yamlfile",
-    "trailnav.data.boxes",
-    "trailnav.errors",
-    "trailnav.sim.box_labels",
-    "trailnav.experiments.report",
-    "trailnav.navigation.arc",
-    "trailnav.navigation.compensation",
-    "trailnav.navigation.control",
-    "trailnav.navigation.fits",
-    "trailnav.navigation.linalg3",
-    "trailnav.navigation.observation",
-    "trailnav.ros.config",
-    "trailnav.segmentation.deploy",
-    "trailnav.segmentation.registry",
-    "trailnav.sim.renderer",
-    "trailnav.sim.trail",
-    "trailnav.training.metrics",
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def _has_examples(path: Path) -> bool:
+    """Whether ``path`` holds a docstring example that runs (not marked ``+SKIP``)."""
+    return any(">>> " in ln and "+SKIP" not in ln for ln in path.read_text().splitlines())
+
+
+# Every module whose docstrings hold an example: none can be left out by hand.
+MODULES = tuple(
+    sorted(
+        ".".join(p.relative_to(SRC).with_suffix("").parts)
+        for p in (SRC / "trailnav").rglob("*.py")
+        if _has_examples(p)
+    )
 )
+
+
+def test_the_examples_are_found() -> None:
+    assert {"trailnav.config.checks", "trailnav.config.limits", "trailnav.io.sinks"} <= set(MODULES)
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import math
 import numbers
+import reprlib
 from collections.abc import Callable, Iterable
 from typing import Any, TypeGuard
 
 from trailnav.errors import ConfigError
 
 __all__ = [
+    "brief",
     "check_bool",
     "check_choice",
     "check_fields",
@@ -26,7 +28,6 @@ __all__ = [
     "check_positive",
     "check_probability",
     "check_str",
-    "shown",
 ]
 
 
@@ -46,14 +47,23 @@ def _within(v: float, lo: float | None, hi: float | None, lo_open: bool, hi_open
     return hi is None or (v < hi if hi_open else v <= hi)
 
 
-def shown(value: object, limit: int = 80) -> str:
-    """``repr(value)``, cut to ``limit`` characters (a message never holds a whole YAML tree).
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
+_REPR.maxstring = _REPR.maxother = 60
+_MAX_CHARS = 120
 
-    >>> shown(list(range(100)), 20)
-    '[0, 1, 2, 3, 4, 5...'
+
+def brief(value: Any) -> str:
+    """``repr(value)`` cut short, for error messages: a huge value never floods the terminal.
+
+    >>> brief(list(range(10**6)))
+    '[0, 1, 2, 3, 4, 5, ...]'
+    >>> brief(1.5)
+    '1.5'
     """
-    text = repr(value)
-    return text if len(text) <= limit else text[: max(0, limit - 3)] + "..."
+    text = _REPR.repr(value)
+    return text if len(text) <= _MAX_CHARS else text[: _MAX_CHARS - 3] + "..."
 
 
 def _is_real(value: object) -> TypeGuard[float]:
@@ -94,7 +104,7 @@ def check_number(
         bounds = f"{bounds} {unit}"
     what = f"a finite number {bounds}" if bounds else "a finite number"
     raise ConfigError(
-        f"expected {what}, got {shown(value)}" + (f" ({hint})" if hint else ""), path=name
+        f"expected {what}, got {brief(value)}" + (f" ({hint})" if hint else ""), path=name
     )
 
 
@@ -125,20 +135,20 @@ def check_int(name: str, value: object, lo: int | None = None, hi: int | None = 
         return
     bounds = _bounds(lo, hi, False, False)
     raise ConfigError(
-        f"expected an integer{' ' + bounds if bounds else ''}, got {shown(value)}", path=name
+        f"expected an integer{' ' + bounds if bounds else ''}, got {brief(value)}", path=name
     )
 
 
 def check_bool(name: str, value: object) -> None:
     """``True`` or ``False`` (not a string such as ``"false"``, which is truthy)."""
     if not isinstance(value, bool):
-        raise ConfigError(f"expected true/false, got {shown(value)}", path=name)
+        raise ConfigError(f"expected true/false, got {brief(value)}", path=name)
 
 
 def check_str(name: str, value: object, *, nonempty: bool = False) -> None:
     """A string (with ``nonempty``: one with more than white space: a topic, a folder)."""
     if not isinstance(value, str):
-        raise ConfigError(f"expected a string, got {shown(value)}", path=name)
+        raise ConfigError(f"expected a string, got {brief(value)}", path=name)
     if nonempty and not value.strip():
         raise ConfigError("expected a name, got an empty string", path=name)
 
@@ -153,7 +163,7 @@ def check_choice(name: str, value: object, choices: Iterable[object]) -> None:
     """
     options = list(choices)
     if value not in options:
-        raise ConfigError(f"{shown(value)} is not one of {options}", path=name)
+        raise ConfigError(f"{brief(value)} is not one of {options}", path=name)
 
 
 def check_pair(
@@ -184,7 +194,7 @@ def check_pair(
         low = f"{lo:g} <= " if lo is not None else ""
         high = f" <= {hi:g}" if hi is not None else ""
         raise ConfigError(
-            f"expected (min, max) {kind}with {low}min <= max{high}, got {shown(value)}", path=name
+            f"expected (min, max) {kind}with {low}min <= max{high}, got {brief(value)}", path=name
         )
 
 
@@ -192,7 +202,7 @@ def check_instance(name: str, value: object, cls: type) -> None:
     """A nested config of type ``cls`` (not a mapping: build those with :func:`from_dict`)."""
     if not isinstance(value, cls):
         raise ConfigError(
-            f"expected a {cls.__name__}, got {type(value).__name__} {shown(value)}"
+            f"expected a {cls.__name__}, got {type(value).__name__} {brief(value)}"
             + (
                 "; build nested configs from mappings with from_dict"
                 if isinstance(value, dict)

@@ -9,7 +9,8 @@ import typing
 from pathlib import Path
 from typing import Any, Literal, TypeVar
 
-from trailnav.config.yamlfile import brief, read_yaml
+from trailnav.config.checks import brief
+from trailnav.config.yamlfile import read_yaml
 from trailnav.errors import ConfigError
 
 __all__ = ["from_dict", "load_yaml", "to_dict"]

@@ -18,36 +18,18 @@ A duplicate key, for example, is reported as
 from __future__ import annotations
 
 import re
-import reprlib
 from pathlib import Path
 from typing import Any
 
 import yaml
 from yaml.nodes import MappingNode, Node
 
+from trailnav.config.checks import brief
 from trailnav.errors import ConfigError
 
-__all__ = ["MAX_DEPTH", "brief", "read_yaml"]
+__all__ = ["MAX_DEPTH", "read_yaml"]
 
 MAX_DEPTH = 64  # nesting levels of lists and mappings; trailnav's configs use fewer than 5
-
-_REPR = reprlib.Repr()
-_REPR.maxlevel = 3
-_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 6
-_REPR.maxstring = _REPR.maxother = 60
-_MAX_CHARS = 120
-
-
-def brief(value: Any) -> str:
-    """``repr(value)`` cut short, for error messages: a huge value never floods the terminal.
-
-    >>> brief(list(range(10**6)))
-    '[0, 1, 2, 3, 4, 5, ...]'
-    >>> brief(1.5)
-    '1.5'
-    """
-    text = _REPR.repr(value)
-    return text if len(text) <= _MAX_CHARS else text[: _MAX_CHARS - 3] + "..."
 
 
 class _Refused(Exception):
