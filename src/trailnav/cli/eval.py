@@ -25,6 +25,7 @@ examples:
   # CamVid's test split through the shipped mapping; the real-photo development set (LabelMe)
   trailnav eval --model model.onnx --data camvid/test --mapping camvid --json camvid.json
   trailnav eval --model model.onnx --data tests/data/real_photos --json real.json
+  trailnav eval --data tests/data/real_photos         # the bundled int8 model
   # any loader explicitly: COCO boxes, or masks + a mapping file (RELLIS-3D, RUGD, ...)
   trailnav eval --model model.onnx --data site/images --kind coco --annotations site/ann.json
   trailnav eval --model model.onnx --data rellis/img --kind masks --annotations rellis/ids \\
@@ -36,7 +37,10 @@ images/ + labels/ with --mapping (CamVid: --mapping camvid) -> masks;
 annotations/*.xml -> voc; annotations.json -> coco; labels_yolo/ -> yolo; *.json in labels/ or
 beside the images -> labelme (LabelMe polygons).
 
-In --json a metric that is undefined (a class in neither the labels nor the predictions) is
+The class IoUs are pooled over every labelled pixel of the set; "mean traversable IoU over
+images" averages each image's. On images whose labels show no path, "false trail" is the
+share of their labelled ground that the model calls traversable (--json: false_trail, and per
+image). In --json a metric that is undefined (a class in neither the labels nor the predictions) is
 null. When no image has a labelled pixel, nothing is scored and eval exits with code 1.
 """
 
@@ -53,9 +57,13 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    src = p.add_mutually_exclusive_group(required=True)
+    src = p.add_mutually_exclusive_group()
     src.add_argument("--checkpoint", type=Path, help="a training checkpoint (.pt), run by torch")
-    src.add_argument("--model", type=Path, help="an exported .onnx model, run by ONNX Runtime")
+    src.add_argument(
+        "--model",
+        type=Path,
+        help="an exported .onnx model, run by ONNX Runtime (default: the bundled int8 model)",
+    )
     p.add_argument("--data", type=Path, required=True, help="dataset folder (see --kind)")
     p.add_argument("--kind", choices=KINDS, default="auto", help="dataset format (default auto)")
     p.add_argument("--annotations", type=Path, help="box annotations / mask folder")
@@ -149,9 +157,12 @@ def cmd_eval(args: argparse.Namespace) -> int:
         check_output_file(args.overlay, "--overlay", IMAGE_SUFFIXES)
     dataset = dataset_from_args(args)
     seg: Segmenter
-    if args.model is not None:
-        seg = OnnxSegmenter(args.model, num_threads=args.threads)
-        what = str(args.model)
+    if args.checkpoint is None:
+        from trailnav.segmentation.backends import bundled_model_path
+
+        model = args.model if args.model is not None else bundled_model_path("int8")
+        seg = OnnxSegmenter(model, num_threads=args.threads)
+        what = str(args.model) if args.model is not None else "the bundled int8 model"
     else:
         from trailnav.training.checkpoint import segmenter_from_checkpoint  # imports torch
 
@@ -177,11 +188,18 @@ def cmd_eval(args: argparse.Namespace) -> int:
     print(f"{what} on {res.images} images of {args.data} ({type(dataset).__name__}):")
     for name, iou in zip(m.class_names, m.iou, strict=True):
         shown = f"{iou:.4f}" if math.isfinite(iou) else "n/a (in neither labels nor predictions)"
-        print(f"  IoU {name:<14} {shown}")
+        print(f"  IoU {name:<14} {shown}  (pooled over the images' pixels)")
     print(f"  mIoU               {m.miou:.4f}")
     trav = res.mean_image_iou(m.class_names[0])
     if trav is not None:
         print(f"  mean traversable IoU over images {trav:.4f}")
+    without = [r for r in res.per_image if r.get("false_trail") is not None]
+    if without and res.false_trail is not None:
+        each = ", ".join(f"{Path(r['name']).name} {100 * r['false_trail']:.0f} %" for r in without)
+        print(
+            f"  false trail: {100 * res.false_trail:.1f} % of the labelled ground called "
+            f"traversable on the {len(without)} image(s) without a path ({each})"
+        )
     print(f"  pixel accuracy     {m.pixel_accuracy:.4f}  ({m.pixels} labelled pixels)")
     if dataset.bad:
         print(

@@ -20,9 +20,16 @@ from trailnav.data.errors import DatasetError
 from trailnav.io.images import SinkError
 from trailnav.segmentation.backends import Segmenter
 from trailnav.training.metrics import ConfusionMatrix, SegmentationMetrics, json_text
-from trailnav.types import CLASS_COLORS_RGB, IGNORE
+from trailnav.types import CLASS_COLORS_RGB, IGNORE, TRAVERSABLE, UNTRAVERSABLE
 
-__all__ = ["EvalResult", "colour_class_map", "evaluate", "evaluate_checkpoint", "overlay_grid"]
+__all__ = [
+    "EvalResult",
+    "colour_class_map",
+    "evaluate",
+    "evaluate_checkpoint",
+    "false_trail",
+    "overlay_grid",
+]
 
 U8 = npt.NDArray[np.uint8]
 
@@ -36,6 +43,17 @@ class EvalResult:
     model: str
     skipped: tuple[BadItem, ...] = ()
     per_image: tuple[dict[str, Any], ...] = ()
+
+    @property
+    def false_trail(self) -> float | None:
+        """On the images whose labels show no path, the fraction of their labelled ground
+        called traversable, pooled over them (None: every image shows a path).
+        """
+        rows = [r for r in self.per_image if r.get("false_trail") is not None]
+        ground = sum(r["ground_px"] for r in rows)
+        if not rows or ground == 0:
+            return None
+        return float(sum(r["false_trail"] * r["ground_px"] for r in rows) / ground)
 
     def mean_image_iou(self, class_name: str) -> float | None:
         """Mean over images of one class's IoU, over the images whose labels hold that class."""
@@ -51,6 +69,8 @@ class EvalResult:
             "images": self.images,
             **self.metrics.as_dict(),
             "mean_image_iou": {c: self.mean_image_iou(c) for c in names},
+            "false_trail": self.false_trail,
+            "images_without_path": sum(r.get("false_trail") is not None for r in self.per_image),
             "per_image": list(self.per_image),
             "skipped": bad,
         }
@@ -68,6 +88,20 @@ def image_iou(pred: U8, label: U8, names: Sequence[str]) -> dict[str, float | No
         pr = (pred == k) & valid
         out[name] = float((gt & pr).sum() / (gt | pr).sum())
     return out
+
+
+def false_trail(pred: U8, label: U8) -> tuple[float | None, int]:
+    """``(fraction, ground pixels)``: on an image whose labels show no path (no traversable
+    pixel), the fraction of its labelled ground (untraversable) called traversable; None for an
+    image that shows a path, or has no labelled ground.
+    """
+    if (label == TRAVERSABLE).any():
+        return None, 0
+    ground = label == UNTRAVERSABLE
+    n = int(ground.sum())
+    if n == 0:
+        return None, 0
+    return float(((pred == TRAVERSABLE) & ground).sum() / n), n
 
 
 def evaluate(
@@ -112,7 +146,10 @@ def evaluate(
             continue
         pred = segmenter.segment(s.image).class_map
         cm.update(pred, s.label)
-        per_image.append({"name": s.name, "iou": image_iou(pred, s.label, names)})
+        row: dict[str, Any] = {"name": s.name, "iou": image_iou(pred, s.label, names)}
+        if list(names[:2]) == ["traversable", "untraversable"]:
+            row["false_trail"], row["ground_px"] = false_trail(pred, s.label)
+        per_image.append(row)
         if overlay_path is not None and i in shown:
             panels.append((s.image, pred, s.label))
     if n and len(skipped) == n:
