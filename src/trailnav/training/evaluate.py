@@ -46,8 +46,10 @@ class EvalResult:
 
     @property
     def false_trail(self) -> float | None:
-        """On the images whose labels show no path, the fraction of their labelled ground
-        called traversable, pooled over them (None: every image shows a path).
+        """The false trail, pooled over the images whose labels show no path.
+
+        The fraction of their labelled ground called traversable (None: every image shows a
+        path).
         """
         rows = [r for r in self.per_image if r.get("false_trail") is not None]
         ground = sum(r["ground_px"] for r in rows)
@@ -91,9 +93,11 @@ def image_iou(pred: U8, label: U8, names: Sequence[str]) -> dict[str, float | No
 
 
 def false_trail(pred: U8, label: U8) -> tuple[float | None, int]:
-    """``(fraction, ground pixels)``: on an image whose labels show no path (no traversable
-    pixel), the fraction of its labelled ground (untraversable) called traversable; None for an
-    image that shows a path, or has no labelled ground.
+    """``(fraction, ground pixels)`` of the false trail of one image.
+
+    On an image whose labels show no path (no traversable pixel), the fraction of its labelled
+    ground (untraversable) called traversable; None for an image that shows a path, or has no
+    labelled ground.
     """
     if (label == TRAVERSABLE).any():
         return None, 0
