@@ -12,6 +12,7 @@ from trailnav.config import (
     ControllerConfig,
     ImprovedFilterConfig,
     NavigationConfig,
+    SceneConfig,
     from_dict,
     load_yaml,
 )
@@ -24,6 +25,7 @@ SECTIONS = {
     "filter.improved": ImprovedFilterConfig,
     "filter.paper": CompensationConfig,
     "node": NodeConfig,
+    "scene": SceneConfig,
 }
 
 

@@ -465,6 +465,9 @@ def _replay(
     if video_sink is not None:
         summary["video_frames"] = video_sink.frames
         summary["video_frames_resized"] = video_sink.resized
+    if not_written and error is None:
+        error, rc = "outputs not written: " + "; ".join(not_written.values()), 1
+        summary["error"] = error
     try:
         write_json(staging / "summary.json", summary)
         os.replace(staging / "summary.json", out / "summary.json")

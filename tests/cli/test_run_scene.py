@@ -64,9 +64,9 @@ def half_black(img: np.ndarray) -> np.ndarray:
     [
         pytest.param(gradient, True, id="gradient"),
         pytest.param(lambda: half_black(photo("findpath_1.jpg")), True, id="lens half covered"),
-        # Judged by the geometry (a trail 0.07 m wide): a crawl that does not stop.
+        # Judged by the geometry (a trail 0.07 m wide): not like a trail, then a stop.
         pytest.param(
-            lambda: np.ascontiguousarray(np.rot90(photo("findpath_1.jpg"))), False, id="rotated"
+            lambda: np.ascontiguousarray(np.rot90(photo("findpath_1.jpg"))), True, id="rotated"
         ),
     ],
 )
@@ -81,7 +81,9 @@ def test_run_never_tracks_a_view_that_is_not_a_trail_and_stops_when_it_lasts(tmp
     if stops:
         late = [r for r in frames if r["stamp_s"] >= stop_after]
         assert all(r["status"] == "stopped" and r["vx_m_s"] == 0.0 for r in late), late
-        assert "not a trail scene for" in late[-1]["reason"]
+        assert "not a trail scene for" in late[-1]["reason"] or (
+            "not like a trail for" in late[-1]["reason"]
+        )
 
 
 def test_run_stops_a_frozen_camera(tmp_path):

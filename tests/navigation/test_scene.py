@@ -52,12 +52,19 @@ def lower_black(img: np.ndarray, fraction: float) -> np.ndarray:
     return out
 
 
+def side_black(img: np.ndarray) -> np.ndarray:
+    out = img.copy()
+    out[:, : img.shape[1] // 2] = 0
+    return out
+
+
 HOSTILE = {
     "horizontal gradient": lambda: gradient(True),
     "vertical gradient": lambda: gradient(False),
     "trail rotated 90 deg": lambda: np.ascontiguousarray(np.rot90(photo("findpath_1.jpg"))),
     "trail upside down": lambda: np.ascontiguousarray(photo("findpath_2.jpg")[::-1, ::-1]),
     "lower half black (lens cap)": lambda: lower_black(photo("findpath_1.jpg"), 0.5),
+    "left half black (lens cap)": lambda: side_black(photo("wvn_mountain_bike_trail_raw.jpg")),
     "lower third black": lambda: lower_black(photo("orfd_1623721491895.jpg"), 1 / 3),
     "lower half blown out": lambda: 255 - lower_black(255 - photo("findpath_3.jpg"), 0.5),
     "stripes 40 px": lambda: stripes(40),
@@ -107,6 +114,25 @@ def test_a_scene_failure_that_lasts_stops_the_robot_until_a_trail_returns(seg):
         out.append(pipe.step(Frame(noisy, PERIOD * k, k)).command)
     assert out[7].status is CommandStatus.STOPPED
     assert out[-1].status is CommandStatus.TRACKING and out[-1].vx == pytest.approx(SPEED)
+
+
+@pytest.mark.parametrize("case", ["trail rotated 90 deg", "trail upside down"])
+def test_a_view_that_keeps_not_looking_like_a_trail_stops_the_robot(seg, case):
+    """Views the scene rules pass but the geometry doubts: a crawl, then a stop."""
+    cmds = stream(seg, HOSTILE[case](), 12)
+    late = [c for k, c in enumerate(cmds) if PERIOD * k >= CFG.scene.stop_after_s]
+    assert all(c.status is CommandStatus.STOPPED and c.vx == 0.0 for c in late), late
+    assert "not like a trail for" in late[-1].reason or "not a trail scene for" in late[-1].reason
+
+
+def test_a_bad_stamp_does_not_switch_the_frozen_rule_off(seg):
+    trail = photo("findpath_1.jpg")
+    pipe = NavigationPipeline(seg, CFG)
+    cmds = []
+    for k in range(16):
+        stamp = float("nan") if k == 3 else PERIOD * k
+        cmds.append(pipe.step(Frame(trail, stamp, k)).command)
+    assert cmds[-1].status is CommandStatus.STOPPED, cmds[-1]
 
 
 def test_a_frozen_camera_slows_then_stops_a_walking_robot(seg):

@@ -73,7 +73,8 @@ def test_commanded_turn_follows_the_labelled_trail(photos):
 
 def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photos):
     """Photos without a path (the forest floors), and the one where the model takes the lawn
-    for the path (traversable IoU < 0.6), give slow, gently steered commands that say why;
+    for the path (traversable IoU < 0.6), give slow, gently steered commands that say why,
+    then a stop;
     on the trails the model segments well (IoU >= 0.75) the robot walks at its speed, unless
     it sees too little of them (the city sidewalk, seen 0.4 m ahead with the default camera)."""
     seg = OnnxSegmenter(bundled_model_path("int8"))
@@ -87,9 +88,13 @@ def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photo
         pipe = NavigationPipeline(seg, STILL)
         cmds = [pipe.step(Frame(s.image, 0.25 * k, k)).command for k in range(8)]
         if iou is None or iou < 0.6:
-            for c in cmds:
-                assert c.status is CommandStatus.DEGRADED and "not like a trail" in c.reason, s.name
+            for k, c in enumerate(cmds):
+                assert "not like a trail" in c.reason, (s.name, c)
                 assert c.vx <= crawl + 1e-9 and abs(c.yaw_rate) <= gentle + 1e-9, (s.name, c)
+                if 0.25 * k >= STILL.scene.stop_after_s:  # lasting: the robot stops
+                    assert c.status is CommandStatus.STOPPED and c.vx == 0.0, (s.name, c)
+                else:
+                    assert c.status is CommandStatus.DEGRADED, (s.name, c)
             slowed += 1
         elif iou >= 0.75 and "seen" not in cmds[-1].reason:
             assert cmds[-1].status is CommandStatus.TRACKING, (s.name, cmds[-1])

@@ -103,6 +103,9 @@ LIMITS: dict[str, Limit] = {
     "controller.nominal_period_s": _s(0.0, 2.0, "the assumed first frame period", True),
     # The scene check: what is not a trail scene stops the robot.
     "scene.stop_after_s": _s(0.0, 10.0, "a view that is not a trail scene this long: stop"),
+    "scene.moving_speed_m_s": Limit(
+        0.0, 0.5, "m/s", "the robot walks (for the frozen-camera rule) above this"
+    ),
     "scene.frozen_after_s": _s(0.0, 10.0, "a camera image unchanged this long while moving", True),
     # The filters: how long they coast on what they remember.
     "filter.improved.latency_s": _s(0.0, 2.0, "the estimate is predicted this far ahead"),

@@ -534,7 +534,7 @@ class SceneConfig:
         ground_rows_fraction: the bottom fraction of the image where the ground must be
             textured.
         flat_laplacian: a 4x4 block of the 80 px wide grey thumbnail is featureless when its
-            mean absolute Laplacian is below this (grey levels). In the lower half of the real
+            mean absolute Laplacian is below this (grey levels). In the lower 40 % of the real
             photos, CamVid and the simulator's frames the median block is at 8.6 or more and at
             most 3 % of blocks are below 2; a gradient or a covered lens has most of its
             blocks below 1.5, with a sensor noise of up to 1.5 grey levels.
@@ -551,14 +551,15 @@ class SceneConfig:
         frozen_after_s: the same image this long while the robot walks: a frozen camera.
         moving_speed_m_s: the robot walks when its forward speed (odometry, else the last
             command) exceeds this.
-        stop_after_s: no trail scene for this long: stop (zero velocity, STOPPED) until one
-            returns.
+        stop_after_s: no trail scene for this long, or frames that do not look like a trail
+            (plausibility below ``controller.implausible_plausibility``) for this long: stop
+            (zero velocity, STOPPED) until a frame that does returns.
     """
 
     enabled: bool = True
-    ground_rows_fraction: float = 0.45
+    ground_rows_fraction: float = 0.4
     flat_laplacian: float = 2.0
-    max_flat_fraction: float = 0.5
+    max_flat_fraction: float = 0.25
     max_low_sky_fraction: float = 0.03
     min_sky_brightness_ratio: float = 0.8
     min_sky_fraction: float = 0.02
@@ -584,7 +585,6 @@ class SceneConfig:
             "flat_laplacian",
             "min_sky_brightness_ratio",
             "frozen_max_diff",
-            "moving_speed_m_s",
         )
 
 

@@ -205,6 +205,7 @@ class NavigationPipeline:
                 hw[0],
             )
             self.planner.reset()
+            self.scene.reset()
         self._frame_hw = hw
         if math.isfinite(stamp):
             self._last_stamp = stamp

@@ -73,6 +73,7 @@ class Planner:
         self._plausibility = 1.0  # of the last frame that showed a trail
         self._implausible = ""
         self._no_scene_since: float | None = None  # when the scene check started failing
+        self._implausible_since: float | None = None  # when frames stopped looking like a trail
 
     def reset(self) -> None:
         """Forget the filter state and the last command (standstill)."""
@@ -80,7 +81,7 @@ class Planner:
         self.controller.reset()
         self._last_command = None
         self._plausibility, self._implausible = 1.0, ""
-        self._no_scene_since = None
+        self._no_scene_since = self._implausible_since = None
 
     @property
     def last_command(self) -> VelocityCommand | None:
@@ -178,6 +179,18 @@ class Planner:
             return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
         if cmd.status is CommandStatus.DEGRADED and self._plausibility < 1.0:
             cmd = replace(cmd, reason=f"{cmd.reason} (not like a trail: {self._implausible})")
+        if obs.found:
+            if obs.plausibility >= self.cfg.controller.implausible_plausibility:
+                self._implausible_since = None
+            elif self._implausible_since is None or stamp_s < self._implausible_since:
+                self._implausible_since = stamp_s
+        if self._implausible_since is not None:
+            lasted = stamp_s - self._implausible_since
+            if lasted >= self.cfg.scene.stop_after_s:
+                # A view that keeps not looking like a trail: stop, as for a lost trail.
+                cmd = self.controller.stop(
+                    stamp_s, f"not like a trail for {lasted:.2f} s: {self._implausible}"
+                )
         self._last_command = cmd
         return PlannerOutput(cmd, est, obs)
 

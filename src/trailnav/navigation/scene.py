@@ -21,10 +21,13 @@ class map together (each rule in :class:`~trailnav.config.SceneConfig`):
 
 A failed check is a frame that shows no trail scene: the planner does not feed it to the filter,
 commands at most the crawl of a frame that does not look like a trail (DEGRADED), and stops
-the robot when the failure lasts ``stop_after_s``.
+the robot when the failure lasts ``stop_after_s`` (as it does when the geometry keeps doubting
+the trail it tracks).
 """
 
 from __future__ import annotations
+
+import math
 
 import cv2
 import numpy as np
@@ -130,6 +133,8 @@ class SceneCheck:
 
     def _frozen_for(self, thumb: npt.NDArray[np.float32], stamp_s: float, moving: bool) -> float:
         """How long the image has stood still while the robot walked (seconds)."""
+        if not math.isfinite(stamp_s):
+            return self._frozen_s  # no time to measure by; the memory is kept as it is
         last, self._last_thumb = self._last_thumb, thumb
         prev_stamp, self._last_stamp = self._last_stamp, stamp_s
         if last is None or prev_stamp is None or stamp_s <= prev_stamp:

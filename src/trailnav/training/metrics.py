@@ -8,7 +8,6 @@ the mean, as in the Cityscapes evaluation.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,6 +15,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from trailnav.io.sinks import json_safe
 from trailnav.types import CLASS_NAMES, IGNORE
 
 __all__ = [
@@ -109,16 +109,6 @@ class ConfusionMatrix:
         return metrics_from_confusion(self.matrix, class_names)
 
 
-def _finite(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
 def json_text(data: Any, *, default: Callable[[Any], Any] | None = None) -> str:
     """``data`` as strict JSON (indented): every NaN or infinite float is written as null.
 
@@ -127,4 +117,4 @@ def json_text(data: Any, *, default: Callable[[Any], Any] | None = None) -> str:
     >>> json_text({"miou": float("nan"), "iou": [0.5, float("inf")]}).split()
     ['{', '"miou":', 'null,', '"iou":', '[', '0.5,', 'null', ']', '}']
     """
-    return json.dumps(_finite(data), indent=1, allow_nan=False, default=default)
+    return json.dumps(json_safe(data), indent=1, allow_nan=False, default=default)
