@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from trailnav.camera import Camera
+from trailnav.camera import Camera, check_intrinsics
 from trailnav.config import CameraConfig
 from trailnav.errors import CameraError, ConfigError
 
@@ -102,6 +102,40 @@ def test_exception_camera_that_sees_no_ground():
         Camera.from_config(CameraConfig(pitch_deg=-60.0))
     with pytest.raises(CameraError, match="focal"):
         Camera(width=64, height=48, fx=-5.0, fy=50.0, cx=32.0, cy=24.0, height_m=0.3, pitch_rad=0.3)
+
+
+@pytest.mark.parametrize(
+    "intrinsics",
+    [
+        (640, 480, 615.0, 615.0, 319.5, 239.5),  # RealSense D435 colour
+        (1280, 720, 910.0, 911.0, 640.2, 361.7),
+        (160, 120, 200.0, 200.0, 79.5, 59.5),
+        (1920, 1080, 560.0, 560.0, 960.0, 540.0),  # wide angle, 120 deg
+        (640, 480, 3.0, 3.0, 320.0, 240.0),  # a fisheye's 178 deg
+    ],
+)
+def test_real_cameras_calibrations_are_plausible(intrinsics):
+    check_intrinsics(*intrinsics)
+
+
+@pytest.mark.parametrize(
+    "intrinsics, field",
+    [
+        ((160, 120, 1e-9, 1e-9, 79.5, 59.5), "fx"),
+        ((160, 120, 1e12, 1e12, 79.5, 59.5), "fx"),
+        ((160, 120, 0.0, 200.0, 79.5, 59.5), "fx"),
+        ((160, 120, 200.0, 200.0, -1e6, 59.5), "cx"),
+        ((160, 120, 200.0, 200.0, 79.5, 130.0), "cy"),
+        ((160, 120, 200.0, 50.0, 79.5, 59.5), "fy"),
+        ((160, 120, float("nan"), 200.0, 79.5, 59.5), "fx"),
+        ((0, 120, 200.0, 200.0, 79.5, 59.5), "width"),
+        ((160, 1, 200.0, 200.0, 79.5, 0.0), "height"),
+    ],
+)
+def test_exception_implausible_calibration_names_field_and_range(intrinsics, field):
+    with pytest.raises(CameraError, match=f"^{field}: ") as err:
+        check_intrinsics(*intrinsics)
+    assert "plausible" in str(err.value) or "finite" in str(err.value)
 
 
 @given(

@@ -17,7 +17,23 @@ import numpy.typing as npt
 from trailnav.config import CameraConfig
 from trailnav.errors import CameraError
 
-__all__ = ["Camera", "MountPose", "mount_from_transform", "rotation_body_from_optical"]
+__all__ = [
+    "MAX_IMAGE_SIDE_PX",
+    "PLAUSIBLE_ASPECT",
+    "PLAUSIBLE_HFOV_DEG",
+    "Camera",
+    "MountPose",
+    "check_intrinsics",
+    "mount_from_transform",
+    "rotation_body_from_optical",
+]
+
+# What a calibration (a CameraInfo) may say and still be a real camera: a horizontal field of
+# view from a telephoto lens to a fisheye's, and pixels at most twice as tall as wide or wide
+# as tall (fy / fx).
+PLAUSIBLE_HFOV_DEG = (10.0, 179.0)
+PLAUSIBLE_ASPECT = (0.5, 2.0)
+MAX_IMAGE_SIDE_PX = 16384
 
 # Optical axes expressed in the body frame: z_opt -> x_body, x_opt -> -y_body, y_opt -> -z_body.
 _R_BODY_FROM_OPTICAL_LEVEL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -55,6 +71,55 @@ class MountPose:
     forward_m: float
     left_m: float
     yaw_rad: float
+
+
+def check_intrinsics(width: int, height: int, fx: float, fy: float, cx: float, cy: float) -> None:
+    """Raise :class:`CameraError` unless these intrinsics are a real camera's for the image size.
+
+    The image is 2 to :data:`MAX_IMAGE_SIDE_PX` pixels a side; the focal lengths give a
+    horizontal field of view in :data:`PLAUSIBLE_HFOV_DEG` and an aspect ``fy / fx`` in
+    :data:`PLAUSIBLE_ASPECT`; the principal point is in the image (pixel centres at integer
+    coordinates: ``-0.5 <= cx <= width - 0.5``). The message starts with the field's name and
+    gives its value and the plausible range.
+
+    >>> check_intrinsics(160, 120, 1e-9, 1e-9, 79.5, 59.5)
+    Traceback (most recent call last):
+    ...
+    trailnav.errors.CameraError: fx: 1e-09 px for an image 160 px wide is a horizontal field ...
+    """
+    for name, side in (("width", width), ("height", height)):
+        if not (isinstance(side, int) and 2 <= side <= MAX_IMAGE_SIDE_PX):
+            raise CameraError(
+                f"{name}: {side!r} px; plausible: an image side of 2-{MAX_IMAGE_SIDE_PX} px"
+            )
+    vals = {"fx": fx, "fy": fy, "cx": cx, "cy": cy}
+    for name, v in vals.items():
+        if not math.isfinite(v):
+            raise CameraError(f"{name}: {v!r}; expected a finite number of pixels")
+    lo_deg, hi_deg = PLAUSIBLE_HFOV_DEG
+    fx_lo = width / 2.0 / math.tan(math.radians(hi_deg) / 2.0)
+    fx_hi = width / 2.0 / math.tan(math.radians(lo_deg) / 2.0)
+    if not fx_lo <= fx <= fx_hi:
+        hfov = ""
+        if fx > 0:
+            deg = math.degrees(2.0 * math.atan(width / (2.0 * fx)))
+            hfov = f" is a horizontal field of view of {deg:.0f} deg"
+        raise CameraError(
+            f"fx: {fx:g} px for an image {width} px wide{hfov}; plausible: fx in "
+            f"[{fx_lo:.3g}, {fx_hi:.3g}] px ({lo_deg:g}-{hi_deg:g} deg)"
+        )
+    lo, hi = PLAUSIBLE_ASPECT
+    if not lo * fx <= fy <= hi * fx:
+        raise CameraError(
+            f"fy: {fy:g} px is {fy / fx:.3g} times fx ({fx:g} px); plausible: fy / fx in "
+            f"[{lo:g}, {hi:g}], fy in [{lo * fx:.4g}, {hi * fx:.4g}] px"
+        )
+    for name, c, side in (("cx", cx, width), ("cy", cy, height)):
+        if not -0.5 <= c <= side - 0.5:
+            raise CameraError(
+                f"{name}: {c:g} px is outside the image ({side} px); plausible: "
+                f"{name} in [-0.5, {side - 0.5:g}] px"
+            )
 
 
 def mount_from_transform(translation: npt.ArrayLike, quaternion_xyzw: npt.ArrayLike) -> MountPose:

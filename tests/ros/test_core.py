@@ -51,11 +51,11 @@ def core(tmp_path):  # type: ignore[no-untyped-def]
     c.stopping = True
 
 
-def send(core: NodeCore, rec: Recorder, w: int = 160, h: int = 120) -> dict:
+def send(core: NodeCore, rec: Recorder, w: int = 160, h: int = 120, ahead_s: float = 0.0) -> dict:
     img = scene("left", w, h)
     msg = SimpleNamespace(encoding="rgb8", height=h, width=w, step=3 * w, data=img.tobytes())
     n = len(rec.status)
-    core.offer(msg, time.time())
+    core.offer(msg, time.time() + ahead_s)
     with rec.new:
         assert rec.new.wait_for(lambda: len(rec.status) > n, timeout=10), "no status"
         return rec.status[-1]
@@ -82,6 +82,111 @@ def test_a_frame_that_does_not_fit_the_camera_info_gets_a_zero_with_both_sizes(c
     assert ok["camera"] == "camera_info" and ok["status"] != "fault"
     # a processed frame's status says how long the node held it (a fault's has no pipeline)
     assert 0.0 < ok["segment_ms"] < ok["node_ms"] and "node_ms" not in st
+
+
+K_160 = [200.0, 0.0, 79.5, 0.0, 200.0, 59.5, 0.0, 0.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    "size, k, expected",
+    [
+        ((160, 120), [1e-9, 0, 79.5, 0, 1e-9, 59.5, 0, 0, 1], "fx: 1e-09 px"),  # 180 deg
+        ((160, 120), [1e12, 0, 79.5, 0, 1e12, 59.5, 0, 0, 1], "fx: 1e+12 px"),  # 0 deg
+        ((160, 120), [200.0, 0, -1e6, 0, 200.0, 59.5, 0, 0, 1], "cx: -1e+06 px"),
+        ((160, 120), [200.0, 0, 79.5, 0, 900.0, 59.5, 0, 0, 1], "fy: 900 px"),
+        ((0, 0), K_160, "width: 0 px"),
+    ],
+)
+def test_an_implausible_camera_info_is_refused_once_naming_the_value(core, size, k, expected):
+    """A calibration that is no real camera's is refused before anything is taken from it:
+    one warning naming the value and the plausible range, no "camera from" line, the status
+    says so and the frames are measured with the configured camera."""
+    c, rec = core
+    for _ in range(3):  # a driver publishes its CameraInfo beside every frame
+        c.camera_info(*size, k, "cam_optical")
+    st = send(c, rec)
+    warnings = [m for lvl, m in rec.logs if lvl == "warn" and "refused" in m]
+    assert len(warnings) == 1 and expected in warnings[0] and "plausible" in warnings[0]
+    assert "measuring with the configured camera" in warnings[0]
+    assert not any("camera from" in m for _, m in rec.logs), rec.logs
+    assert st["camera"] == "config" and expected in st["camera_info_refused"]
+    assert st["status"] != "fault" and st["vx"] > 0.0  # the configured camera still measures
+
+
+def test_a_non_finite_focal_length_is_refused_before_it_is_logged_as_taken(core) -> None:
+    c, rec = core
+    c.camera_info(160, 120, [float("inf"), 0, 79.5, 0, 200.0, 59.5, 0, 0, 1])
+    st = send(c, rec)
+    assert [m for _, m in rec.logs if "CameraInfo" in m or "camera from" in m] == [
+        "trailnav: /cam/camera_info: CameraInfo 160x120 refused: fx: inf; expected a finite "
+        "number of pixels; measuring with the configured camera"
+    ]
+    assert st["camera"] == "config" and "fx: inf" in st["camera_info_refused"]
+
+
+def test_a_good_camera_info_after_a_refused_one_is_taken(core) -> None:
+    c, rec = core
+    c.camera_info(160, 120, [1e-9, 0, 79.5, 0, 1e-9, 59.5, 0, 0, 1])
+    c.camera_info(160, 120, K_160)
+    st = send(c, rec)
+    assert st["camera"] == "camera_info" and "camera_info_refused" not in st
+    assert any("camera from /cam/camera_info: 160x120, fx 200.0" in m for _, m in rec.logs)
+
+
+def test_frames_stamped_ahead_of_the_clock_are_a_clock_fault_not_fresh(core) -> None:
+    c, rec = core
+    first = send(c, rec)
+    assert "segment_ms" in first and first["status"] != "fault"  # a frame like any other
+    for _ in range(3):
+        st = send(c, rec, ahead_s=10.0)
+        assert st["status"] == "fault" and (st["vx"], st["vy"], st["yaw_rate"]) == (0, 0, 0)
+        assert "clock fault" in st["reason"], st["reason"]
+        ahead = float(st["reason"].split("stamped ")[1].split(" s ahead")[0])
+        assert 9.0 < ahead <= 10.0, st["reason"]
+        assert "max_clock_skew_s 0.1 s" in st["reason"] and "segment_ms" not in st
+    assert sum("clock fault" in m for lvl, m in rec.logs if lvl == "warn") == 1
+    # within the skew allowed (a camera a few ms ahead): a frame like any other
+    back = send(c, rec, ahead_s=0.05)
+    assert "segment_ms" in back and back["status"] != "fault"
+    assert any("in step with this clock again" in m for _, m in rec.logs)
+
+
+class BrokenWatchdog:
+    """A watchdog whose look raises, as one whose period divides by zero did."""
+
+    def expired(self, now_s: float) -> bool:
+        raise ZeroDivisionError("float division by zero")
+
+    def kick(self, now_s: float) -> None:
+        pass
+
+
+def test_a_watchdog_that_raises_hands_the_node_its_stop(core) -> None:
+    c, rec = core
+    stopped: list[str] = []
+    c.on_fail = stopped.append  # the node: final zero, then exit with EXIT_FAULT
+    c._watchdog = BrokenWatchdog()  # type: ignore[assignment]
+    c.watchdog()  # the transport's timer: must not raise (a timer thread would die)
+    assert stopped == ["the watchdog failed: ZeroDivisionError('float division by zero')"]
+    assert any(lvl == "fatal" and "watchdog failed" in m for lvl, m in rec.logs)
+    c.watchdog()
+    assert len(stopped) == 1  # once
+
+
+def test_a_watchdog_that_raises_without_a_node_sends_the_zero_itself(core) -> None:
+    c, rec = core
+    c._watchdog = BrokenWatchdog()  # type: ignore[assignment]
+    c.watchdog()
+    last = rec.status[-1]
+    assert last["status"] == "fault" and last["vx"] == 0.0 and "watchdog failed" in last["reason"]
+    assert c.stopping  # nothing is published after the zero
+
+
+def test_a_watchdog_that_stops_looking_is_noticed(core) -> None:
+    c, _rec = core
+    assert c.watchdog_stalled() is None
+    later = c.last_look + c.watchdog_s + 2.5
+    assert "has not looked for" in (c.watchdog_stalled(later) or "")
 
 
 def test_odometry_that_stops_gives_the_motion_back_to_the_last_command(tmp_path) -> None:

@@ -126,6 +126,9 @@ LIMITS: dict[str, Limit] = {
     # The ROS nodes: how soon a missing camera stops the robot.
     "node.watchdog_s": _s(0.05, 5.0, "no frame for this long: zero command"),
     "node.max_frame_age_s": _s(0.0, 5.0, "frames older than this are dropped", True),
+    "node.max_clock_skew_s": _s(
+        0.0, 5.0, "frames stamped further ahead of the node's clock are refused", True
+    ),
     "node.watchdog_rate_hz": Limit(1.0, 100.0, "Hz", "how often the watchdog looks"),
     "node.odom_timeout_s": _s(0.0, 5.0, "odometry older than this is not used", True),
 }

@@ -54,6 +54,9 @@ class NodeConfig:
         watchdog_rate_hz: how often the watchdog looks; at least two looks per ``watchdog_s``,
             so that the zero comes at most half a watchdog period late.
         max_frame_age_s: frames older than this when processing starts are dropped.
+        max_clock_skew_s: frames stamped further ahead of the node's clock than this are a
+            clock fault: each is refused with a zero command that says how far ahead it is
+            (the camera's and this computer's clocks disagree), never taken as fresh.
         buff_size_bytes: receive buffer; must hold at least one frame or rospy drops data.
         camera_info_topic: sensor_msgs/CameraInfo with the camera's intrinsics and image size;
             empty: ``camera_info`` beside the image topic (``/camera/color/camera_info`` for
@@ -81,6 +84,7 @@ class NodeConfig:
     threads: int = 0
     watchdog_s: float = 0.5
     max_frame_age_s: float = 0.25
+    max_clock_skew_s: float = 0.1
     watchdog_rate_hz: float = 20.0
     buff_size_bytes: int = 1 << 24
     camera_info_topic: str = ""

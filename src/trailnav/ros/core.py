@@ -10,11 +10,17 @@ the worker picks them up, decodes them (``sensor_msgs/Image`` rgb8 / bgr8 / mono
 watchdog, called by the transport's timer, publishes a zero command whenever no frame has been
 processed for ``watchdog_s``, saying whether no frame arrived or frames arrive but are stale (and
 by how much: usually the camera's and the computer's clocks disagree). A message that cannot be
-decoded gives a zero command with the reason; the node stays up.
+decoded gives a zero command with the reason; the node stays up. A frame stamped further ahead
+of the node's clock than ``max_clock_skew_s`` is a clock fault, not a fresh frame: it is refused
+with a zero command that says how far ahead it is. The watchdog never fails silently: an error
+of its own (or, in the ROS 1 node, a timer that stops looking) publishes a zero command with the
+reason, logs it and stops the node with :data:`EXIT_FAULT` (:meth:`NodeCore.fail`).
 
 What the robot already publishes refines the configured model: :meth:`NodeCore.camera_info`
 (``sensor_msgs/CameraInfo``) sets the intrinsics and the image size every frame must have (a
-frame of another size gets a zero command that says so), :meth:`NodeCore.camera_mount` (TF)
+frame of another size gets a zero command that says so; a calibration that is no real camera's,
+:func:`~trailnav.camera.check_intrinsics`, is refused once with a warning naming the value, the
+status says so and the camera in use is kept), :meth:`NodeCore.camera_mount` (TF)
 the camera's height, pitch and roll, and :meth:`NodeCore.odometry` (``nav_msgs/Odometry``) the
 body's motion for the path filter. Until they arrive, the configured camera and the last
 command stand in, with a warning. The worker applies a new camera between frames, never during
@@ -34,7 +40,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from trailnav.camera import Camera, MountPose, mount_from_transform
+from trailnav.camera import Camera, MountPose, check_intrinsics, mount_from_transform
 from trailnav.errors import TrailnavError
 from trailnav.io.images import decode_compressed, decode_ros_image
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
@@ -43,7 +49,12 @@ from trailnav.ros.config import NodeConfig
 from trailnav.segmentation.backends import load_segmenter
 from trailnav.types import BodyMotion, CommandStatus, Frame, VelocityCommand
 
-__all__ = ["NodeCore", "Transport", "node_core", "node_pipeline", "status_dict"]
+__all__ = ["EXIT_FAULT", "NodeCore", "Transport", "node_core", "node_pipeline", "status_dict"]
+
+# The exit status of a node stopped by a fault it cannot run on with (its watchdog failed).
+EXIT_FAULT = 4
+# A watchdog that has not looked for this long beyond watchdog_s is taken as stopped.
+WATCHDOG_STALL_S = 2.0
 
 
 class Transport(Protocol):
@@ -126,7 +137,12 @@ def node_pipeline(cfg: NodeConfig) -> tuple[NavigationPipeline, str]:
     return pipeline, line
 
 
-def node_core(pipeline: NavigationPipeline, transport: Transport, cfg: NodeConfig) -> NodeCore:
+def node_core(
+    pipeline: NavigationPipeline,
+    transport: Transport,
+    cfg: NodeConfig,
+    on_fail: Callable[[str], None] | None = None,
+) -> NodeCore:
     """The core of a node configured by ``cfg`` (either node's configuration)."""
     return NodeCore(
         pipeline,
@@ -135,10 +151,12 @@ def node_core(pipeline: NavigationPipeline, transport: Transport, cfg: NodeConfi
         compressed=cfg.subscribes_compressed,
         watchdog_s=cfg.watchdog_s,
         max_frame_age_s=cfg.max_frame_age_s,
+        max_clock_skew_s=cfg.max_clock_skew_s,
         camera_info_topic=cfg.resolved_camera_info_topic,
         odom_topic=cfg.odom_topic or None,
         odom_timeout_s=cfg.odom_timeout_s,
         base_height_m=cfg.base_height_m,
+        on_fail=on_fail,
     )
 
 
@@ -169,10 +187,14 @@ class NodeCore:
         compressed: messages are ``CompressedImage``.
         watchdog_s: no frame processed for this long -> zero command, repeated.
         max_frame_age_s: frames older than this when processing starts are dropped.
+        max_clock_skew_s: frames stamped further ahead of the node's clock are refused.
         camera_info_topic: where CameraInfo comes from (None: not subscribed, no warning).
         odom_topic: where odometry comes from (None: the last command is the motion).
         odom_timeout_s: odometry older than this is not used.
         base_height_m: height of the TF base frame's origin above the ground.
+        on_fail: called with the reason when the node cannot go on (:meth:`fail`); it stops
+            the node (a zero command, then a non-zero exit). None: :meth:`fail` publishes the
+            final zero itself.
     """
 
     def __init__(
@@ -184,10 +206,12 @@ class NodeCore:
         compressed: bool,
         watchdog_s: float,
         max_frame_age_s: float,
+        max_clock_skew_s: float = 0.1,
         camera_info_topic: str | None = None,
         odom_topic: str | None = None,
         odom_timeout_s: float = 0.5,
         base_height_m: float = 0.0,
+        on_fail: Callable[[str], None] | None = None,
     ) -> None:
         self.pipeline = pipeline
         self.transport = transport
@@ -196,6 +220,11 @@ class NodeCore:
         self.watchdog_s = watchdog_s
         self._watchdog = Watchdog(watchdog_s, now_s=time.monotonic())
         self.max_frame_age_s = max_frame_age_s
+        self.max_clock_skew_s = max_clock_skew_s
+        self.on_fail = on_fail
+        self.failure: str | None = None  # why the node cannot go on (set once, by fail())
+        self.last_look = time.monotonic()  # when the watchdog last looked
+        self._ahead: str | None = None  # the clock fault's reason while frames are ahead
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._newest: tuple[Any, float, float] | None = None
@@ -208,6 +237,7 @@ class NodeCore:
         self._configured = pipeline.camera
         # (width, height, fx, fy, cx, cy) from CameraInfo; the mounting from TF; what they built
         self._intrinsics: tuple[int, int, float, float, float, float] | None = None
+        self._info_refused: tuple[tuple[float, ...], str] | None = None  # (values, why)
         self._mount: MountPose | None = None
         self._camera_changed = False
         # what the pipeline measures with now (set by the worker, between frames)
@@ -244,26 +274,38 @@ class NodeCore:
     ) -> None:
         """A CameraInfo: its image size and intrinsics (row-major 3x3 ``k``) from now on.
 
-        An uncalibrated camera (``k`` all zero) or a malformed message is refused with a warning
-        and the camera in use is kept.
+        An uncalibrated camera (``k`` all zero), a malformed message or a calibration that is
+        no real camera's (:func:`~trailnav.camera.check_intrinsics`: field of view, aspect,
+        principal point, image size; or a camera that, mounted as it is, sees no ground) is
+        refused with one warning per kind of fault, before anything is taken; the camera in
+        use is kept and each status says ``camera_info_refused`` (why) until a good one comes.
         """
         where = self.camera_info_topic or "camera_info"
         try:
             kk = [float(v) for v in k]
             fx, cx, fy, cy = kk[0], kk[2], kk[4], kk[5]
             w, h = int(width), int(height)
-        except (TypeError, ValueError, IndexError) as err:
-            self.warn_once("info-bad", f"trailnav: {where}: unreadable CameraInfo ({err})")
-            return
-        if not (fx > 0 and fy > 0 and w >= 2 and h >= 2):
-            self.warn_once(
-                "info-uncal",
-                f"trailnav: {where}: CameraInfo {w}x{h} with fx {fx:g}, fy {fy:g}: the camera is "
-                "not calibrated; measuring with the configured camera",
-            )
+        except (TypeError, ValueError, IndexError, OverflowError) as err:
+            self._refuse_info((), "info-bad", f"{where}: unreadable CameraInfo ({err})")
             return
         intr = (w, h, fx, fy, cx, cy)
-        if intr == self._intrinsics:
+        if intr == self._intrinsics or (
+            self._info_refused is not None and self._info_refused[0] == intr
+        ):
+            return
+        if not any(kk):
+            self._refuse_info(
+                intr,
+                "info-uncal",
+                f"{where}: CameraInfo {w}x{h} with K all zero: the camera is not calibrated",
+            )
+            return
+        try:
+            check_intrinsics(w, h, fx, fy, cx, cy)
+            self._camera(intr, self._mount)  # e.g. a mounting that then sees no ground
+        except TrailnavError as err:
+            field = str(err).split(":")[0]
+            self._refuse_info(intr, f"info-{field}", f"{where}: CameraInfo {w}x{h} refused: {err}")
             return
         if any(abs(float(d)) > 0.05 for d in distortion):
             coeffs = [round(float(d), 3) for d in distortion]
@@ -274,12 +316,20 @@ class NodeCore:
             )
         with self._lock:
             self._intrinsics = intr
+            self._info_refused = None
             self._camera_changed = True
         self.transport.log(
             "info",
             f"trailnav: camera from {where}{f' ({frame_id})' if frame_id else ''}: {w}x{h}, "
             f"fx {fx:.1f}, fy {fy:.1f}, cx {cx:.1f}, cy {cy:.1f}",
         )
+
+    def _refuse_info(self, values: tuple[float, ...], key: str, reason: str) -> None:
+        """A CameraInfo refused for ``reason``: warn once per ``key``, keep the camera in use."""
+        with self._lock:
+            self._info_refused = (values, reason)
+        keeps = "the CameraInfo's before" if self._intrinsics is not None else "the configured"
+        self.warn_once(key, f"trailnav: {reason}; measuring with {keeps} camera")
 
     def camera_mount(self, pose: MountPose, source: str) -> None:
         """The camera's mounting (from TF): height, pitch and roll from now on."""
@@ -378,14 +428,60 @@ class NodeCore:
         return None, "command"
 
     def _sources(self, motion: str) -> dict[str, Any]:
-        return {
+        sources = {
             "camera": "camera_info" if self._applied[0] is not None else "config",
             "mount": "tf" if self._applied[1] is not None else "config",
             "motion": motion,
         }
+        refused = self._info_refused
+        if refused is not None:
+            sources["camera_info_refused"] = refused[1]
+        return sources
 
     def watchdog(self) -> None:
-        """Zero command when no frame was processed for ``watchdog_s`` (the transport's timer)."""
+        """Zero command when no frame was processed for ``watchdog_s`` (the transport's timer).
+
+        Never raises: an error of its own is a fault the node cannot run with (:meth:`fail`).
+        """
+        self.last_look = time.monotonic()
+        try:
+            self._look()
+        except Exception as err:  # fail safe: no node without its watchdog
+            self.fail(f"the watchdog failed: {err!r}")
+
+    def watchdog_stalled(self, now_s: float | None = None) -> str | None:
+        """Why the watchdog has stopped looking (None: it looks), for a node's own check."""
+        now = time.monotonic() if now_s is None else now_s
+        idle = now - self.last_look
+        if idle > self.watchdog_s + WATCHDOG_STALL_S:
+            return f"the watchdog has not looked for {idle:.1f} s"
+        return None
+
+    def fail(self, reason: str) -> None:
+        """The node cannot go on (``reason``): log it, zero command, stop the node.
+
+        ``on_fail`` stops the node (which publishes the final zero and exits with
+        :data:`EXIT_FAULT`); without it the final zero is published here. Only the first call
+        counts; nothing is published after the zero.
+        """
+        with self._lock:
+            if self.failure is not None:
+                return
+            self.failure = reason
+        try:
+            self.transport.log("fatal", f"trailnav: {reason} -> zero velocity, shutting down")
+        except Exception as err:  # the log must not keep the zero from going out
+            print(f"trailnav: {reason}; logging failed: {err!r}", file=sys.stderr, flush=True)
+        try:
+            if self.on_fail is not None:
+                self.on_fail(reason)
+            else:
+                self.final_zero(reason, CommandStatus.FAULT)
+        except Exception as err:
+            print(f"trailnav: {reason}; then {err!r}", file=sys.stderr, flush=True)
+            self.final_zero(reason, CommandStatus.FAULT)  # at least the zero, if not yet sent
+
+    def _look(self) -> None:
         now = time.monotonic()
         if not self._watchdog.expired(now):
             return
@@ -435,17 +531,23 @@ class NodeCore:
         )
         self.transport.publish(cmd, status, (img, out) if out is not None else None)
 
-    def final_zero(self, reason: str) -> None:
+    def final_zero(self, reason: str, status: CommandStatus = CommandStatus.STOPPED) -> None:
         """Publish the last command, a zero with ``reason``; nothing is published after it.
 
         A frame's command being published on the worker meanwhile goes out first, not after.
         """
         with self._publish_lock:
             try:
-                zero = VelocityCommand.zero(self.transport.now(), CommandStatus.STOPPED, reason)
-                self._publish(zero, None, None, None)
+                self._publish(VelocityCommand.zero(self._now(), status, reason), None, None, None)
             finally:
                 self.stopping = True  # even when the transport failed: nothing after this
+
+    def _now(self) -> float:
+        """The node's clock; the computer's where the transport's fails (a zero must go out)."""
+        try:
+            return self.transport.now()
+        except Exception:
+            return time.time()
 
     # ------------------------------------------------------------------------ worker
     def _loop(self) -> None:
@@ -470,11 +572,31 @@ class NodeCore:
                 except Exception as again:  # the worker must survive its own error path
                     print(f"trailnav: {reason}; then {again!r}", file=sys.stderr, flush=True)
 
+    def _refuse_ahead(self, ahead_s: float, stamp: float, now: float) -> None:
+        """A frame stamped ``ahead_s`` ahead of the node's clock: a clock fault, a zero."""
+        reason = (
+            f"clock fault: a frame on {self.image_topic} is stamped {ahead_s:.2f} s ahead of "
+            f"this computer's clock (more than max_clock_skew_s {self.max_clock_skew_s:g} s), "
+            "so it is refused; are the camera's and this computer's clocks in step (NTP, "
+            "chrony)?"
+        )
+        if self._ahead is None:
+            self.transport.log("warn", f"trailnav: {reason} -> zero velocity")
+        self._ahead = reason
+        self._watchdog.kick(time.monotonic())
+        self.publish(self.pipeline.planner.fault(now, reason))  # ramps up again after
+
     def _process(self, msg: Any, stamp: float, received_mono: float) -> None:
         now = self.transport.now()
         if not stamp > 0.0:
             stamp = now - (time.monotonic() - received_mono)
         age = now - stamp
+        if -age > self.max_clock_skew_s:
+            self._refuse_ahead(-age, stamp, now)
+            return
+        if self._ahead is not None:
+            self.transport.log("info", "trailnav: frame stamps are in step with this clock again")
+            self._ahead = None
         if age > self.max_frame_age_s:
             self.dropped_old += 1
             self._last_old = (age, time.monotonic())
@@ -501,7 +623,11 @@ class NodeCore:
                 self._applied = wanted
             except TrailnavError as err:  # e.g. a mounting that looks above the horizon
                 self.transport.log("error", f"trailnav: {err}; keeping the camera in use")
-        elif self.camera_info_topic is not None and self._applied[0] is None:
+        elif (
+            self.camera_info_topic is not None
+            and self._applied[0] is None
+            and self._info_refused is None  # a refused one has said why
+        ):
             self.warn_once(
                 "info-none",
                 f"trailnav: no CameraInfo on {self.camera_info_topic} yet: measuring with the "
