@@ -4,11 +4,12 @@
 
 PLAN: {"image_topic", "cmd_topic", "status_topic", "phases": [{"scene": "left" | "right" |
 "bad" | "none", "seconds": S, "hz": H, "width": W, "height": H, "until_processed": N,
-"camera_info": {"topic", "k": [9 floats], "width", "height"},
+"camera_info": {"topic", "k": [9 floats], "width", "height"}, "stamp_ahead_s": S,
 "odom": {"topic", "vx", "vy", "wz"}}]}.
 Publishes synthetic frames whose colours a 1x1-convolution test model reads as classes (red:
 trail, green: grass, blue: sky), with a CameraInfo (image size, ``k``) and an Odometry beside
-each frame where the phase names them, listens to the commands and the status, and prints one
+each frame where the phase names them (frames stamped ``stamp_ahead_s`` ahead of the clock
+where it says so), listens to the commands and the status, and prints one
 JSON document with everything it sent and received (monotonic times) on stdout.
 """
 
@@ -21,6 +22,7 @@ import time
 import rclpy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from scenes import scene
 from sensor_msgs.msg import CameraInfo, Image
@@ -76,7 +78,8 @@ def main() -> int:
             now = time.monotonic()
             if img is not None and now >= next_t:
                 m = Image()
-                m.header.stamp = node.get_clock().now().to_msg()
+                ahead = Duration(seconds=float(phase.get("stamp_ahead_s", 0.0)))
+                m.header.stamp = (node.get_clock().now() + ahead).to_msg()
                 m.height, m.width = h, w
                 m.encoding = "yuv422" if kind == "bad" else "rgb8"
                 m.step = w * 3

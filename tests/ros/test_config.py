@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import pytest
 
 from trailnav.errors import ConfigError
@@ -35,3 +39,77 @@ def test_threads_are_onnx_runtime_s_default_unless_set() -> None:
     assert NodeConfig(threads=3).inference_threads == 3
     with pytest.raises(ConfigError, match=r"threads: expected an integer in \[0, 256\], got -1"):
         NodeConfig(threads=-1)
+
+
+def test_every_parameter_that_bounds_motion_or_timing_takes_its_range_from_limits() -> None:
+    """One table of ranges: the ROS 2 descriptors publish LIMITS's, and every node setting
+    LIMITS bounds is a parameter of both nodes."""
+    from trailnav.config.limits import LIMITS
+    from trailnav.ros.config import NODE_PARAMETERS
+
+    bounded = {f"node.{k}": k for k in NODE_PARAMETERS} | {"controller.speed_m_s": "speed_m_s"}
+    for key, name in bounded.items():
+        if key in LIMITS:
+            param = NODE_PARAMETERS[name]
+            assert param.limit is LIMITS[key] and param.range == LIMITS[key].ros2_range(), name
+    node_limits = {k.split(".", 1)[1] for k in LIMITS if k.startswith("node.")}
+    assert node_limits <= {k for k, p in NODE_PARAMETERS.items() if p.ros1}
+
+
+def test_parameter_values_are_their_type_or_a_named_error() -> None:
+    from trailnav.ros.config import NODE_PARAMETERS, parameter_value
+
+    p = NODE_PARAMETERS
+    assert parameter_value("x", p["watchdog_s"], 1) == 1.0  # -p watchdog_s:=1
+    assert parameter_value("x", p["watchdog_s"], "1e-1") == 0.1  # YAML 1.1's string
+    assert parameter_value("x", p["threads"], "2") == 2
+    for name, raw, what in [
+        ("use_tf", "false", "true or false"),  # bool("false") is True
+        ("threads", 1.5, "an integer"),
+        ("threads", True, "an integer"),
+        ("watchdog_s", "abc", "a number"),
+        ("image_topic", 5, "a string"),
+    ]:
+        with pytest.raises(ConfigError, match=f"^parameter {name}: expected {what}, got"):
+            parameter_value(f"parameter {name}", p[name], raw)
+
+
+def test_settings_errors_name_their_source_and_the_limit() -> None:
+    from trailnav.ros.config import Node2Config, with_settings
+
+    cases = [
+        ({"watchdog_s": 1e9}, r"--watchdog: expected a finite number in \[0.05, 5\] s"),
+        ({"speed_m_s": 50.0}, r"parameter speed_m_s: expected a finite number in \(0, 2\] m/s"),
+        ({"watchdog_rate_hz": 1e300}, r"watchdog_rate_hz: expected a finite number in \[1, 100\]"),
+        ({"watchdog_rate_hz": 2.0}, r"watchdog_rate_hz: expected at least 4 Hz"),
+        ({"max_clock_skew_s": -1.0}, r"max_clock_skew_s: expected a finite number in \(0, 5\] s"),
+        ({"filter": "kalman"}, r"parameter filter: 'kalman' is not one of"),
+        ({"camera_height_m": -0.2}, r"parameter camera_height_m: expected a finite number > 0"),
+    ]
+    labels = {"watchdog_s": "--watchdog", "speed_m_s": "parameter speed_m_s"}
+    labels |= {"filter": "parameter filter", "camera_height_m": "parameter camera_height_m"}
+    for values, message in cases:
+        with pytest.raises(ConfigError, match=message):
+            with_settings(Node2Config(), values, labels)
+    cfg = with_settings(Node2Config(), {"speed_m_s": 0.4, "max_clock_skew_s": 0.05})
+    assert cfg.navigation.controller.speed_m_s == 0.4 and cfg.max_clock_skew_s == 0.05
+
+
+@pytest.mark.parametrize(
+    "argv, line",
+    [
+        (["ros", "--watchdog", "1e9"], "trailnav ros: error: --watchdog: expected a finite "
+                                       "number in [0.05, 5] s, got 1000000000.0"),
+        (["ros2", "--max-frame-age", "-1"], "trailnav ros2: error: --max-frame-age: expected a "
+                                            "finite number in (0, 5] s, got -1.0"),
+    ],
+)  # fmt: skip
+def test_a_flag_out_of_range_is_refused_before_ros_starts(argv, line) -> None:
+    """No master, no DDS: the flag is refused at once (rospy would wait for a master)."""
+    env = {**os.environ, "ROS_MASTER_URI": "http://127.0.0.1:9"}  # nothing listens there
+    res = subprocess.run(
+        [sys.executable, "-m", "trailnav", *argv], env=env, capture_output=True, timeout=60
+    )
+    assert res.returncode == 1
+    lines = res.stderr.decode().strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(line), lines

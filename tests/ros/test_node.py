@@ -546,29 +546,43 @@ def test_camera_info_tf_and_odometry_set_the_camera_and_the_filter_s_motion(
     assert np.max(np.abs(np.subtract(replay_offsets(model, untilted, img, k), expected))) > 0.05
 
 
-def test_private_parameters_override_the_config_and_a_bad_one_is_named(monkeypatch) -> None:
+def test_private_parameters_override_the_config_and_a_bad_one_is_named() -> None:
     from trailnav.errors import ConfigError
     from trailnav.ros import node as ros_node
     from trailnav.ros.config import NodeConfig
 
-    params: dict[str, object] = {
-        "odom_timeout_s": "0.75",
-        "camera_height_m": 0.6,
-        "threads": 1,
-    }
-    monkeypatch.setattr(ros_node.rospy, "has_param", lambda name: name[1:] in params)
-    monkeypatch.setattr(ros_node.rospy, "get_param", lambda name: params[name[1:]])
-    cfg = ros_node.resolve_config(NodeConfig(), {"base_frame": "body"})
+    params: dict[str, object] = {"odom_timeout_s": "0.75", "camera_height_m": 0.6, "threads": 1}
+    params |= {"speed_m_s": 0.4, "filter": "paper"}
+
+    def resolve(flags: dict | None = None) -> NodeConfig:
+        return ros_node.resolve_config(NodeConfig(), params, flags or {}, "/tn/")
+
+    cfg = resolve({"base_frame": "body"})
     assert cfg.odom_timeout_s == 0.75 and cfg.base_frame == "body"
     assert cfg.inference_threads == 1
     assert cfg.navigation.camera.height_m == 0.6
+    assert cfg.navigation.controller.speed_m_s == 0.4 and cfg.navigation.filter.kind == "paper"
+    params["watchdog_s"] = "1e9"  # YAML 1.1 (rospy's _watchdog_s:=1e9) reads a string
+    with pytest.raises(ConfigError, match=r"^parameter /tn/watchdog_s: expected a finite number "
+                                          r"in \[0.05, 5\] s, got 1000000000.0"):  # fmt: skip
+        resolve()
+    params["watchdog_s"] = 0.5
     params["camera_pitch_deg"] = "steep"
-    with pytest.raises(ConfigError, match="parameter ~camera_pitch_deg: expected a number"):
-        ros_node.resolve_config(NodeConfig(), {})
+    with pytest.raises(ConfigError, match="parameter /tn/camera_pitch_deg: expected a number"):
+        resolve()
     params.pop("camera_pitch_deg")
+    params["use_tf"] = "false"  # a string is no bool: it would have been true
+    with pytest.raises(ConfigError, match="parameter /tn/use_tf: expected true or false"):
+        resolve()
+    params.pop("use_tf")
     params["odom_timeout_s"] = [1]
-    with pytest.raises(ConfigError, match=r"parameter ~odom_timeout_s: expected float, got \[1\]"):
-        ros_node.resolve_config(NodeConfig(), {})
+    with pytest.raises(ConfigError, match=r"parameter /tn/odom_timeout_s: expected a number, got"):
+        resolve()
+    params["odom_timeout_s"] = 0.5
+    params["watchdog"], params["navigation/speed_m_s"] = 0.3, 0.4
+    unknown = "unknown parameters /tn/navigation/speed_m_s, /tn/watchdog; the node's parameters"
+    with pytest.raises(ConfigError, match=unknown):
+        resolve()
 
 
 def test_the_shutdown_wait_ends_only_when_the_zero_is_on_the_wire() -> None:
@@ -596,3 +610,139 @@ def test_the_shutdown_wait_ends_only_when_the_zero_is_on_the_wire() -> None:
     assert _written(pub(conn(1, 6), conn(2, 8), conn(4, 0)), before)  # 4 came later: not waited
     assert _written(pub(conn(1, 5, done=True), conn(2, 8)), before)  # 1 closed meanwhile
     assert _sent_counts(SimpleNamespace()) == {} and _written(SimpleNamespace(), before)
+
+
+# A node whose watchdog raises once three frames have been processed (a fault no configuration
+# can make any more: config.limits bounds the watchdog's rate), started as `trailnav ...`.
+FAILING_WATCHDOG = """
+import sys
+from trailnav.navigation import watchdog as w
+kicks = []
+kick = w.Watchdog.kick
+def counted(self, now_s):
+    kicks.append(now_s)
+    kick(self, now_s)
+def expired(self, now_s):
+    if len(kicks) >= 3:
+        raise ZeroDivisionError("float division by zero")
+    return now_s - self._last > self.timeout_s
+w.Watchdog.kick, w.Watchdog.expired = counted, expired
+from trailnav.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def refused(env: dict[str, str], args: list[str]) -> tuple[int, str]:
+    """Start a node that must refuse to start: its exit code and output (fails if it runs)."""
+    proc = start_node(env, args)
+    try:
+        out, _ = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        stop_node(proc)
+        raise AssertionError("the node started and kept running") from None
+    return proc.returncode, out.decode(errors="replace")
+
+
+def test_a_bad_private_parameter_refuses_the_start_and_is_not_left_behind(
+    ros_env, tiny_onnx_model
+) -> None:
+    """``_threads:=abc``: the start is refused naming it, and the next start (without it) is
+    not refused by what the first one left on the parameter server."""
+    name = "trailnav_badparam"
+    args = ["--model", str(tiny_onnx_model), "--name", name]
+    code, out = refused(ros_env, [*args, "_threads:=abc"])
+    assert code == 1, out[-2000:]
+    fatal = [ln for ln in out.splitlines() if "FATAL" in ln]
+    assert f"parameter /{name}/threads: expected an integer, got 'abc'" in fatal[0], out
+    assert "Traceback" not in out
+    assert not rospy.has_param(f"/{name}/threads")
+    proc = start_node(ros_env, args)
+    try:
+        wait_for(
+            lambda: any(t == "/cmd_vel" and f"/{name}" in n for t, n in _publishers())
+            or proc.poll() is not None,
+            60.0, "the second start to register",
+        )  # fmt: skip
+        assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
+    finally:
+        stop_node(proc)
+    assert proc.returncode == 0
+
+
+def _publishers() -> list:
+    import rosgraph
+
+    return rosgraph.Master("/trailnav_test_probe").getSystemState()[0]
+
+
+def test_an_unknown_private_parameter_is_refused_by_name(ros_env, tiny_onnx_model) -> None:
+    """A typo (``~watchdog`` for ``~watchdog_s``) set outside the command line: refused by
+    name, with how to clear it (the node does not delete what it did not set)."""
+    name = "trailnav_unknown"
+    rospy.set_param(f"/{name}/watchdog", 0.3)
+    try:
+        code, out = refused(ros_env, ["--model", str(tiny_onnx_model), "--name", name])
+        assert code == 1, out[-2000:]
+        assert f"unknown parameter /{name}/watchdog; the node's parameters are" in out
+        assert f"rosparam delete /{name}/watchdog" in out
+        assert rospy.get_param(f"/{name}/watchdog") == 0.3
+    finally:
+        rospy.delete_param(f"/{name}/watchdog")
+
+
+@pytest.mark.parametrize("flag, topic", [("--image-topic", "bad topic"), ("--cmd-topic", "1cmd")])
+def test_an_invalid_topic_name_refuses_the_start(ros_env, tiny_onnx_model, flag, topic) -> None:
+    code, out = refused(
+        ros_env, ["--model", str(tiny_onnx_model), "--name", "trailnav_topic", flag, topic]
+    )
+    assert code == 1 and "Traceback" not in out, out[-2000:]
+    assert f"'{topic}' is not a legal ROS topic name" in out, out[-2000:]
+
+
+def test_frames_stamped_ahead_of_the_clock_get_a_zero_twist_with_a_clock_fault(
+    node, frames
+) -> None:
+    lis = Listener(node.ns)
+    try:
+        publish_until(
+            node.pub,
+            lambda: aged_msg(frames[5], -10.0),  # 10 s in the future
+            lambda: any("clock fault" in s["reason"] for s in lis.status),
+            "a clock-fault status",
+        )
+        with lis.lock:
+            st = next(s for s in lis.status if "clock fault" in s["reason"])
+        assert st["status"] == "fault" and (st["vx"], st["vy"], st["yaw_rate"]) == (0, 0, 0)
+        assert "ahead of this computer's clock" in st["reason"] and "segment_ms" not in st
+    finally:
+        lis.close()
+
+
+def test_a_failing_watchdog_zeroes_the_twist_and_exits_with_4(ros_env, tiny_onnx_model, frames):
+    name = "trailnav_wdfail"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", FAILING_WATCHDOG, "ros", "--model", str(tiny_onnx_model),
+         "--name", name, "--image-topic", "/wdfail/image_raw"],
+        env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+    )  # fmt: skip
+    pub = rospy.Publisher("/wdfail/image_raw", Image, queue_size=1)
+    try:
+        wait_for(lambda: pub.get_num_connections() > 0 or proc.poll() is not None, 60.0, "node")
+        assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
+        lis = Listener(name)
+        streamer = Streamer(pub, frames[0])  # frames keep coming: only the fault stops it
+        try:
+            out, _ = proc.communicate(timeout=60)
+            wait_for(lambda: any("watchdog failed" in s["reason"] for s in lis.status), 5, "it")
+            with lis.lock:
+                final, twist = lis.status[-1], lis.twists[-1][1]
+        finally:
+            streamer.close()
+            lis.close()
+    finally:
+        stop_node(proc)
+    text = out.decode(errors="replace")
+    assert proc.returncode == 4, text[-2000:]
+    assert "the watchdog failed: ZeroDivisionError" in text and "zero velocity published" in text
+    assert final["status"] == "fault" and "the watchdog failed" in final["reason"]
+    assert (twist.linear.x, twist.linear.y, twist.angular.z) == (0.0, 0.0, 0.0)

@@ -298,3 +298,163 @@ def test_camera_info_and_odometry_drive_the_offset_and_the_filter(ros2, colour_m
     assert np.max(np.abs(np.subtract(replay_offsets(colour_model, still, img, k), got))) > 0.01
     refused = [s for _, s in rec["status"] if "camera_info says 320x240" in s["reason"]]
     assert refused and refused[0]["status"] == "fault" and refused[0]["vx"] == 0.0
+
+
+# A node whose watchdog raises once three frames have been processed (a fault no configuration
+# can make any more: config.limits bounds the watchdog's rate), started as `trailnav ...`.
+FAILING_WATCHDOG = """
+import sys
+from trailnav.navigation import watchdog as w
+kicks = []
+kick = w.Watchdog.kick
+def counted(self, now_s):
+    kicks.append(now_s)
+    kick(self, now_s)
+def expired(self, now_s):
+    if len(kicks) >= 3:
+        raise ZeroDivisionError("float division by zero")
+    return now_s - self._last > self.timeout_s
+w.Watchdog.kick, w.Watchdog.expired = counted, expired
+from trailnav.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def refused_start(env: dict[str, str], model: Path, name: str, *extra: str) -> tuple[int, str]:
+    """Start a node that must refuse to start; its exit code and output (fails if it runs)."""
+    proc = start_node(env, model, name, *extra)
+    try:
+        out, _ = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        code, out_text = stop_node(proc)
+        raise AssertionError(f"it started (exit {code} when stopped): {out_text[-1500:]}") from None
+    return proc.returncode, out.decode(errors="replace")
+
+
+@pytest.mark.parametrize(
+    "params, line",
+    [
+        (["watchdog_s:=1.0e9"], "parameter watchdog_s: expected a finite number in [0.05, 5] s, "
+                                "got 1000000000.0"),
+        (["watchdog_s:=abc"], "parameter watchdog_s: expected a number, got 'abc' (str)"),
+        (["threads:=1.5"], "parameter threads: expected an integer, got 1.5 (float)"),
+        (["speed_m_s:=50.0"], "parameter speed_m_s: expected a finite number in (0, 2] m/s, got "
+                              "50.0"),
+        (["watchdog_rate_hz:=1.0e300"], "parameter watchdog_rate_hz: expected a finite number "
+                                        "in [1, 100] Hz, got 1e+300"),
+        (["watchdog:=0.3", "foo:=1"], "unknown parameters foo, watchdog for node /trailnav_bad; "
+                                      "its parameters are image_topic"),
+    ],
+    ids=["range", "type", "int", "speed", "rate", "unknown"],
+)  # fmt: skip
+def test_a_bad_parameter_refuses_the_start_with_one_line_naming_it(
+    ros2, colour_model, params, line
+) -> None:
+    args = [a for p in params for a in ("-p", p)]
+    code, out = refused_start(ros2, colour_model, "trailnav_bad", "--ros-args", *args)
+    assert code == 1, out[-2000:]
+    assert "Traceback" not in out, out[-2000:]
+    assert line in out, out[-2000:]
+    fatal = [ln for ln in out.splitlines() if "FATAL" in ln]
+    assert len(fatal) == 1 and line in fatal[0], out[-2000:]
+
+
+def test_an_invalid_topic_name_refuses_the_start(ros2, colour_model) -> None:
+    code, out = refused_start(
+        ros2, colour_model, "trailnav_topic", "--odom-topic", "odom?", "--ros-args", "-p",
+        "threads:=1",
+    )  # fmt: skip
+    assert code == 1 and "Traceback" not in out, out[-2000:]
+    assert "odom_topic: 'odom?' is not a legal ROS 2 topic name" in out, out[-2000:]
+
+
+def test_the_parameters_publish_the_limits_ranges_and_are_read_only(ros2, node) -> None:
+    from trailnav.config.limits import LIMITS
+    from trailnav.ros.config import NODE_PARAMETERS
+
+    res = subprocess.run(
+        [ros2["TRAILNAV_ROS2_PYTHON"], str(REPO / "tests" / "helpers" / "ros2_params.py"), node],
+        env=ros2, capture_output=True, timeout=120,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr.decode()[-2000:]
+    got = json.loads(res.stdout.decode().strip().splitlines()[-1])
+    params = got["parameters"]
+    assert set(NODE_PARAMETERS) <= set(params)
+    for key in ("watchdog_s", "watchdog_rate_hz", "max_frame_age_s", "max_clock_skew_s",
+                "odom_timeout_s"):  # fmt: skip
+        lo, hi = LIMITS[f"node.{key}"].ros2_range()
+        assert params[key]["range"] == pytest.approx([lo, hi]), key
+    lo, hi = LIMITS["controller.speed_m_s"].ros2_range()
+    assert params["speed_m_s"]["range"] == pytest.approx([lo, hi])
+    assert params["threads"]["range"] == [0, 256]
+    assert all(params[k]["read_only"] for k in NODE_PARAMETERS)
+    # the values in force: -p watchdog_s:=0.5 -p threads:=1, the rest from the defaults
+    assert params["watchdog_s"]["value"] == 0.5 and params["threads"]["value"] == 1
+    assert params["max_clock_skew_s"]["value"] == 0.1
+    # a parameter read at the start cannot be changed while the node runs, and says so
+    assert not got["set_watchdog_s"]["successful"]
+    assert "read-only" in got["set_watchdog_s"]["reason"]
+
+
+def test_a_failing_watchdog_zeroes_the_command_and_exits_with_4(ros2, colour_model) -> None:
+    name = "trailnav_wdfail"
+    proc = subprocess.Popen(
+        [ros2["TRAILNAV_ROS2_PYTHON"], "-c", FAILING_WATCHDOG, "ros2", "--model",
+         str(colour_model), "--name", name, "--image-topic", f"/{name}/image", "--cmd-topic",
+         f"/{name}/cmd_vel"],
+        env=ros2, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+    )  # fmt: skip
+    try:
+        rec = probe(
+            ros2, name,
+            [{"scene": "left", "seconds": 20, "hz": 10, "until_processed": 3, "width": 160,
+              "height": 120},
+             {"scene": "left", "seconds": 3, "hz": 10, "width": 160, "height": 120}],
+            linger_s=1.0,
+        )  # fmt: skip
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            stop_node(proc, signal.SIGKILL)
+    text = out.decode(errors="replace")
+    assert proc.returncode == 4, text[-2000:]
+    assert "the watchdog failed: ZeroDivisionError" in text and "shutting down" in text
+    assert processed(rec), rec["status"][-3:]
+    last = rec["status"][-1][1]
+    assert last["status"] == "fault" and "the watchdog failed" in last["reason"]
+    assert rec["twists"][-1][1:] == [0.0, 0.0, 0.0]
+
+
+def test_implausible_camera_info_and_frames_from_the_future_give_no_motion(
+    ros2, colour_model
+) -> None:
+    """A CameraInfo with a focal length of 1e-9 px (a 180 deg view) is refused once, naming
+    the value, and the configured camera measures; frames stamped 10 s ahead of the node's
+    clock are a clock fault with a zero command, not fresh frames."""
+    name = "trailnav_faults"
+    bad = {"topic": f"/{name}/camera_info", "k": [1e-9, 0.0, 79.5, 0.0, 1e-9, 59.5, 0, 0, 1]}
+    proc = start_node(ros2, colour_model, name)
+    try:
+        phase = {"scene": "left", "hz": 10, "width": 160, "height": 120}
+        rec = probe(
+            ros2, name,
+            [{**phase, "seconds": 20, "until_processed": 6, "camera_info": bad},
+             {**phase, "seconds": 1.5, "stamp_ahead_s": 10.0}],
+        )  # fmt: skip
+    finally:
+        code, out = stop_node(proc)
+    assert code == 0, out[-2000:]
+    done = processed(rec)
+    assert done and all(s["camera"] == "config" for s in done)
+    assert "fx: 1e-09 px" in done[-1]["camera_info_refused"]
+    assert out.count("CameraInfo 160x120 refused: fx: 1e-09 px") == 1, out[-2000:]
+    assert "camera from" not in out
+    ahead_from = rec["phases"][1][1]
+    clock = [s for t, s in rec["status"] if t > ahead_from and "clock fault" in s["reason"]]
+    assert clock, rec["status"][-3:]
+    assert all(s["status"] == "fault" and s["vx"] == 0.0 for s in clock)
+    ahead = float(clock[0]["reason"].split("stamped ")[1].split(" s ahead")[0])
+    assert 9.0 < ahead <= 10.0, clock[0]["reason"]
+    # no frame from the future is processed (their stamps are 10 s after the clock faults')
+    assert max(s["stamp"] for s in processed(rec)) < min(s["stamp"] for s in clock) + 5.0
+    assert rec["twists"][-1][1:] == [0.0, 0.0, 0.0]

@@ -6,7 +6,22 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-__all__ = ["add_parser", "cmd_ros"]
+__all__ = ["FLAG_NAMES", "add_parser", "checked_flags", "cmd_ros"]
+
+# config field -> the flag that sets it (errors name the flag)
+FLAG_NAMES = {
+    "model": "--model",
+    "providers": "--providers",
+    "threads": "--threads",
+    "image_topic": "--image-topic",
+    "cmd_topic": "--cmd-topic",
+    "compressed": "--compressed",
+    "watchdog_s": "--watchdog",
+    "max_frame_age_s": "--max-frame-age",
+    "camera_info_topic": "--camera-info-topic",
+    "odom_topic": "--odom-topic",
+    "twist_stamped": "--twist-stamped",
+}
 
 EPILOG = """\
 examples:
@@ -15,6 +30,15 @@ examples:
   trailnav ros --config node.yaml                      # NodeConfig from YAML
   trailnav ros --odom-topic /odom                      # the filter moves with the odometry
   rosrun-style parameters also work: trailnav ros _watchdog_s:=0.3 _image_topic:=/cam/image
+private parameters (~name; those that bound motion or timing in the ranges of config.limits):
+  image_topic compressed cmd_topic model providers threads speed_m_s filter watchdog_s
+  watchdog_rate_hz max_frame_age_s max_clock_skew_s camera_info_topic odom_topic odom_timeout_s
+  use_tf base_frame base_height_m camera_height_m camera_pitch_deg
+A parameter in the node's namespace that is not one of these, of the wrong type or out of
+range, a bad flag or an invalid topic name refuses the start (exit status 1) with a one-line
+error naming it; a refused start removes the private parameters its own command line set
+(_name:=value) from the parameter server. Exit status 3: the ROS master restarted; 4: the
+watchdog failed (after a zero Twist).
 """
 
 
@@ -25,16 +49,14 @@ def add_parser(sub: Any) -> None:
         help="ROS 1 node: sensor_msgs/Image in, geometry_msgs/Twist on /cmd_vel out",
         description="Subscribe to a camera topic (newest frame only), publish Twist commands, "
         "an overlay image (~overlay) and a JSON status (~status). Settings come from, in "
-        "increasing priority: defaults, --config YAML (NodeConfig), private parameters "
-        "(~image_topic, ~cmd_topic, ~model, ~providers, ~threads, ~watchdog_s, ~max_frame_age_s, "
-        "~compressed, ~camera_info_topic, ~odom_topic, ~odom_timeout_s, ~use_tf, ~base_frame, "
-        "~base_height_m, ~camera_height_m, ~camera_pitch_deg), flags. The camera's intrinsics "
-        "come from its CameraInfo, its mounting from TF (base_frame -> the image's frame) and "
-        "the filter's motion from odometry when those are published. On SIGINT / SIGTERM a "
-        "zero Twist goes out before the node stops "
-        "(exit status 0); when the ROS master restarts, the node publishes a zero Twist, logs "
-        "why and exits with status 3 so that a supervisor (roslaunch respawn, systemd) "
-        "restarts it.",
+        "increasing priority: defaults, --config YAML (NodeConfig), private parameters (below), "
+        "flags. The camera's intrinsics come from its CameraInfo (refused with a warning when "
+        "they are no real camera's), its mounting from TF (base_frame -> the image's frame) "
+        "and the filter's motion from odometry when those are published. Frames stamped more "
+        "than max_clock_skew_s (0.1 s) ahead of this computer's clock get a zero Twist (a clock "
+        "fault). On SIGINT / SIGTERM a zero Twist goes out before the node stops (exit status "
+        "0); when the ROS master restarts, the node publishes a zero Twist, logs why and exits "
+        "with status 3 so that a supervisor (roslaunch respawn, systemd) restarts it.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -84,12 +106,24 @@ def node_flags(args: argparse.Namespace) -> dict[str, Any]:
     return {k: v for k, v in flags.items() if v is not None}
 
 
+def checked_flags(cfg: Any, flags: dict[str, Any]) -> dict[str, Any]:
+    """``flags``, once the configuration ``cfg`` with them passes its checks.
+
+    Errors name the flag: ``--watchdog: expected a finite number in [0.05, 5] s, got 1e+09``.
+    """
+    from trailnav.ros.config import with_settings
+
+    with_settings(cfg, flags, FLAG_NAMES)
+    return flags
+
+
 def cmd_ros(args: argparse.Namespace) -> int:
     """Build the node's configuration, then start the node (which loads the model) and spin."""
     from trailnav.config import load_yaml
     from trailnav.ros.config import NodeConfig
 
     cfg = load_yaml(NodeConfig, args.config) if args.config else NodeConfig()
+    flags = checked_flags(cfg, node_flags(args))  # before ROS: no master needed to refuse
     try:
         from trailnav.ros.node import run_node
     except ImportError as err:
@@ -99,4 +133,4 @@ def cmd_ros(args: argparse.Namespace) -> int:
             f"trailnav ros needs rospy ({err}); on Debian/Ubuntu: apt-get install ros-core "
             "python3-rospy python3-sensor-msgs python3-geometry-msgs"
         ) from err
-    return run_node(cfg, node_flags(args), args.name)
+    return run_node(cfg, flags, args.name)

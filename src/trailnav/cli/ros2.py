@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from trailnav.cli.ros import add_node_arguments, node_flags
+from trailnav.cli.ros import add_node_arguments, checked_flags, node_flags
 
 __all__ = ["add_parser", "cmd_ros2"]
 
@@ -16,10 +16,14 @@ examples:
   trailnav ros2 --ros-args -p speed_m_s:=0.4 -p filter:=improved -p twist_stamped:=true
   trailnav ros2 --config node.yaml                     # Node2Config from YAML
   trailnav ros2 --odom-topic /odom                     # the filter moves with the odometry
-parameters (ros2 param list /trailnav; each has a description and, where numeric, a range):
+parameters (ros2 param list /trailnav; read-only, each with a description and, where numeric,
+the range the configuration checks: config.limits for those that bound motion or timing):
   image_topic compressed cmd_topic twist_stamped model providers threads config speed_m_s filter
-  watchdog_s max_frame_age_s camera_info_topic odom_topic odom_timeout_s use_tf base_frame
-  base_height_m camera_height_m camera_pitch_deg
+  watchdog_s watchdog_rate_hz max_frame_age_s max_clock_skew_s camera_info_topic odom_topic
+  odom_timeout_s use_tf base_frame base_height_m camera_height_m camera_pitch_deg
+A parameter given for the node that it does not have, of the wrong type or out of range, a bad
+flag or an invalid topic name refuses the start (exit status 1) with a one-line error naming it.
+Exit status 4: the watchdog or another callback failed (after a zero command).
 QoS: image best effort, keep last 5 (ROS 2's sensor-data profile); camera_info and odometry
 best effort, keep last 1; command and status reliable, keep last 1.
 """
@@ -35,9 +39,11 @@ def add_parser(sub: Any) -> None:
         "Settings come from, in increasing priority: defaults, --config YAML (Node2Config), "
         "ROS 2 parameters (after --ros-args), flags. On SIGINT / SIGTERM a zero command goes "
         "out before the node stops (exit status 0). The camera's intrinsics come from its "
-        "CameraInfo, its mounting from TF where tf2_ros is installed (else the parameters) and "
-        "the filter's motion from odometry when a topic is given. Arguments after --ros-args "
-        "are rclpy's.",
+        "CameraInfo (refused with a warning when they are no real camera's), its mounting from "
+        "TF where tf2_ros is installed (else the parameters) and the filter's motion from "
+        "odometry when a topic is given. Frames stamped more than max_clock_skew_s (0.1 s) "
+        "ahead of this computer's clock get a zero command (a clock fault). Arguments after "
+        "--ros-args are rclpy's.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -66,6 +72,7 @@ def cmd_ros2(args: argparse.Namespace) -> int:
     flags = node_flags(args)
     if args.twist_stamped is not None:
         flags["twist_stamped"] = args.twist_stamped
+    flags = checked_flags(cfg, flags)  # before rclpy starts
     # Before rclpy starts: frames larger than Fast DDS's default shared-memory segment
     # (0.5 MB; 640x480 rgb8 is 0.9 MB) would go over UDP, where best-effort frames get lost.
     use_large_frame_profile()

@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import os
-from collections.abc import MutableMapping
-from dataclasses import dataclass, field
+import re
+from collections.abc import Mapping, MutableMapping
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any, TypeVar
 
+from trailnav.camera import Camera
 from trailnav.config import (
     NavigationConfig,
     check_bool,
@@ -15,21 +18,35 @@ from trailnav.config import (
     check_int,
     check_number,
     check_str,
+    load_yaml,
 )
-from trailnav.config.limits import check_limits
+from trailnav.config.checks import brief
+from trailnav.config.limits import LIMITS, Limit, check_limits
 from trailnav.errors import ConfigError
 
 __all__ = [
+    "BASE_HEIGHT_RANGE_M",
     "DDS_PROFILE",
+    "NODE_PARAMETERS",
+    "THREADS_RANGE",
     "Node2Config",
     "NodeConfig",
+    "NodeParameter",
     "camera_info_topic_for",
+    "parameter_value",
+    "unknown_parameters",
     "use_large_frame_profile",
+    "with_settings",
 ]
 
 # Fast DDS profile with a shared-memory segment that holds whole camera frames (see the file).
 DDS_PROFILE = Path(__file__).resolve().parent / "data" / "fastdds_large_frames.xml"
 _PROFILE_VARS = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
+
+# The ranges of the node's settings that do not bound motion or timing (those are in LIMITS);
+# NodeConfig checks them and the ROS 2 parameter descriptors publish them.
+THREADS_RANGE = (0, 256)
+BASE_HEIGHT_RANGE_M = (-2.0, 5.0)
 
 
 @dataclass(frozen=True)
@@ -119,9 +136,9 @@ class NodeConfig:
                 path="watchdog_rate_hz",
             )
         check_int("buff_size_bytes", self.buff_size_bytes, lo=1)
-        check_int("threads", self.threads, lo=0, hi=256)
+        check_int("threads", self.threads, *THREADS_RANGE)
         check_bool("use_tf", self.use_tf)
-        check_number("base_height_m", self.base_height_m, -2.0, 5.0)
+        check_number("base_height_m", self.base_height_m, *BASE_HEIGHT_RANGE_M)
         check_instance("navigation", self.navigation, NavigationConfig)
 
     @property
@@ -171,6 +188,177 @@ class Node2Config(NodeConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_bool("twist_stamped", self.twist_stamped)
+
+
+@dataclass(frozen=True)
+class NodeParameter:
+    """One parameter of the nodes (ROS 1 ``~name``, ROS 2 ``name``): its type and range.
+
+    Attributes:
+        type: ``str``, ``bool``, ``int`` or ``float`` (an integer is taken for a float).
+        description: what it sets (``ros2 param describe`` shows it).
+        limit: for a setting that bounds motion or timing, its entry of
+            :data:`~trailnav.config.limits.LIMITS` (which the config checks at load).
+        bounds: for another numeric setting, the closed range its config checks.
+        ros1: the ROS 1 node reads it too (``config`` and ``twist_stamped`` are ROS 2's).
+    """
+
+    type: type
+    description: str
+    limit: Limit | None = None
+    bounds: tuple[float, float] | None = None
+    ros1: bool = True
+
+    @property
+    def range(self) -> tuple[float, float] | None:
+        """The closed range a ROS 2 descriptor publishes (None: none)."""
+        return self.limit.ros2_range() if self.limit is not None else self.bounds
+
+
+def _timing(key: str, description: str) -> NodeParameter:
+    """A float parameter of a setting that bounds motion or timing (its range: ``LIMITS``)."""
+    return NodeParameter(float, description, LIMITS[key])
+
+
+# Every parameter of the nodes; each names the config field it sets (camera_height_m and
+# camera_pitch_deg: navigation.camera's height_m and pitch_deg, speed_m_s: the controller's,
+# filter: the filter's kind, config: a navigation YAML).
+NODE_PARAMETERS: dict[str, NodeParameter] = {
+    "image_topic": NodeParameter(str, "camera topic (sensor_msgs/Image, or CompressedImage)"),
+    "compressed": NodeParameter(bool, "subscribe to sensor_msgs/CompressedImage"),
+    "cmd_topic": NodeParameter(str, "velocity command output topic"),
+    "twist_stamped": NodeParameter(
+        bool, "publish geometry_msgs/TwistStamped instead of Twist", ros1=False
+    ),
+    "model": NodeParameter(str, "ONNX model file (empty: the bundled int8 model)"),
+    "providers": NodeParameter(str, "ONNX Runtime providers: cpu, auto, or a comma-separated list"),
+    "threads": NodeParameter(
+        int,
+        "ONNX Runtime CPU threads (0: its default, one per physical core)",
+        bounds=THREADS_RANGE,
+    ),
+    "config": NodeParameter(
+        str, "navigation configuration YAML (NavigationConfig; empty: defaults)", ros1=False
+    ),
+    "speed_m_s": _timing("controller.speed_m_s", "forward speed asked for, m/s"),
+    "filter": NodeParameter(str, "path filter: none (learning only), paper or improved"),
+    "watchdog_s": _timing(
+        "node.watchdog_s", "zero command after this long without a processed frame, s"
+    ),
+    "watchdog_rate_hz": _timing(
+        "node.watchdog_rate_hz", "watchdog looks per second (at least two per watchdog_s), Hz"
+    ),
+    "max_frame_age_s": _timing(
+        "node.max_frame_age_s", "frames older than this when picked up are dropped, s"
+    ),
+    "max_clock_skew_s": _timing(
+        "node.max_clock_skew_s",
+        "frames stamped further ahead of the node's clock are refused (a clock fault), s",
+    ),
+    "camera_info_topic": NodeParameter(
+        str, "sensor_msgs/CameraInfo (empty: camera_info beside the image topic; none: not used)"
+    ),
+    "odom_topic": NodeParameter(
+        str, "nav_msgs/Odometry for the filter's motion (empty: last command)"
+    ),
+    "odom_timeout_s": _timing("node.odom_timeout_s", "odometry older than this is not used, s"),
+    "use_tf": NodeParameter(
+        bool, "camera mounting from TF base_frame -> image frame (needs tf2_ros)"
+    ),
+    "base_frame": NodeParameter(str, "body frame: TF lookups and TwistStamped headers"),
+    "base_height_m": NodeParameter(
+        float, "base_frame's origin above the ground, m", bounds=BASE_HEIGHT_RANGE_M
+    ),
+    "camera_height_m": NodeParameter(float, "camera above the ground when TF has no mounting, m"),
+    "camera_pitch_deg": NodeParameter(float, "camera pitch (down +) when TF has no mounting, deg"),
+}
+# parameter -> (navigation section, field): the settings that go into cfg.navigation
+_NAVIGATION_SETTINGS = {
+    "speed_m_s": ("controller", "speed_m_s"),
+    "filter": ("filter", "kind"),
+    "camera_height_m": ("camera", "height_m"),
+    "camera_pitch_deg": ("camera", "pitch_deg"),
+}
+_INT = re.compile(r"[+-]?\d+")
+_EXPECTED = {str: "a string", bool: "true or false", int: "an integer", float: "a number"}
+
+
+def parameter_value(label: str, param: NodeParameter, raw: object) -> Any:
+    """``raw`` as ``param``'s type; :class:`ConfigError` at ``label`` when it is not one.
+
+    An integer is taken for a float, and a number written as a string (ROS 1 reads
+    ``_watchdog_s:=1e-1`` as YAML 1.1, where ``1e-1`` is a string) for a number; a string is
+    never taken for true or false. The range is the config's to check.
+
+    >>> parameter_value("parameter threads", NODE_PARAMETERS["threads"], "abc")
+    Traceback (most recent call last):
+    ...
+    trailnav.errors.ConfigError: parameter threads: expected an integer, got 'abc' (str)
+    """
+    typ = param.type
+    if (typ is str and isinstance(raw, str)) or (typ is bool and isinstance(raw, bool)):
+        return raw
+    if typ in (int, float) and not isinstance(raw, bool):
+        if isinstance(raw, int) or (typ is float and isinstance(raw, float)):
+            return typ(raw)
+        if isinstance(raw, str) and (typ is float or _INT.fullmatch(raw.strip())):
+            try:
+                return typ(raw.strip())
+            except ValueError:
+                pass
+    raise ConfigError(
+        f"expected {_EXPECTED[typ]}, got {brief(raw)} ({type(raw).__name__})", path=label
+    )
+
+
+def unknown_parameters(names: list[str], ros1: bool) -> list[str]:
+    """The ``names`` that are not parameters of the node (ROS 1's with ``ros1``), sorted."""
+    known = {k for k, p in NODE_PARAMETERS.items() if p.ros1 or not ros1}
+    return sorted(n for n in names if n not in known)
+
+
+C = TypeVar("C", bound=NodeConfig)
+
+
+def with_settings(cfg: C, values: Mapping[str, Any], labels: Mapping[str, str] | None = None) -> C:
+    """``cfg`` with the settings ``values`` (parameter name -> value, as :data:`NODE_PARAMETERS`).
+
+    Every value goes through the config's own checks (the ranges of
+    :data:`~trailnav.config.limits.LIMITS`); an error names the value's source as ``labels``
+    gives it (``--watchdog``, ``parameter watchdog_s``), or the setting's name.
+
+    Example:
+        >>> with_settings(NodeConfig(), {"watchdog_s": 1e9}, {"watchdog_s": "--watchdog"})
+        Traceback (most recent call last):
+        ...
+        trailnav.errors.ConfigError: --watchdog: expected a finite number in [0.05, 5] s, ...
+
+    Raises:
+        ConfigError: a value out of range or of the wrong type, a bad navigation YAML.
+        CameraError: a camera mounting that sees no ground.
+    """
+    labels = labels or {}
+
+    def named(err: ConfigError, key: str) -> ConfigError:
+        return ConfigError(err.reason, path=labels.get(key, key), file=err.file)
+
+    nav = cfg.navigation
+    if values.get("config"):
+        nav = load_yaml(NavigationConfig, values["config"])  # its errors name the file
+    for key, (section, name) in _NAVIGATION_SETTINGS.items():
+        if key in values:
+            try:
+                part = replace(getattr(nav, section), **{name: values[key]})
+                nav = replace(nav, **{section: part})
+            except ConfigError as err:
+                raise named(err, key) from err
+    own = {k: v for k, v in values.items() if k != "config" and k not in _NAVIGATION_SETTINGS}
+    try:
+        out = replace(cfg, navigation=nav, **own)
+    except ConfigError as err:
+        raise named(err, err.path) from err
+    Camera.from_config(out.navigation.camera)  # a bad camera fails at start, not per frame
+    return out
 
 
 def use_large_frame_profile(env: MutableMapping[str, str] | None = None) -> str | None:

@@ -10,36 +10,57 @@ On SIGINT or SIGTERM the node publishes a zero Twist (and waits, at most 2 s, un
 gone out on every connection) before it shuts down. It watches the ROS master: when the master
 restarts (a new process answers at the same address), this node's registrations are gone and no
 new subscriber could reach it, so it publishes a zero Twist, logs why and exits with status 3
-for a supervisor (roslaunch ``respawn``, systemd) to restart it.
+for a supervisor (roslaunch ``respawn``, systemd) to restart it. When its watchdog fails (an
+error, or a timer that stops looking), it publishes a zero Twist, logs why and exits with status
+4 (:data:`~trailnav.ros.core.EXIT_FAULT`).
+
+Its private parameters are :data:`~trailnav.ros.config.NODE_PARAMETERS` (those for ROS 1),
+checked as the YAML and the flags are; any other parameter in the node's namespace is refused by
+name. A refused start (a bad parameter, model or topic name) exits with status 1, after
+removing from the parameter server the private parameters its own command line set
+(``_name:=value``), so that they do not refuse the next start too.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import signal
+import sys
 import threading
 import time
 import xmlrpc.client
-from collections.abc import Callable
-from dataclasses import replace
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import rosgraph
+import rosgraph.names
 import rospy
 from geometry_msgs.msg import Twist
+from rospy.client import load_command_line_node_params
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 from std_msgs.msg import String
 
-from trailnav.camera import Camera
-from trailnav.config import CameraConfig
 from trailnav.errors import ConfigError, TrailnavError
 from trailnav.io.overlay import annotate
 from trailnav.navigation.pipeline import NavigationPipeline
-from trailnav.ros.config import NodeConfig
-from trailnav.ros.core import node_core, node_pipeline
-from trailnav.types import VelocityCommand
+from trailnav.ros.config import (
+    NODE_PARAMETERS,
+    NodeConfig,
+    parameter_value,
+    unknown_parameters,
+    with_settings,
+)
+from trailnav.ros.core import EXIT_FAULT, node_core, node_pipeline
+from trailnav.types import CommandStatus, VelocityCommand
 
-__all__ = ["EXIT_MASTER_RESTARTED", "TrailnavNode", "run_node"]
+__all__ = [
+    "EXIT_MASTER_RESTARTED",
+    "TrailnavNode",
+    "check_topic_names",
+    "resolve_config",
+    "run_node",
+]
 
 EXIT_MASTER_RESTARTED = 3
 MASTER_CHECK_S = 1.0
@@ -146,18 +167,32 @@ class _Rospy:
 
 
 class TrailnavNode:
-    """The ROS 1 node: the shared :class:`~trailnav.ros.core.NodeCore` over rospy."""
+    """The ROS 1 node: the shared :class:`~trailnav.ros.core.NodeCore` over rospy.
 
-    def __init__(self, cfg: NodeConfig, pipeline: NavigationPipeline) -> None:
+    Args:
+        cfg: its configuration (topic names checked with :func:`check_topic_names`).
+        pipeline: the navigation pipeline (model loaded).
+        on_stop: called once the node has stopped itself (a failed watchdog), to end the
+            main loop.
+    """
+
+    def __init__(
+        self,
+        cfg: NodeConfig,
+        pipeline: NavigationPipeline,
+        on_stop: Callable[[], None] | None = None,
+    ) -> None:
         self.cfg = cfg
         self.pipeline = pipeline
         compressed = cfg.subscribes_compressed
         self._master_lost = False
         self.exit_code: int | None = None
         self.exit_reason = ""
+        self._on_stop = on_stop
+        self._stop_lock = threading.Lock()
         self.transport = _Rospy(cfg, pipeline)
         self.cmd_pub = self.transport.cmd_pub
-        self.core = node_core(pipeline, self.transport, cfg)
+        self.core = node_core(pipeline, self.transport, cfg, on_fail=self._fail)
         self._extra_subs: list[Any] = []
         info_topic = cfg.resolved_camera_info_topic
         if info_topic is not None:
@@ -215,6 +250,19 @@ class TrailnavNode:
         """Frames dropped as older than ``max_frame_age_s``."""
         return self.core.dropped_old
 
+    def _fail(self, reason: str) -> None:
+        """The core cannot go on: zero Twist, exit status :data:`EXIT_FAULT`."""
+        self.stop(reason, EXIT_FAULT)
+        if self._on_stop is not None:
+            self._on_stop()
+
+    def check_watchdog(self) -> None:
+        """Stop the node (:data:`EXIT_FAULT`) when its watchdog timer no longer looks."""
+        if not self._timer.is_alive():
+            self.core.fail("the watchdog timer stopped")
+        elif (stalled := self.core.watchdog_stalled()) is not None:
+            self.core.fail(stalled)
+
     def _on_image(self, msg: Any) -> None:
         self.core.offer(msg, msg.header.stamp.to_sec() if msg.header.stamp else 0.0)
 
@@ -238,16 +286,22 @@ class TrailnavNode:
     def stop(self, reason: str, exit_code: int = 0) -> None:
         """Publish a zero Twist and its status with ``reason``; stop publishing.
 
-        Waits (<= 2 s) until both are written to every subscriber's connection.
+        Waits (<= 2 s) until both are written to every subscriber's connection. A fault
+        (``exit_code`` :data:`EXIT_FAULT`) gives a FAULT zero, a stop a STOPPED one.
         """
-        if self.core.stopping:
-            return
+        with self._stop_lock:
+            if self.core.stopping:
+                return
+            self._stop(reason, exit_code)
+
+    def _stop(self, reason: str, exit_code: int) -> None:
         self.exit_code, self.exit_reason = exit_code, reason
         # Counted here, off the per-frame path: a frame's command may still go out before the
         # zero, but the wait also needs empty queues and idle writers, which come after the zero.
         pubs = (self.transport.cmd_pub, self.transport.status_pub)
         before = {pub: _sent_counts(pub) for pub in pubs}
-        self.core.final_zero(reason)  # nothing after the zero command
+        status = CommandStatus.FAULT if exit_code == EXIT_FAULT else CommandStatus.STOPPED
+        self.core.final_zero(reason, status)  # nothing after the zero command
         deadline = time.monotonic() + 2.0
         while not (out := all(_written(pub, counts) for pub, counts in before.items())):
             if time.monotonic() >= deadline:
@@ -293,68 +347,112 @@ class TrailnavNode:
         return pid
 
 
-_PARAMS = {
-    "image_topic": str,
-    "cmd_topic": str,
-    "model": str,
-    "providers": str,
-    "threads": int,
-    "watchdog_s": float,
-    "max_frame_age_s": float,
-    "compressed": bool,
-    "camera_info_topic": str,
-    "odom_topic": str,
-    "odom_timeout_s": float,
-    "use_tf": bool,
-    "base_frame": str,
-    "base_height_m": float,
-}
-# parameters that set the navigation config's camera (its mounting when there is no TF)
-_CAMERA_PARAMS = {"camera_height_m": "height_m", "camera_pitch_deg": "pitch_deg"}
-
-
-def _private_param(key: str, typ: Callable[[Any], Any], expected: str) -> Any:
-    """The private parameter ``~key`` as ``typ``; ConfigError naming it when it is not one."""
-    raw = rospy.get_param(f"~{key}")
-    try:
-        return typ(raw)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"parameter ~{key}: expected {expected}, got {raw!r}") from err
-
-
-def resolve_config(cfg: NodeConfig, flags: dict[str, Any]) -> NodeConfig:
-    """``cfg`` (defaults or YAML) < private parameters (``~name``) < command-line flags."""
-    values: dict[str, Any] = {
-        key: _private_param(key, typ, typ.__name__)
-        for key, typ in _PARAMS.items()
-        if rospy.has_param(f"~{key}")
+def check_topic_names(cfg: NodeConfig) -> None:
+    """Raise :class:`ConfigError` naming the setting of a topic name ROS 1 does not allow."""
+    topics = {
+        "image_topic": cfg.image_topic,
+        "cmd_topic": cfg.cmd_topic,
+        "overlay_topic": cfg.overlay_topic,
+        "status_topic": cfg.status_topic,
+        "camera_info_topic": cfg.resolved_camera_info_topic or "",
+        "odom_topic": cfg.odom_topic,
     }
-    camera: dict[str, float] = {
-        field_name: _private_param(key, float, "a number")
-        for key, field_name in _CAMERA_PARAMS.items()
-        if rospy.has_param(f"~{key}")
+    for key, topic in topics.items():
+        if not rosgraph.names.is_legal_name(topic):
+            raise ConfigError(
+                f"{topic!r} is not a legal ROS topic name (a letter, '/' or '~', then "
+                "letters, digits, '_' and single '/')",
+                path=key,
+            )
+
+
+def resolve_config(
+    cfg: NodeConfig, params: Mapping[str, Any], flags: Mapping[str, Any], prefix: str = "~"
+) -> NodeConfig:
+    """``cfg`` (defaults or YAML) < private parameters < command-line flags, checked.
+
+    Args:
+        cfg: the defaults or the ``--config`` YAML.
+        params: the node's private parameters (name in its namespace -> value).
+        flags: the settings given as flags (field -> value).
+        prefix: the node's namespace, ``/trailnav/``: errors name ``parameter /trailnav/x``.
+
+    Raises:
+        ConfigError: a parameter that is not the node's, or a value of the wrong type or out
+            of range (naming the parameter, the value and what it must be).
+    """
+    unknown = unknown_parameters(list(params), ros1=True)
+    if unknown:
+        known = [k for k, p in NODE_PARAMETERS.items() if p.ros1]
+        raise ConfigError(
+            f"unknown parameter{'s' * (len(unknown) > 1)} "
+            f"{', '.join(prefix + u for u in unknown)}; the node's parameters are "
+            f"{', '.join(known)}"
+        )
+    labels = {key: f"parameter {prefix}{key}" for key in params}
+    values = {
+        key: parameter_value(labels[key], NODE_PARAMETERS[key], raw) for key, raw in params.items()
     }
-    values.update(flags)
-    out = replace(cfg, **values)
-    if camera:
-        nav = out.navigation
-        cam: CameraConfig = replace(nav.camera, **camera)  # type: ignore[arg-type]
-        out = replace(out, navigation=replace(nav, camera=cam))
-    return out
+    return with_settings(with_settings(cfg, values, labels), flags)
+
+
+def _private_params(prefix: str) -> dict[str, Any]:
+    """The parameters in the node's namespace ``prefix`` (``/trailnav/``) on the master."""
+    names = [n for n in rospy.get_param_names() if n.startswith(prefix)]
+    return {n[len(prefix) :]: rospy.get_param(n) for n in names}
+
+
+def _refuse_start(err: Exception, prefix: str, params: Mapping[str, Any]) -> int:
+    """Log why the node does not start; remove the private parameters its command line set."""
+    rospy.logfatal("trailnav: %s", err)
+    own = sorted(load_command_line_node_params(sys.argv))
+    removed = []
+    for key in own:
+        try:
+            rospy.delete_param(prefix + key)
+            removed.append(prefix + key)
+        except (KeyError, rospy.ROSException, OSError):
+            pass
+    if removed:
+        rospy.logfatal(
+            "trailnav: removed this command line's private parameters from the parameter "
+            "server (%s), so that they do not stay for the next start",
+            ", ".join(removed),
+        )
+    text = str(err)
+    for key in sorted(set(params) - set(own)):
+        if re.search(rf"(?<![\w/]){re.escape(prefix + key)}(?![\w/])", text):
+            rospy.logfatal(
+                "trailnav: %s was set before this start (a launch file, rosparam): correct it "
+                "there, or clear it with: rosparam delete %s",
+                prefix + key,
+                prefix + key,
+            )
+    rospy.signal_shutdown(text)
+    return 1
 
 
 def run_node(cfg: NodeConfig, flags: dict[str, Any], name: str = "trailnav") -> int:
-    """Start the node, load the model (before any command is sent), spin; the exit code."""
+    """Start the node, load the model (before any command is sent), spin; the exit code.
+
+    A refused start (a bad parameter, model or topic name) logs why and returns 1.
+    """
+    if not rosgraph.names.is_legal_base_name(name):
+        raise ConfigError(
+            f"{name!r} is not a legal ROS node name (a letter, then letters, digits and '_')",
+            path="--name",
+        )
     # Signals are handled here, not by rospy: the zero Twist must go out before shutdown.
     rospy.init_node(name, anonymous=False, disable_signals=True)
+    prefix = rospy.get_name().rstrip("/") + "/"
+    params: dict[str, Any] = {}
     try:
-        cfg = resolve_config(cfg, flags)
-        Camera.from_config(cfg.navigation.camera)  # a bad camera fails here, not per frame
+        params = _private_params(prefix)
+        cfg = resolve_config(cfg, params, flags, prefix)
+        check_topic_names(cfg)
         pipeline, runs_on = node_pipeline(cfg)
     except TrailnavError as err:
-        rospy.logfatal("trailnav: %s", err)
-        rospy.signal_shutdown(str(err))
-        return 1
+        return _refuse_start(err, prefix, params)
     rospy.loginfo(runs_on)
     stop = threading.Event()
     signals: list[str] = []
@@ -365,13 +463,17 @@ def run_node(cfg: NodeConfig, flags: dict[str, Any], name: str = "trailnav") -> 
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_signal)
-    node = TrailnavNode(cfg, pipeline)
+    try:
+        node = TrailnavNode(cfg, pipeline, on_stop=stop.set)
+    except (ValueError, rospy.ROSException) as err:  # what the checks above did not foresee
+        return _refuse_start(err, prefix, params)
     pid: int | None = None
     while not rospy.is_shutdown() and node.exit_code is None:
         pid = node.check_master(pid)
+        node.check_watchdog()
         if stop.wait(MASTER_CHECK_S):
             break
-    if signals:
+    if signals and node.exit_code is None:
         rospy.loginfo("trailnav: %s -> zero velocity, shutting down", signals[0])
         node.stop(f"shutdown ({signals[0]})")
     elif node.exit_code is None:

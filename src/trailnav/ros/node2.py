@@ -12,8 +12,13 @@ and looks the camera's mounting up in TF once a second where the
 environment has ``tf2_ros`` (a sourced ``/opt/ros/jazzy``; the pip wheels have none: the
 mounting then comes from the ``camera_height_m`` / ``camera_pitch_deg`` parameters).
 
-Parameters are declared with descriptions and ranges, so ``ros2 param list / describe / get``
-show them; they override ``--config`` and are overridden by the command-line flags.
+Parameters (:data:`PARAMETERS`) are declared read-only (they are read at the start) with
+descriptions and, where numeric, the ranges the configuration checks (those of
+:data:`~trailnav.config.limits.LIMITS` for what bounds motion or timing), so ``ros2 param
+list / describe / get`` show them and the values in force; they override ``--config`` and are
+overridden by the command-line flags. A parameter given for this node that it does not have
+(``-p watchdog:=0.3``), of the wrong type or out of range refuses the start with a one-line
+error naming it (exit status 1), as an invalid topic name does.
 
 rclpy comes from the environment: a sourced ``/opt/ros/jazzy`` (Ubuntu's apt packages) or the
 ``ros-jazzy-*`` wheels of ``pip install 'trailnav[ros2]'``. With the wheels, the middleware
@@ -21,7 +26,9 @@ library is loaded by name at run time from the environment's ``lib/``; it is pre
 that no ``LD_LIBRARY_PATH`` is needed.
 
 On SIGINT or SIGTERM the node publishes a zero command, waits (at most a second each) until the
-subscribers have acknowledged it and its status, and exits 0.
+subscribers have acknowledged it and its status, and exits 0. When its watchdog or another
+callback fails, it publishes a zero command, logs why and exits with status 4
+(:data:`~trailnav.ros.core.EXIT_FAULT`).
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ import json
 import signal
 import sys
 import threading
-from dataclasses import replace
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -57,7 +64,9 @@ from rcl_interfaces.msg import (  # noqa: E402
     ParameterDescriptor,
 )
 from rclpy.event_handler import SubscriptionEventCallbacks  # noqa: E402
+from rclpy.exceptions import NameValidationException, ParameterException  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.expand_topic_name import expand_topic_name  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import (  # noqa: E402
     HistoryPolicy,
@@ -65,19 +74,34 @@ from rclpy.qos import (  # noqa: E402
     ReliabilityPolicy,
 )
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from rclpy.validate_full_topic_name import validate_full_topic_name  # noqa: E402
+from rclpy.validate_node_name import validate_node_name  # noqa: E402
+from rclpy.validate_topic_name import validate_topic_name  # noqa: E402
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
-from trailnav.camera import Camera  # noqa: E402
-from trailnav.config import FILTERS, NavigationConfig, load_yaml  # noqa: E402
 from trailnav.errors import ConfigError, TrailnavError  # noqa: E402
 from trailnav.io.overlay import annotate  # noqa: E402
 from trailnav.navigation.pipeline import NavigationPipeline  # noqa: E402
-from trailnav.ros.config import Node2Config  # noqa: E402
-from trailnav.ros.core import node_core, node_pipeline  # noqa: E402
-from trailnav.types import VelocityCommand  # noqa: E402
+from trailnav.ros.config import (  # noqa: E402
+    NODE_PARAMETERS,
+    Node2Config,
+    parameter_value,
+    unknown_parameters,
+    with_settings,
+)
+from trailnav.ros.core import EXIT_FAULT, node_core, node_pipeline  # noqa: E402
+from trailnav.types import CommandStatus, VelocityCommand  # noqa: E402
 
-__all__ = ["IMAGE_QOS", "PARAMETERS", "SENSOR_QOS", "TrailnavNode2", "run_node2"]
+__all__ = [
+    "IMAGE_QOS",
+    "PARAMETERS",
+    "SENSOR_QOS",
+    "TrailnavNode2",
+    "check_topic_names",
+    "declare_parameters",
+    "run_node2",
+]
 
 SENSOR_QOS = QoSProfile(
     depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
@@ -92,38 +116,8 @@ COMMAND_QOS = QoSProfile(
     depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
 )
 
-# name -> (type, description, range); speed_m_s, filter and config set the navigation config
-PARAMETERS: dict[str, tuple[type, str, tuple[float, float] | None]] = {
-    "image_topic": (str, "camera topic (sensor_msgs/Image, or CompressedImage)", None),
-    "compressed": (bool, "subscribe to sensor_msgs/CompressedImage", None),
-    "cmd_topic": (str, "velocity command output topic", None),
-    "twist_stamped": (bool, "publish geometry_msgs/TwistStamped instead of Twist", None),
-    "model": (str, "ONNX model file (empty: the bundled int8 model)", None),
-    "providers": (str, "ONNX Runtime providers: cpu, auto, or a comma-separated list", None),
-    "threads": (int, "ONNX Runtime CPU threads (0: its default, one per physical core)", (0, 256)),
-    "config": (str, "navigation configuration YAML (NavigationConfig; empty: defaults)", None),
-    "speed_m_s": (float, "forward speed asked for, m/s", (0.05, 2.0)),
-    "filter": (str, "path filter: none (learning only), paper or improved", None),
-    "watchdog_s": (float, "zero command after this long without a processed frame, s", (0.05, 5.0)),
-    "max_frame_age_s": (float, "frames older than this when picked up are dropped, s", (0.01, 5.0)),
-    "camera_info_topic": (
-        str,
-        "sensor_msgs/CameraInfo (empty: camera_info beside the image topic; none: not used)",
-        None,
-    ),
-    "odom_topic": (str, "nav_msgs/Odometry for the filter's motion (empty: last command)", None),
-    "odom_timeout_s": (float, "odometry older than this is not used, s", (0.01, 5.0)),
-    "use_tf": (bool, "camera mounting from TF base_frame -> image frame (needs tf2_ros)", None),
-    "base_frame": (str, "body frame: TF lookups and TwistStamped headers", None),
-    "base_height_m": (float, "base_frame's origin above the ground, m", (-2.0, 5.0)),
-    "camera_height_m": (float, "camera above the ground when TF has no mounting, m", (0.02, 5.0)),
-    "camera_pitch_deg": (
-        float,
-        "camera pitch (down +) when TF has no mounting, deg",
-        (-89.0, 89.0),
-    ),
-}
-_NAVIGATION_PARAMS = ("speed_m_s", "filter", "config", "camera_height_m", "camera_pitch_deg")
+# The node's parameters: the table both nodes share, its ranges those the configuration checks.
+PARAMETERS = NODE_PARAMETERS
 
 
 def _twist(cmd: VelocityCommand) -> Twist:
@@ -192,13 +186,38 @@ class _Rclpy:
             self.overlay_pub.publish(m)
 
 
-def declare_parameters(node: Node, cfg: Node2Config) -> Node2Config:
-    """Declare every parameter of :data:`PARAMETERS` (default: ``cfg``); the values set."""
-    values: dict[str, Any] = {}
-    for name, (typ, description, bounds) in PARAMETERS.items():
-        default = _default(cfg, name)
-        desc = ParameterDescriptor(description=description)
-        if bounds is not None and typ is int:
+def declare_parameters(
+    node: Node, cfg: Node2Config, flags: Mapping[str, Any] | None = None
+) -> Node2Config:
+    """``cfg`` with the parameters given to ``node`` and then ``flags``; declare them all.
+
+    The parameters given (``-p name:=value``, a params file) are checked by name, type and
+    range before anything is declared; every parameter of :data:`PARAMETERS` is then declared
+    read-only with the value in force, its description and its range.
+
+    Raises:
+        ConfigError: a parameter the node does not have, of the wrong type or out of range
+            (naming it, the value and what it must be), or a bad flag or navigation YAML.
+    """
+    given = getattr(node, "_parameter_overrides", {})  # rclpy's: -p and params files
+    overrides = {name: p.value for name, p in given.items()}
+    unknown = [n for n in unknown_parameters(list(overrides), False) if not node.has_parameter(n)]
+    if unknown:
+        raise ConfigError(
+            f"unknown parameter{'s' * (len(unknown) > 1)} {', '.join(unknown)} for node "
+            f"{node.get_fully_qualified_name()}; its parameters are {', '.join(PARAMETERS)}"
+        )
+    labels = {name: f"parameter {name}" for name in overrides}
+    values = {
+        name: parameter_value(labels[name], PARAMETERS[name], raw)
+        for name, raw in overrides.items()
+        if name in PARAMETERS
+    }
+    cfg = with_settings(with_settings(cfg, values, labels), flags or {})
+    for name, param in PARAMETERS.items():
+        desc = ParameterDescriptor(description=param.description, read_only=True)
+        bounds = param.range
+        if bounds is not None and param.type is int:
             desc.integer_range = [
                 IntegerRange(from_value=int(bounds[0]), to_value=int(bounds[1]), step=1)
             ]
@@ -206,64 +225,80 @@ def declare_parameters(node: Node, cfg: Node2Config) -> Node2Config:
             desc.floating_point_range = [
                 FloatingPointRange(from_value=bounds[0], to_value=bounds[1], step=0.0)
             ]
-        value = node.declare_parameter(name, default, desc).value
-        if not isinstance(value, typ) and not (typ is float and isinstance(value, int)):
-            raise ConfigError(
-                f"parameter {name}: expected {typ.__name__}, got {value!r} ({description})"
-            )
-        values[name] = typ(value)
-    return _apply(cfg, values)
+        value = param.type(_in_force(cfg, name, values))
+        try:
+            node.declare_parameter(name, value, desc, ignore_override=True)
+        except ParameterException as err:  # the config's checks passed: not expected
+            raise ConfigError(f"{err}", path=labels.get(name, f"parameter {name}")) from err
+    return cfg
 
 
-def _default(cfg: Node2Config, name: str) -> Any:
+def _in_force(cfg: Node2Config, name: str, values: Mapping[str, Any]) -> Any:
+    """The value of parameter ``name`` that ``cfg`` runs with."""
     if name == "speed_m_s":
-        return float(cfg.navigation.controller.speed_m_s)
+        return cfg.navigation.controller.speed_m_s
     if name == "filter":
-        return str(cfg.navigation.filter.kind)
+        return cfg.navigation.filter.kind
     if name == "config":
-        return ""
+        return values.get("config", "")
     if name == "compressed":
-        return bool(cfg.compressed) if cfg.compressed is not None else False
+        return cfg.subscribes_compressed
     if name == "camera_height_m":
-        return float(cfg.navigation.camera.height_m)
+        return cfg.navigation.camera.height_m
     if name == "camera_pitch_deg":
-        return float(cfg.navigation.camera.pitch_deg)
+        return cfg.navigation.camera.pitch_deg
     return getattr(cfg, name)
 
 
-def _apply(cfg: Node2Config, values: dict[str, Any]) -> Node2Config:
-    """``cfg`` with parameter / flag ``values`` (navigation ones into its navigation config)."""
-    nav = cfg.navigation
-    if values.get("config"):
-        nav = load_yaml(NavigationConfig, values["config"])
-    if "speed_m_s" in values:
-        nav = replace(nav, controller=replace(nav.controller, speed_m_s=values["speed_m_s"]))
-    if "filter" in values:
-        kind = values["filter"]
-        if kind not in FILTERS:
-            raise ConfigError(f"parameter filter: expected one of {list(FILTERS)}, got {kind!r}")
-        nav = replace(nav, filter=replace(nav.filter, kind=kind))
-    if "camera_height_m" in values:
-        nav = replace(nav, camera=replace(nav.camera, height_m=values["camera_height_m"]))
-    if "camera_pitch_deg" in values:
-        nav = replace(nav, camera=replace(nav.camera, pitch_deg=values["camera_pitch_deg"]))
-    own = {k: v for k, v in values.items() if k not in _NAVIGATION_PARAMS}
-    if "compressed" in own and not own["compressed"]:
-        own["compressed"] = cfg.compressed if cfg.compressed is not None else None
-    out = replace(cfg, navigation=nav, **own)
-    Camera.from_config(out.navigation.camera)  # a bad camera fails at start, not per frame
-    return out
+def check_topic_names(node: Node, cfg: Node2Config) -> None:
+    """Raise :class:`ConfigError` naming the setting of a topic name ROS 2 does not allow."""
+    topics = {
+        "image_topic": cfg.image_topic,
+        "cmd_topic": cfg.cmd_topic,
+        "overlay_topic": cfg.overlay_topic,
+        "status_topic": cfg.status_topic,
+        "camera_info_topic": cfg.resolved_camera_info_topic or "",
+        "odom_topic": cfg.odom_topic,
+    }
+    for key, topic in topics.items():
+        if not topic and key in ("camera_info_topic", "odom_topic"):
+            continue  # not subscribed
+        try:
+            validate_topic_name(topic)
+            validate_full_topic_name(
+                expand_topic_name(topic, node.get_name(), node.get_namespace())
+            )
+        except NameValidationException as err:
+            why = str(err).splitlines()[0].removeprefix("Invalid topic name: ").rstrip(":")
+            raise ConfigError(
+                f"{topic!r} is not a legal ROS 2 topic name ({why})", path=key
+            ) from err
 
 
 class TrailnavNode2:
-    """The ROS 2 node: the shared :class:`~trailnav.ros.core.NodeCore` over rclpy."""
+    """The ROS 2 node: the shared :class:`~trailnav.ros.core.NodeCore` over rclpy.
 
-    def __init__(self, node: Node, cfg: Node2Config, pipeline: NavigationPipeline) -> None:
+    Args:
+        node: the rclpy node (parameters declared).
+        cfg: its configuration (topic names checked with :func:`check_topic_names`).
+        pipeline: the navigation pipeline (model loaded).
+        on_stop: called once the node has stopped itself (a failed watchdog), to end the
+            spin loop.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        cfg: Node2Config,
+        pipeline: NavigationPipeline,
+        on_stop: Callable[[], None] | None = None,
+    ) -> None:
         self.node = node
         self.cfg = cfg
         compressed = cfg.subscribes_compressed
+        self._on_stop = on_stop
         self.transport = _Rclpy(node, cfg, pipeline)
-        self.core = node_core(pipeline, self.transport, cfg)
+        self.core = node_core(pipeline, self.transport, cfg, on_fail=self._fail)
         self.core.lost = 0
         self.sub = node.create_subscription(
             CompressedImage if compressed else Image,
@@ -305,6 +340,12 @@ class TrailnavNode2:
             f"{cfg.watchdog_s:.2f} s, max frame age {cfg.max_frame_age_s:.2f} s"
         )
 
+    def _fail(self, reason: str) -> None:
+        """The core cannot go on: a FAULT zero, then the spin loop ends (:data:`EXIT_FAULT`)."""
+        self.stop(reason, CommandStatus.FAULT)
+        if self._on_stop is not None:
+            self._on_stop()
+
     def _on_image(self, msg: Any) -> None:
         self.core.offer(msg, _stamp(msg.header.stamp))
 
@@ -330,11 +371,11 @@ class TrailnavNode2:
                 self.cfg.base_frame,
             )
 
-    def stop(self, reason: str) -> None:
+    def stop(self, reason: str, status: CommandStatus = CommandStatus.STOPPED) -> None:
         """Publish a zero command with ``reason``; wait (<= 1 s each) for it and its status."""
         if self.core.stopping:
             return
-        self.core.final_zero(reason)
+        self.core.final_zero(reason, status)
         acked = True
         for pub in (self.transport.cmd_pub, self.transport.status_pub):
             with contextlib.suppress(Exception):  # older rclpy: the publish is all there is
@@ -349,7 +390,11 @@ class TrailnavNode2:
 def run_node2(
     cfg: Node2Config, flags: dict[str, Any], ros_args: list[str], name: str = "trailnav"
 ) -> int:
-    """Start the node, load the model (before any command is sent), spin; the exit code."""
+    """Start the node, load the model (before any command is sent), spin; the exit code.
+
+    A refused start (a bad parameter, model or topic name) logs why and returns 1; a failed
+    watchdog or callback returns :data:`~trailnav.ros.core.EXIT_FAULT` after a zero command.
+    """
     stop = threading.Event()
     signals: list[str] = []
 
@@ -357,21 +402,30 @@ def run_node2(
         signals.append(signal.Signals(sig).name)
         stop.set()
 
+    try:
+        validate_node_name(name)
+    except NameValidationException as err:
+        why = str(err).splitlines()[0].rstrip(":")
+        raise ConfigError(f"{name!r}: {why}", path="--name") from err
     # Signals are handled here, not by rclpy: the zero command must go out before shutdown.
-    rclpy.init(args=["trailnav", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=["trailnav", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as err:  # rcl's RCLError: arguments after --ros-args it cannot read
+        why = str(err).split(", at /")[0]
+        raise ConfigError(f"{why} (in: {' '.join(ros_args)})", path="--ros-args") from err
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_signal)
     node = rclpy.create_node(name)
     try:
         try:
-            cfg = declare_parameters(node, cfg)
-            cfg = _apply(cfg, flags)
+            cfg = declare_parameters(node, cfg, flags)
+            check_topic_names(node, cfg)
             pipeline, runs_on = node_pipeline(cfg)
         except TrailnavError as err:
             node.get_logger().fatal(f"trailnav: {err}")
             return 1
         node.get_logger().info(runs_on)
-        trail = TrailnavNode2(node, cfg, pipeline)
+        trail = TrailnavNode2(node, cfg, pipeline, on_stop=stop.set)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
@@ -379,6 +433,10 @@ def run_node2(
                 executor.spin_once(timeout_sec=0.1)
         except ExternalShutdownException:
             pass
+        except Exception as err:  # a callback that raised: fail safe, never a silent node
+            trail.core.fail(f"internal error in a callback: {err!r}")
+        if trail.core.failure is not None:
+            return EXIT_FAULT
         reason = f"shutdown ({signals[0]})" if signals else "shutdown"
         if signals:
             node.get_logger().info(f"trailnav: {signals[0]} -> zero velocity, shutting down")
