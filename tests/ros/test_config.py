@@ -113,3 +113,12 @@ def test_a_flag_out_of_range_is_refused_before_ros_starts(argv, line) -> None:
     assert res.returncode == 1
     lines = res.stderr.decode().strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(line), lines
+
+
+def test_each_node_s_help_lists_its_parameters() -> None:
+    from trailnav.cli import ros, ros2
+    from trailnav.ros.config import NODE_PARAMETERS
+
+    ros1_words, ros2_words = set(ros.EPILOG.split()), set(ros2.EPILOG.split())
+    assert {k for k, p in NODE_PARAMETERS.items() if p.ros1} <= ros1_words
+    assert set(NODE_PARAMETERS) <= ros2_words
