@@ -19,12 +19,13 @@ import json
 import sys
 import time
 
+import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from scenes import scene
+from scenes import camera_noise, scene
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import String
 
@@ -61,6 +62,8 @@ def main() -> int:
         rclpy.spin_once(node, timeout_sec=0.05)
     record["connected"] = pub.get_subscription_count() > 0
 
+    rng = np.random.default_rng(0)
+
     def processed() -> int:
         return sum("segment_ms" in s for _, s in record["status"])
 
@@ -83,7 +86,7 @@ def main() -> int:
                 m.height, m.width = h, w
                 m.encoding = "yuv422" if kind == "bad" else "rgb8"
                 m.step = w * 3
-                m.data = img.tobytes()
+                m.data = camera_noise(img, rng).tobytes()
                 if "camera_info" in phase:
                     info = CameraInfo()
                     info.header = m.header

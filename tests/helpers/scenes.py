@@ -6,22 +6,42 @@ from pathlib import Path
 
 import numpy as np
 
+GRASS, TRAIL, SKY = (40, 220, 40), (220, 40, 40), (170, 170, 255)
+
 
 def scene(kind: str, width: int, height: int) -> np.ndarray:
-    """Blue sky above the horizon, green grass, a red trail bending ``kind`` (left / right)."""
-    img = np.zeros((height, width, 3), np.uint8)
-    img[:, :, 1] = 255
+    """A bright sky above the horizon, grass, a trail bending ``kind`` (left / right).
+
+    Each class is one colour (the test model reads its dominant channel) with a fixed texture
+    of +-20 grey levels, so that the frame passes the scene check as a camera image would
+    (texture on the ground, a sky brighter than the ground); every call gives the same image.
+    """
+    img = np.zeros((height, width, 3), np.int16)
+    img[:] = GRASS
     horizon = height // 3
-    img[:horizon] = (0, 0, 255)
+    img[:horizon] = SKY
     rows = np.arange(horizon, height)
     t = (height - rows) / (height - horizon)  # 0 at the bottom, 1 at the horizon
     shift = (-1 if kind == "left" else 1) * 0.45 * width * t**1.5
     centre = width / 2 + shift
-    half = (0.25 * width) * (1 - 0.8 * t)
+    half = (0.4 * width) * (1 - 0.6 * t)  # 0.5-0.6 m on the ground with the default camera
     cols = np.arange(width)
     for r, c, h in zip(rows, centre, half, strict=True):
-        img[r, (cols > c - h) & (cols < c + h)] = (255, 0, 0)
-    return img
+        img[r, (cols > c - h) & (cols < c + h)] = TRAIL
+    texture = np.random.default_rng(7).integers(-20, 21, (height, width, 1))
+    return np.clip(img + texture, 0, 255).astype(np.uint8)
+
+
+def camera_noise(img: np.ndarray, rng: np.random.Generator, sigma: float = 2.0) -> np.ndarray:
+    """``img`` with a camera's sensor noise in its sky: no two frames of a live camera are
+    bit-identical (the scene check takes identical frames while walking for a frozen camera).
+    The noise stays a few rows above the horizon, so the class maps of the ground, which the
+    tests replay from ``img`` itself, are those of ``img``."""
+    out = img.copy()
+    top = max(0, img.shape[0] // 3 - 4)
+    noisy = img[:top] + rng.normal(0.0, sigma, img[:top].shape)
+    out[:top] = np.clip(noisy, 0, 255).astype(np.uint8)
+    return out
 
 
 def replay_offsets(
@@ -43,11 +63,15 @@ def replay_offsets(
     """
     from dataclasses import replace
 
+    from trailnav.config import NavigationConfig, SceneConfig
     from trailnav.navigation.pipeline import NavigationPipeline
     from trailnav.segmentation.backends import load_segmenter
     from trailnav.types import BodyMotion, Frame
 
-    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
+    # The node's frames carried sensor noise in their sky and this replay's are ``img`` itself
+    # (the same class maps): the frozen-camera rule, which the noise held off there, is too.
+    still = NavigationConfig(scene=SceneConfig(frozen_after_s=10.0))
+    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"), still)
     configured = pipe.camera
     h, w = img.shape[:2]
     offsets = []

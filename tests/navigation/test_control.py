@@ -183,8 +183,9 @@ def test_lateral_velocity_stays_below_half_the_forward_speed_at_low_speed() -> N
         Controller(ControllerConfig(max_lateral_per_forward=-1.0))
 
 
-def test_the_lateral_cap_holds_from_standstill_while_the_forward_speed_ramps_up() -> None:
-    """From a start or a reset vx ramps up under its rate limit: vy never outruns half of it."""
+def test_the_lateral_cap_follows_the_speed_walked_at_not_the_ramp_from_standstill() -> None:
+    """From a start or a reset vx ramps up under its rate limit; vy is bounded by half the
+    speed the command walks at, so a robot started off the centreline side-steps at once."""
     c = Controller(CFG)
     e = PathEstimate(True, -0.4, 0.0, 0.0, 1.0, 0.0)
     for restart in (False, True):
@@ -194,8 +195,9 @@ def test_the_lateral_cap_holds_from_standstill_while_the_forward_speed_ramps_up(
         cmds = [c.update(e, t0 + 0.25 * (i + 1)) for i in range(8)]
         for cmd in cmds:
             assert cmd.status is CommandStatus.TRACKING
-            assert abs(cmd.vy) <= CFG.max_lateral_per_forward * cmd.vx + 1e-12, cmd
-        assert cmds[0].vx == pytest.approx(0.25) and cmds[-1].vy == pytest.approx(-0.3)
+            assert abs(cmd.vy) <= CFG.max_lateral_per_forward * CFG.speed_m_s + 1e-12, cmd
+        assert cmds[0].vx == pytest.approx(0.25) and cmds[0].vy == pytest.approx(-0.3)
+        assert cmds[-1].vx == pytest.approx(0.6) and cmds[-1].vy == pytest.approx(-0.3)
 
 
 def test_implausible_or_barely_seen_estimates_turn_gently() -> None:

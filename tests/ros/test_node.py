@@ -472,7 +472,7 @@ def test_camera_info_tf_and_odometry_set_the_camera_and_the_filter_s_motion(
     from sensor_msgs.msg import CameraInfo
 
     from helpers.onnxtools import conv_model
-    from helpers.scenes import replay_offsets, scene
+    from helpers.scenes import camera_noise, replay_offsets, scene
     from trailnav.camera import rotation_body_from_optical
 
     model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
@@ -510,9 +510,10 @@ def test_camera_info_tf_and_odometry_set_the_camera_and_the_filter_s_motion(
         assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
         lis = Listener(name)
         try:
+            rng = np.random.default_rng(0)
 
             def frame() -> Image:
-                m = frame_msg(img)
+                m = frame_msg(camera_noise(img, rng))
                 m.header.frame_id = "rig_optical"
                 info = CameraInfo(header=m.header, width=160, height=120, K=k)
                 odom = Odometry()

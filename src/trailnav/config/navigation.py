@@ -475,8 +475,10 @@ class ControllerConfig:
             the clock goes backwards); 0.25 s is the paper's 4 Hz perception.
         max_lateral_m_s, max_yaw_rate_rad_s: command limits.
         max_lateral_per_forward: while tracking, |vy| is also at most this times the forward
-            speed of the same command, after slowing for curves and low confidence (0: no such
-            limit). Without it, at 0.2 m/s the lateral term (up to
+            speed the command walks at, after slowing for curves and low confidence (0: no such
+            limit); not the forward speed still ramping up under its rate limit from standstill
+            (a start, a reset): bounding the side-step by that leaves one trail in 200 at
+            1.0 m/s with the bundled model (seed 159, 4 m from the start). Without it, at 0.2 m/s the lateral term (up to
             0.35 m/s) outruns the forward motion, and fed a look-ahead offset (learning only,
             the paper's filter: the chord's offset, 0.3-0.4 m outwards in a 0.3 1/m bend)
             steps the body off the outside of S-bends: both failed the same 8 of 200 oracle

@@ -16,8 +16,10 @@ can steer without that.
                at most implausible_speed_fraction * speed when the estimate's plausibility is
                below implausible_plausibility (what is seen does not look like a trail;
                status DEGRADED)
-    vy       = k_lateral * d, at most max_lateral_per_forward * vx (the vx of the same command,
-               after its rate limit)
+    vy       = k_lateral * d, at most max_lateral_per_forward * v, where v is the forward speed
+               the command walks at (after slowing for curves and confidence, before the rate
+               limit): while vx ramps up from standstill the body may side-step faster than
+               that fraction of the ramping vx, which a robot started off the centreline needs
     yaw_rate = k_heading * psi + k_offset_yaw * vx * d + curvature_feedforward * vx * kappa,
                at most max_yaw_rate * max(yaw_floor_fraction, min(plausibility, confidence /
                full_yaw_confidence)): what does not look like a trail (the geometry's
@@ -186,12 +188,9 @@ class Controller:
         # Rate limits, then the limits again (rounding must not step over them).
         vx = rate_limit(vx_t, self._vx, cfg.max_forward_accel_m_s2, dt)
         self._vx = min(speed, max(0.0, vx))
-        vy_limit = cfg.max_lateral_m_s
-        if estimate.valid and cfg.max_lateral_per_forward > 0:
-            # Against the forward speed actually commanded: from standstill (a start, a reset)
-            # vx ramps up under its rate limit while vy's target was capped by the target speed.
-            vy_limit = min(vy_limit, cfg.max_lateral_per_forward * self._vx)
-        self._vy = _clip(rate_limit(vy_t, self._vy, cfg.max_lateral_accel_cmd_m_s2, dt), vy_limit)
+        self._vy = _clip(
+            rate_limit(vy_t, self._vy, cfg.max_lateral_accel_cmd_m_s2, dt), cfg.max_lateral_m_s
+        )
         self._wz = _clip(
             rate_limit(wz_t, self._wz, cfg.max_yaw_accel_rad_s2, dt), cfg.max_yaw_rate_rad_s
         )
