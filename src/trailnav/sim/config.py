@@ -17,6 +17,7 @@ from trailnav.config import (
     check_fields,
     check_int,
     check_nonnegative,
+    check_number,
     check_positive,
     check_probability,
 )
@@ -31,6 +32,7 @@ __all__ = [
 
 Domain = Literal["garden", "city"]
 Look = Literal["procedural", "photo"]
+Assets = Literal["all", "train", "heldout"]  # the split of trailnav.sim.photo's assets
 
 
 @dataclass(frozen=True)
@@ -140,6 +142,28 @@ class SceneConfig:
         road_width_m: city only: width of the carriageway.
         sidewalk_width_m: city only: width of each sidewalk.
         car_density_per_m: city only: parked cars per metre of street.
+        assets: photo look: which split of the shipped panoramas and ground photographs the
+            scene draws from, ``all``, ``train`` or ``heldout`` (fixed by name; see
+            :mod:`trailnav.sim.photo`).
+        no_trail: garden: the ground has no trail at all (a negative: a meadow, lawn or forest
+            floor, everything below the horizon untraversable). The trail's centreline still
+            gives the raster's extent, keeps objects off the camera's walk and carries the
+            camera poses.
+        edge_overgrowth_m: garden: grass grows over each trail edge in tufts reaching up to
+            this far into the trail; the covered ground is labelled untraversable, so the
+            traversable strip is the visible worn ground (0: no overgrowth).
+        two_track: garden: the trail is two worn tracks with a strip of grass between them.
+            The whole corridor, from the outer edge of one track to that of the other, is
+            labelled traversable (the strip is low, walked-over grass a robot crosses).
+        centre_strip_fraction: two-track: width of the grass strip between the tracks as a
+            fraction of the corridor's width.
+        trail_grass_blend: garden: tint every trail section towards the mean colour of the
+            grass beside it by this fraction (0 none, 1 the grass's colour with the trail's
+            texture): trails whose colour is close to the dry grass around them.
+        side_trails: garden: branch trails that leave the trail at random places (forks;
+            several trails in view), labelled traversable like the trail.
+        natural_surfaces: garden: only unpaved trail surfaces (procedural: dirt; photo: the
+            dirt, sand, gravel and rock photographs), as on meadow and forest trails.
     """
 
     domain: Domain = "garden"
@@ -162,10 +186,24 @@ class SceneConfig:
     road_width_m: float = 7.0
     sidewalk_width_m: float = 2.5
     car_density_per_m: float = 0.08
+    assets: Assets = "all"
+    no_trail: bool = False
+    edge_overgrowth_m: float = 0.0
+    two_track: bool = False
+    centre_strip_fraction: float = 0.45
+    trail_grass_blend: float = 0.0
+    side_trails: int = 0
+    natural_surfaces: bool = False
 
     def __post_init__(self) -> None:
         check_choice("domain", self.domain, typing.get_args(Domain))
         check_choice("look", self.look, typing.get_args(Look))
+        check_choice("assets", self.assets, typing.get_args(Assets))
+        check_number("edge_overgrowth_m", self.edge_overgrowth_m, 0.0, 0.5)
+        check_number("centre_strip_fraction", self.centre_strip_fraction, 0.05, 0.8)
+        check_probability("trail_grass_blend", self.trail_grass_blend)
+        check_int("side_trails", self.side_trails, lo=0, hi=4)
+        check_fields(self, check_bool, "no_trail", "two_track", "natural_surfaces")
         check_fields(self, check_positive, "resolution_m_px", "haze_distance_m", "road_width_m")
         check_int("max_raster_px", self.max_raster_px, lo=1)
         check_fields(

@@ -7,20 +7,25 @@ of the trail, and :func:`_sections` splits the trail into stretches of one surfa
 (:data:`SURFACES`). :func:`_garden_rgb` paints the ground: grass, the surface of each section
 (procedural, or real photographs in the ``photo`` look), pebbles, grass creeping in along the
 edges, object shadows and shadow bands, light varying along the trail. :class:`Backdrop` is
-the distant tree line around the garden (:func:`_backdrop`).
+the distant tree line around the garden (:func:`_backdrop`). The meadow and forest features
+(branch trails, grass over the edges, two tracks) come from :mod:`~trailnav.sim.meadow`; a
+``no_trail`` scene draws no trail at all.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
 from trailnav.sim.config import SceneConfig
+from trailnav.sim.meadow import SideTrail, overgrowth, side_trails
 from trailnav.sim.raster import CITYSCAPES_IDS, F32, F64, RGB, U8, _blob, _poly_px, _rng
 from trailnav.sim.sprites import Occluder, _make_occluder
 from trailnav.sim.trail import Trail
@@ -113,7 +118,12 @@ def _beside_trail(
 
 
 def _place_garden_occluders(
-    trail: Trail, cfg: SceneConfig, seed: int, rgb: bool, bounds: tuple[float, float, float, float]
+    trail: Trail,
+    cfg: SceneConfig,
+    seed: int,
+    rgb: bool,
+    bounds: tuple[float, float, float, float],
+    avoid: tuple[SideTrail, ...] = (),
 ) -> list[Occluder]:
     out: list[Occluder] = []
     if not cfg.occluders:
@@ -146,6 +156,9 @@ def _place_garden_occluders(
     pr = trail.project(xs, ys)
     side_w = np.where(pr.lateral_m > 0, pr.half_width_left_m, pr.half_width_right_m)
     free = np.abs(pr.lateral_m) - side_w
+    for st in avoid:  # branch trails: keep their corridors free too
+        d, _ = cKDTree(st.xy).query(np.stack([xs, ys], 1))
+        free = np.minimum(free, d - st.max_half_width_m)
     for i, (kind, x, y, w, h, need) in enumerate(cands):
         if free[i] < need:  # too close to the trail (another part of a curving trail)
             continue
@@ -170,16 +183,45 @@ def _sections(trail: Trail, rng: np.random.Generator) -> tuple[tuple[str, ...], 
     return tuple(names), tuple(ends)
 
 
+class GardenGeometry(NamedTuple):
+    """What decides a garden's labels.
+
+    Attributes:
+        trav: (H, W) anti-aliased traversable mask: the trail and its branches, less the
+            trail-coloured grass patches and the grass over the edges.
+        pmask: mask of the trail-coloured grass patches, or None.
+        patches: the patch polygons (world).
+        trail_mask: the outline of the trail and its branches, before the cut-outs.
+        cover: mask of the grass grown over the edges (:func:`~trailnav.sim.meadow.overgrowth`),
+            or None.
+        sides: the branch trails.
+    """
+
+    trav: U8
+    pmask: U8 | None
+    patches: list[F64]
+    trail_mask: U8
+    cover: U8 | None
+    sides: tuple[SideTrail, ...]
+
+
 def _garden_geometry(
     trail: Trail,
     cfg: SceneConfig,
     seed: int,
     geo: tuple[float, float, float],
     shape: tuple[int, int],
-) -> tuple[U8, U8 | None, list[F64]]:
-    """Trail mask (after patches), the patch mask and the patch polygons."""
+) -> GardenGeometry:
+    """The trail mask, its branches, patches and the grass over its edges."""
     trav: U8 = np.zeros(shape, np.uint8)
-    cv2.fillPoly(trav, [_poly_px(geo, trail.polygon())], 255, cv2.LINE_AA, shift=3)
+    sides = side_trails(trail, cfg, seed)
+    if not cfg.no_trail:
+        for poly in (trail.polygon(), *(st.polygon for st in sides)):  # one by one: a union
+            cv2.fillPoly(trav, [_poly_px(geo, poly)], 255, cv2.LINE_AA, shift=3)
+    trail_mask = trav.copy()
+    cover = overgrowth(trav, cfg, seed, geo[2])
+    if cover is not None:
+        trav = cv2.min(trav, cv2.bitwise_not(cover))
     patches: list[F64] = []
     if cfg.trail_coloured_grass:
         rng = _rng(seed, 40)
@@ -195,7 +237,7 @@ def _garden_geometry(
         pmask = np.zeros(shape, np.uint8)
         cv2.fillPoly(pmask, [_poly_px(geo, p) for p in patches], 255, cv2.LINE_AA, shift=3)
         trav = cv2.min(trav, cv2.bitwise_not(pmask))
-    return trav, pmask, patches
+    return GardenGeometry(trav, pmask, patches, trail_mask, cover, sides)
 
 
 _PHOTO_COVER_M = 2.0  # ground extent of one shipped ground photograph
@@ -218,9 +260,11 @@ def _photo_tiles(name: str, shape: tuple[int, int], res: float, rng: np.random.G
     return np.ascontiguousarray(tiled * gain * np.float32(rng.uniform(0.8, 1.2)))
 
 
-def _photo_grass(rng: np.random.Generator, shape: tuple[int, int], res: float) -> F32:
+def _photo_grass(
+    rng: np.random.Generator, shape: tuple[int, int], res: float, split: ph.AssetSplit = "all"
+) -> F32:
     """Untraversable ground from two real photographs mixed by large-scale noise."""
-    names = ph.ground_names("grass")
+    names = ph.ground_names("grass", split)
     a, b = (names[int(i)] for i in rng.integers(0, len(names), 2))
     mix = tx.value_noise(rng, shape, 4.0 / res, 2)
     t = np.clip((mix - 0.5) * 3.0 + 0.5, 0, 1)[..., None]
@@ -232,13 +276,14 @@ def _garden_rgb(
     cfg: SceneConfig,
     seed: int,
     geo: tuple[float, float, float],
-    trail_mask: U8,
-    pmask: U8 | None,
+    gg: GardenGeometry,
     sections: tuple[str, ...],
     ends: tuple[float, ...],
     occluders: list[Occluder],
+    strip: F64 | None = None,
 ) -> tuple[U8, RGB]:
     x0, y1, res = geo
+    trail_mask, pmask = gg.trail_mask, gg.pmask
     h, w = trail_mask.shape
     rng = _rng(seed, 50)
     # grass: two colours mixed by large-scale noise, mid-scale brightness, clover and flowers
@@ -260,7 +305,7 @@ def _garden_rgb(
         grass[fy, fx] = pal[rng.integers(0, len(pal), n_fl)]
     prng = _rng(seed, 52)
     if cfg.look == "photo":
-        grass = _photo_grass(prng, (h, w), res)
+        grass = _photo_grass(prng, (h, w), res, cfg.assets)
     border_rgb = tuple(float(v) for v in grass.reshape(-1, 3).mean(0))
 
     # trail surface per section
@@ -273,6 +318,9 @@ def _garden_rgb(
         poly = np.concatenate([left[i0:i1], right[i0:i1][::-1]])
         cv2.fillPoly(sec, [_poly_px(geo, poly)], k + 1, cv2.LINE_8, shift=3)
         s_prev = s_end
+    for st in gg.sides:  # a branch has the surface of the section it leaves
+        k = min(int(np.searchsorted(np.asarray(ends), st.s_branch_m)), len(ends) - 1)
+        cv2.fillPoly(sec, [_poly_px(geo, st.polygon)], k + 1, cv2.LINE_8, shift=3)
     dark = np.zeros((len(ends) + 1, 3), np.float32)
     light = np.zeros((len(ends) + 1, 3), np.float32)
     dark[0], light[0] = g_dark, g_light
@@ -287,7 +335,7 @@ def _garden_rgb(
     surf = dark[sec] + t * (light[sec] - dark[sec])
     if cfg.look == "photo":
         # each section a real surface photo; sometimes tinted towards the grass beside it
-        names = ph.ground_names("trail")
+        names = ph.ground_names("trail", cfg.assets, natural=cfg.natural_surfaces)
         g_mean = np.asarray(border_rgb, np.float32)
         for k in range(len(ends)):
             tex = _photo_tiles(names[int(prng.integers(0, len(names)))], (h, w), res, prng)
@@ -298,6 +346,14 @@ def _garden_rgb(
                 tex *= 1.0 + blend * (g_mean / np.maximum(t_mean, 1.0) - 1.0)
             surf[m] = tex[m]
             light[k + 1] = tex[m].mean(0) if m.any() else light[k + 1]
+    if cfg.trail_grass_blend > 0:  # trails close to the colour of the grass beside them
+        g_mean = np.asarray(border_rgb, np.float32)
+        for k in range(len(ends)):
+            m = sec == k + 1
+            if m.any():
+                t_mean = np.maximum(surf[m].mean(0), 1.0)
+                surf[m] *= 1.0 + cfg.trail_grass_blend * (g_mean / t_mean - 1.0)
+                light[k + 1] = surf[m].mean(0)
     # pebbles / stones
     n_st = int(rng.uniform(20, 80) * h * w * res * res)
     if n_st:
@@ -309,6 +365,19 @@ def _garden_rgb(
     edge = np.clip((0.85 - soft) * 3.0, 0, 1)[..., None] * rng.uniform(0.2, 0.7)
     edged = surf * (1 - edge) + grass * edge
     img = grass * (1 - a) + edged * a
+    mrng = _rng(seed, 98)
+    if strip is not None:  # two tracks: shorter, worn grass between them (still trail)
+        sm: U8 = np.zeros((h, w), np.uint8)
+        cv2.fillPoly(sm, [_poly_px(geo, strip)], 255, cv2.LINE_AA, shift=3)
+        sm_f = cv2.GaussianBlur(sm, (0, 0), 0.04 / res).astype(np.float32) / 255.0
+        worn = mrng.uniform(0.0, 0.3)
+        strip_rgb = grass * (1.0 - worn) + surf * worn
+        st_w = (sm_f * np.minimum(a[..., 0], 1.0))[..., None]
+        img = img * (1 - st_w) + strip_rgb * st_w
+    if gg.cover is not None:  # grass over the edges, exactly where the labels say grass
+        c = (gg.cover.astype(np.float32) / 255.0)[..., None]
+        tuft = grass * np.float32(mrng.uniform(0.9, 1.15))
+        img = img * (1 - c) + tuft * c
     if pmask is not None:  # trail-coloured grass: trail colours with grass structure
         p = (pmask.astype(np.float32) / 255.0)[..., None]
         lum = (0.55 + 0.45 * n_mid / max(float(n_mid.mean()), 1e-3))[..., None]

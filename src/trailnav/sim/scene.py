@@ -43,12 +43,12 @@ from trailnav.sim.garden import (
     _sections,
 )
 from trailnav.sim.lighting import SceneLook, _apply_light, _lighting, _lit, _make_look, _sky_look
+from trailnav.sim.meadow import centre_strip
 from trailnav.sim.raster import (
     CITYSCAPES_IDS,
     CITYSCAPES_TO_CLASS,
     F64,
     U8,
-    _poly_px,
     _raster_geometry,
     _rng,
 )
@@ -203,23 +203,24 @@ def build_scene(
     sky = _sky_look(look_rng, cfg.lighting_variation) if rgb else {}
     pano: str | None = None
     if cfg.look == "photo" and cfg.domain == "garden":
-        names = ph.panorama_names()
+        names = ph.panorama_names(cfg.assets)
         pano = names[int(_rng(seed, 90).integers(0, len(names)))]
         if rgb:  # haze towards the panorama's own horizon colour
             band = ph.panorama(pano).rgb[-8:].reshape(-1, 3).mean(0)
             sky["hor"] = tuple(float(v) for v in band)
 
     if cfg.domain == "garden":
-        trav, pmask, _ = _garden_geometry(trail, cfg, seed, geo, (h, w))
-        occ = _place_garden_occluders(trail, cfg, seed, rgb, bounds)
+        gg = _garden_geometry(trail, cfg, seed, geo, (h, w))
+        trav = gg.trav
+        occ = _place_garden_occluders(trail, cfg, seed, rgb, bounds, gg.sides)
         sections, ends = _sections(trail, _rng(seed, 20))
+        if cfg.natural_surfaces:
+            sections = tuple("dirt" if n == "paving" else n for n in sections)
         ground_rgb = None
         look = None
         if rgb:
-            trail_mask = np.zeros((h, w), np.uint8)
-            cv2.fillPoly(trail_mask, [_poly_px(geo, trail.polygon())], 255, cv2.LINE_AA, shift=3)
             ground_rgb, border = _garden_rgb(
-                trail, cfg, seed, geo, trail_mask, pmask, sections, ends, occ
+                trail, cfg, seed, geo, gg, sections, ends, occ, centre_strip(trail, cfg, seed)
             )
             # the photo look's ground already has real texture: less synthetic detail on top
             k_det = 0.4 if cfg.look == "photo" else 1.0
