@@ -19,6 +19,13 @@ examples:
   trailnav generate --domain city --n 1000 --out data/city --seed 2
   # a held-out validation set: another seed, read through its full labels
   trailnav generate --domain garden --n 150 --out data/garden_val --seed 1000
+  # meadow and forest trails (narrow worn trails, two-tracks, forks), a fifth of the frames
+  # with no trail at all, a third of the trail frames from beside the trail, train assets only
+  trailnav generate --domain garden --look photo --n 400 --out data/meadow --seed 3 \\
+      --meadow-fraction 1 --negative-fraction 0.2 --off-trail-fraction 0.3 --assets train
+  # the same look a model trained on --assets train has never seen
+  trailnav generate --domain garden --look photo --n 100 --out data/meadow_heldout \\
+      --seed 1003 --meadow-fraction 1 --negative-fraction 0.2 --assets heldout
   # labelled views of the real paths and meadows in the shipped panoramas
   trailnav generate --domain views --n 300 --out data/views --seed 5
 
@@ -30,6 +37,16 @@ layout (city):    OUT/leftImg8bit/SPLIT/CITY/*_leftImg8bit.png,
 layout (views):   OUT/images/*.png, OUT/labels/*.png (class ids), OUT/mapping.yaml,
                   OUT/manifest.json (panorama, heading, pitch, roll and field of view per view)
 """
+
+
+def _fraction(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text!r}")
+    return v
 
 
 def _speed(text: str) -> float:
@@ -66,6 +83,37 @@ def add_parser(sub: Any) -> None:
         choices=("procedural", "photo"),
         default="procedural",
         help="garden: procedural textures, or real ground photographs and panorama skies",
+    )
+    p.add_argument(
+        "--assets",
+        choices=("all", "train", "heldout"),
+        default="all",
+        help="garden photo look: the split of the shipped panoramas and ground photographs, "
+        "fixed by name (default all; see docs/simulator.md)",
+    )
+    p.add_argument(
+        "--negative-fraction",
+        type=_fraction,
+        default=0.0,
+        metavar="F",
+        help="garden: this fraction of the frames shows ground with no trail at all "
+        "(meadows, lawns, forest floors; everything below the horizon untraversable; default 0)",
+    )
+    p.add_argument(
+        "--meadow-fraction",
+        type=_fraction,
+        default=0.0,
+        metavar="F",
+        help="garden: this fraction of the trail scenes are meadow and forest trails (worn "
+        "trails 0.25-0.6 m wide with grass over the edges, two-tracks, forks; default 0)",
+    )
+    p.add_argument(
+        "--off-trail-fraction",
+        type=_fraction,
+        default=0.0,
+        metavar="F",
+        help="garden: this fraction of the trail frames is seen from beside the trail, "
+        "yawed 20-70 deg towards it (default 0)",
     )
     p.add_argument("--n", type=int, required=True, help="number of frames")
     p.add_argument("--out", type=Path, required=True, help="output folder")
@@ -130,6 +178,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
         frames_per_scene=args.frames_per_scene,
         randomize=not args.no_randomize,
         workers=args.workers,
+        assets=args.assets,
+        negative_fraction=args.negative_fraction,
+        meadow_fraction=args.meadow_fraction,
+        off_trail_fraction=args.off_trail_fraction,
     )
     m = generate(cfg, args.out, progress=not args.quiet)
     frames = m["frames"]
@@ -138,10 +190,13 @@ def cmd_generate(args: argparse.Namespace) -> int:
         f"{len(m['scenes'])} scenes) to {args.out} in {m['elapsed_s']:.1f} s "
         f"({m['frames_per_s']:.1f} frames/s); manifest {args.out / MANIFEST_NAME}"
     )
-    if args.domain == "garden" and frames:
-        cover = [f["box_fraction"] for f in frames]
+    trail_frames = [f for f in frames if not f.get("negative")]
+    if args.domain == "garden" and trail_frames:
+        cover = [f["box_fraction"] for f in trail_frames]
         print(
             f"path boxes cover {min(cover):.0%}-{max(cover):.0%} of each image "
             f"(mean {sum(cover) / len(cover):.0%}); format {args.format}"
         )
+    if len(trail_frames) < len(frames):
+        print(f"{len(frames) - len(trail_frames)} frames without a trail (no path boxes)")
     return 0
