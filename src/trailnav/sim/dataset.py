@@ -12,6 +12,10 @@ random poses along seeded procedural trails and writes them as a user's own data
 - **city**: a Cityscapes tree ``leftImg8bit/{split}/{city}/*_leftImg8bit.png`` +
   ``gtFine/{split}/{city}/*_gtFine_labelIds.png`` (official label ids).
 
+Options add meadow and forest trails, views from beside the trail, frames whose ground has no
+trail (from scenes of their own, without path boxes) and a split of the photographic assets
+(:class:`~trailnav.sim.plans.GenerateConfig`).
+
 Every scene is domain-randomised (trail shape and width, surface textures, lighting, occluder
 and shadow density, trail-coloured grass, haze, sensor noise, camera height / pitch / roll / field
 of view); every frame gets a random pose (arc length, lateral and yaw offset), a speed (trot

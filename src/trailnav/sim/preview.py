@@ -1,0 +1,114 @@
+"""A contact sheet of the meadow and forest cases of the photographic garden, for people to look at.
+
+:func:`render_meadow_preview` writes ``docs/images/sim_meadow.png``: a worn narrow trail with
+grass over its edges, a trail the colour of the dry grass beside it, a two-track trail, a
+trail seen from beside it at an angle, a fork, and ground with no trail, each beside its
+labels in the paper's colours (:func:`~trailnav.sim.renderer.colorize_labels`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+from trailnav.camera import Camera
+from trailnav.config import CameraConfig
+from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig
+from trailnav.sim.meadow import side_trails
+from trailnav.sim.raster import U8
+from trailnav.sim.renderer import Renderer, colorize_labels
+from trailnav.sim.scene import build_scene
+from trailnav.sim.trail import Trail
+
+__all__ = ["MEADOW_CASES", "PreviewCase", "render_meadow_preview"]
+
+_NARROW = TrailConfig(length_m=30.0, min_width_m=0.3, max_width_m=0.55, raggedness_m=0.03)
+_MEADOW = SceneConfig(look="photo", natural_surfaces=True, edge_overgrowth_m=0.08)
+
+
+@dataclass(frozen=True)
+class PreviewCase:
+    """One cell of the sheet: a scene, and where its camera stands.
+
+    Attributes:
+        name: what the cell shows.
+        trail: the trail's configuration.
+        scene: the scene's configuration.
+        seed: trail and scene seed.
+        s_m: arc length of the camera (a fork's cell stands 3 m before the branch).
+        lateral_m: offset from the centreline, left positive.
+        yaw_deg: the camera's turn away from the trail's direction.
+        height_m, pitch_deg: the camera's mount.
+    """
+
+    name: str
+    trail: TrailConfig
+    scene: SceneConfig
+    seed: int
+    s_m: float = 6.0
+    lateral_m: float = 0.0
+    yaw_deg: float = 0.0
+    height_m: float = 0.5
+    pitch_deg: float = 15.0
+
+
+MEADOW_CASES = (
+    PreviewCase("worn trail, grass over its edges", _NARROW, _MEADOW, seed=11, height_m=0.4),
+    PreviewCase(
+        "the colour of the dry grass",
+        _NARROW,
+        replace(_MEADOW, trail_grass_blend=0.8),
+        seed=4,
+        height_m=0.7,
+    ),
+    PreviewCase(
+        "two-track",
+        replace(_NARROW, min_width_m=1.3, max_width_m=1.7),
+        replace(_MEADOW, two_track=True, edge_overgrowth_m=0.04),
+        seed=8,
+        height_m=0.6,
+    ),
+    PreviewCase(
+        "seen from beside it, yawed 45 deg",
+        replace(_NARROW, max_width_m=0.6),
+        _MEADOW,
+        seed=3,
+        lateral_m=1.2,
+        yaw_deg=-45.0,
+        height_m=0.8,
+    ),
+    PreviewCase("a fork", _NARROW, replace(_MEADOW, side_trails=1), seed=6, s_m=-3.0),
+    PreviewCase("no trail", _NARROW, replace(_MEADOW, no_trail=True), seed=9, height_m=0.9),
+)
+
+
+def render_meadow_preview(
+    out_png: str,
+    cases: tuple[PreviewCase, ...] = MEADOW_CASES,
+    width_px: int = 256,
+    height_px: int = 192,
+) -> U8:
+    """Write the sheet (two cells a row, each frame beside its labels) and return it as RGB."""
+    cells = []
+    for c in cases:
+        trail = Trail(c.trail, c.seed)
+        scene = build_scene(trail, c.scene, c.seed)
+        s = c.s_m
+        if s < 0:  # before the first branch
+            s = side_trails(trail, c.scene, c.seed)[0].s_branch_m + s
+        cam = Camera.from_config(CameraConfig(height_m=c.height_m, pitch_deg=c.pitch_deg))
+        r = Renderer(scene, cam, RenderConfig(width_px=width_px, height_px=height_px))
+        x, y, yaw = trail.pose_at(s, c.lateral_m)
+        f = r.render((x, y, yaw + math.radians(c.yaw_deg)), t_s=1.0, speed_m_s=0.3)
+        assert f.image is not None
+        cells.append(np.concatenate([f.image, colorize_labels(f.labels)], 1))
+    if len(cells) % 2:
+        cells.append(np.zeros_like(cells[0]))
+    sheet = np.concatenate(
+        [np.concatenate(cells[i : i + 2], 1) for i in range(0, len(cells), 2)], 0
+    )
+    cv2.imwrite(out_png, cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    return sheet
