@@ -481,9 +481,9 @@ class ControllerConfig:
             1.0 m/s with the bundled model (seed 159, 4 m from the start). Without it, at
             0.2 m/s the lateral term (up to 0.35 m/s) outruns the forward motion, and fed a
             look-ahead offset (learning only, the paper's filter: the chord's offset, 0.3-0.4 m
-            outwards in a 0.3 1/m bend) steps the body off the outside of S-bends: both failed the same 8 of 200 oracle
-            trails at 0.2 m/s. With 0.5 they pass all 8, and 40 / 40 of trails 0-39 at 0.2 and
-            0.4 m/s for all three filters.
+            outwards in a 0.3 1/m bend) steps the body off the outside of S-bends: both failed
+            the same 8 of 200 oracle trails at 0.2 m/s. With 0.5 they pass all 8, and 40 / 40
+            of trails 0-39 at 0.2 and 0.4 m/s for all three filters.
         max_forward_accel_m_s2, max_lateral_accel_cmd_m_s2, max_yaw_accel_rad_s2: rate limits
             of the vx, vy and yaw-rate commands (per second of frame time).
     """
