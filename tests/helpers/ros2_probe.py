@@ -3,7 +3,7 @@
     python ros2_probe.py PLAN_JSON
 
 PLAN: {"image_topic", "cmd_topic", "status_topic", "phases": [{"scene": "left" | "right" |
-"bad" | "none", "seconds": S, "hz": H, "width": W, "height": H, "until_processed": N,
+"bad" | "gradient" | "none", "seconds": S, "hz": H, "width": W, "height": H, "until_processed": N,
 "camera_info": {"topic", "k": [9 floats], "width", "height"}, "stamp_ahead_s": S,
 "odom": {"topic", "vx", "vy", "wz"}}]}.
 Publishes synthetic frames whose colours a 1x1-convolution test model reads as classes (red:
@@ -25,7 +25,7 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from scenes import camera_noise, scene
+from scenes import camera_noise, gradient, scene
 from sensor_msgs.msg import CameraInfo, Image
 from std_msgs.msg import String
 
@@ -71,6 +71,8 @@ def main() -> int:
         kind, hz = phase["scene"], float(phase.get("hz", 10.0))
         w, h = int(phase.get("width", 160)), int(phase.get("height", 120))
         img = scene(kind, w, h) if kind in ("left", "right", "bad") else None
+        if kind == "gradient":
+            img = gradient(w, h)
         start = time.monotonic()
         target = processed() + int(phase.get("until_processed", 0))
         record.setdefault("phases", []).append([kind, start])

@@ -32,6 +32,13 @@ def scene(kind: str, width: int, height: int) -> np.ndarray:
     return np.clip(img + texture, 0, 255).astype(np.uint8)
 
 
+def gradient(width: int, height: int) -> np.ndarray:
+    """A smooth colour gradient (blue to yellow, left to right): no camera image of a scene."""
+    t = np.linspace(0.0, 1.0, width)[None, :, None]
+    row = np.array([0, 0, 255]) * (1 - t) + np.array([255, 255, 0]) * t
+    return np.repeat(row, height, axis=0).astype(np.uint8)
+
+
 def camera_noise(img: np.ndarray, rng: np.random.Generator, sigma: float = 2.0) -> np.ndarray:
     """``img`` with a camera's sensor noise in its sky: no two frames of a live camera are
     bit-identical (the scene check takes identical frames while walking for a frozen camera).

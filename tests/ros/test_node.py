@@ -356,15 +356,20 @@ def test_stale_frames_are_reported_as_stale_with_their_age(node, frames) -> None
 class Streamer:
     """Publishes fresh frames at 10 Hz on a thread until closed (a camera that keeps going)."""
 
-    def __init__(self, pub: rospy.Publisher, img: np.ndarray) -> None:
-        self.pub, self.img = pub, img
+    def __init__(self, pub: rospy.Publisher, img: np.ndarray, noise: float = 0.0) -> None:
+        self.pub, self.img, self.noise = pub, img, noise
+        self.rng = np.random.default_rng(0)
         self.done = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
 
     def _run(self) -> None:
         while not self.done.wait(0.1):
-            self.pub.publish(frame_msg(self.img))
+            img = self.img
+            if self.noise:  # a live camera's sensor noise: no two frames are bit-identical
+                noisy = self.img + self.rng.normal(0.0, self.noise, self.img.shape)
+                img = np.clip(noisy, 0, 255).astype(np.uint8)
+            self.pub.publish(frame_msg(img))
 
     def close(self) -> None:
         self.done.set()
@@ -747,3 +752,43 @@ def test_a_failing_watchdog_zeroes_the_twist_and_exits_with_4(ros_env, tiny_onnx
     assert "the watchdog failed: ZeroDivisionError" in text and "zero velocity published" in text
     assert final["status"] == "fault" and "the watchdog failed" in final["reason"]
     assert (twist.linear.x, twist.linear.y, twist.angular.z) == (0.0, 0.0, 0.0)
+
+
+def test_a_view_that_is_not_a_trail_never_tracks_on_cmd_vel_and_stops(ros_env) -> None:
+    """The bundled model on a smooth colour gradient streamed at 10 Hz with sensor noise: the
+    node never sends TRACKING nor more than half the speed, and stops after the scene check's
+    time (scene.stop_after_s, 1.5 s)."""
+    from helpers.scenes import gradient
+    from trailnav.config import NavigationConfig
+
+    cfg = NavigationConfig()
+    name = "trailnav_scene"
+    proc = start_node(ros_env, ["--name", name, "--image-topic", "/scene/image_raw"])
+    pub = rospy.Publisher("/scene/image_raw", Image, queue_size=1)
+    try:
+        wait_for(lambda: pub.get_num_connections() > 0 or proc.poll() is not None, 60.0, "node")
+        assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
+        lis = Listener(name)
+        streamer = Streamer(pub, gradient(320, 240), noise=1.0)
+        try:
+
+            def stopped_for_long() -> bool:
+                with lis.lock:
+                    return sum(s["status"] == "stopped" for s in lis.status) >= 5
+
+            wait_for(stopped_for_long, 30.0, "the node to stop")
+        finally:
+            streamer.close()
+        with lis.lock:
+            done = [dict(s) for s in lis.status if "segment_ms" in s]
+            twists = [tw for _, tw in lis.twists]
+        lis.close()
+    finally:
+        stop_node(proc)
+    assert done and twists
+    assert all(s["status"] != "tracking" for s in done), done
+    assert max(tw.linear.x for tw in twists) <= 0.5 * cfg.controller.speed_m_s + 1e-9
+    stops = [s for s in done if s["status"] == "stopped"]
+    assert stops and "not a trail scene for" in stops[0]["reason"], done[-3:]
+    assert "no texture" in stops[0]["reason"]
+    assert stops[0]["stamp"] - done[0]["stamp"] >= cfg.scene.stop_after_s - 1e-6

@@ -458,3 +458,33 @@ def test_implausible_camera_info_and_frames_from_the_future_give_no_motion(
     # no frame from the future is processed (their stamps are 10 s after the clock faults')
     assert max(s["stamp"] for s in processed(rec)) < min(s["stamp"] for s in clock) + 5.0
     assert rec["twists"][-1][1:] == [0.0, 0.0, 0.0]
+
+
+def test_a_view_that_is_not_a_trail_never_tracks_on_cmd_vel_and_stops(ros2) -> None:
+    """The bundled model on a smooth colour gradient at 10 Hz: never TRACKING nor more than
+    half the speed on the Twist topic, and a stop after scene.stop_after_s (1.5 s)."""
+    from trailnav.config import NavigationConfig
+
+    cfg = NavigationConfig()
+    name = "trailnav_r2scene"
+    proc = subprocess.Popen(
+        [ros2["TRAILNAV_ROS2_PYTHON"], "-m", "trailnav", "ros2", "--name", name,
+         "--image-topic", f"/{name}/image", "--cmd-topic", f"/{name}/cmd_vel"],
+        env=ros2, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True,
+    )  # fmt: skip
+    try:
+        rec = probe(
+            ros2, name,
+            [{"scene": "gradient", "seconds": 30, "hz": 10, "until_processed": 30,
+              "width": 320, "height": 240}],
+        )  # fmt: skip
+    finally:
+        code, out = stop_node(proc)
+    assert code == 0, out[-2000:]
+    done = processed(rec)
+    assert len(done) >= 20 and rec["twists"], rec["status"][-3:]
+    assert all(s["status"] != "tracking" for s in done), done
+    assert max(tw[1] for tw in rec["twists"]) <= 0.5 * cfg.controller.speed_m_s + 1e-9
+    stops = [s for s in done if s["status"] == "stopped"]
+    assert stops and "not a trail scene for" in stops[0]["reason"], done[-3:]
+    assert stops[0]["stamp"] - done[0]["stamp"] >= cfg.scene.stop_after_s - 1e-6
