@@ -35,3 +35,27 @@ def test_eval_defaults_to_the_bundled_model_and_reports_false_trail(tmp_path, ca
     assert 0.0 < res["false_trail"] < 1.0
     assert f"false trail: {100 * res['false_trail']:.1f} %" in text
     assert res["iou"]["traversable"] < res["mean_image_iou"]["traversable"]
+
+
+def stems(path: Path) -> set[str]:
+    return {ln.split("#")[0].strip() for ln in path.read_text().splitlines()} - {""}
+
+
+def test_the_development_photos_split_into_a_deciding_and_a_reporting_half(tmp_path) -> None:
+    decide, report = stems(REAL / "decide.txt"), stems(REAL / "report.txt")
+    every = {p.stem for p in (REAL / "images").glob("*.jpg")}
+    assert decide.isdisjoint(report) and decide | report == every
+    assert len(decide) == len(report) == 5
+    out = tmp_path / "report.json"
+    rc = main(["eval", "--data", str(REAL), "--only", str(REAL / "report.txt"), "--json", str(out)])
+    assert rc == 0
+    res = json.loads(out.read_text())
+    assert {Path(r["name"]).stem for r in res["per_image"]} == report
+
+
+def test_only_names_an_image_that_is_not_there(tmp_path, capsys) -> None:
+    names = tmp_path / "names.txt"
+    names.write_text("findpath_1\nno_such_photo\n")
+    rc = main(["eval", "--data", str(REAL), "--only", str(names)])
+    assert rc != 0
+    assert "no_such_photo" in capsys.readouterr().err

@@ -26,6 +26,7 @@ examples:
   trailnav eval --model model.onnx --data camvid/test --mapping camvid --json camvid.json
   trailnav eval --model model.onnx --data tests/data/real_photos --json real.json
   trailnav eval --data tests/data/real_photos         # the bundled int8 model
+  trailnav eval --data tests/data/real_photos --only tests/data/real_photos/report.txt
   # any loader explicitly: COCO boxes, or masks + a mapping file (RELLIS-3D, RUGD, ...)
   trailnav eval --model model.onnx --data site/images --kind coco --annotations site/ann.json
   trailnav eval --model model.onnx --data rellis/img --kind masks --annotations rellis/ids \\
@@ -76,6 +77,12 @@ def add_parser(sub: Any) -> None:
         help="a generated garden set: evaluate on its full labels or its boxes",
     )
     p.add_argument("--limit", type=positive_int, help="evaluate only the first N images")
+    p.add_argument(
+        "--only",
+        type=Path,
+        help="evaluate only the images whose file stems this text file lists (one a line, "
+        "# comments), e.g. tests/data/real_photos/report.txt",
+    )
     p.add_argument("--skip-bad", action="store_true", help="report and skip bad files")
     p.add_argument(
         "--json", type=Path, help="write the metrics as JSON here (null where undefined)"
@@ -168,11 +175,24 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
         seg = segmenter_from_checkpoint(args.checkpoint, device=args.device)
         what = str(args.checkpoint)
+    only = None
+    if args.only is not None:
+        try:
+            text = args.only.read_text()
+        except OSError as err:
+            raise ConfigError(
+                f"--only {args.only}: cannot read it ({err.strerror or err})"
+            ) from err
+        only = [ln.split("#")[0].strip() for ln in text.splitlines()]
+        only = [n for n in only if n]
+        if not only:
+            raise ConfigError(f"--only {args.only}: expected image stems, one a line; none found")
     res = evaluate(
         seg,
         dataset,
         json_path=args.json,
         limit=args.limit,
+        only=only,
         overlay_path=args.overlay,
         overlay_count=args.overlay_count,
     )

@@ -6,7 +6,7 @@ import torch; :func:`evaluate_checkpoint` does, through the torch backend.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -114,6 +114,7 @@ def evaluate(
     *,
     json_path: str | Path | None = None,
     limit: int | None = None,
+    only: Collection[str] | None = None,
     overlay_path: str | Path | None = None,
     overlay_count: int = 6,
 ) -> EvalResult:
@@ -128,18 +129,30 @@ def evaluate(
         dataset: any trailnav dataset; predictions are made at the label's size.
         json_path: also write the result as JSON there.
         limit: evaluate only the first ``limit`` items.
+        only: evaluate only the items whose file stem (the name without folder and suffix)
+            is in here, e.g. one half of a development set.
         overlay_path: also write :func:`overlay_grid` of ``overlay_count`` items (evenly
             spread over the evaluated ones) there (PNG).
         overlay_count: items in the overlay grid.
     """
     names = segmenter.class_names
     cm = ConfusionMatrix(len(names))
-    n = len(dataset) if limit is None else min(limit, len(dataset))
-    shown = set(np.linspace(0, n - 1, min(overlay_count, n)).round().astype(int).tolist())
+    indices = list(range(len(dataset)))
+    if only is not None:
+        wanted = set(only)
+        indices = [i for i in indices if Path(dataset.item_name(i)).stem in wanted]
+        missing = wanted - {Path(dataset.item_name(i)).stem for i in indices}
+        if missing:
+            raise DatasetError(f"evaluate: no item named {sorted(missing)[:5]} in the dataset")
+    if limit is not None:
+        indices = indices[:limit]
+    n = len(indices)
+    shown_at = np.linspace(0, n - 1, min(overlay_count, n)).round().astype(int).tolist()
+    shown = {indices[k] for k in shown_at}
     panels: list[tuple[U8, U8, U8]] = []
     skipped: list[BadItem] = []
     per_image: list[dict[str, Any]] = []
-    for i in range(n):
+    for i in indices:
         try:
             s = dataset.load(i)
         except DatasetError as err:
