@@ -24,6 +24,7 @@ rospy = pytest.importorskip("rospy", reason="needs Debian's python3-rospy (make 
 from geometry_msgs.msg import Twist  # noqa: E402
 from sensor_msgs.msg import Image  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
+from tests.helpers.failing_watchdog import FAILING_WATCHDOG  # noqa: E402
 
 
 def wait_for(cond: Callable[[], bool], timeout: float, what: str) -> None:
@@ -616,26 +617,6 @@ def test_the_shutdown_wait_ends_only_when_the_zero_is_on_the_wire() -> None:
     assert _written(pub(conn(1, 6), conn(2, 8), conn(4, 0)), before)  # 4 came later: not waited
     assert _written(pub(conn(1, 5, done=True), conn(2, 8)), before)  # 1 closed meanwhile
     assert _sent_counts(SimpleNamespace()) == {} and _written(SimpleNamespace(), before)
-
-
-# A node whose watchdog raises once three frames have been processed (a fault no configuration
-# can make any more: config.limits bounds the watchdog's rate), started as `trailnav ...`.
-FAILING_WATCHDOG = """
-import sys
-from trailnav.navigation import watchdog as w
-kicks = []
-kick = w.Watchdog.kick
-def counted(self, now_s):
-    kicks.append(now_s)
-    kick(self, now_s)
-def expired(self, now_s):
-    if len(kicks) >= 3:
-        raise ZeroDivisionError("float division by zero")
-    return now_s - self._last > self.timeout_s
-w.Watchdog.kick, w.Watchdog.expired = counted, expired
-from trailnav.cli.main import main
-sys.exit(main(sys.argv[1:]))
-"""
 
 
 def refused(env: dict[str, str], args: list[str]) -> tuple[int, str]:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.helpers.failing_watchdog import FAILING_WATCHDOG
 from tests.helpers.onnxtools import conv_model
 from tests.helpers.scenes import replay_offsets, scene
 
@@ -298,26 +299,6 @@ def test_camera_info_and_odometry_drive_the_offset_and_the_filter(ros2, colour_m
     assert np.max(np.abs(np.subtract(replay_offsets(colour_model, still, img, k), got))) > 0.01
     refused = [s for _, s in rec["status"] if "camera_info says 320x240" in s["reason"]]
     assert refused and refused[0]["status"] == "fault" and refused[0]["vx"] == 0.0
-
-
-# A node whose watchdog raises once three frames have been processed (a fault no configuration
-# can make any more: config.limits bounds the watchdog's rate), started as `trailnav ...`.
-FAILING_WATCHDOG = """
-import sys
-from trailnav.navigation import watchdog as w
-kicks = []
-kick = w.Watchdog.kick
-def counted(self, now_s):
-    kicks.append(now_s)
-    kick(self, now_s)
-def expired(self, now_s):
-    if len(kicks) >= 3:
-        raise ZeroDivisionError("float division by zero")
-    return now_s - self._last > self.timeout_s
-w.Watchdog.kick, w.Watchdog.expired = counted, expired
-from trailnav.cli.main import main
-sys.exit(main(sys.argv[1:]))
-"""
 
 
 def refused_start(env: dict[str, str], model: Path, name: str, *extra: str) -> tuple[int, str]:
