@@ -25,7 +25,9 @@ __all__ = [
     "MountPose",
     "check_intrinsics",
     "mount_from_transform",
+    "quaternion_from_rotation",
     "rotation_body_from_optical",
+    "transform_of_mount",
 ]
 
 # What a calibration (a CameraInfo) may say and still be a real camera: a horizontal field of
@@ -158,6 +160,48 @@ def mount_from_transform(translation: npt.ArrayLike, quaternion_xyzw: npt.ArrayL
     r_roll = r_pitch.T @ r_yaw.T @ r @ _R_BODY_FROM_OPTICAL_LEVEL.T
     roll = math.atan2(r_roll[2, 1], r_roll[1, 1])
     return MountPose(float(t[2]), pitch, roll, float(t[0]), float(t[1]), yaw)
+
+
+def quaternion_from_rotation(r: npt.ArrayLike) -> tuple[float, float, float, float]:
+    """The unit quaternion (ROS order x, y, z, w, with w >= 0) of a rotation matrix (3, 3).
+
+    >>> [round(v, 3) for v in quaternion_from_rotation([[0, -1, 0], [1, 0, 0], [0, 0, 1]])]
+    [0.0, 0.0, 0.707, 0.707]
+    """
+    m = np.asarray(r, dtype=np.float64).reshape(3, 3)
+    # Shepperd's method: divide by the largest of the four candidates (no cancellation).
+    diag = (m[0, 0], m[1, 1], m[2, 2])
+    trace = sum(diag)
+    k = int(np.argmax([trace, *diag]))
+    if k == 0:
+        s = 2.0 * math.sqrt(max(1.0 + trace, 0.0))
+        q = (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s
+    elif k == 1:
+        s = 2.0 * math.sqrt(max(1.0 + m[0, 0] - m[1, 1] - m[2, 2], 0.0))
+        q = 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s
+    elif k == 2:
+        s = 2.0 * math.sqrt(max(1.0 - m[0, 0] + m[1, 1] - m[2, 2], 0.0))
+        q = (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s
+    else:
+        s = 2.0 * math.sqrt(max(1.0 - m[0, 0] - m[1, 1] + m[2, 2], 0.0))
+        q = (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s
+    sign = -1.0 if q[3] < 0 else 1.0
+    n = math.sqrt(sum(v * v for v in q))
+    x, y, z, w = (sign * float(v) / n for v in q)
+    return x, y, z, w
+
+
+def transform_of_mount(
+    camera: Camera,
+) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+    """The TF transform body -> optical frame of a camera's mounting (translation, xyzw).
+
+    The inverse of :func:`mount_from_transform`: the optical frame (REP 103: x right, y down,
+    z along the optical axis) sits ``forward_offset_m`` ahead of the body origin and
+    ``height_m`` above it, pitched and rolled as the camera is.
+    """
+    t = camera.position_body
+    return (float(t[0]), float(t[1]), float(t[2])), quaternion_from_rotation(camera.rotation)
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from trailnav.io.bags import BagWriter
 from trailnav.io.images import SinkError
 from trailnav.io.overlay import open_video
 from trailnav.types import VelocityCommand
@@ -300,83 +301,30 @@ class BagSink:
     ) -> None:
         if fmt not in BAG_FORMATS:
             raise SinkError(f"bag format {fmt!r}: expected one of {BAG_FORMATS}")
-        try:
-            from rosbags.rosbag1 import Writer as Writer1
-            from rosbags.rosbag2 import StoragePlugin
-            from rosbags.rosbag2 import Writer as Writer2
-            from rosbags.typesys import Stores, get_typestore
-        except ImportError as err:  # pragma: no cover - depends on the install
-            raise SinkError("writing bags needs rosbags: pip install 'trailnav[ros]'") from err
         self.path = path
         self.fmt = fmt
-        self._ros1 = fmt == "ros1"
-        self._ts = get_typestore(Stores.ROS1_NOETIC if self._ros1 else Stores.ROS2_JAZZY)
-        if path.exists():  # never a bag over a file that might be the input
-            raise SinkError(f"{path}: exists; a bag is written to a new path only")
-        writer: Any
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            if self._ros1:
-                writer = Writer1(path)
-            else:
-                writer = Writer2(path, version=9, storage_plugin=StoragePlugin.MCAP)
-            writer.open()
-        except Exception as err:
-            raise SinkError(f"{path}: cannot write a bag here ({err})") from err
-        self._writer: Any = writer
-        self.failed = False
-        self._img = writer.add_connection(image_topic, "sensor_msgs/msg/Image", typestore=self._ts)
-        self._cmd = writer.add_connection(cmd_topic, "geometry_msgs/msg/Twist", typestore=self._ts)
-        self._seq = 0
+        self._bag = BagWriter(path, fmt)
+        self._img = self._bag.topic(image_topic, "sensor_msgs/msg/Image")
+        self._cmd = self._bag.topic(cmd_topic, "geometry_msgs/msg/Twist")
 
-    def _serialize(self, msg: Any) -> bytes:
-        if self._ros1:
-            return bytes(self._ts.serialize_ros1(msg, msg.__msgtype__))
-        return bytes(self._ts.serialize_cdr(msg, msg.__msgtype__))
+    @property
+    def failed(self) -> bool:
+        """Whether a write failed."""
+        return self._bag.failed
 
     def write(self, image_rgb: npt.NDArray[np.uint8], stamp_s: float, cmd: VelocityCommand) -> None:
         """Write one image (rgb8) and the Twist computed from it, at the image's stamp."""
-        t = self._ts.types
-        sec = int(stamp_s)
-        stamp = t["builtin_interfaces/msg/Time"](sec=sec, nanosec=int((stamp_s - sec) * 1e9))
-        header_cls = t["std_msgs/msg/Header"]
-        if self._ros1:
-            header = header_cls(seq=self._seq, stamp=stamp, frame_id="camera")
-        else:
-            header = header_cls(stamp=stamp, frame_id="camera")
-        h, w = image_rgb.shape[:2]
-        img = t["sensor_msgs/msg/Image"](
-            header=header,
-            height=h,
-            width=w,
-            encoding="rgb8",
-            is_bigendian=0,
-            step=w * 3,
-            data=np.ascontiguousarray(image_rgb).reshape(-1),
-        )
-        t_ns = max(int(stamp_s * 1e9), 1)
-        self._write(self._img, t_ns, self._serialize(img))
+        self._bag.write(self._img, stamp_s, self._bag.image(stamp_s, "camera", image_rgb))
         self.write_command(stamp_s, cmd)
-        self._seq += 1
-
-    def _write(self, connection: Any, t_ns: int, data: bytes) -> None:
-        if self._writer is None:
-            raise SinkError(f"{self.path}: the bag is closed")
-        try:
-            self._writer.write(connection, t_ns, data)
-        except OSError as err:
-            self.failed = True
-            raise _os_error(self.path, "write to the bag", err) from err
 
     def write_command(self, stamp_s: float, cmd: VelocityCommand) -> None:
         """Write a Twist alone (the zero command that ends a run whose source failed)."""
-        t = self._ts.types
+        t = self._bag.types
         vec = t["geometry_msgs/msg/Vector3"]
         twist = t["geometry_msgs/msg/Twist"](
             linear=vec(x=cmd.vx, y=cmd.vy, z=0.0), angular=vec(x=0.0, y=0.0, z=cmd.yaw_rate)
         )
-        t_ns = max(int(stamp_s * 1e9), 1)
-        self._write(self._cmd, t_ns, self._serialize(twist))
+        self._bag.write(self._cmd, stamp_s, twist)
 
     def close(self) -> None:
         """Finish the bag (its index, or the ROS 2 bag's metadata, is written here).
@@ -384,28 +332,8 @@ class BagSink:
         Raises:
             SinkError: the index or the metadata cannot be written (a full disk).
         """
-        if self._writer is not None:
-            writer, self._writer = self._writer, None
-            try:
-                writer.close()
-            except OSError as err:
-                self.failed = True
-                raise _os_error(self.path, "finish the bag", err) from err
+        self._bag.close()
 
     def discard(self) -> None:
-        """Remove the bag without finishing it (after a failed write).
-
-        Its files are emptied first: an open file that is only unlinked keeps its space.
-        """
-        files = sorted(self.path.rglob("*")) if self.path.is_dir() else [self.path]
-        for f in files:
-            with contextlib.suppress(OSError):
-                if f.is_file():
-                    os.truncate(f, 0)
-        if self.path.is_dir():
-            shutil.rmtree(self.path, ignore_errors=True)
-        else:
-            self.path.unlink(missing_ok=True)
-        # Not the writer's close: it would write its buffered chunk and index again. Its file
-        # handles close with it.
-        self._writer = None
+        """Remove the bag without finishing it (after a failed write)."""
+        self._bag.discard()
