@@ -63,6 +63,33 @@ def test_sim_video_records_one_run(tmp_path):
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) >= 10  # about 4 frames per second of run
 
 
+def test_sim_look_and_assets_go_into_the_grid_and_its_config(tmp_path, monkeypatch):
+    import yaml
+
+    from trailnav.sim import experiment
+
+    scenes = []
+    real = experiment.run_closed_loop
+
+    def spy(*args, **kwargs):
+        scenes.append(kwargs["scene_cfg"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(experiment, "run_closed_loop", spy)
+    base = ["sim", "--trails", "2", "--speeds", "0.8", "--filters", "none", "--length", "2"]
+    base += ["--quiet", "--workers", "1"]
+    assert main([*base, "--out", str(tmp_path / "plain")]) == 0
+    saved = yaml.safe_load((tmp_path / "plain" / "config.yaml").read_text())["scene"]
+    assert (saved["look"], saved["assets"]) == ("procedural", "all")  # the defaults
+    args = [*base, "--look", "photo", "--assets", "heldout", "--out", str(tmp_path / "photo")]
+    assert main(args) == 0
+    saved = yaml.safe_load((tmp_path / "photo" / "config.yaml").read_text())["scene"]
+    assert (saved["look"], saved["assets"]) == ("photo", "heldout")
+    assert [(c.look, c.assets) for c in scenes] == [("procedural", "all")] * 2 + [
+        ("photo", "heldout")
+    ] * 2
+
+
 def test_sim_bad_arguments_exit_with_a_message(tmp_path, capsys):
     assert main(["sim", "--trails", "0", "--out", str(tmp_path)]) == 1
     assert "--trails" in capsys.readouterr().err

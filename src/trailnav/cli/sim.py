@@ -21,6 +21,10 @@ examples:
   trailnav sim --perception oracle+faults --fault-rate 0.15 --fault-duration 1 2 --trails 100
   trailnav sim --speeds 0.6 --filters paper improved --trails 50 --out runs/filters
   trailnav sim --video run.mp4 --seed 3 --speeds 0.6 --filters improved --perception oracle+faults
+  trailnav sim --look photo --assets heldout --trails 20 --out runs/heldout   # real photographs
+  # one walk recorded as a robot records it (ROS 2 MCAP: camera, CameraInfo, odometry, TF)
+  trailnav sim --perception oracle --look photo --assets heldout --seed 7 --trails 1 \\
+      --speeds 0.6 --record walk.mcap
   trailnav sim --perception model --speeds 0.6 1.0 --trails 200 --out runs/model   # bundled model
   trailnav sim --perception model --model runs/site/model_fp32.onnx --trails 20
   trailnav sim --config experiment.yaml --out runs/custom
@@ -83,6 +87,18 @@ def add_parser(sub: Any) -> None:
         metavar=("MIN", "MAX"),
         help="length range of the false-trail and false-edge episodes, s (default 0 0.5)",
     )
+    p.add_argument(
+        "--look",
+        choices=("procedural", "photo"),
+        help="garden look: procedural textures, or real ground photographs and panorama skies "
+        "(default procedural)",
+    )
+    p.add_argument(
+        "--assets",
+        choices=("all", "train", "heldout"),
+        help="photo look: the split of the shipped panoramas and ground photographs, fixed by "
+        "name (default all; see docs/simulator.md)",
+    )
     p.add_argument("--length", type=_positive_float, help="trail length per run, m (default 40)")
     p.add_argument("--hz", type=_positive_float, help="perception rate (default 4)")
     p.add_argument("--latency", type=float, help="perception-to-command latency, s (default 0.1)")
@@ -92,6 +108,13 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", type=Path, help="also write the summary JSON here")
     p.add_argument(
         "--video", type=Path, help="record ONE run (first seed/speed/filter/perception) to this mp4"
+    )
+    p.add_argument(
+        "--record",
+        type=Path,
+        help="record ONE run (first seed/speed/filter/perception) as a ROS 2 bag: walk.mcap "
+        "(MCAP) or walk.db3 (sqlite3), with /camera/image_raw, /camera/camera_info, /odom "
+        "and /tf_static",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sim)
@@ -135,17 +158,34 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
         if args.latency < 0:
             raise ConfigError(f"--latency: expected >= 0, got {args.latency}")
         loop = replace(loop, latency_s=args.latency)
+    scene = cfg.scene
+    if args.look is not None:
+        scene = replace(scene, look=args.look)
+    if args.assets is not None:
+        scene = replace(scene, assets=args.assets)
     nav = cfg.navigation
     if args.geometry:
         nav = replace(nav, filter=replace(nav.filter, geometry_space=args.geometry))
-    return replace(cfg, loop=loop, navigation=nav, **top)
+    return replace(cfg, loop=loop, scene=scene, navigation=nav, **top)
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    """Run the grid (or record one run with --video) and print a summary."""
+    """Run the grid (or record one run with --video or --record) and print a summary."""
     from trailnav.sim.experiment import markdown_table, run_grid, write_outputs
 
     cfg = experiment_from_args(args)
+    if args.video and args.record:
+        raise ConfigError("--video and --record each record one run: give one of them")
+    if args.record:
+        from trailnav.sim.walkbag import record_walk
+
+        res = record_walk(cfg, args.record)
+        size_mb = args.record.stat().st_size / 1e6
+        print(
+            f"wrote {args.record} ({size_mb:.1f} MB, {res.frames} frames, {res.time_s:.1f} s): "
+            f"{res.outcome}, {res.distance_m:.1f} m, mean |lateral| {res.mean_abs_lateral_m:.3f} m"
+        )
+        return 0
     if args.video:
         from trailnav.sim.video import record_run
 

@@ -58,6 +58,8 @@ def _inset(
 def record_run(cfg: Any, path: Path) -> Any:
     """Run the first cell of experiment ``cfg`` with recording on and write the mp4 to ``path``.
 
+    The run has the grid's scene (``--look``, ``--assets``), loop and robot configuration.
+
     Returns the run's :class:`~trailnav.sim.world.RunResult`.
     """
     perception = cfg.perceptions[0]
@@ -103,6 +105,7 @@ def record_run(cfg: Any, path: Path) -> Any:
             cfg.seed0,
             loop,
             nav,
+            scene_cfg=cfg.scene,
             robot_cfg=cfg.robot,
             faults=setup.faults,
             segmenter=segmenter,

@@ -236,6 +236,7 @@ def run_closed_loop(
     segmenter: Segmenter | None = None,
     record: Callable[[FrameRecord], None] | None = None,
     keep_trajectory: bool = False,
+    on_step: Callable[[float, RobotState], None] | None = None,
 ) -> RunResult:
     """Run one closed-loop trail-following episode in the garden made from ``seed``.
 
@@ -248,6 +249,8 @@ def run_closed_loop(
             ``faults``: the rendered labels (``oracle``).
         record: called with every perception frame.
         keep_trajectory: keep the body's positions, one per frame, in the result.
+        on_step: called with the simulated time and the body's state (world pose, body-frame
+            velocity as its odometry reports it) before every step of ``dt_s``.
 
     The pipeline measures with the nominal camera of ``nav.camera`` (scaled to the render size);
     the renderer moves it with the trot disturbance, as the real body does.
@@ -354,6 +357,8 @@ def run_closed_loop(
             held = pending.pop(0)[1]
         if watchdog is not None and not pending and watchdog.expired(t):
             held = (0.0, 0.0, 0.0)  # frames stopped coming: the watchdog's zero command
+        if on_step is not None:
+            on_step(t, robot.state)
         robot.step(held, loop.dt_s)
         t += loop.dt_s
         step_i += 1
