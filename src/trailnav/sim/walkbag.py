@@ -65,8 +65,8 @@ def record_walk(cfg: ExperimentConfig, path: Path) -> RunResult:
     """Run the first cell of experiment ``cfg`` and record it as a ROS 2 bag at ``path``.
 
     The first seed, speed, filter and perception mode of the grid run with the grid's scene
-    (``--look``, ``--assets``), loop and robot configuration; frames are rendered at least
-    320x240 (the model's input size for ``model`` perception where that is larger).
+    (``--look``, ``--assets``), loop and robot configuration; a render narrower than 320 px
+    (the oracle's 160x120, a small model's input size) is raised to 320x240, as for videos.
 
     Args:
         cfg: the grid.
