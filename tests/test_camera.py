@@ -192,3 +192,30 @@ def test_calibrated_intrinsics_keep_the_mounting() -> None:
         119.8,
     )
     assert (cal.height_m, cal.pitch_rad) == (cam.height_m, cam.pitch_rad)
+
+
+@given(
+    st.floats(0.0, 85.0),  # with the roll below, the bottom row sees the ground
+    st.floats(-60.0, 60.0),
+    st.floats(0.05, 2.0),
+    st.floats(-0.5, 0.5),
+)
+def test_transform_of_mount_reads_back_as_the_mounting(pitch_deg, roll_deg, height_m, fwd_m):
+    from trailnav.camera import (
+        mount_from_transform,
+        quaternion_from_rotation,
+        rotation_body_from_optical,
+        transform_of_mount,
+    )
+
+    pitch, roll = math.radians(pitch_deg), math.radians(roll_deg)
+    cam = Camera(160, 120, 100.0, 100.0, 79.5, 59.5, height_m, pitch, roll, fwd_m)
+    xyz, q = transform_of_mount(cam)
+    assert math.isclose(np.linalg.norm(q), 1.0) and q[3] >= 0.0
+    pose = mount_from_transform(xyz, q)
+    assert pose.height_m == pytest.approx(height_m) and pose.forward_m == pytest.approx(fwd_m)
+    assert pose.left_m == 0.0 and pose.yaw_rad == pytest.approx(0.0, abs=1e-9)
+    assert math.degrees(pose.pitch_rad) == pytest.approx(pitch_deg, abs=1e-7)
+    assert math.degrees(pose.roll_rad) == pytest.approx(roll_deg, abs=1e-7)
+    r = rotation_body_from_optical(pitch, roll)
+    assert quaternion_from_rotation(r) == pytest.approx(q)
