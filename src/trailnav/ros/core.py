@@ -35,10 +35,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import replace
-from typing import Any, Protocol
-
-import numpy as np
-import numpy.typing as npt
+from typing import Any
 
 from trailnav.camera import Camera, MountPose, check_intrinsics, mount_from_transform
 from trailnav.errors import TrailnavError
@@ -46,6 +43,7 @@ from trailnav.io.images import decode_compressed, decode_ros_image
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
 from trailnav.navigation.watchdog import Watchdog
 from trailnav.ros.config import NodeConfig
+from trailnav.ros.status import Transport, as_array, same_mount, status_dict
 from trailnav.segmentation.backends import load_segmenter
 from trailnav.types import BodyMotion, CommandStatus, Frame, VelocityCommand
 
@@ -55,72 +53,6 @@ __all__ = ["EXIT_FAULT", "NodeCore", "Transport", "node_core", "node_pipeline", 
 EXIT_FAULT = 4
 # A watchdog that has not looked for this long beyond watchdog_s is taken as stopped.
 WATCHDOG_STALL_S = 2.0
-
-
-class Transport(Protocol):
-    """What a ROS client library gives the core."""
-
-    def now(self) -> float:
-        """The node's clock (ROS time), seconds."""
-        ...
-
-    def ok(self) -> bool:
-        """False once the node is shutting down."""
-        ...
-
-    def log(self, level: str, message: str) -> None:
-        """Log at ``debug``, ``info``, ``warn``, ``error`` or ``fatal``."""
-        ...
-
-    def publish(
-        self, cmd: VelocityCommand, status: dict[str, Any], detail: tuple[Any, Any] | None
-    ) -> None:
-        """Publish the command, the status and (``detail``: image, pipeline output) overlay."""
-        ...
-
-
-def status_dict(
-    cmd: VelocityCommand,
-    processed: int,
-    dropped_old: int,
-    out: PipelineOutput | None,
-    sources: dict[str, Any] | None = None,
-    replaced: int = 0,
-    received: int = 0,
-    lost: int | None = None,
-) -> dict[str, Any]:
-    """The JSON status published beside every command.
-
-    The counters run from the node's start: frames ``received`` from the transport,
-    ``processed``, ``dropped_old`` (stale when picked up), ``replaced`` (by a newer frame
-    before the worker picked them up) and, where the transport can tell, ``lost`` (frames the
-    middleware saw but never received whole). ``sources`` says where the camera model, its
-    mounting and the filter's motion came from.
-    """
-    status: dict[str, Any] = {
-        "stamp": cmd.stamp,
-        "status": cmd.status.value,
-        "reason": cmd.reason,
-        "vx": cmd.vx,
-        "vy": cmd.vy,
-        "yaw_rate": cmd.yaw_rate,
-        "processed": processed,
-        "dropped_old": dropped_old,
-        "replaced": replaced,
-        "received": received,
-    }
-    if lost is not None:
-        status["lost"] = lost
-    if out is not None:
-        status["segment_ms"] = round(out.segment_ms, 2)
-        status["plan_ms"] = round(out.plan_ms, 3)
-        if out.planner is not None and out.planner.estimate.valid:
-            est = out.planner.estimate
-            status["offset_m"] = round(est.lateral_offset_m, 4)
-            status["heading_rad"] = round(est.heading_error_rad, 4)
-    if sources:
-        status.update(sources)
-    return status
 
 
 def node_pipeline(cfg: NodeConfig) -> tuple[NavigationPipeline, str]:
@@ -158,23 +90,6 @@ def node_core(
         base_height_m=cfg.base_height_m,
         on_fail=on_fail,
     )
-
-
-def _as_array(data: Any) -> npt.NDArray[np.uint8]:
-    """A message's ``data`` as a flat uint8 array, without a copy where it is a buffer.
-
-    rospy gives ``bytes``, rclpy an ``array.array('B')``: both are viewed in place.
-    """
-    try:
-        return np.frombuffer(data, dtype=np.uint8)
-    except (TypeError, ValueError):  # a sequence of ints, not a buffer
-        return np.asarray(data, dtype=np.uint8).ravel()
-
-
-def _same_mount(a: MountPose, b: MountPose, tol: float = 1e-4) -> bool:
-    pa = (a.height_m, a.pitch_rad, a.roll_rad, a.forward_m)
-    pb = (b.height_m, b.pitch_rad, b.roll_rad, b.forward_m)
-    return max(abs(x - y) for x, y in zip(pa, pb, strict=True)) < tol
 
 
 class NodeCore:
@@ -334,7 +249,7 @@ class NodeCore:
     def camera_mount(self, pose: MountPose, source: str) -> None:
         """The camera's mounting (from TF): height, pitch and roll from now on."""
         old = self._mount
-        if old is not None and _same_mount(old, pose):
+        if old is not None and same_mount(old, pose):
             return
         if abs(pose.yaw_rad) > 0.05 or abs(pose.left_m) > 0.05:
             self.warn_once(
@@ -604,7 +519,7 @@ class NodeCore:
             return
         where = self.image_topic
         try:
-            data = _as_array(msg.data)
+            data = as_array(msg.data)
             if self.compressed:
                 img = decode_compressed(data, where)
             else:

@@ -1,0 +1,79 @@
+"""The scene check's configuration: whether a frame shows a trail scene at all."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from trailnav.config.checks import (
+    check_bool,
+    check_fields,
+    check_nonnegative,
+    check_number,
+    check_probability,
+)
+from trailnav.config.limits import check_limits
+
+__all__ = ["SceneConfig"]
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Whether a frame shows a trail scene at all (:mod:`trailnav.navigation.scene`).
+
+    Attributes:
+        enabled: check each frame (False: every frame passes).
+        ground_rows_fraction: the bottom fraction of the image where the ground must be
+            textured.
+        flat_laplacian: a 4x4 block of the 80 px wide grey thumbnail is featureless when its
+            mean absolute Laplacian is below this (grey levels). In the lower 40 % of the real
+            photos, CamVid and the simulator's frames the median block is at 8.6 or more and at
+            most 3 % of blocks are below 2; a gradient or a covered lens has most of its
+            blocks below 1.5, with a sensor noise of up to 1.5 grey levels.
+        max_flat_fraction: more featureless blocks than this in the lower image: no texture.
+        max_low_sky_fraction: more sky than this in the bottom third of the image: the camera
+            looks up, or is rolled or upside down.
+        min_sky_brightness_ratio: the sky's mean brightness against the ground's below this:
+            inverted colours or a night view (0.8; natural frames, CamVid and the simulator's
+            are 1.2 or more).
+        min_sky_fraction: the brightness rule needs at least this much of the image to be sky.
+        frozen_max_diff: the thumbnail changing by at most this (mean absolute grey levels)
+            from one frame to the next is the same image (a sensor noise of 1.5 grey levels
+            alone changes it by about 0.2; a walk by far more).
+        frozen_after_s: the same image this long while the robot walks: a frozen camera.
+        moving_speed_m_s: the robot walks when its forward speed (odometry, else the last
+            command) exceeds this.
+        stop_after_s: no trail scene for this long, or frames that do not look like a trail
+            (plausibility below ``controller.implausible_plausibility``) for this long: stop
+            (zero velocity, STOPPED) until a frame that does returns.
+    """
+
+    enabled: bool = True
+    ground_rows_fraction: float = 0.4
+    flat_laplacian: float = 2.0
+    max_flat_fraction: float = 0.25
+    max_low_sky_fraction: float = 0.03
+    min_sky_brightness_ratio: float = 0.8
+    min_sky_fraction: float = 0.02
+    frozen_max_diff: float = 0.05
+    frozen_after_s: float = 1.0
+    moving_speed_m_s: float = 0.05
+    stop_after_s: float = 1.5
+
+    def __post_init__(self) -> None:
+        check_bool("enabled", self.enabled)
+        check_limits(self, "scene")
+        check_number("ground_rows_fraction", self.ground_rows_fraction, 0.0, 1.0, lo_open=True)
+        check_fields(
+            self,
+            check_probability,
+            "max_flat_fraction",
+            "max_low_sky_fraction",
+            "min_sky_fraction",
+        )
+        check_fields(
+            self,
+            check_nonnegative,
+            "flat_laplacian",
+            "min_sky_brightness_ratio",
+            "frozen_max_diff",
+        )
