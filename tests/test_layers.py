@@ -6,7 +6,8 @@ Layers, lowest first (a module may import its own package and any lower layer):
 1. ``config``; 2. ``camera``; 3. ``trailnav`` itself (the package's ``__init__``).
 4. ``data``, ``segmentation``, ``navigation``, ``io``: datasets, segmenters, the planner, I/O.
 5. ``sim``, ``training``: the simulator and the training loop, built on layer 4.
-6. ``bench``, ``experiments``, ``runner``: benchmarks, experiment grids, the replay runner.
+6. ``bench``, ``experiments``, ``runner``, ``adapt``: benchmarks, experiment grids, the replay
+   runner, learning a site from one walk.
 7. ``ros``: the ROS 1 and ROS 2 nodes (the only package that imports ROS).
 8. ``cli``; 9. ``__main__``.
 
@@ -38,6 +39,7 @@ LAYERS = {
     "bench": 6,
     "experiments": 6,
     "runner": 6,
+    "adapt": 6,
     "ros": 7,
     "cli": 8,
     "__main__": 9,

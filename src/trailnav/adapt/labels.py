@@ -1,0 +1,273 @@
+"""Labels of one frame from the walk: the footprint, grown to the trail's edges by appearance.
+
+The rules, in order (class ids as everywhere in trailnav: 0 traversable, 1 untraversable,
+2 sky, 255 ignore):
+
+1. **Footprint**: ground within ``footprint_width_m / 2`` of the path the body walked later,
+   between ``near_m`` and ``far_m`` along it, is traversable.
+2. **Seeds**: SLIC superpixels at least ``seed_cover`` covered by the footprint are traversable.
+3. **Off-trail reference**: superpixels wholly farther than ``far_lateral_m`` from the path that
+   the bundled model calls untraversable with mean confidence >= ``model_confidence``.
+4. **Growth**: a superpixel next to the traversable region joins it when its appearance (mean
+   CIELAB colour and the spread of its lightness, see :func:`appearance_distance`) is within
+   ``grow_distance`` of a seed's, closer to the seeds than to any off-trail superpixel, and
+   all its ground lies within ``max_lateral_m`` of the path (below the horizon).
+5. **Band beside the trail**: a superpixel next to the grown trail that is clearly unlike it
+   (distance >= ``band_distance``, and closer to the off-trail reference than to the seeds
+   when there is one) is untraversable up to ``max_lateral_m + band_m`` from the path.
+6. **Far ground and objects**: pixels the model calls untraversable with confidence >=
+   ``model_confidence`` farther than ``far_lateral_m`` from the path (where the path is known,
+   or clearly above the horizon) are untraversable.
+   Untraversable pixels of rules 5 and 6 keep ``edge_gap_px`` from the trail, and each must
+   itself (its 5x5 neighbourhood) be farther than ``grow_distance`` from the seeds' looks.
+7. **Sky**: pixels above the horizon the model calls sky with that confidence.
+
+Everything else is ignore. Nothing is labelled untraversable on the footprint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+from skimage.segmentation import slic
+
+from trailnav.adapt.footprint import GroundGrid, path_distances
+from trailnav.config import check_fields, check_int, check_positive, check_probability
+from trailnav.errors import ConfigError
+from trailnav.types import IGNORE
+
+__all__ = ["FrameLabels", "LabelConfig", "appearance_distance", "label_frame"]
+
+F64 = npt.NDArray[np.float64]
+U8 = npt.NDArray[np.uint8]
+TRAVERSABLE, UNTRAVERSABLE, SKY = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class LabelConfig:
+    """How one frame of a walk is labelled (see the module docs for the rules).
+
+    Attributes:
+        footprint_width_m: width of the ground the robot's body covers.
+        near_m, far_m: the part of the path after the frame that is labelled from the footprint.
+        max_lateral_m: grown trail never reaches farther than this from the walked path.
+        far_lateral_m: ground farther than this from the path may be untraversable (rule 6).
+        band_m: width of the untraversable band beyond ``max_lateral_m`` (rule 5).
+        n_superpixels: SLIC segments per frame (at the labelling size).
+        compactness: SLIC compactness (higher: rounder superpixels).
+        grow_distance: appearance distance within which a superpixel joins the trail.
+        band_distance: appearance distance from which a superpixel beside the trail is not trail.
+        seed_cover: fraction of a superpixel the footprint must cover to make it a seed.
+        model_confidence: the bundled model's softmax confidence its labels need.
+        edge_gap_px: untraversable labels keep this far from the trail (at the labelling size).
+    """
+
+    footprint_width_m: float = 0.3
+    near_m: float = 0.5
+    far_m: float = 5.0
+    max_lateral_m: float = 1.2
+    far_lateral_m: float = 1.5
+    band_m: float = 0.6
+    n_superpixels: int = 400
+    compactness: float = 10.0
+    grow_distance: float = 9.0
+    band_distance: float = 16.0
+    seed_cover: float = 0.5
+    model_confidence: float = 0.9
+    edge_gap_px: int = 2
+
+    def __post_init__(self) -> None:
+        check_fields(
+            self,
+            check_positive,
+            "footprint_width_m",
+            "far_m",
+            "max_lateral_m",
+            "far_lateral_m",
+            "band_m",
+            "compactness",
+            "grow_distance",
+            "band_distance",
+        )
+        check_fields(self, check_probability, "seed_cover", "model_confidence")
+        check_int("n_superpixels", self.n_superpixels, lo=8)
+        check_int("edge_gap_px", self.edge_gap_px, lo=0)
+        if not 0.0 <= self.near_m < self.far_m:
+            raise ConfigError(f"near_m: {self.near_m!r} must be >= 0 and below far_m {self.far_m}")
+
+
+@dataclass(frozen=True)
+class FrameLabels:
+    """One frame's labels and what made them.
+
+    Attributes:
+        labels: (H, W) uint8 class ids (255 ignore).
+        footprint: (H, W) bool, the projected footprint alone (rule 1).
+        n_seeds, n_grown: superpixels that were seeds / joined by growth.
+    """
+
+    labels: U8
+    footprint: npt.NDArray[np.bool_]
+    n_seeds: int
+    n_grown: int
+
+
+def _features(image: U8, segments: npt.NDArray[np.intp], n: int) -> F64:
+    """(n, 4) per superpixel: mean L, a, b (CIELAB, L 0-100) and the spread of L."""
+    lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float64)
+    lab[..., 0] *= 100.0 / 255.0
+    lab[..., 1:] -= 128.0
+    seg = segments.ravel()
+    count = np.maximum(np.bincount(seg, minlength=n), 1)
+    out = np.empty((n, 4))
+    for c in range(3):
+        out[:, c] = np.bincount(seg, lab[..., c].ravel(), minlength=n) / count
+    sq = np.bincount(seg, lab[..., 0].ravel() ** 2, minlength=n) / count
+    out[:, 3] = np.sqrt(np.maximum(sq - out[:, 0] ** 2, 0.0))
+    return out
+
+
+def _pixel_features(image: U8, size_px: int = 5) -> F64:
+    """(H, W, 4) per pixel: L, a, b and the spread of L over a ``size_px`` window."""
+    lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float64)
+    lab[..., 0] *= 100.0 / 255.0
+    lab[..., 1:] -= 128.0
+    mean = cv2.blur(lab, (size_px, size_px))
+    sq = cv2.blur(lab[..., 0] ** 2, (size_px, size_px))
+    spread = np.sqrt(np.maximum(sq - mean[..., 0] ** 2, 0.0))
+    return np.concatenate([mean, spread[..., None]], axis=2)
+
+
+def appearance_distance(a: F64, b: F64) -> F64:
+    """(A, B) distances between superpixel features (A, 4) and (B, 4).
+
+    A CIELAB colour difference with lightness at half weight (shadows and sun patches on one
+    trail differ mostly in lightness), plus half the difference of the lightness spread (texture:
+    grass is more mottled than a worn trail). A difference of 10 is clearly visible.
+    """
+    w = np.array([0.5, 1.0, 1.0, 0.5])
+    d = (a[:, None, :] - b[None, :, :]) * w  # (A, B, 4)
+    return np.asarray(np.sqrt((d**2).sum(axis=2)), dtype=np.float64)
+
+
+def _adjacency(segments: npt.NDArray[np.intp], n: int) -> list[set[int]]:
+    pairs = np.concatenate(
+        [
+            np.stack([segments[:, :-1].ravel(), segments[:, 1:].ravel()], 1),
+            np.stack([segments[:-1].ravel(), segments[1:].ravel()], 1),
+        ]
+    )
+    pairs = np.unique(pairs[pairs[:, 0] != pairs[:, 1]], axis=0)
+    adj: list[set[int]] = [set() for _ in range(n)]
+    for a, b in pairs:
+        adj[a].add(int(b))
+        adj[b].add(int(a))
+    return adj
+
+
+def label_frame(
+    image: U8,
+    grid: GroundGrid,
+    path_xy: F64,
+    path_arc_m: F64,
+    model_classes: U8,
+    model_confidence: npt.NDArray[np.float32],
+    cfg: LabelConfig,
+) -> FrameLabels:
+    """Labels of one frame (see the module docs).
+
+    Args:
+        image: (H, W, 3) RGB uint8 at the labelling size.
+        grid: the ground point of every pixel at that size.
+        path_xy, path_arc_m: the path after the frame in its body frame (:func:`path_ahead`).
+        model_classes, model_confidence: (H, W) the bundled model's class map and confidence.
+        cfg: the rules' parameters.
+    """
+    h, w = image.shape[:2]
+    if grid.ground.shape != (h, w) or model_classes.shape != (h, w):
+        raise ConfigError(
+            f"label_frame: image {image.shape}, ground grid {grid.ground.shape} and model "
+            f"output {model_classes.shape} must be the same size"
+        )
+    lateral = np.full((h, w), np.inf)
+    along = np.full((h, w), np.inf)
+    g = grid.ground
+    lat, alo = path_distances(grid.xy[g], path_xy, path_arc_m)
+    lateral[g], along[g] = lat, alo
+    known = g & (along < path_arc_m[-1] - 0.2)  # beside the known path, not past its end
+    footprint = (
+        g & (lateral <= cfg.footprint_width_m / 2) & (along >= cfg.near_m) & (along <= cfg.far_m)
+    )
+
+    segments = slic(
+        image, n_segments=cfg.n_superpixels, compactness=cfg.compactness, start_label=0
+    ).astype(np.intp)
+    n = int(segments.max()) + 1
+    seg = segments.ravel()
+    area = np.maximum(np.bincount(seg, minlength=n), 1)
+    feats = _features(image, segments, n)
+    cover = np.bincount(seg, footprint.ravel().astype(np.float64), minlength=n) / area
+    all_ground = np.bincount(seg, g.ravel().astype(np.float64), minlength=n) >= area
+    lat_finite = np.where(np.isfinite(lateral), lateral, 1e9).ravel()
+    max_lat = np.full(n, -np.inf)
+    np.maximum.at(max_lat, seg, lat_finite)
+    min_lat = np.full(n, np.inf)
+    np.minimum.at(min_lat, seg, lat_finite)
+    conf_untrav = np.where(model_classes == UNTRAVERSABLE, model_confidence, 0.0)
+    mean_untrav = np.bincount(seg, conf_untrav.ravel(), minlength=n) / area
+
+    seeds = np.flatnonzero(cover >= cfg.seed_cover)
+    negatives = np.flatnonzero(
+        (min_lat > cfg.far_lateral_m) & (mean_untrav >= cfg.model_confidence)
+    )
+    adj = _adjacency(segments, n)
+    trail = np.zeros(n, bool)
+    trail[seeds] = True
+    d_pos = np.full(n, np.inf)
+    d_neg = np.full(n, np.inf)
+    if len(seeds):
+        d_pos = appearance_distance(feats, feats[seeds]).min(axis=1)
+    if len(negatives):
+        d_neg = appearance_distance(feats, feats[negatives]).min(axis=1)
+    can_join = (
+        all_ground & (max_lat <= cfg.max_lateral_m) & (d_pos <= cfg.grow_distance) & (d_pos < d_neg)
+    )
+    frontier = [int(s) for s in seeds]
+    while frontier:
+        nxt: list[int] = []
+        for s in frontier:
+            for nb in adj[s]:
+                if not trail[nb] and can_join[nb]:
+                    trail[nb] = True
+                    nxt.append(int(nb))
+        frontier = nxt
+    beside = np.zeros(n, bool)
+    for s in np.flatnonzero(trail).tolist():
+        for nb in adj[s]:
+            beside[nb] = True
+    unlike = (d_pos >= cfg.band_distance) & ((d_neg <= d_pos) | (len(negatives) == 0))
+    band = beside & ~trail & unlike & (cover == 0)
+
+    labels = np.full((h, w), IGNORE, np.uint8)
+    conf_ok = model_confidence >= cfg.model_confidence
+    above = grid.above
+    far = (known & (lateral > cfg.far_lateral_m)) | above
+    trail_px = (trail[segments] & g) | footprint
+    band_px = band[segments] & g & (lateral <= cfg.max_lateral_m + cfg.band_m)
+    untrav = (far & (model_classes == UNTRAVERSABLE) & conf_ok) | band_px
+    # Superpixel edges follow a ragged trail edge only roughly: keep a gap of ignore beside
+    # the trail, and only pixels that themselves look unlike the footprint's superpixels.
+    k = 2 * cfg.edge_gap_px + 1
+    untrav &= ~cv2.dilate(trail_px.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
+    if len(seeds) and untrav.any():
+        ref = feats[seeds[np.linspace(0, len(seeds) - 1, min(len(seeds), 32)).astype(int)]]
+        cand = np.flatnonzero(untrav.ravel())
+        d = appearance_distance(_pixel_features(image).reshape(-1, 4)[cand], ref).min(axis=1)
+        untrav.ravel()[cand[d < cfg.grow_distance]] = False
+    labels[untrav] = UNTRAVERSABLE
+    labels[above & (model_classes == SKY) & conf_ok] = SKY
+    labels[trail_px] = TRAVERSABLE
+    return FrameLabels(labels, footprint, len(seeds), int(trail.sum()) - len(seeds))

@@ -1,0 +1,268 @@
+"""Label every kept frame of a recorded walk and write them as a trailnav mask dataset.
+
+Layout of ``out`` (read by the ``masks`` dataset kind, as ``trailnav generate`` writes it)::
+
+    out/images/<frame>.png          the camera image (its own size)
+    out/labels/<frame>.png          class ids 0 traversable, 1 untraversable, 2 sky, 255 ignore
+    out/labels_preview/<frame>.jpg  image | labels in the paper's colours, for people to look at
+    out/mapping.yaml                the masks dataset mapping (ids are trailnav's classes)
+    out/adapt.json                  frames used, label coverage per class, timings, settings
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from trailnav.adapt.footprint import ground_grid, path_ahead
+from trailnav.adapt.labels import LabelConfig, label_frame
+from trailnav.camera import Camera
+from trailnav.config import CameraConfig, check_nonnegative, check_positive
+from trailnav.data.io import write_label, write_rgb
+from trailnav.errors import ConfigError
+from trailnav.io.overlay import colorize
+from trailnav.io.walk import WalkBag
+from trailnav.segmentation.backends import Segmenter
+from trailnav.types import CLASS_NAMES, IGNORE
+
+__all__ = [
+    "MAPPING_YAML",
+    "WalkConfig",
+    "WalkSummary",
+    "label_walk",
+    "walk_camera",
+    "write_summary",
+]
+
+log = logging.getLogger(__name__)
+
+MAPPING_YAML = """\
+# trailnav adapt: labels from one walk hold trailnav class ids directly
+ids: {0: traversable, 1: untraversable, 2: sky, 255: ignore}
+default: error
+"""
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """Which frames of a walk are labelled, and at what size.
+
+    Attributes:
+        rate_hz: frames kept per second of the recording (at most).
+        label_width_px: frames are labelled at this width (the height keeps the aspect) and
+            the labels resized (nearest) to the image's own size.
+        min_ahead_m: frames with less walked path after them than this are skipped.
+        base_height_m: height of the base frame's origin above the ground (the TF mounting is
+            measured from it).
+        labels: the labelling rules.
+    """
+
+    rate_hz: float = 2.0
+    label_width_px: int = 320
+    min_ahead_m: float = 2.0
+    base_height_m: float = 0.0
+    labels: LabelConfig = field(default_factory=LabelConfig)
+
+    def __post_init__(self) -> None:
+        check_positive("rate_hz", self.rate_hz)
+        check_positive("min_ahead_m", self.min_ahead_m)
+        check_nonnegative("base_height_m", self.base_height_m)
+        if not isinstance(self.label_width_px, int) or self.label_width_px < 32:
+            raise ConfigError(f"label_width_px: {self.label_width_px!r}; expected >= 32 px")
+
+
+@dataclass
+class WalkSummary:
+    """What :func:`label_walk` did (also written as ``adapt.json``)."""
+
+    bag: str
+    frames_in_bag: int
+    frames_labelled: int
+    frames_skipped: dict[str, int]
+    coverage: dict[str, float]
+    footprint_coverage: float
+    camera: dict[str, Any]
+    camera_source: str
+    seconds: dict[str, float]
+    settings: dict[str, Any]
+
+
+def walk_camera(
+    walk: WalkBag, configured: CameraConfig, base_height_m: float
+) -> tuple[Camera, str]:
+    """The camera of the walk: CameraInfo's intrinsics and TF's mounting, else the configured.
+
+    Returns the camera and where its parts came from, in words (logged as a warning when the
+    mounting is the configured one).
+    """
+    cam = Camera.from_config(configured)
+    parts = []
+    if walk.intrinsics is not None:
+        cam = cam.with_intrinsics(*walk.intrinsics)
+        parts.append("intrinsics from CameraInfo")
+    else:
+        parts.append("intrinsics from the configuration (no CameraInfo)")
+    m = walk.mount
+    if m is not None:
+        if abs(m.yaw_rad) > 0.05 or abs(m.left_m) > 0.05:
+            log.warning(
+                "%s: the camera is turned %.2f rad and %.2f m to the left of the body axis; "
+                "trailnav assumes it looks straight ahead",
+                walk.mount_source,
+                m.yaw_rad,
+                m.left_m,
+            )
+        cam = replace(
+            cam.with_pose(m.height_m + base_height_m, m.pitch_rad, m.roll_rad),
+            forward_offset_m=m.forward_m,
+        )
+        parts.append(f"mounting from {walk.mount_source}")
+    else:
+        log.warning(
+            "%s: %s; the camera's mounting comes from the navigation configuration "
+            "(%.2f m up, pitched %.1f deg down)",
+            walk.path,
+            walk.mount_source,
+            cam.height_m,
+            math.degrees(cam.pitch_rad),
+        )
+        parts.append("mounting from the configuration")
+    return cam, "; ".join(parts)
+
+
+def _preview(image: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    color = colorize(labels)
+    shown = np.where((labels == IGNORE)[..., None], image // 3, image // 2 + color // 2)
+    return np.concatenate([image, shown.astype(np.uint8)], axis=1)
+
+
+def label_walk(
+    walk: WalkBag,
+    camera: Camera,
+    model: Segmenter,
+    out: Path,
+    cfg: WalkConfig,
+    *,
+    camera_source: str = "",
+    progress: bool = True,
+    on_frame: Callable[[int, float, np.ndarray], None] | None = None,
+) -> WalkSummary:
+    """Label the walk's kept frames and write them under ``out`` (see the module docs).
+
+    Args:
+        walk: the bag's contents (:func:`trailnav.io.walk.read_walk`).
+        camera: the camera that took the images (:func:`walk_camera`).
+        model: the segmenter whose confident output gives sky and far untraversable ground.
+        out: the output folder.
+        cfg: frame selection and labelling rules.
+        camera_source: where the camera's parts came from (for ``adapt.json``).
+        progress: show a progress bar.
+        on_frame: called with (frame index, stamp, labels at the image's size) per frame.
+    """
+    t_start = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    for sub in ("images", "labels", "labels_preview"):
+        (out / sub).mkdir(exist_ok=True)
+    (out / "mapping.yaml").write_text(MAPPING_YAML)
+    odo = walk.odometry
+    arc = odo.arc_length_m()
+    context_m = cfg.labels.far_m + 10.0  # path known beyond the footprint: lateral distances
+    grids: dict[tuple[int, int], Any] = {}
+    counts = np.zeros(4, np.int64)  # traversable, untraversable, sky, ignore
+    footprint_px = 0
+    skipped = {"outside_odometry": 0, "near_end": 0}
+    timing = {"segment_s": 0.0, "label_s": 0.0, "write_s": 0.0}
+    n_done = 0
+    bar = tqdm(
+        total=max(1, int(walk.n_images)),
+        desc="adapt labels",
+        unit="img",
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    try:
+        for frame in walk.images(1.0 / cfg.rate_hz):
+            bar.update(1)
+            t = frame.stamp_s
+            if not odo.t_s[0] <= t <= odo.t_s[-1]:
+                skipped["outside_odometry"] += 1
+                continue
+            if float(arc[-1] - np.interp(t, odo.t_s, arc)) < cfg.min_ahead_m:
+                skipped["near_end"] += 1
+                continue
+            img = frame.image
+            h0, w0 = img.shape[:2]
+            w = cfg.label_width_px
+            h = max(2, round(h0 * w / w0))
+            small = img
+            if w != w0:
+                small = np.asarray(cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA), np.uint8)
+            if (w, h) not in grids:
+                grids[(w, h)] = ground_grid(camera.scaled_to(w0, h0).scaled_to(w, h))
+            t0 = time.perf_counter()
+            seg = model.segment(small, t)
+            t1 = time.perf_counter()
+            path_xy, path_s = path_ahead(odo.t_s, odo.x_m, odo.y_m, odo.yaw_rad, t, context_m)
+            conf = seg.confidence if seg.confidence is not None else np.zeros((h, w), np.float32)
+            fl = label_frame(small, grids[(w, h)], path_xy, path_s, seg.class_map, conf, cfg.labels)
+            t2 = time.perf_counter()
+            labels = fl.labels
+            if (w, h) != (w0, h0):
+                labels = np.asarray(
+                    cv2.resize(labels, (w0, h0), interpolation=cv2.INTER_NEAREST), np.uint8
+                )
+            name = f"{n_done:05d}"
+            write_rgb(out / "images" / f"{name}.png", img)
+            write_label(out / "labels" / f"{name}.png", labels)
+            write_rgb(out / "labels_preview" / f"{name}.jpg", _preview(small, fl.labels))
+            timing["segment_s"] += t1 - t0
+            timing["label_s"] += t2 - t1
+            timing["write_s"] += time.perf_counter() - t2
+            for i in range(3):
+                counts[i] += int(np.count_nonzero(labels == i))
+            counts[3] += int(np.count_nonzero(labels == IGNORE))
+            footprint_px += int(np.count_nonzero(fl.footprint)) * (w0 * h0) // (w * h)
+            if on_frame is not None:
+                on_frame(n_done, t, labels)
+            n_done += 1
+    finally:
+        bar.close()
+    if n_done == 0:
+        raise ConfigError(
+            f"{walk.path}: no frame could be labelled ({skipped['outside_odometry']} outside the "
+            f"odometry's time span, {skipped['near_end']} with less than {cfg.min_ahead_m} m "
+            "walked after them); record a longer walk, or check that image and odometry stamps "
+            "share one clock"
+        )
+    total = max(int(counts.sum()), 1)
+    names = [*CLASS_NAMES, "ignore"]
+    timing["total_s"] = time.perf_counter() - t_start
+    summary = WalkSummary(
+        bag=str(walk.path),
+        frames_in_bag=int(walk.n_images),
+        frames_labelled=n_done,
+        frames_skipped=skipped,
+        coverage={k: round(float(c) / total, 4) for k, c in zip(names, counts, strict=True)},
+        footprint_coverage=round(footprint_px / total, 4),
+        camera={k: round(float(v), 4) for k, v in asdict(camera).items()},
+        camera_source=camera_source,
+        seconds={k: round(v, 2) for k, v in timing.items()},
+        settings=asdict(cfg),
+    )
+    return summary
+
+
+def write_summary(out: Path, summary: WalkSummary, extra: dict[str, Any] | None = None) -> None:
+    """Write ``out/adapt.json``."""
+    data = asdict(summary) | (extra or {})
+    (out / "adapt.json").write_text(json.dumps(data, indent=2) + "\n")
