@@ -17,7 +17,19 @@ log = logging.getLogger("trailnav")
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    from trailnav.cli import bench, demo, experiment, export, generate, ros, ros2, run, sim, train
+    from trailnav.cli import (
+        adapt,
+        bench,
+        demo,
+        experiment,
+        export,
+        generate,
+        ros,
+        ros2,
+        run,
+        sim,
+        train,
+    )
     from trailnav.cli import eval as eval_
 
     parser = argparse.ArgumentParser(
@@ -28,7 +40,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"trailnav {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in (demo, sim, run, ros, ros2, generate, train, eval_, export, bench, experiment):
+    for module in (
+        demo,
+        sim,
+        run,
+        ros,
+        ros2,
+        generate,
+        train,
+        adapt,
+        eval_,
+        export,
+        bench,
+        experiment,
+    ):
         module.add_parser(sub)
     return parser
 

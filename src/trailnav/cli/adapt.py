@@ -1,0 +1,140 @@
+"""``trailnav adapt``: learn a site from one recorded walk (labels from where the robot went)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from trailnav.cli.arguments import check_output_dir, positive_int
+
+__all__ = ["add_parser", "cmd_adapt"]
+
+EPILOG = """\
+examples:
+  # walk or drive the robot along the trail once while recording, then:
+  trailnav adapt --bag walk.mcap --out runs/my_trail --labels-only
+  # other topic names, a wider robot, a camera mounted on a base 0.12 m above the ground
+  trailnav adapt --bag walk.db3 --out runs/my_trail --labels-only \\
+      --image-topic /camera/color/image_raw --odom-topic /odometry/filtered \\
+      --footprint-width 0.45 --base-height 0.12
+
+The bag (ROS 2 MCAP or sqlite3, or ROS 1) needs images (sensor_msgs/Image or CompressedImage)
+and odometry (nav_msgs/Odometry); CameraInfo and /tf_static (base frame -> the images' frame)
+give the calibration and mounting, else --config's camera is used (with a warning).
+
+Each kept frame (--rate per second) is labelled with the ground the robot walked over in the
+next metres (its footprint), grown to the trail's edges over SLIC superpixels that look like
+it, the ground beside the trail and far from it that looks different (and that the bundled
+model calls untraversable), and sky where the model is sure (see docs/models.md).
+
+layout: OUT/images/*.png, OUT/labels/*.png (class ids 0 traversable, 1 untraversable, 2 sky,
+        255 ignore), OUT/mapping.yaml (the masks dataset kind), OUT/labels_preview/*.jpg,
+        OUT/adapt.json (frames used, label coverage per class, timings, settings)
+"""
+
+
+def _metres(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected metres, got {text!r}") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive distance, got {text!r}")
+    return v
+
+
+def add_parser(sub: Any) -> None:
+    """Register ``adapt``."""
+    p = sub.add_parser(
+        "adapt",
+        help="labels (and a fine-tuned model) for your site from one recorded walk",
+        description="Label the frames of a recorded walk from where the robot went, grown to "
+        "the trail's edges by appearance, for fine-tuning the bundled model on your site.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--bag", type=Path, required=True, help="ROS 2 MCAP / sqlite3 or ROS 1 bag")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument(
+        "--labels-only", action="store_true", help="write the labels (required: no fine-tune)"
+    )
+    p.add_argument("--image-topic", default="/camera/image_raw")
+    p.add_argument("--info-topic", default="/camera/camera_info")
+    p.add_argument("--odom-topic", default="/odom")
+    p.add_argument("--tf-topic", default="/tf_static")
+    p.add_argument("--base-frame", default="base_link", help="the odometry's body frame")
+    p.add_argument(
+        "--base-height", type=float, default=0.0, help="base frame's origin above the ground, m"
+    )
+    p.add_argument("--config", type=Path, help="navigation YAML (its camera is the fallback)")
+    p.add_argument("--rate", type=float, default=2.0, help="frames labelled per second")
+    p.add_argument("--label-width", type=positive_int, default=320, help="labelling width, px")
+    p.add_argument("--footprint-width", type=_metres, default=0.3, help="robot's width, m")
+    p.add_argument("--near", type=float, default=0.5, help="footprint starts this far ahead, m")
+    p.add_argument("--far", type=_metres, default=5.0, help="and ends this far ahead, m")
+    p.add_argument(
+        "--max-lateral", type=_metres, default=1.2, help="trail never grows beyond this, m"
+    )
+    p.add_argument("--model", default="", help="ONNX model for sky and far ground (bundled)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print adapt.json to stdout")
+    p.set_defaults(func=cmd_adapt)
+
+
+def cmd_adapt(args: argparse.Namespace) -> int:
+    """Label the walk, print a summary."""
+    from trailnav.adapt.labels import LabelConfig
+    from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera, write_summary
+    from trailnav.cli.run import load_navigation_config
+    from trailnav.errors import ConfigError
+    from trailnav.io.walk import read_walk
+    from trailnav.segmentation.backends import load_segmenter
+
+    check_output_dir(args.out, "--out")
+    if not args.labels_only:
+        raise ConfigError(
+            "trailnav adapt writes the labels only: pass --labels-only, then fine-tune on "
+            "OUT/images and OUT/labels with trailnav train (a masks entry with mapping "
+            "OUT/mapping.yaml in a copy of the site preset)"
+        )
+    nav = load_navigation_config(args.config)
+    labels = LabelConfig(
+        footprint_width_m=args.footprint_width,
+        near_m=args.near,
+        far_m=args.far,
+        max_lateral_m=args.max_lateral,
+    )
+    cfg = WalkConfig(
+        rate_hz=args.rate,
+        label_width_px=args.label_width,
+        base_height_m=args.base_height,
+        labels=labels,
+    )
+    walk = read_walk(
+        args.bag,
+        image_topic=args.image_topic,
+        info_topic=args.info_topic,
+        odom_topic=args.odom_topic,
+        tf_topic=args.tf_topic,
+        base_frame=args.base_frame,
+    )
+    camera, source = walk_camera(walk, nav.camera, args.base_height)
+    model = load_segmenter(args.model)
+    summary = label_walk(
+        walk, camera, model, args.out, cfg, camera_source=source, progress=not args.quiet
+    )
+    write_summary(args.out, summary)
+    cov = summary.coverage
+    print(
+        f"labelled {summary.frames_labelled} of {summary.frames_in_bag} frames in "
+        f"{summary.seconds['total_s']:.0f} s: traversable {cov['traversable']:.1%} of the "
+        f"pixels (the footprint alone {summary.footprint_coverage:.1%}), untraversable "
+        f"{cov['untraversable']:.1%}, sky {cov['sky']:.1%}, ignore {cov['ignore']:.1%}"
+    )
+    print(f"labels: {args.out / 'labels'}, previews: {args.out / 'labels_preview'}")
+    if args.json:
+        print(json.dumps(asdict(summary)))
+    return 0
