@@ -12,11 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from trailnav.camera import Camera, rotation_body_from_optical
 from trailnav.config import CameraConfig
-from trailnav.io.walk import _quaternion
+from trailnav.io.walk import TF_TYPE, _quaternion
 from trailnav.sim.config import RenderConfig, TrailConfig
 from trailnav.sim.renderer import Renderer
 from trailnav.sim.scene import build_scene
@@ -56,6 +56,8 @@ def write_walk(
     """Render the walk and write the bag; ``topics`` leaves out what a test wants missing."""
     ros1 = storage == "ros1"
     ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    if ros1:  # Noetic's store lacks tf2_msgs; the bag carries the definition for readers
+        ts.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", TF_TYPE))
     w, h = size
     trail = Trail(TrailConfig(length_m=length_m + 20.0), seed)
     cam = Camera.from_config(CameraConfig()).scaled_to(w, h)

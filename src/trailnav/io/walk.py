@@ -182,7 +182,7 @@ def _first_intrinsics(
     conns = [c for c in reader.connections if c.topic == topic and c.msgtype == INFO_TYPE]
     for conn, _t, raw in reader.messages(connections=conns):
         msg: Any = reader.deserialize(raw, conn.msgtype)
-        k = [float(v) for v in msg.k]
+        k = [float(v) for v in (msg.k if hasattr(msg, "k") else msg.K)]  # ROS 2 / ROS 1
         if k[0] > 0 and k[4] > 0:
             return (int(msg.width), int(msg.height), k[0], k[4], k[2], k[5])
     return None

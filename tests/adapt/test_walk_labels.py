@@ -1,0 +1,140 @@
+"""Labels from one simulated walk, scored against the simulator's exact labels."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from helpers.walkbag import write_walk
+from trailnav.adapt import ground_grid, path_ahead
+from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera
+from trailnav.camera import Camera
+from trailnav.cli.main import main
+from trailnav.config import CameraConfig
+from trailnav.data.masks import MaskDataset
+from trailnav.io.images import SourceError
+from trailnav.io.walk import read_walk
+from trailnav.segmentation.backends import load_segmenter
+
+
+@pytest.fixture(scope="module")
+def walk(tmp_path_factory):
+    return write_walk(tmp_path_factory.mktemp("walk") / "walk", seed=4, length_m=10.0)
+
+
+@pytest.fixture(scope="module")
+def labelled(walk, tmp_path_factory):
+    """The walk labelled, each frame's labels beside the simulator's exact ones."""
+    out = tmp_path_factory.mktemp("adapt")
+    bag = read_walk(walk.bag)
+    camera, _ = walk_camera(bag, CameraConfig(), 0.0)
+    pairs = []
+    stamps = np.array(sorted(walk.labels))
+
+    def keep(_i, stamp_s, labels):
+        exact = walk.labels[int(stamps[np.argmin(np.abs(stamps - stamp_s * 1e9))])]
+        pairs.append((labels, exact))
+
+    summary = label_walk(
+        bag, camera, load_segmenter(""), out, WalkConfig(), progress=False, on_frame=keep
+    )
+    return out, summary, pairs
+
+
+def test_smoke_read_walk(walk):
+    bag = read_walk(walk.bag)
+    assert bag.n_images == len(walk.labels)
+    assert bag.intrinsics == pytest.approx((320, 240, walk.camera.fx, walk.camera.fy, 159.5, 119.5))
+    assert bag.mount is not None
+    assert bag.mount.height_m == pytest.approx(walk.camera.height_m)
+    assert bag.mount.pitch_rad == pytest.approx(walk.camera.pitch_rad)
+    assert bag.mount.forward_m == pytest.approx(walk.camera.forward_offset_m)
+    assert bag.odometry.arc_length_m()[-1] == pytest.approx(10.0, abs=0.1)
+
+
+def test_labels_agree_with_the_simulators_exact_labels(labelled):
+    _, summary, pairs = labelled
+    assert len(pairs) >= 15
+    lab = np.stack([p[0] for p in pairs])
+    exact = np.stack([p[1] for p in pairs])
+    trail = exact == 0
+    trav = lab == 0
+    precision = (trav & trail).sum() / trav.sum()
+    recall = (trav & trail).sum() / trail.sum()
+    footprint_recall = summary.footprint_coverage * exact.size / trail.sum()
+    assert precision >= 0.95, precision
+    assert recall >= 0.8, recall
+    assert recall >= 2.0 * footprint_recall, (recall, footprint_recall)  # grown to the edges
+    untrav = lab == 1
+    assert untrav.sum() >= 0.03 * lab.size  # there are negatives, beside and far from the trail
+    assert (untrav & trail).sum() / untrav.sum() <= 0.03
+    sky = lab == 2
+    assert (sky & (exact != 2)).sum() <= 0.05 * max(sky.sum(), 1)
+
+
+def test_outputs_are_a_masks_dataset(labelled):
+    out, summary, _ = labelled
+    data = MaskDataset(out / "images", out / "labels", out / "mapping.yaml")
+    assert len(data) == summary.frames_labelled
+    sample = data.load(0)
+    assert sample.image.shape == (240, 320, 3)
+    assert set(np.unique(sample.label)) <= {0, 1, 2, 255}
+    assert len(list((out / "labels_preview").glob("*.jpg"))) == summary.frames_labelled
+    assert summary.seconds["total_s"] > 0
+    assert sum(summary.coverage.values()) == pytest.approx(1.0, abs=1e-3)
+
+
+def test_cli_writes_adapt_json(walk, tmp_path, capsys):
+    out = tmp_path / "site"
+    argv = ["adapt", "--bag", str(walk.bag), "--out", str(out), "--labels-only", "--quiet"]
+    assert main([*argv, "--rate", "0.5"]) == 0
+    assert "labelled" in capsys.readouterr().out
+    info = json.loads((out / "adapt.json").read_text())
+    assert info["frames_labelled"] == len(list((out / "labels").glob("*.png")))
+    assert "mounting from /tf_static" in info["camera_source"]
+
+
+@pytest.mark.parametrize("missing", ["odom", "image"])
+def test_exception_missing_topic(tmp_path, missing):
+    topics = tuple(t for t in ("image", "info", "odom", "tf") if t != missing)
+    w = write_walk(tmp_path / "walk", length_m=1.0, topics=topics)
+    topic = {"odom": "/odom", "image": "/camera/image_raw"}[missing]
+    with pytest.raises(SourceError, match=f"no (odometry|image) topic '{topic}'"):
+        read_walk(w.bag)
+
+
+def test_no_tf_falls_back_to_the_configured_camera(tmp_path, caplog):
+    w = write_walk(tmp_path / "walk", length_m=1.0, topics=("image", "info", "odom"))
+    bag = read_walk(w.bag)
+    assert bag.mount is None
+    camera, source = walk_camera(bag, CameraConfig(height_m=0.4), 0.0)
+    assert camera.height_m == pytest.approx(0.4)
+    assert "configuration" in source
+    assert "mounting comes from the navigation configuration" in caplog.text
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "ros1"])
+def test_other_bag_formats(tmp_path, storage):
+    w = write_walk(tmp_path / "walk", length_m=1.0, storage=storage)
+    bag = read_walk(w.bag)
+    assert bag.n_images == len(w.labels)
+    assert bag.mount is not None
+
+
+def test_footprint_projects_onto_the_path():
+    """A straight walk: the footprint is the image's central strip, widening towards the bottom."""
+    cam = Camera.from_config(CameraConfig()).scaled_to(160, 120)
+    grid = ground_grid(cam)
+    t = np.linspace(0, 10, 11)
+    pts, arc = path_ahead(t, t.copy(), np.zeros(11), np.zeros(11), 0.0, 8.0)
+    assert pts[:, 1] == pytest.approx(0.0)
+    assert arc[-1] == pytest.approx(8.0)
+    y = grid.xy[..., 1]
+    strip = grid.ground & (np.abs(y) <= 0.15) & (grid.xy[..., 0] >= 0.5)
+    rows = np.flatnonzero(strip.any(axis=1))
+    widths = strip.sum(axis=1)[rows]
+    assert widths[-1] > widths[0]  # nearer is wider
+    cols = np.flatnonzero(strip[rows[-1]])
+    assert abs(cols.mean() - 79.5) < 1.0  # centred: the mirrored world is the mirrored image
