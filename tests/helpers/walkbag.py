@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from trailnav.camera import Camera, rotation_body_from_optical
+from trailnav.camera import Camera, quaternion_from_rotation, rotation_body_from_optical
 from trailnav.config import CameraConfig
-from trailnav.io.walk import TF_TYPE, _quaternion
+from trailnav.io.walk import TF_TYPE
 from trailnav.sim.config import RenderConfig, TrailConfig
 from trailnav.sim.renderer import Renderer
 from trailnav.sim.scene import build_scene
@@ -134,7 +134,9 @@ def write_walk(
         )
         msgs.append(("/odom", "nav_msgs/msg/Odometry", t0_s + t, odom))
     # base_link -> camera_link (the mount's position) -> camera_optical (its rotation)
-    qx, qy, qz, qw = _quaternion(rotation_body_from_optical(cam.pitch_rad, cam.roll_rad))
+    qx, qy, qz, qw = quaternion_from_rotation(
+        rotation_body_from_optical(cam.pitch_rad, cam.roll_rad)
+    )
     tfs = []
     for parent, child, tr, q in (
         ("base_link", "camera_link", (cam.forward_offset_m, 0.0, cam.height_m), (0, 0, 0, 1)),

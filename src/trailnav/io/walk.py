@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from trailnav.camera import MountPose, mount_from_transform
+from trailnav.camera import MountPose, mount_from_transform, quaternion_from_rotation
 from trailnav.errors import CameraError
 from trailnav.io.images import SourceError
 from trailnav.io.sources import IMAGE_TYPES, BagSource
@@ -49,23 +49,6 @@ def _rotation(q: tuple[float, float, float, float]) -> F64:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
-
-
-def _quaternion(r: F64) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of a rotation matrix (Shepperd's method)."""
-    tr = float(np.trace(r))
-    if tr > 0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        return ((r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (r[1, 0] - r[0, 1]) / s, s / 4)
-    i = int(np.argmax(np.diag(r)))
-    j, k = (i + 1) % 3, (i + 2) % 3
-    s = 2.0 * math.sqrt(max(1.0 + r[i, i] - r[j, j] - r[k, k], 1e-12))
-    q = [0.0, 0.0, 0.0, 0.0]
-    q[i] = s / 4
-    q[j] = (r[j, i] + r[i, j]) / s
-    q[k] = (r[k, i] + r[i, k]) / s
-    q[3] = (r[k, j] - r[j, k]) / s
-    return (q[0], q[1], q[2], q[3])
 
 
 @dataclass(frozen=True)
@@ -218,7 +201,9 @@ def _mount_from_tf(
     for _ in range(len(parent_of) + 1):
         if frame == base:
             try:
-                return mount_from_transform(trans, _quaternion(rot)), f"{topic} {base} -> {child}"
+                return mount_from_transform(
+                    trans, quaternion_from_rotation(rot)
+                ), f"{topic} {base} -> {child}"
             except CameraError as err:
                 return None, f"{topic} {base} -> {child}: {err}"
         if frame not in parent_of:
