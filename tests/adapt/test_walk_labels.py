@@ -138,3 +138,26 @@ def test_footprint_projects_onto_the_path():
     assert widths[-1] > widths[0]  # nearer is wider
     cols = np.flatnonzero(strip[rows[-1]])
     assert abs(cols.mean() - 79.5) < 1.0  # centred: the mirrored world is the mirrored image
+
+
+def test_cli_fine_tunes_on_the_walk_and_exports_fp32_and_int8(walk, tmp_path, capsys):
+    """The whole command: labels, a (short) fine-tune of the bundled model, both exports."""
+    from trailnav.segmentation.backends import OnnxSegmenter
+
+    out = tmp_path / "site"
+    argv = ["adapt", "--bag", str(walk.bag), "--out", str(out), "--quiet", "--rate", "0.5"]
+    assert main([*argv, "--epochs", "1", "--samples-per-epoch", "8"]) == 0
+    assert "fine-tuned in" in capsys.readouterr().out
+    info = json.loads((out / "adapt.json").read_text())
+    tune = info["finetune"]
+    assert tune["epochs"] == 1 and tune["int8_class_agreement"] > 0.9
+    frame = MaskDataset(out / "images", out / "labels", out / "mapping.yaml").load(0).image
+    for name in ("model_fp32.onnx", "model_int8.onnx"):
+        seg = OnnxSegmenter(out / name)
+        assert seg.segment(frame).class_map.shape == frame.shape[:2]
+
+
+def test_labels_only_refuses_what_only_a_fine_tune_uses(walk, tmp_path, capsys):
+    argv = ["adapt", "--bag", str(walk.bag), "--out", str(tmp_path / "o"), "--labels-only"]
+    assert main([*argv, "--camvid", str(tmp_path)]) != 0
+    assert "not with --labels-only" in capsys.readouterr().err

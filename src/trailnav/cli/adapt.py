@@ -14,7 +14,9 @@ __all__ = ["add_parser", "cmd_adapt"]
 
 EPILOG = """\
 examples:
-  # walk or drive the robot along the trail once while recording, then:
+  # walk or drive the robot along the trail once while recording, then labels and a model:
+  trailnav adapt --bag walk.mcap --out runs/my_trail --sim-photo DIR/sim/photo --camvid DIR/camvid
+  # the labels only, to look at them first
   trailnav adapt --bag walk.mcap --out runs/my_trail --labels-only
   # other topic names, a wider robot, a camera mounted on a base 0.12 m above the ground
   trailnav adapt --bag walk.db3 --out runs/my_trail --labels-only \\
@@ -30,9 +32,15 @@ next metres (its footprint), grown to the trail's edges over SLIC superpixels th
 it, the ground beside the trail and far from it that looks different (and that the bundled
 model calls untraversable), and sky where the model is sure (see docs/models.md).
 
+Then (without --labels-only) the bundled model is fine-tuned on those labels, with the
+photographic simulator's frames (--sim-photo) and CamVid (--camvid) mixed in where given (the
+site preset's recipe: 4 epochs of 300 draws from the bundled weights, a few minutes on 2
+cores), and exported in fp32 and int8 (calibrated on the walk's frames).
+
 layout: OUT/images/*.png, OUT/labels/*.png (class ids 0 traversable, 1 untraversable, 2 sky,
         255 ignore), OUT/mapping.yaml (the masks dataset kind), OUT/labels_preview/*.jpg,
-        OUT/adapt.json (frames used, label coverage per class, timings, settings)
+        OUT/model_fp32.onnx, OUT/model_int8.onnx, OUT/train/ (the training run),
+        OUT/adapt.json (frames used, label coverage per class, the fine-tune, timings, settings)
 """
 
 
@@ -59,7 +67,22 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--bag", type=Path, required=True, help="ROS 2 MCAP / sqlite3 or ROS 1 bag")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument(
-        "--labels-only", action="store_true", help="write the labels (required: no fine-tune)"
+        "--labels-only", action="store_true", help="write the labels only (no fine-tune)"
+    )
+    p.add_argument(
+        "--sim-photo",
+        type=Path,
+        help="a trailnav generate --look photo folder mixed into the fine-tune (weight 0.5)",
+    )
+    p.add_argument(
+        "--camvid", type=Path, help="a CamVid root (train/images, train/labels) mixed in (0.5)"
+    )
+    p.add_argument("--epochs", type=positive_int, default=4, help="fine-tune epochs (default 4)")
+    p.add_argument(
+        "--samples-per-epoch",
+        type=positive_int,
+        default=300,
+        help="draws per epoch (default 300, of 8 a step)",
     )
     p.add_argument("--image-topic", default="/camera/image_raw")
     p.add_argument("--info-topic", default="/camera/camera_info")
@@ -94,11 +117,9 @@ def cmd_adapt(args: argparse.Namespace) -> int:
     from trailnav.segmentation.backends import load_segmenter
 
     check_output_dir(args.out, "--out")
-    if not args.labels_only:
+    if args.labels_only and (args.sim_photo or args.camvid):
         raise ConfigError(
-            "trailnav adapt writes the labels only: pass --labels-only, then fine-tune on "
-            "OUT/images and OUT/labels with trailnav train (a masks entry with mapping "
-            "OUT/mapping.yaml in a copy of the site preset)"
+            "--sim-photo and --camvid are mixed into the fine-tune: not with --labels-only"
         )
     nav = load_navigation_config(args.config)
     labels = LabelConfig(
@@ -126,7 +147,18 @@ def cmd_adapt(args: argparse.Namespace) -> int:
     summary = label_walk(
         walk, camera, model, args.out, cfg, camera_source=source, progress=not args.quiet
     )
-    write_summary(args.out, summary)
+    extra: dict[str, Any] = {}
+    if not args.labels_only:
+        from trailnav.adapt.finetune import FinetuneConfig, finetune_and_export  # imports torch
+
+        tune = FinetuneConfig(
+            epochs=args.epochs,
+            samples_per_epoch=args.samples_per_epoch,
+            sim_photo=args.sim_photo,
+            camvid=args.camvid,
+        )
+        extra["finetune"] = finetune_and_export(args.out, tune, progress=not args.quiet)
+    write_summary(args.out, summary, extra)
     cov = summary.coverage
     print(
         f"labelled {summary.frames_labelled} of {summary.frames_in_bag} frames in "
@@ -135,6 +167,13 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         f"{cov['untraversable']:.1%}, sky {cov['sky']:.1%}, ignore {cov['ignore']:.1%}"
     )
     print(f"labels: {args.out / 'labels'}, previews: {args.out / 'labels_preview'}")
+    if "finetune" in extra:
+        ft = extra["finetune"]
+        print(
+            f"fine-tuned in {ft['train_s']:.0f} s, exported in {ft['export_s']:.0f} s: "
+            f"{ft['model_fp32']}, {ft['model_int8']} (int8 agrees with fp32 on "
+            f"{ft['int8_class_agreement']:.1%} of the pixels)"
+        )
     if args.json:
         print(json.dumps(asdict(summary)))
     return 0
