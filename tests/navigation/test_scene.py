@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from trailnav.config import NavigationConfig, SceneConfig
+from trailnav.errors import ConfigError
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.navigation.scene import SceneCheck
 from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
@@ -176,5 +177,20 @@ def test_the_rules_can_be_switched_off_and_the_stop_time_is_bounded() -> None:
     off = SceneCheck(SceneConfig(enabled=False))
     black = np.zeros((480, 640, 3), np.uint8)
     assert off.check(black, np.zeros((480, 640), np.uint8), 0.0, moving=True) == ""
-    with pytest.raises(Exception, match=r"stop_after_s: expected a finite number in \[0, 10\] s"):
+    with pytest.raises(ConfigError, match=r"stop_after_s: expected a finite number in \[0, 10\] s"):
         SceneConfig(stop_after_s=1e300)
+
+
+def test_camvid_and_simulator_frames_pass_the_scene_check(seg, camvid_root):
+    """The thresholds hold beyond the committed photos: real urban frames (CamVid test, never
+    trained on) and rendered garden frames are trail scenes for every rule."""
+    from trailnav.data.io import read_spread
+    from trailnav.sim.frames import trail_images
+
+    frames = read_spread(camvid_root / "test" / "images", 60) + trail_images(20, (320, 240))
+    failed = []
+    for k, img in enumerate(frames):
+        why = SceneCheck(SceneConfig()).check(img, seg.segment(img).class_map, 0.0, moving=True)
+        if why:
+            failed.append((k, why))
+    assert failed == []

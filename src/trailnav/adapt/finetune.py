@@ -10,21 +10,24 @@ exported as ``OUT/model_fp32.onnx`` and, calibrated on the walk's own frames,
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from trailnav.config import from_dict
+from trailnav.config import from_dict, load_yaml
 from trailnav.data import masks
-from trailnav.data.io import IMAGE_EXTENSIONS, read_rgb
+from trailnav.data.io import read_spread
 from trailnav.errors import ConfigError
-from trailnav.training.config import TrainConfig
+from trailnav.training import config as training_config
+from trailnav.training.config import DataSourceConfig, TrainConfig
 
 __all__ = ["FinetuneConfig", "finetune_and_export"]
 
+# The recipe: the site preset's (model, initial weights, augmentation, schedule), its data
+# replaced by the walk's labels and what is mixed in.
+SITE_PRESET = Path(training_config.__file__).with_name("configs") / "site.yaml"
 # The shipped label mappings (``camvid`` by name would be a path where a folder of that name is).
 _PACKAGED_MAPPINGS = Path(masks.__file__).with_name("mappings")
 
@@ -34,8 +37,8 @@ class FinetuneConfig:
     """How the walk's labels are trained on.
 
     Attributes:
-        epochs, samples_per_epoch, batch_size, lr: the recipe (the ``site`` preset's: 4 epochs
-            of 300 draws of 8, lr 3e-4, from the bundled weights).
+        epochs, samples_per_epoch, batch_size, lr: set in the ``site`` preset's recipe (the
+            preset's own: 4 epochs of 300 draws of 8, lr 3e-4, from the bundled weights).
         walk_weight: sampling weight of the walk's frames against the mixed-in sets.
         sim_photo: a ``trailnav generate --domain garden --look photo`` folder mixed in with
             weight 0.5 (None: none).
@@ -94,48 +97,17 @@ def _train_config(out: Path, cfg: FinetuneConfig, progress: bool) -> TrainConfig
                 "pre_scale": 0.6667,
             }
         )
-    return from_dict(
-        TrainConfig,
-        {
-            "model": "efficientnet_lite0_fpn",
-            "init": "bundled",
-            "input_height_px": 240,
-            "input_width_px": 320,
-            "data": data,
-            "augment": {
-                "scale_range": [0.6, 1.6],
-                "hflip_p": 0.5,
-                "rotate_deg": 5.0,
-                "brightness": 0.3,
-                "contrast": 0.5,
-                "saturation": 0.5,
-                "hue_deg": 12.0,
-                "blur_p": 0.3,
-                "noise_std": 8.0,
-                "jpeg_p": 0.4,
-            },
-            "epochs": cfg.epochs,
-            "samples_per_epoch": cfg.samples_per_epoch,
-            "batch_size": cfg.batch_size,
-            "lr": cfg.lr,
-            "weight_decay": 1e-4,
-            "lr_schedule": "poly",
-            "early_stopping_patience": 0,
-            "seed": cfg.seed,
-            "num_workers": 0,
-            "device": "auto",
-            "progress": progress,
-        },
+    site = load_yaml(TrainConfig, SITE_PRESET)
+    return dataclasses.replace(
+        site,
+        data=tuple(from_dict(DataSourceConfig, d) for d in data),
+        epochs=cfg.epochs,
+        samples_per_epoch=cfg.samples_per_epoch,
+        batch_size=cfg.batch_size,
+        lr=cfg.lr,
+        seed=cfg.seed,
+        progress=progress,
     )
-
-
-def _calibration_frames(folder: Path, n: int) -> list[Any]:
-    """``n`` of the walk's frames, evenly spread (the int8 model's calibration)."""
-    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS)
-    if not files:
-        raise ConfigError(f"{folder}: no labelled frames to calibrate the int8 model on")
-    pick = np.unique(np.linspace(0, len(files) - 1, min(n, len(files))).round().astype(int))
-    return [read_rgb(files[i]) for i in pick]
 
 
 def finetune_and_export(
@@ -158,7 +130,7 @@ def finetune_and_export(
     best = Path(summary.get("best_checkpoint") or out / "train" / "last.pt")
     model: Any = model_from_checkpoint(best)
     size = model.config.input_size
-    frames = _calibration_frames(out / "images", 64)
+    frames = read_spread(out / "images", 64)
     fp32 = export_onnx(model, out / "model_fp32.onnx", input_size=size, check_images=frames[:4])
     q = quantize_int8(out / "model_fp32.onnx", out / "model_int8.onnx", frames)
     t2 = time.perf_counter()

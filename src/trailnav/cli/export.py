@@ -70,9 +70,7 @@ def add_parser(sub: Any) -> None:
 
 def calibration_frames(folder: Path | None, n: int, size_hw: tuple[int, int]) -> list[Any]:
     """``n`` RGB frames evenly spread over the images under ``folder`` (or rendered ones)."""
-    import numpy as np
-
-    from trailnav.data.io import IMAGE_EXTENSIONS, read_rgb
+    from trailnav.data.io import read_spread
 
     if folder is None:
         from trailnav.sim.frames import trail_images
@@ -84,11 +82,7 @@ def calibration_frames(folder: Path | None, n: int, size_hw: tuple[int, int]) ->
         if (folder / sub).is_dir():
             folder = folder / sub
             break
-    files = sorted(p for p in folder.rglob("*") if p.suffix.lower() in IMAGE_EXTENSIONS)
-    if not files:
-        raise ConfigError(f"{folder}: no images found for calibration")
-    pick = np.unique(np.linspace(0, len(files) - 1, min(n, len(files))).round().astype(int))
-    return [read_rgb(files[i]) for i in pick]
+    return list(read_spread(folder, n))  # DatasetError naming the folder when it holds none
 
 
 def cmd_export(args: argparse.Namespace) -> int:

@@ -25,20 +25,18 @@ class SceneConfig:
         ground_rows_fraction: the bottom fraction of the image where the ground must be
             textured.
         flat_laplacian: a 4x4 block of the 80 px wide grey thumbnail is featureless when its
-            mean absolute Laplacian is below this (grey levels). In the lower 40 % of the real
-            photos, CamVid and the simulator's frames the median block is at 8.6 or more and at
-            most 3 % of blocks are below 2; a gradient or a covered lens has most of its
-            blocks below 1.5, with a sensor noise of up to 1.5 grey levels.
+            mean absolute Laplacian is below this (grey levels): real and rendered ground has
+            texture at that scale; a gradient or a covered lens has none.
         max_flat_fraction: more featureless blocks than this in the lower image: no texture.
         max_low_sky_fraction: more sky than this in the bottom third of the image: the camera
             looks up, or is rolled or upside down.
         min_sky_brightness_ratio: the sky's mean brightness against the ground's below this:
-            inverted colours or a night view (0.8; natural frames, CamVid and the simulator's
-            are 1.2 or more).
+            inverted colours or a night view (in daylight the sky is the brightest part of an
+            outdoor view).
         min_sky_fraction: the brightness rule needs at least this much of the image to be sky.
         frozen_max_diff: the thumbnail changing by at most this (mean absolute grey levels)
-            from one frame to the next is the same image (a sensor noise of 1.5 grey levels
-            alone changes it by about 0.2; a walk by far more).
+            from one frame to the next is the same image (a camera's sensor noise alone changes
+            it by more; a walk by far more).
         frozen_after_s: the same image this long while the robot walks: a frozen camera.
         moving_speed_m_s: the robot walks when its forward speed (odometry, else the last
             command) exceeds this.

@@ -15,6 +15,7 @@ __all__ = [
     "image_label_paths",
     "read_label",
     "read_rgb",
+    "read_spread",
     "write_label",
     "write_rgb",
 ]
@@ -36,6 +37,23 @@ def image_label_paths(images: Path, labels: Path, suffix: str) -> list[tuple[Pat
         for img in sorted(images.iterdir())
         if img.suffix.lower() in IMAGE_EXTENSIONS
     ]
+
+
+def read_spread(folder: Path, n: int) -> list[npt.NDArray[np.uint8]]:
+    """``n`` RGB images evenly spread over those under ``folder`` (all, when fewer).
+
+    In name order: e.g. the calibration frames of an int8 model.
+
+    Raises:
+        DatasetError: ``folder`` is missing or holds no image.
+    """
+    if not folder.is_dir():
+        raise DatasetError(f"{folder}: folder not found")
+    files = sorted(p for p in folder.rglob("*") if p.suffix.lower() in IMAGE_EXTENSIONS)
+    if not files:
+        raise DatasetError(f"{folder}: no images found")
+    pick = np.unique(np.linspace(0, len(files) - 1, min(n, len(files))).round().astype(int))
+    return [read_rgb(files[i]) for i in pick]
 
 
 def _read_bytes(path: Path, what: str) -> npt.NDArray[np.uint8]:

@@ -79,19 +79,18 @@ class Controller:
 
     def fault(self, stamp_s: float, reason: str) -> VelocityCommand:
         """A zero FAULT command; the next command ramps up from standstill."""
-        self._vx = self._vy = self._wz = 0.0
-        if math.isfinite(stamp_s):
-            self._stamp = stamp_s
-        return VelocityCommand.zero(
-            stamp_s if math.isfinite(stamp_s) else 0.0, CommandStatus.FAULT, reason
-        )
+        return self._zero(stamp_s, CommandStatus.FAULT, reason)
 
     def stop(self, stamp_s: float, reason: str) -> VelocityCommand:
         """A zero STOPPED command decided outside the controller (no trail scene for long)."""
+        return self._zero(stamp_s, CommandStatus.STOPPED, reason)
+
+    def _zero(self, stamp_s: float, status: CommandStatus, reason: str) -> VelocityCommand:
+        """A zero command; the next one ramps up from standstill."""
         self._vx = self._vy = self._wz = 0.0
         if math.isfinite(stamp_s):
             self._stamp = stamp_s
-        return VelocityCommand.zero(stamp_s, CommandStatus.STOPPED, reason)
+        return VelocityCommand.zero(stamp_s if math.isfinite(stamp_s) else 0.0, status, reason)
 
     def update(self, estimate: PathEstimate, stamp_s: float) -> VelocityCommand:
         """The command for ``estimate`` at time ``stamp_s`` (frame clock, seconds)."""

@@ -100,7 +100,7 @@ class SceneCheck:
             flat = self._flat_fraction(thumb)
             if flat > cfg.max_flat_fraction:
                 reasons.append(f"no texture in {100 * flat:.0f} % of the ground view")
-            ratio = self._sky_brightness_ratio(grey, class_map)
+            ratio = self._sky_brightness_ratio(grey, class_map, sky)
             if ratio is not None and ratio < cfg.min_sky_brightness_ratio:
                 reasons.append(f"the sky {ratio:.2f} times as bright as the ground")
             frozen = self._frozen_for(thumb, stamp_s, moving)
@@ -119,12 +119,14 @@ class SceneCheck:
         return float((blocks < self.cfg.flat_laplacian).mean())
 
     def _sky_brightness_ratio(
-        self, grey: npt.NDArray[np.uint8], class_map: npt.NDArray[np.integer]
+        self,
+        grey: npt.NDArray[np.uint8],
+        class_map: npt.NDArray[np.integer],
+        sky: npt.NDArray[np.bool_],
     ) -> float | None:
-        """Mean brightness of the sky over that of the ground; None when too little sky."""
+        """Mean brightness of the ``sky`` mask over that of the ground; None when too little."""
         if grey.shape != class_map.shape:
             grey = np.asarray(cv2.resize(grey, (class_map.shape[1], class_map.shape[0])), np.uint8)
-        sky = class_map == SKY
         ground = (class_map == TRAVERSABLE) | (class_map == UNTRAVERSABLE)
         if sky.mean() < self.cfg.min_sky_fraction or not ground.any():
             return None
