@@ -16,7 +16,8 @@ from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE
 
 def test_the_labelled_panoramas_hold_paths_and_meadows_without_one() -> None:
     names = view_names()
-    assert {"rainforest_trail", "chinese_garden", "noon_grass", "rooitou_park"} <= set(names)
+    meadows = ("noon_grass", "rooitou_park", "immenstadter_horn", "kloppenheim_05")
+    assert {"rainforest_trail", "chinese_garden", *meadows} <= set(names)
     for name in names:
         rgb, label = labelled_panorama(name)
         assert rgb.shape[:2] == label.shape
@@ -24,7 +25,7 @@ def test_the_labelled_panoramas_hold_paths_and_meadows_without_one() -> None:
         # the tripod blur at the nadir is never a class
         assert (label[-10:] == IGNORE).all(), name
     # the meadows have no path; the trail and the garden do, below the horizon only
-    for name in ("noon_grass", "rooitou_park"):
+    for name in meadows:
         assert not (labelled_panorama(name)[1] == TRAVERSABLE).any()
         assert (labelled_panorama(name)[1][:100] == SKY).mean() > 0.9
     for name in ("rainforest_trail", "chinese_garden"):
@@ -65,6 +66,12 @@ def test_a_view_looks_up_the_ray_of_each_pixel() -> None:
         rgb, label, yaw_deg=0, pitch_deg=0, roll_deg=10, hfov_deg=60, width_px=64, height_px=48
     )
     assert int(np.argmax(lab[:, 2] == 1)) != int(np.argmax(lab[:, 61] == 1))
+
+
+def test_views_of_one_asset_split_never_use_the_other() -> None:
+    train, heldout = set(view_names("train")), set(view_names("heldout"))
+    assert "rooitou_park" in heldout and "kloppenheim_05" in train
+    assert not train & heldout and train | heldout == set(view_names())
 
 
 def test_views_are_refused_with_a_clear_reason() -> None:

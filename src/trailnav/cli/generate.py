@@ -88,8 +88,8 @@ def add_parser(sub: Any) -> None:
         "--assets",
         choices=("all", "train", "heldout"),
         default="all",
-        help="garden photo look: the split of the shipped panoramas and ground photographs, "
-        "fixed by name (default all; see docs/simulator.md)",
+        help="garden photo look and views: the split of the shipped panoramas and ground "
+        "photographs, fixed by name (default all; see docs/simulator.md)",
     )
     p.add_argument(
         "--negative-fraction",
@@ -153,7 +153,12 @@ def cmd_generate(args: argparse.Namespace) -> int:
         from trailnav.sim.views import write_views
 
         m = write_views(
-            args.out, args.n, seed=args.seed, width_px=args.width, height_px=args.height
+            args.out,
+            args.n,
+            seed=args.seed,
+            width_px=args.width,
+            height_px=args.height,
+            assets=args.assets,
         )
         used = sorted({f["panorama"] for f in m["frames"]})
         print(

@@ -32,7 +32,7 @@ import numpy.typing as npt
 from trailnav.data.io import write_label, write_rgb
 from trailnav.data.polygons import rasterize_labelme
 from trailnav.errors import SimError
-from trailnav.sim.photo import ASSETS, panorama, panorama_names
+from trailnav.sim.photo import ASSETS, AssetSplit, asset_split, panorama, panorama_names
 from trailnav.types import IGNORE, SKY, UNTRAVERSABLE
 
 __all__ = [
@@ -55,10 +55,11 @@ default: error
 """
 
 
-@lru_cache(maxsize=1)
-def view_names() -> tuple[str, ...]:
-    """Names of the shipped labelled panoramas."""
-    return tuple(sorted(p.stem for p in VIEWS.glob("*.json")))
+@lru_cache(maxsize=4)
+def view_names(split: AssetSplit = "all") -> tuple[str, ...]:
+    """Names of the shipped labelled panoramas of one asset split (default all of them)."""
+    names = sorted(p.stem for p in VIEWS.glob("*.json"))
+    return tuple(n for n in names if split == "all" or asset_split(n) == split)
 
 
 @lru_cache(maxsize=8)
@@ -157,15 +158,19 @@ def write_views(
     width_px: int = 320,
     height_px: int = 240,
     names: tuple[str, ...] | None = None,
+    assets: AssetSplit = "all",
 ) -> dict[str, Any]:
     """Write ``n`` labelled views (random panorama, heading, pitch, roll, field of view).
 
-    Views that are more than half ``ignore`` are drawn again. Returns the manifest, also
-    written to ``out/manifest.json``.
+    ``names`` picks the panoramas, else ``assets`` their split (``sim/photo.py``). Views that
+    are more than half ``ignore`` are drawn again. Returns the manifest, also written to
+    ``out/manifest.json``.
     """
     if n < 1:
         raise SimError(f"write_views: n must be >= 1, got {n}")
-    names = names or view_names()
+    names = names or view_names(assets)
+    if not names:
+        raise SimError(f"write_views: no labelled panorama in the {assets!r} asset split")
     rng = np.random.default_rng(seed)
     cfg = ViewConfig()
     (out / "images").mkdir(parents=True, exist_ok=True)
@@ -197,6 +202,6 @@ def write_views(
         write_label(out / "labels" / f"{stem}.png", lab)
         frames.append({"image": f"images/{stem}.png", "panorama": name, **pose})
     (out / "mapping.yaml").write_text(MAPPING_YAML)
-    manifest = {"domain": "views", "seed": seed, "n": n, "frames": frames}
+    manifest = {"domain": "views", "seed": seed, "n": n, "assets": assets, "frames": frames}
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1))
     return manifest
