@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from trailnav.data import DatasetError, MaskDataset, write_label, write_rgb
+from trailnav.data.masks import load_mapping
 from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE
 
 H, W = 48, 64
@@ -101,3 +102,12 @@ def test_shipped_camvid_mapping_relabels_camvid(camvid_root):
     assert np.array_equal(s.label == 0, np.isin(raw, (3, 4)))  # road, pavement
     assert np.array_equal(s.label == 2, raw == 0)  # sky
     assert np.array_equal(s.label == 255, raw == 11)  # unlabelled
+
+
+def test_a_folder_named_like_a_shipped_mapping_does_not_hide_it(tmp_path, monkeypatch):
+    # a data root holding camvid/ is the working directory of many training runs
+    (tmp_path / "camvid").mkdir()
+    monkeypatch.chdir(tmp_path)
+    assert load_mapping("camvid").lut[3] == TRAVERSABLE
+    with pytest.raises(DatasetError, match="mapping file not found"):
+        load_mapping("no_such_mapping")

@@ -105,9 +105,11 @@ def load_mapping(mapping: str | Path | Mapping[str, Any]) -> MaskMapping:
     if isinstance(mapping, Mapping):
         return _parse_mapping(dict(mapping), "mapping")
     path = Path(mapping)
-    if not path.exists() and str(mapping) in packaged_mappings():
+    # a shipped mapping's name wins over anything but a file of that name (a dataset folder
+    # called ``camvid`` in the working directory is no mapping)
+    if not path.is_file() and str(mapping) in packaged_mappings():
         path = _PACKAGED / f"{mapping}.yaml"
-    if not path.exists():
+    if not path.is_file():
         raise DatasetError(
             f"{path}: mapping file not found (shipped mappings: {', '.join(packaged_mappings())})"
         )
