@@ -97,9 +97,10 @@ class TrainConfig:
 
     Attributes:
         model: registry name (``erfnet``, ``erfnet_pegasus``, ``erfnet_pegasus_lite``,
-            ``efficientnet_lite0_fpn``, ...: ``trailnav.segmentation.list_models()``).
-        pretrained: start the encoder from ImageNet weights (models that have them, such as
-            ``efficientnet_lite0_fpn``; an error for the ERFNets).
+            ``efficientnet_lite0_fpn``, ``efficientnet_lite1_fpn``, ``efficientnet_lite2_fpn``,
+            ...: ``trailnav.segmentation.list_models()``).
+        pretrained: start the encoder from ImageNet weights (models that have them: the
+            ``efficientnet_lite*_fpn``; an error for the ERFNets).
         init: start from these weights instead: a checkpoint (``best.pt``), a weights file,
             or ``bundled`` (the bundled model's weights, to adapt it to a site).
         input_height_px, input_width_px: training crop = model input size (multiples of 8).
