@@ -1,11 +1,12 @@
 """Benchmark of the segmenters: frames/s of ONNX Runtime fp32 / int8 and torch eager.
 
 For every model and resolution, a model with random (seeded) weights is exported to a temporary
-folder, quantised to static int8 on a few frames rendered by the simulator, and timed through
-the full ``Segmenter.segment(frame)`` call (resize, normalisation, network, argmax, confidence)
-on a rendered frame of that size. The baseline is the reference ``erfnet`` with ONNX Runtime
-fp32 at the same resolution, measured in the same process: every figure comes with its ratio
-to it. ONNX Runtime and torch use all cores (intra-op threads = ``os.cpu_count()``). Wired to
+folder, quantised to static int8 on a few frames (rendered by the simulator, or given images),
+and timed through the full ``Segmenter.segment(frame)`` call (resize, normalisation, network,
+argmax, confidence) on a frame of that size. The baseline (the reference ``erfnet`` unless
+another model is named) with ONNX Runtime fp32 at the same resolution is measured in the same
+process: every figure comes with its ratio to it. ONNX Runtime and torch use all cores
+(intra-op threads = ``os.cpu_count()``) unless told otherwise. Wired to
 ``trailnav bench segment --json``; imports torch and onnxruntime.
 """
 
@@ -21,8 +22,10 @@ from typing import Any
 
 import cv2
 import numpy as np
+import numpy.typing as npt
 
-from trailnav.segmentation.backends import OnnxSegmenter, TorchSegmenter
+from trailnav.errors import ConfigError
+from trailnav.segmentation.backends import OnnxSegmenter, Segmenter, TorchSegmenter
 from trailnav.segmentation.registry import create_model
 from trailnav.sim.frames import trail_images
 
@@ -35,6 +38,8 @@ DEFAULT_MODELS = (
     "erfnet_pegasus_fast",
     "erfnet_pegasus_lite",
     "efficientnet_lite0_fpn",
+    "efficientnet_lite1_fpn",
+    "efficientnet_lite2_fpn",
 )
 DEFAULT_SIZES = ((320, 240), (640, 480))  # (width, height)
 
@@ -58,36 +63,55 @@ def bench_segment(
     frames: int = 20,
     threads: int | None = None,
     calibration_frames: int = 8,
+    backends: Sequence[str] = BACKENDS,
+    baseline: str = "erfnet",
+    images: Sequence[npt.NDArray[np.uint8]] | None = None,
     log: Callable[[str], None] | None = print,
 ) -> list[dict[str, Any]]:
     """Measure every (model, size, backend) in this process.
 
     Args:
-        models: registry names; ``erfnet`` is always measured (the baseline).
+        models: registry names; the baseline is always measured, first.
         sizes: (width, height) input resolutions.
         frames: timed calls per measurement.
         threads: intra-op threads for ONNX Runtime and torch (default: all cores).
-        calibration_frames: rendered frames for the int8 calibration.
+        calibration_frames: frames for the int8 calibration.
+        backends: a subset of :data:`BACKENDS`; the baseline's ``onnx_fp32`` is always timed.
+        baseline: the registry name every ratio refers to (its ONNX Runtime fp32 figure).
+        images: RGB uint8 images (any sizes; resized to each size): the first is the timed
+            frame, the next ``calibration_frames`` calibrate int8. Default: rendered trails.
         log: progress lines (None: quiet).
 
     Returns:
         ``[{"name", "value", "unit"}]``: ``segment_<model>_<backend>_<W>x<H>`` in frames/s,
-        ``ratio_<model>_<backend>_<W>x<H>`` (x the baseline ``erfnet`` onnx_fp32 at that size),
+        ``ratio_<model>_<backend>_<W>x<H>`` (x the baseline's onnx_fp32 at that size),
         and ``threads`` (the intra-op thread count used).
+
+    Raises:
+        ConfigError: an unknown backend, or fewer than 2 images.
     """
     import torch
 
     from trailnav.segmentation.export import export_onnx, quantize_int8
 
+    unknown = sorted(set(backends) - set(BACKENDS))
+    if unknown:
+        raise ConfigError(f"backends: {unknown} are not among {list(BACKENDS)}")
+    if images is not None and len(images) < 2:
+        raise ConfigError("images: expected a timed frame and at least one calibration frame")
     n_threads = threads or os.cpu_count() or 1
     torch.set_num_threads(n_threads)
-    names = ["erfnet", *[m for m in models if m != "erfnet"]]
+    names = [baseline, *[m for m in models if m != baseline]]
     say = log or (lambda _msg: None)
     cores = os.cpu_count() or 1
     note = "all cores" if n_threads >= cores else f"of {cores} cores"
     say(f"bench segment: ONNX Runtime and torch with {n_threads} intra-op threads ({note})")
     big_w, big_h = max(sizes)
-    calib_src = trail_images(max(calibration_frames, 1) + 1, (big_w, big_h), seed=0)
+    n_calib = max(calibration_frames, 1)
+    if images is None:
+        calib_src = trail_images(n_calib + 1, (big_w, big_h), seed=0)
+    else:
+        calib_src = list(images[: n_calib + 1])
     results: list[dict[str, Any]] = [{"name": "threads", "value": n_threads, "unit": "threads"}]
     with tempfile.TemporaryDirectory(prefix="trailnav-bench-") as tmp:
         for w, h in sizes:
@@ -104,18 +128,24 @@ def bench_segment(
                 fp32 = Path(tmp) / f"{name}_{tag}.onnx"
                 int8 = Path(tmp) / f"{name}_{tag}_int8.onnx"
                 export_onnx(model, fp32, check_images=[probe])
-                quantize_int8(fp32, int8, calib, check=False)
-                segs: dict[str, Any] = {
-                    "onnx_fp32": OnnxSegmenter(fp32, num_threads=n_threads),
-                    "onnx_int8": OnnxSegmenter(int8, num_threads=n_threads),
-                    "torch": TorchSegmenter(model),
-                }
-                for backend in BACKENDS:
-                    seg = segs[backend]
+                timed = [
+                    b for b in BACKENDS if b in backends or (name == baseline and b == "onnx_fp32")
+                ]
+                if "onnx_int8" in timed:
+                    quantize_int8(fp32, int8, calib, check=False)
+                for backend in timed:
+                    seg: Segmenter = (
+                        TorchSegmenter(model)
+                        if backend == "torch"
+                        else OnnxSegmenter(
+                            int8 if backend == "onnx_int8" else fp32, num_threads=n_threads
+                        )
+                    )
                     fps = _fps(partial(seg.segment, probe), frames)
-                    if name == "erfnet" and backend == "onnx_fp32":
+                    if name == baseline and backend == "onnx_fp32":
                         base = fps
                     assert base is not None
+                    ratio = fps / base
                     results.append(
                         {
                             "name": f"segment_{name}_{backend}_{tag}",
@@ -124,8 +154,7 @@ def bench_segment(
                         }
                     )
                     results.append(
-                        {"name": f"ratio_{name}_{backend}_{tag}", "value": fps / base, "unit": "x"}
+                        {"name": f"ratio_{name}_{backend}_{tag}", "value": ratio, "unit": "x"}
                     )
-                    ratio = fps / base
-                    say(f"  {name:<20} {backend:<9} {tag:>7}: {fps:7.1f} frames/s ({ratio:.2f}x)")
+                    say(f"  {name:<22} {backend:<9} {tag:>7}: {fps:7.1f} frames/s ({ratio:.2f}x)")
     return results

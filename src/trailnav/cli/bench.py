@@ -17,6 +17,9 @@ examples:
   trailnav bench planner --json planner.json
   trailnav bench segment --json segment.json               # all models, 320x240 and 640x480
   trailnav bench segment --models erfnet_pegasus_fast --sizes 320x240 --frames 50
+  trailnav bench segment --models efficientnet_lite0_fpn efficientnet_lite1_fpn \
+      efficientnet_lite2_fpn --baseline efficientnet_lite0_fpn --backends onnx_fp32 onnx_int8 \
+      --sizes 320x240 --threads 2 --images tests/data/real_photos/images
   trailnav bench pipeline --json pipeline.json             # bundled int8 model, 640x480 + 320x240
   trailnav bench pipeline --model model_fp32.onnx --sizes 640x480
   trailnav bench ros --json ros.json                       # starts its own roscore and node
@@ -56,6 +59,23 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--frames", type=int, default=0, help="frames per measurement (0: default)")
     p.add_argument(
         "--models", nargs="+", help="segment: registry names (default: all; erfnet always)"
+    )
+    p.add_argument(
+        "--backends",
+        nargs="+",
+        choices=("onnx_fp32", "onnx_int8", "torch"),
+        help="segment: backends to time (default: all; the baseline's onnx_fp32 always)",
+    )
+    p.add_argument(
+        "--baseline",
+        default="erfnet",
+        help="segment: the model every ratio refers to (its onnx_fp32; default erfnet)",
+    )
+    p.add_argument(
+        "--images",
+        type=Path,
+        help="segment: a folder of images, spread over for the timed frame and the int8 "
+        "calibration (default: rendered trails)",
     )
     p.add_argument(
         "--sizes",
@@ -192,13 +212,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         results = bench_sim(frames=args.frames) if args.frames else bench_sim()
     elif args.target == "segment":
-        from trailnav.bench.segment import DEFAULT_MODELS, DEFAULT_SIZES, bench_segment
+        from trailnav.bench.segment import BACKENDS, DEFAULT_MODELS, DEFAULT_SIZES, bench_segment
+        from trailnav.data.io import read_spread
 
+        calibration_frames = 8
         results = bench_segment(
             models=args.models or DEFAULT_MODELS,
             sizes=args.sizes or DEFAULT_SIZES,
             frames=args.frames or 20,
             threads=args.threads,
+            calibration_frames=calibration_frames,
+            backends=args.backends or BACKENDS,
+            baseline=args.baseline,
+            images=read_spread(args.images, calibration_frames + 1) if args.images else None,
         )
     else:
         from trailnav.bench.planner import bench_planner
