@@ -246,3 +246,11 @@ def test_governor_speed_limit_slows_to_it_but_not_below_the_floor() -> None:
     # A cap is a cap: low confidence slows below it as before, not twice.
     low = run(Controller(fast), replace(est(conf=0.15), max_speed_m_s=0.55), 0.0, 20)[-1]
     assert low.vx == pytest.approx(0.5)
+
+
+def test_an_implausible_trail_is_never_tracking_even_when_already_slow() -> None:
+    """A tight bend already slows the command below the implausible cap: still DEGRADED."""
+    e = replace(est(0.0, 0.0, 8.0, 0.9), plausibility=0.3)  # sqrt(0.6 / 8) = 0.27 m/s
+    cmd = run(Controller(CFG), e, 0.0, 12)[-1]
+    assert cmd.vx <= CFG.implausible_speed_fraction * CFG.speed_m_s + 1e-12
+    assert cmd.status is CommandStatus.DEGRADED and "plausibility" in cmd.reason

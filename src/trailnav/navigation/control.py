@@ -145,9 +145,10 @@ class Controller:
                 status = CommandStatus.DEGRADED
                 reason = f"path observed too rarely for more than {cap:.2f} m/s"
             plaus = min(1.0, max(0.0, estimate.plausibility))
-            if plaus < cfg.implausible_plausibility and v > cfg.implausible_speed_fraction * speed:
-                # What is seen does not look like a trail: never more than a careful walk.
-                v = cfg.implausible_speed_fraction * speed
+            if plaus < cfg.implausible_plausibility:
+                # What is seen does not look like a trail: never more than a careful walk, and
+                # never TRACKING, however slow the command already is.
+                v = min(v, cfg.implausible_speed_fraction * speed)
                 status = CommandStatus.DEGRADED
                 reason = reason or f"plausibility {plaus:.2f}"
             seen = conf / cfg.full_yaw_confidence if cfg.full_yaw_confidence > 0 else 1.0
