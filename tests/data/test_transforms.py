@@ -76,6 +76,20 @@ def test_photometric_changes_image_only():
     assert np.array_equal(photometric(image, AugmentConfig(), np.random.default_rng(0)), image)
 
 
+def test_greyscale_and_colour_cast():
+    image, _ = _pair()
+    grey = photometric(image, AugmentConfig(grayscale_p=1.0), np.random.default_rng(0))
+    assert (grey[..., 0] == grey[..., 1]).all() and (grey[..., 1] == grey[..., 2]).all()
+    flat = np.full((8, 8, 3), 100, np.uint8)
+    cast = photometric(flat, AugmentConfig(channel_gain=0.2), np.random.default_rng(1))
+    gains = cast[0, 0].astype(float) / 100.0
+    assert np.all(np.abs(gains - 1.0) <= 0.2 + 0.01) and len(set(cast[0, 0].tolist())) > 1
+    with pytest.raises(Exception, match="channel_gain"):
+        AugmentConfig(channel_gain=0.9)
+    with pytest.raises(Exception, match="grayscale_p"):
+        AugmentConfig(grayscale_p=1.5)
+
+
 def test_normalise():
     x = to_chw_float(np.full((2, 3, 3), 255, np.uint8))
     assert x.shape == (3, 2, 3) and x.dtype == np.float32 and float(x.max()) == 1.0

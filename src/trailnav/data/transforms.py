@@ -55,6 +55,10 @@ class AugmentConfig:
         contrast: multiplicative contrast jitter (0.3 -> x in [0.7, 1.3]).
         saturation: multiplicative saturation jitter.
         hue_deg: hue shift in degrees.
+        grayscale_p: probability of dropping the colour (the luminance in all three channels):
+            what tells a trail from the ground beside it must not be its colour alone.
+        channel_gain: per-channel gain jitter, a colour cast (0.15 -> each of R, G, B times a
+            factor in [0.85, 1.15]), as a camera's white balance gives.
         blur_p: probability of a Gaussian blur with sigma in ``blur_sigma_px``.
         blur_sigma_px: (min, max) blur sigma.
         noise_std: maximum standard deviation of Gaussian noise, in levels (0-255).
@@ -69,6 +73,8 @@ class AugmentConfig:
     contrast: float = 0.0
     saturation: float = 0.0
     hue_deg: float = 0.0
+    grayscale_p: float = 0.0
+    channel_gain: float = 0.0
     blur_p: float = 0.0
     blur_sigma_px: tuple[float, float] = (0.5, 1.5)
     noise_std: float = 0.0
@@ -77,7 +83,8 @@ class AugmentConfig:
 
     def __post_init__(self) -> None:
         check_pair("scale_range", self.scale_range, lo=1e-3)
-        check_fields(self, check_probability, "hflip_p", "blur_p", "jpeg_p")
+        check_fields(self, check_probability, "hflip_p", "blur_p", "jpeg_p", "grayscale_p")
+        check_number("channel_gain", self.channel_gain, 0.0, 0.5)
         check_fields(self, check_probability, "brightness", "contrast", "saturation")
         check_number("rotate_deg", self.rotate_deg, 0.0, 180.0)
         check_number("hue_deg", self.hue_deg, 0.0, 180.0)
@@ -140,13 +147,19 @@ def _rotate(image: Image, label: Image, angle_deg: float) -> tuple[Image, Image]
 
 
 def photometric(image: Image, cfg: AugmentConfig, rng: np.random.Generator) -> Image:
-    """Colour, brightness/contrast, blur, noise and JPEG jitter (each off when its amount is 0)."""
+    """Colour, cast, greyscale, contrast, blur, noise and JPEG jitter (0 turns one off)."""
     img = image
     if cfg.hue_deg > 0 or cfg.saturation > 0:
         hsv = cv2.cvtColor(img, cv2.COLOR_RGB2HSV).astype(np.float32)  # H in [0, 180)
         hsv[..., 0] = (hsv[..., 0] + rng.uniform(-cfg.hue_deg, cfg.hue_deg) / 2.0) % 180.0
         hsv[..., 1] *= rng.uniform(1 - cfg.saturation, 1 + cfg.saturation)
         img = _u8(cv2.cvtColor(np.clip(hsv, 0, 255).astype(np.uint8), cv2.COLOR_HSV2RGB))
+    if cfg.channel_gain > 0:
+        gain = rng.uniform(1 - cfg.channel_gain, 1 + cfg.channel_gain, size=3).astype(np.float32)
+        img = np.clip(img.astype(np.float32) * gain, 0, 255).astype(np.uint8)
+    if cfg.grayscale_p > 0 and rng.random() < cfg.grayscale_p:
+        grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
+        img = _u8(cv2.cvtColor(grey, cv2.COLOR_GRAY2RGB))
     if cfg.brightness > 0 or cfg.contrast > 0:
         a = rng.uniform(1 - cfg.contrast, 1 + cfg.contrast)
         b = rng.uniform(-cfg.brightness, cfg.brightness) * 255.0
