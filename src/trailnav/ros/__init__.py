@@ -1,4 +1,4 @@
-"""The ROS 1 node: the only place in trailnav that imports rospy."""
+"""The ROS 1 and ROS 2 nodes and their benchmarks: the only package that imports rospy or rclpy."""
 
 __all__ = ["NodeConfig"]
 
