@@ -126,7 +126,8 @@ class GeometryConfig:
             ``max_trail_width_m`` (all rows in range if none is), averaged over the distance
             ahead; above this it falls to 0 at ``zero_ground_fill_fraction``. In the
             simulator's closed loop (oracle, 1.0 m/s) trails fill 0.22-0.69 (median 0.51); a
-            meadow called traversable, with a few bushes in the distance, 0.7-0.97.
+            meadow called traversable, with a few bushes in the distance, 0.7 or more
+            (docs/navigation.md).
         max_trail_curvature_1_m: a trail that bends tighter than this (the curvature of the
             frame's fit, 1 / radius) is taken for one only with doubt, 0 at twice it (the fit's
             own limit is 2 1/m): open ground or grass called traversable, cut by a ragged
@@ -136,7 +137,7 @@ class GeometryConfig:
             at 0.2-1.0 m/s). 0: not judged.
         min_seen_length_m: trail seen over less ground than this (nearest to farthest midpoint
             on the ground) is a patch, not a path to follow; 0 at none. In the simulator's
-            closed loop (oracle) a trail is seen over 2.2-2.9 m.
+            closed loop (oracle) a trail is seen over 2.2 m or more.
         min_pixel_confidence, full_pixel_confidence: the segmenter's mean per-pixel confidence
             (max softmax probability; 1/3 is chance for 3 classes) inside the tracked trail;
             the term is 0 below the first, 1 above the second (no confidence map: 1).
