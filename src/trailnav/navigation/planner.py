@@ -1,10 +1,13 @@
 """The navigation stack in one object: class map -> trail geometry -> path filter -> command.
 
-:class:`Planner` is what the simulator, the video runner and the ROS node drive. On the robot it
-fails safe: a bad class map, a non-finite stamp or any unexpected error inside the stack gives a
-zero-velocity FAULT command with the reason (and a log line) instead of an exception that would
-leave the last command running. :meth:`Planner.observe_strict` raises instead, for callers who
-want the error. The command's confidence is the filter's times the plausibility
+:class:`Planner` is the stage behind the segmenter and the scene check of
+:class:`~trailnav.navigation.pipeline.NavigationPipeline`, which is what the drivers (both ROS
+nodes, :mod:`trailnav.runner` and the closed-loop simulator) step; each pipeline owns one
+planner. On the robot it fails safe: a bad class map, a non-finite stamp or any unexpected
+error inside the stack gives a zero-velocity FAULT command with the reason (and a log line)
+instead of an exception that would leave the last command running.
+:meth:`Planner.observe_strict` raises instead, for callers who want the error. The command's
+confidence is the filter's times the plausibility
 (:func:`~trailnav.navigation.observation.trail_plausibility`) of the last frame that showed a
 trail: a frame that does not look like a trail gives a DEGRADED command, slowed and with a
 bounded yaw rate, whose reason says what was implausible.
