@@ -134,7 +134,7 @@ class GeometryConfig:
             edge, fits as a hairpin. The simulator's trails bend at up to 0.35 1/m and the
             tightest real trail photo in tests/data/real_photos fits at 0.46; with perfect
             perception in closed loop 37 of 396,000 frames fit tighter than 1 1/m (200 trails
-            at 0.2-1.0 m/s). 0: not judged.
+            at 0.2-1.0 m/s, docs/results.md). 0: not judged.
         min_seen_length_m: trail seen over less ground than this (nearest to farthest midpoint
             on the ground) is a patch, not a path to follow; 0 at none. In the simulator's
             closed loop (oracle) a trail is seen over 2.2 m or more.
@@ -273,12 +273,11 @@ class CompensationConfig:
     curving trail as well (the history is not moved by the robot's own motion) and makes the
     filter lag until the robot leaves the trail, at 1 m/s even with perfect perception.
 
-    The paper gives no magnitudes. Strong attenuation hurts here: the blended estimate is in
-    the body frame and is not moved by the robot's motion, so weighting new frames down holds
-    a stale estimate while the robot walks on. The defaults below (0.4 m / 0.5 rad, floor 0.3)
-    attenuate only frames far from the recent median and never below a weight of 0.3; on
-    tuning trails, with a segmentation model and under injected faults, tighter ones
-    (0.2 m / 0.25 rad, floor 0.05) lose many more trails.
+    The paper gives no magnitudes. The defaults (0.4 m / 0.5 rad, floor 0.3) attenuate only
+    frames far from the recent median, and never below a weight of 0.3: the blended estimate is
+    in the body frame and is not moved by the robot's motion, so a frame weighted far down
+    leaves a stale estimate in force while the robot walks on. Tighter settings (0.2 m /
+    0.25 rad, floor 0.05) make the blend stand nearly still (docs/navigation.md).
     """
 
     poly_order: int = 2
@@ -454,8 +453,8 @@ class ControllerConfig:
         curvature_feedforward: fraction of vx * curvature added to the yaw rate.
         heading_lookahead_m: where an estimate gives the path at the body (the improved
             filter), the heading is taken this far along the arc (0: the tangent at the body).
-            With perfect perception at 0.2 and 1.0 m/s, 0.8 m is level with 0.4 m in mean
-            lateral error, with smaller largest errors, and both are better than 0.
+            0.8 m and 0.4 m give the same mean lateral error, 0.8 m the smaller largest
+            errors, both less than the tangent (perfect perception; docs/navigation.md).
         max_lateral_accel_m_s2: curves are taken at v <= sqrt(a / |curvature|).
         min_confidence: below this the command is marked degraded and slowed.
         implausible_speed_fraction, implausible_plausibility: an estimate whose plausibility
@@ -468,8 +467,9 @@ class ControllerConfig:
             like a trail) and ``c`` its confidence (which ``p`` multiplies): what does not look
             like a trail, or is barely seen, is never steered hard (0.36 rad/s at 0). A
             plausible trail at ``c >= full_yaw_confidence`` is steered as hard as it needs:
-            the bundled model is unsure of real trails too (0.1-0.3 on hard ones), and bounding
-            the yaw rate below ``min_confidence`` (0.3) left one of them in closed loop.
+            the bundled model is unsure of real trails too (confidence 0.1-0.3 on hard ones),
+            and a bound that falls with ``c`` up to ``min_confidence`` (0.3) holds the robot to
+            0.56 rad/s in a bend that needs 1.0 (docs/navigation.md).
         lost_slow_fraction: speed fraction while searching for a lost trail.
         lost_stop_after_s: trail lost longer than this: stop (zero velocity).
         lost_yaw_decay_s: while searching, the last yaw rate decays with this time constant.
@@ -478,14 +478,13 @@ class ControllerConfig:
         max_lateral_m_s, max_yaw_rate_rad_s: command limits.
         max_lateral_per_forward: while tracking, |vy| is also at most this times the forward
             speed the command walks at, after slowing for curves and low confidence (0: no such
-            limit); not the forward speed still ramping up under its rate limit from standstill
-            (a start, a reset): bounding the side-step by that leaves one trail in 200 at
-            1.0 m/s with the bundled model (seed 159, 4 m from the start). Without it, at
-            0.2 m/s the lateral term (up to 0.35 m/s) outruns the forward motion, and fed a
+            limit), so the body side-steps at most this far per metre walked, at any speed.
+            At 0.2 m/s the lateral term (up to 0.35 m/s) would outrun the walk and, fed a
             look-ahead offset (learning only, the paper's filter: the chord's offset, 0.3-0.4 m
-            outwards in a 0.3 1/m bend) steps the body off the outside of S-bends: both failed
-            the same 8 of 200 oracle trails at 0.2 m/s. With 0.5 they pass all 8, and 40 / 40
-            of trails 0-39 at 0.2 and 0.4 m/s for all three filters.
+            outwards in a 0.3 1/m bend), step the body off the outside of S-bends
+            (docs/navigation.md). The speed is taken before the rate limit, not the forward
+            speed still ramping up from standstill (a start, a reset): a robot started off the
+            centreline needs to side-step faster than that.
         max_forward_accel_m_s2, max_lateral_accel_cmd_m_s2, max_yaw_accel_rad_s2: rate limits
             of the vx, vy and yaw-rate commands (per second of frame time).
     """
