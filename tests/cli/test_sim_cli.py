@@ -1,10 +1,13 @@
 import csv
 import json
+import os
+import platform
 import sys
 
 import cv2
 import pytest
 
+from helpers.benchrows import check_planner_rows
 from trailnav.cli.main import main
 from trailnav.sim.experiment import wilson_interval
 
@@ -104,10 +107,9 @@ def test_bench_planner_json(tmp_path):
     path = tmp_path / "b.json"
     assert main(["bench", "planner", "--frames", "20", "--json", str(path)]) == 0
     data = json.loads(path.read_text())
-    names = {r["name"] for r in data["results"]}
-    assert any("640x480" in n for n in names)
-    assert all({"name", "value", "unit"} <= set(r) for r in data["results"])
-    assert data["machine"]["cpus"] >= 1
+    check_planner_rows(data["results"])
+    assert data["machine"]["cpus"] == os.cpu_count()
+    assert data["machine"]["python"] == platform.python_version()
 
 
 def test_sim_model_perception_follows_a_trail_with_the_bundled_model(tmp_path):

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from helpers.benchrows import check_planner_rows
 from trailnav.bench.planner import bench_planner
 from trailnav.camera import Camera
 from trailnav.config import ControllerConfig, FilterConfig, NavigationConfig
@@ -140,9 +141,4 @@ def test_property_random_maps_bounded_and_mirrored(maps: list[np.ndarray], kind:
 
 
 def test_bench_smoke() -> None:
-    rows = bench_planner(n=3, seed=0)
-    names = {r["name"] for r in rows}
-    assert {"geometry_640x480", "total_improved_640x480", "baseline_count_640x480"} <= names
-    for r in rows:
-        assert set(r) == {"name", "value", "unit"}
-        assert math.isfinite(r["value"]) and r["value"] >= 0
+    check_planner_rows(bench_planner(n=3, seed=0))
