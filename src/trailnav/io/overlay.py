@@ -19,7 +19,7 @@ from trailnav.camera import Camera
 from trailnav.io.images import SinkError
 from trailnav.types import CLASS_COLORS_RGB, IGNORE, PathEstimate, TrailObservation
 
-__all__ = ["annotate", "colorize", "draw_overlay", "open_video"]
+__all__ = ["annotate", "colorize", "draw_overlay", "draw_text", "open_video"]
 
 _LUT = np.zeros((256, 3), np.uint8)
 for _i, _c in enumerate(CLASS_COLORS_RGB):
@@ -94,10 +94,40 @@ def draw_overlay(
         a = estimate.heading_error_rad
         tip = (int(base_pt[0] - 60 * math.sin(a)), int(base_pt[1] - 60 * math.cos(a)))
         cv2.arrowedLine(big, base_pt, tip, (255, 0, 255), 3, tipLength=0.25)
-    for i, line in enumerate(text):
-        cv2.putText(big, line, (8, 20 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 3)
-        cv2.putText(big, line, (8, 20 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1)
+    draw_text(big, text)
     return big
+
+
+_FONT = cv2.FONT_HERSHEY_SIMPLEX
+_FONT_SCALE = 0.5
+_OUTLINE = np.ones((3, 3), np.uint8)  # a 1 px black outline around every glyph
+
+
+def draw_text(
+    image: npt.NDArray[np.uint8], lines: list[str], origin: tuple[int, int] = (8, 20)
+) -> None:
+    """Write ``lines`` into ``image`` (RGB, in place): white, outlined in black, 18 px apart.
+
+    Each line is drawn once, as a glyph mask, and the outline is that mask grown by a pixel,
+    so the two cannot drift apart. (A second, thicker ``cv2.putText`` for the outline does:
+    OpenCV advances each glyph by its stroke thickness, so a thick black copy runs ahead of the
+    white text and the line reads as two.)
+    """
+    h, w = image.shape[:2]
+    for i, line in enumerate(lines):
+        x, y = origin[0], origin[1] + 18 * i
+        (tw, th), baseline = cv2.getTextSize(line, _FONT, _FONT_SCALE, 1)
+        x0, y0 = max(x - 2, 0), max(y - th - 2, 0)
+        x1, y1 = min(x + tw + 2, w), min(y + baseline + 2, h)
+        if x1 <= x0 or y1 <= y0:
+            continue
+        glyphs = np.zeros((y1 - y0, x1 - x0), np.uint8)
+        cv2.putText(glyphs, line, (x - x0, y - y0), _FONT, _FONT_SCALE, 255, 1, cv2.LINE_AA)
+        fill = glyphs[..., None] / 255.0  # (h, w, 1)
+        outline = cv2.dilate(glyphs, _OUTLINE)[..., None] / 255.0  # (h, w, 1)
+        roi = image[y0:y1, x0:x1].astype(np.float64) * (1.0 - outline)
+        roi = roi * (1.0 - fill) + 255.0 * fill
+        image[y0:y1, x0:x1] = np.round(roi).astype(np.uint8)
 
 
 def annotate(image: npt.NDArray[np.uint8], output: Any, camera: Camera) -> npt.NDArray[np.uint8]:
