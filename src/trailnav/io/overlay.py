@@ -123,11 +123,10 @@ def draw_text(
             continue
         glyphs = np.zeros((y1 - y0, x1 - x0), np.uint8)
         cv2.putText(glyphs, line, (x - x0, y - y0), _FONT, _FONT_SCALE, 255, 1, cv2.LINE_AA)
-        fill = glyphs[..., None] / 255.0  # (h, w, 1)
-        outline = cv2.dilate(glyphs, _OUTLINE)[..., None] / 255.0  # (h, w, 1)
-        roi = image[y0:y1, x0:x1].astype(np.float64) * (1.0 - outline)
-        roi = roi * (1.0 - fill) + 255.0 * fill
-        image[y0:y1, x0:x1] = np.round(roi).astype(np.uint8)
+        fill = glyphs.astype(np.float32)[..., None] / 255.0  # (h, w, 1)
+        outline = cv2.dilate(glyphs, _OUTLINE).astype(np.float32)[..., None] / 255.0
+        under = image[y0:y1, x0:x1].astype(np.float32) * (1.0 - outline)  # (h, w, 3)
+        image[y0:y1, x0:x1] = np.round(under * (1.0 - fill) + 255.0 * fill).astype(np.uint8)
 
 
 def annotate(image: npt.NDArray[np.uint8], output: Any, camera: Camera) -> npt.NDArray[np.uint8]:
