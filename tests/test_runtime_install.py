@@ -52,6 +52,30 @@ def test_a_simulated_source_loads_the_simulator_when_asked_for():
     assert type(source).__module__ == "trailnav.sim.source"
 
 
+def data_files(package: Path) -> set[str]:
+    """Every file of the package that is not Python source or bytecode, relative to it."""
+    return {
+        p.relative_to(package).as_posix()
+        for p in package.rglob("*")
+        if p.is_file() and p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts
+    }
+
+
+def test_package_data_ships_every_data_file():
+    """pyproject's package-data globs name folders that exist and cover every data file the
+    runtime, the simulator and training read (models, assets, presets, mappings, profiles)."""
+    tomllib = pytest.importorskip("tomllib")
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())
+    patterns = config["tool"]["setuptools"]["package-data"]["trailnav"]
+    package = REPO / "src" / "trailnav"
+    shipped: set[str] = set()
+    for pattern in patterns:
+        matched = {p.relative_to(package).as_posix() for p in package.glob(pattern) if p.is_file()}
+        assert matched, f"pyproject.toml: package-data {pattern!r} matches no file"
+        shipped |= matched
+    assert data_files(package) <= shipped, sorted(data_files(package) - shipped)
+
+
 def write_video(path: Path, frames: int = 6) -> Path:
     """A short 320x240 video of a grey path between grass under a sky."""
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 4.0, (320, 240))
@@ -104,6 +128,9 @@ def test_a_fresh_runtime_only_venv_runs_trailnav_run_and_ros_help(tmp_path):
     )  # fmt: skip
     where, extras = probe.stdout.splitlines()
     assert Path(where).is_relative_to(venv), where  # the installed copy, not the checkout
+    # every data file of the checkout is installed (models, assets, presets, mappings, ...)
+    missing = data_files(REPO / "src" / "trailnav") - data_files(Path(where).parent)
+    assert not missing, sorted(missing)
     assert extras == "[]"  # the runtime only: none of the simulator's or training's packages
 
     video = write_video(tmp_path / "walk.mp4", frames=6)
