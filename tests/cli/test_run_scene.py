@@ -81,9 +81,9 @@ def test_run_never_tracks_a_view_that_is_not_a_trail_and_stops_when_it_lasts(tmp
     if stops:
         late = [r for r in frames if r["stamp_s"] >= stop_after]
         assert all(r["status"] == "stopped" and r["vx_m_s"] == 0.0 for r in late), late
-        assert "not a trail scene for" in late[-1]["reason"] or (
-            "not like a trail for" in late[-1]["reason"]
-        )
+        why = late[-1]["reason"]
+        stops_for = ("not a trail scene for", "not like a trail for", "trail lost for")
+        assert any(r in why for r in stops_for), why
 
 
 def test_run_stops_a_frozen_camera(tmp_path):

@@ -27,6 +27,10 @@ class SceneConfig:
         flat_laplacian: a 4x4 block of the 80 px wide grey thumbnail is featureless when its
             mean absolute Laplacian is below this (grey levels): real and rendered ground has
             texture at that scale; a gradient or a covered lens has none.
+        flat_directional: a block is also featureless when its mean absolute second derivative
+            along one image axis (x or y) is below this (grey levels): stripes, one-way
+            gradients and bars vary in one direction only; real and rendered ground stays
+            above 0.5 along both axes in nearly every block (tests/navigation/test_scene.py).
         max_flat_fraction: more featureless blocks than this in the lower image: no texture.
         max_low_sky_fraction: more sky than this in the bottom third of the image: the camera
             looks up, or is rolled or upside down.
@@ -48,6 +52,7 @@ class SceneConfig:
     enabled: bool = True
     ground_rows_fraction: float = 0.4
     flat_laplacian: float = 2.0
+    flat_directional: float = 0.5
     max_flat_fraction: float = 0.25
     max_low_sky_fraction: float = 0.03
     min_sky_brightness_ratio: float = 0.8
@@ -72,6 +77,7 @@ class SceneConfig:
             self,
             check_nonnegative,
             "flat_laplacian",
+            "flat_directional",
             "min_sky_brightness_ratio",
             "frozen_max_diff",
         )

@@ -9,8 +9,9 @@ class map together (each rule in :class:`~trailnav.config.SceneConfig`):
 
 - **texture**: real ground has texture at every scale the camera sees; blocks of the lower image
   whose mean absolute Laplacian (on an 80 px wide grey thumbnail,
-  whose averaging leaves little of a camera's sensor noise) is below ``flat_laplacian``
-  are featureless. More than ``max_flat_fraction`` of them: "no texture".
+  whose averaging leaves little of a camera's sensor noise) is below ``flat_laplacian``, or
+  whose second derivative along one image axis is below ``flat_directional`` (stripes, a
+  one-way gradient), are featureless. More than ``max_flat_fraction`` of them: "no texture".
 - **sky below**: the segmenter's sky in the bottom third of the image, more than
   ``max_low_sky_fraction`` of it: a camera that looks up, or is rolled or upside down.
 - **dark sky**: the sky darker than the ground (the ratio of their mean brightness below
@@ -110,13 +111,22 @@ class SceneCheck:
 
     def _flat_fraction(self, thumb: npt.NDArray[np.float32]) -> float:
         """The featureless fraction of the lower ``ground_rows_fraction`` of the thumbnail."""
-        lap = np.abs(cv2.Laplacian(thumb, cv2.CV_32F, ksize=3))
         rows = round(self.cfg.ground_rows_fraction * _THUMB_H) // _BLOCK * _BLOCK
         if rows < _BLOCK:
             return 0.0
-        low = lap[_THUMB_H - rows :]
-        blocks = low.reshape(rows // _BLOCK, _BLOCK, _THUMB_W // _BLOCK, _BLOCK).mean(axis=(1, 3))
-        return float((blocks < self.cfg.flat_laplacian).mean())
+        low = thumb[_THUMB_H - rows - 1 :]  # one row more: the derivatives' border is its own
+
+        def block_mean(a: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+            a = np.abs(a[1:])
+            return a.reshape(rows // _BLOCK, _BLOCK, _THUMB_W // _BLOCK, _BLOCK).mean(axis=(1, 3))
+
+        lap = block_mean(cv2.Laplacian(low, cv2.CV_32F, ksize=3))
+        dxx = block_mean(cv2.Sobel(low, cv2.CV_32F, 2, 0, ksize=3))
+        dyy = block_mean(cv2.Sobel(low, cv2.CV_32F, 0, 2, ksize=3))
+        flat = (lap < self.cfg.flat_laplacian) | (
+            np.minimum(dxx, dyy) < self.cfg.flat_directional
+        )
+        return float(flat.mean())
 
     def _sky_brightness_ratio(
         self,
