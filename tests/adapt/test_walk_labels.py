@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import cv2
 import numpy as np
 import pytest
 
@@ -17,6 +18,7 @@ from trailnav.data.masks import MaskDataset
 from trailnav.io.images import SourceError
 from trailnav.io.walk import read_walk
 from trailnav.segmentation.backends import load_segmenter
+from trailnav.sim.config import SceneConfig
 
 
 @pytest.fixture(scope="module")
@@ -161,3 +163,44 @@ def test_labels_only_refuses_what_only_a_fine_tune_uses(walk, tmp_path, capsys):
     argv = ["adapt", "--bag", str(walk.bag), "--out", str(tmp_path / "o"), "--labels-only"]
     assert main([*argv, "--camvid", str(tmp_path)]) != 0
     assert "not with --labels-only" in capsys.readouterr().err
+
+
+def _scores(pairs):
+    """Traversable precision and recall, untraversable precision, and the share of the ground
+    beside the trail (within 12 px of it at 320x240) labelled untraversable."""
+    lab = np.stack([p[0] for p in pairs])
+    exact = np.stack([p[1] for p in pairs])
+    trav, untrav = lab == 0, lab == 1
+    near = np.stack(
+        [cv2.dilate((e == 0).astype(np.uint8), np.ones((25, 25), np.uint8)) for e in exact]
+    )
+    beside = near.astype(bool) & (exact == 1)
+    return (
+        (trav & (exact == 0)).sum() / max(trav.sum(), 1),
+        (trav & (exact == 0)).sum() / (exact == 0).sum(),
+        (untrav & (exact == 1)).sum() / max(untrav.sum(), 1),
+        (untrav & beside).sum() / max(beside.sum(), 1),
+    )
+
+
+def test_labels_stay_on_a_trail_that_looks_like_the_grass(tmp_path):
+    """Heldout photographic look, trail close in colour to the grass: precise, with negatives."""
+    scene = SceneConfig(look="photo", assets="heldout")
+    w = write_walk(tmp_path / "walk", seed=500, length_m=5.0, image_hz=1.0, scene=scene)
+    bag = read_walk(w.bag)
+    camera, _ = walk_camera(bag, CameraConfig(), 0.0)
+    stamps = np.array(sorted(w.labels))
+    pairs = []
+
+    def keep(_i, stamp_s, labels):
+        pairs.append((labels, w.labels[int(stamps[np.argmin(np.abs(stamps - stamp_s * 1e9))])]))
+
+    cfg = WalkConfig(rate_hz=1.0)
+    label_walk(
+        bag, camera, load_segmenter(""), tmp_path / "out", cfg, progress=False, on_frame=keep
+    )
+    precision, recall, untrav_precision, beside = _scores(pairs)
+    assert precision >= 0.95, precision
+    assert recall >= 0.8, recall
+    assert untrav_precision >= 0.97, untrav_precision
+    assert beside >= 0.1, beside  # negatives on the ground right beside the trail

@@ -17,7 +17,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from trailnav.camera import Camera, quaternion_from_rotation, rotation_body_from_optical
 from trailnav.config import CameraConfig
 from trailnav.io.walk import TF_TYPE
-from trailnav.sim.config import RenderConfig, TrailConfig
+from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig
 from trailnav.sim.renderer import Renderer
 from trailnav.sim.scene import build_scene
 from trailnav.sim.trail import Trail
@@ -52,8 +52,12 @@ def write_walk(
     storage: str = "mcap",
     topics: tuple[str, ...] = ("image", "info", "odom", "tf"),
     t0_s: float = 100.0,
+    scene: SceneConfig | None = None,
 ) -> Walk:
-    """Render the walk and write the bag; ``topics`` leaves out what a test wants missing."""
+    """Render the walk and write the bag; ``topics`` leaves out what a test wants missing.
+
+    ``scene``: the garden's look (default: the procedural garden).
+    """
     ros1 = storage == "ros1"
     ts = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
     if ros1:  # Noetic's store lacks tf2_msgs; the bag carries the definition for readers
@@ -62,7 +66,7 @@ def write_walk(
     trail = Trail(TrailConfig(length_m=length_m + 20.0), seed)
     cam = Camera.from_config(CameraConfig()).scaled_to(w, h)
     renderer = Renderer(
-        build_scene(trail, None, seed, rgb=True), cam, RenderConfig(width_px=w, height_px=h)
+        build_scene(trail, scene, seed, rgb=True), cam, RenderConfig(width_px=w, height_px=h)
     )
     start_m = 1.0
     duration = length_m / speed_m_s

@@ -6,15 +6,23 @@ The rules, in order (class ids as everywhere in trailnav: 0 traversable, 1 untra
 1. **Footprint**: ground within ``footprint_width_m / 2`` of the path the body walked later,
    between ``near_m`` and ``far_m`` along it, is traversable.
 2. **Seeds**: SLIC superpixels at least ``seed_cover`` covered by the footprint are traversable.
-3. **Off-trail reference**: superpixels wholly farther than ``far_lateral_m`` from the path that
-   the bundled model calls untraversable with mean confidence >= ``model_confidence``.
+3. **Beside reference**: the ground ``beside_min_m`` to ``beside_max_m`` from the path (up to
+   ``beside_ahead_m`` beyond ``far_m`` along it), each superpixel's part of it with at least
+   ``beside_min_px`` pixels one sample of what is not trail (the trail is assumed narrower than
+   twice ``beside_min_m``).
 4. **Growth**: a superpixel next to the traversable region joins it when its appearance (mean
    CIELAB colour and the spread of its lightness, see :func:`appearance_distance`) is within
-   ``grow_distance`` of a seed's, closer to the seeds than to any off-trail superpixel, and
-   all its ground lies within ``max_lateral_m`` of the path (below the horizon).
-5. **Band beside the trail**: a superpixel next to the grown trail that is clearly unlike it
-   (distance >= ``band_distance``, and closer to the off-trail reference than to the seeds
-   when there is one) is untraversable up to ``max_lateral_m + band_m`` from the path.
+   ``grow_distance`` of a seed's and at most ``trail_ratio`` times its distance to the beside
+   reference (the ``beside_neighbours``-th nearest sample), and all its ground lies within
+   ``max_lateral_m`` of the path (below the horizon). A two-class nearest-model test: on a
+   trail that looks like the grass, a superpixel as close to the grass as to the footprint
+   stays ignore.
+5. **Band beside the trail**: a superpixel off the footprint and the grown trail whose distance
+   to the beside reference is at most ``beside_ratio`` times its distance to the seeds (and
+   that is at least ``band_distance`` from them) is untraversable up to ``beside_max_m`` from
+   the path, in frames where the beside reference and the footprint look different at all (the
+   median beside sample at least ``separation_distance`` from the seeds). Rules 3 to 5 need
+   ``min_beside`` samples; with fewer, growth is by distance alone and there is no band.
 6. **Far ground and objects**: pixels the model calls untraversable with confidence >=
    ``model_confidence`` farther than ``far_lateral_m`` from the path (where the path is known,
    or clearly above the horizon) are untraversable.
@@ -55,11 +63,19 @@ class LabelConfig:
         near_m, far_m: the part of the path after the frame that is labelled from the footprint.
         max_lateral_m: grown trail never reaches farther than this from the walked path.
         far_lateral_m: ground farther than this from the path may be untraversable (rule 6).
-        band_m: width of the untraversable band beyond ``max_lateral_m`` (rule 5).
+        beside_min_m, beside_max_m: lateral range of the beside reference (rule 3); the band
+            (rule 5) reaches ``beside_max_m``.
+        beside_ahead_m: the beside reference reaches this far beyond ``far_m`` along the path.
+        beside_min_px: pixels a superpixel needs in the beside range to give a sample.
+        beside_neighbours: the distance to the beside reference is to its k-th nearest sample.
+        min_beside: samples needed for the two-class tests (rules 4 and 5).
         n_superpixels: SLIC segments per frame (at the labelling size).
         compactness: SLIC compactness (higher: rounder superpixels).
         grow_distance: appearance distance within which a superpixel joins the trail.
-        band_distance: appearance distance from which a superpixel beside the trail is not trail.
+        trail_ratio: growth needs the seeds this many times closer than the beside reference.
+        beside_ratio: the band needs the beside reference this many times closer than the seeds.
+        band_distance: appearance distance from the seeds from which a superpixel may be band.
+        separation_distance: the band needs the beside reference this far from the seeds.
         seed_cover: fraction of a superpixel the footprint must cover to make it a seed.
         model_confidence: the bundled model's softmax confidence its labels need.
         edge_gap_px: untraversable labels keep this far from the trail (at the labelling size).
@@ -70,11 +86,19 @@ class LabelConfig:
     far_m: float = 5.0
     max_lateral_m: float = 1.2
     far_lateral_m: float = 1.5
-    band_m: float = 0.6
+    beside_min_m: float = 1.5
+    beside_max_m: float = 3.0
+    beside_ahead_m: float = 5.0
+    beside_min_px: int = 20
+    beside_neighbours: int = 3
+    min_beside: int = 3
     n_superpixels: int = 400
     compactness: float = 10.0
     grow_distance: float = 9.0
-    band_distance: float = 16.0
+    trail_ratio: float = 0.5
+    beside_ratio: float = 0.35
+    band_distance: float = 4.0
+    separation_distance: float = 8.0
     seed_cover: float = 0.5
     model_confidence: float = 0.9
     edge_gap_px: int = 2
@@ -87,13 +111,20 @@ class LabelConfig:
             "far_m",
             "max_lateral_m",
             "far_lateral_m",
-            "band_m",
+            "beside_min_m",
+            "beside_max_m",
+            "trail_ratio",
+            "beside_ratio",
+            "separation_distance",
             "compactness",
             "grow_distance",
             "band_distance",
         )
         check_fields(self, check_probability, "seed_cover", "model_confidence")
         check_int("n_superpixels", self.n_superpixels, lo=8)
+        check_int("beside_neighbours", self.beside_neighbours, lo=1)
+        check_int("min_beside", self.min_beside, lo=1)
+        check_int("beside_min_px", self.beside_min_px, lo=1)
         check_int("edge_gap_px", self.edge_gap_px, lo=0)
         if not 0.0 <= self.near_m < self.far_m:
             raise ConfigError(f"near_m: {self.near_m!r} must be >= 0 and below far_m {self.far_m}")
@@ -115,19 +146,28 @@ class FrameLabels:
     n_grown: int
 
 
-def _features(image: U8, segments: npt.NDArray[np.intp], n: int) -> F64:
-    """(n, 4) per superpixel: mean L, a, b (CIELAB, L 0-100) and the spread of L."""
+def _features(
+    image: U8, segments: npt.NDArray[np.intp], n: int, mask: npt.NDArray[np.bool_] | None = None
+) -> tuple[F64, npt.NDArray[np.int64]]:
+    """(n, 4) per superpixel: mean L, a, b (CIELAB, L 0-100) and the spread of L; pixel counts.
+
+    With ``mask``, each superpixel's statistics are those of its pixels within the mask.
+    """
     lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float64)
     lab[..., 0] *= 100.0 / 255.0
     lab[..., 1:] -= 128.0
     seg = segments.ravel()
-    count = np.maximum(np.bincount(seg, minlength=n), 1)
+    keep = np.ones(seg.shape, bool) if mask is None else mask.ravel()
+    seg = seg[keep]
+    values = lab.reshape(-1, 3)[keep]  # (pixels, 3)
+    counts = np.bincount(seg, minlength=n)
+    count = np.maximum(counts, 1)
     out = np.empty((n, 4))
     for c in range(3):
-        out[:, c] = np.bincount(seg, lab[..., c].ravel(), minlength=n) / count
-    sq = np.bincount(seg, lab[..., 0].ravel() ** 2, minlength=n) / count
+        out[:, c] = np.bincount(seg, values[:, c], minlength=n) / count
+    sq = np.bincount(seg, values[:, 0] ** 2, minlength=n) / count
     out[:, 3] = np.sqrt(np.maximum(sq - out[:, 0] ** 2, 0.0))
-    return out
+    return out, counts
 
 
 def _pixel_features(image: U8, size_px: int = 5) -> F64:
@@ -208,7 +248,7 @@ def label_frame(
     n = int(segments.max()) + 1
     seg = segments.ravel()
     area = np.maximum(np.bincount(seg, minlength=n), 1)
-    feats = _features(image, segments, n)
+    feats, _ = _features(image, segments, n)
     cover = np.bincount(seg, footprint.ravel().astype(np.float64), minlength=n) / area
     all_ground = np.bincount(seg, g.ravel().astype(np.float64), minlength=n) >= area
     lat_finite = np.where(np.isfinite(lateral), lateral, 1e9).ravel()
@@ -216,13 +256,17 @@ def label_frame(
     np.maximum.at(max_lat, seg, lat_finite)
     min_lat = np.full(n, np.inf)
     np.minimum.at(min_lat, seg, lat_finite)
-    conf_untrav = np.where(model_classes == UNTRAVERSABLE, model_confidence, 0.0)
-    mean_untrav = np.bincount(seg, conf_untrav.ravel(), minlength=n) / area
 
     seeds = np.flatnonzero(cover >= cfg.seed_cover)
-    negatives = np.flatnonzero(
-        (min_lat > cfg.far_lateral_m) & (mean_untrav >= cfg.model_confidence)
+    beside_px = (
+        known
+        & (lateral >= cfg.beside_min_m)
+        & (lateral <= cfg.beside_max_m)
+        & (along <= cfg.far_m + cfg.beside_ahead_m)
     )
+    # The ground beside the walked path, each superpixel's part of it a sample.
+    beside_feats, beside_n = _features(image, segments, n, beside_px)
+    negatives = beside_feats[beside_n >= cfg.beside_min_px]
     adj = _adjacency(segments, n)
     trail = np.zeros(n, bool)
     trail[seeds] = True
@@ -230,10 +274,15 @@ def label_frame(
     d_neg = np.full(n, np.inf)
     if len(seeds):
         d_pos = appearance_distance(feats, feats[seeds]).min(axis=1)
-    if len(negatives):
-        d_neg = appearance_distance(feats, feats[negatives]).min(axis=1)
+    if len(negatives) >= cfg.min_beside:
+        d_all = appearance_distance(feats, negatives)  # (n, negatives)
+        k = min(cfg.beside_neighbours, len(negatives)) - 1
+        d_neg = np.partition(d_all, k, axis=1)[:, k]
     can_join = (
-        all_ground & (max_lat <= cfg.max_lateral_m) & (d_pos <= cfg.grow_distance) & (d_pos < d_neg)
+        all_ground
+        & (max_lat <= cfg.max_lateral_m)
+        & (d_pos <= cfg.grow_distance)
+        & (d_pos <= cfg.trail_ratio * d_neg)
     )
     frontier = [int(s) for s in seeds]
     while frontier:
@@ -244,19 +293,20 @@ def label_frame(
                     trail[nb] = True
                     nxt.append(int(nb))
         frontier = nxt
-    beside = np.zeros(n, bool)
-    for s in np.flatnonzero(trail).tolist():
-        for nb in adj[s]:
-            beside[nb] = True
-    unlike = (d_pos >= cfg.band_distance) & ((d_neg <= d_pos) | (len(negatives) == 0))
-    band = beside & ~trail & unlike & (cover == 0)
+    # The band needs the beside ground and the footprint to look different in this frame.
+    separated = False
+    if len(seeds) and len(negatives) >= cfg.min_beside:
+        gap = appearance_distance(negatives, feats[seeds]).min(axis=1)  # (negatives,)
+        separated = bool(np.median(gap) >= cfg.separation_distance)
+    unlike = separated & (d_neg <= cfg.beside_ratio * d_pos) & (d_pos >= cfg.band_distance)
+    band = ~trail & unlike & (cover == 0) & (min_lat > cfg.footprint_width_m / 2)
 
     labels = np.full((h, w), IGNORE, np.uint8)
     conf_ok = model_confidence >= cfg.model_confidence
     above = grid.above
     far = (known & (lateral > cfg.far_lateral_m)) | above
     trail_px = (trail[segments] & g) | footprint
-    band_px = band[segments] & g & (lateral <= cfg.max_lateral_m + cfg.band_m)
+    band_px = band[segments] & known & (lateral <= cfg.beside_max_m)
     untrav = (far & (model_classes == UNTRAVERSABLE) & conf_ok) | band_px
     # Superpixel edges follow a ragged trail edge only roughly: keep a gap of ignore beside
     # the trail, and only pixels that themselves look unlike the footprint's superpixels.
