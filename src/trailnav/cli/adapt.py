@@ -28,9 +28,10 @@ and odometry (nav_msgs/Odometry); CameraInfo and /tf_static (base frame -> the i
 give the calibration and mounting, else --config's camera is used (with a warning).
 
 Each kept frame (--rate per second) is labelled with the ground the robot walked over in the
-next metres (its footprint), grown to the trail's edges over SLIC superpixels that look like
-it, the ground beside the trail and far from it that looks different (and that the bundled
-model calls untraversable), and sky where the model is sure (see docs/models.md).
+next metres (its footprint), grown to the trail's edges over SLIC superpixels that look more
+like it than like the ground 1.5-3 m beside the walked path, the ground that looks like that
+beside ground (and far ground the bundled model calls untraversable), and sky where the model
+is sure; the rest is ignore (see docs/models.md).
 
 Then (without --labels-only) the bundled model is fine-tuned on those labels, with the
 photographic simulator's frames (--sim-photo) and CamVid (--camvid) mixed in where given (the
