@@ -123,7 +123,8 @@ def test_a_view_that_keeps_not_looking_like_a_trail_stops_the_robot(seg, case):
     late = [c for k, c in enumerate(cmds) if PERIOD * k >= CFG.scene.stop_after_s]
     assert all(c.status is CommandStatus.STOPPED and c.vx == 0.0 for c in late), late
     why = late[-1].reason
-    assert any(r in why for r in ("not like a trail for", "not a trail scene for", "trail lost for"))
+    stops_for = ("not like a trail for", "not a trail scene for", "trail lost for")
+    assert any(r in why for r in stops_for), why
 
 
 def test_a_bad_stamp_does_not_switch_the_frozen_rule_off(seg):

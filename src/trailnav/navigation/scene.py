@@ -123,9 +123,7 @@ class SceneCheck:
         lap = block_mean(cv2.Laplacian(low, cv2.CV_32F, ksize=3))
         dxx = block_mean(cv2.Sobel(low, cv2.CV_32F, 2, 0, ksize=3))
         dyy = block_mean(cv2.Sobel(low, cv2.CV_32F, 0, 2, ksize=3))
-        flat = (lap < self.cfg.flat_laplacian) | (
-            np.minimum(dxx, dyy) < self.cfg.flat_directional
-        )
+        flat = (lap < self.cfg.flat_laplacian) | (np.minimum(dxx, dyy) < self.cfg.flat_directional)
         return float(flat.mean())
 
     def _sky_brightness_ratio(
