@@ -29,6 +29,7 @@ the trail it tracks).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import cv2
 import numpy as np
@@ -116,8 +117,8 @@ class SceneCheck:
             return 0.0
         low = thumb[_THUMB_H - rows - 1 :]  # one row more: the derivatives' border is its own
 
-        def block_mean(a: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
-            a = np.abs(a[1:])
+        def block_mean(d: npt.NDArray[Any]) -> npt.NDArray[np.float32]:
+            a = np.abs(np.asarray(d, np.float32)[1:])
             return a.reshape(rows // _BLOCK, _BLOCK, _THUMB_W // _BLOCK, _BLOCK).mean(axis=(1, 3))
 
         lap = block_mean(cv2.Laplacian(low, cv2.CV_32F, ksize=3))
