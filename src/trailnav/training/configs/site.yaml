@@ -36,6 +36,8 @@ augment:
   contrast: 0.5
   saturation: 0.5
   hue_deg: 12.0
+  grayscale_p: 0.25
+  channel_gain: 0.15
   blur_p: 0.3
   noise_std: 8.0
   jpeg_p: 0.4
