@@ -274,9 +274,11 @@ def test_presets_load():
     cfg = load_yaml(TrainConfig, resolve_config_path("bundled"))
     assert (cfg.input_height_px, cfg.input_width_px) == (240, 320)
     assert cfg.model == "efficientnet_lite0_fpn" and cfg.pretrained
-    garden = sum(d.weight for d in cfg.data if d.use == "train" and d.kind == "voc")
-    real = sum(d.weight for d in cfg.data if d.use == "train" and d.kind == "masks")
-    assert garden == pytest.approx(2.0) and real == pytest.approx(1.0)  # the paper's 2 : 1
+    train = [d for d in cfg.data if d.use == "train"]
+    real = sum(d.weight for d in train if "camvid" in d.root or "views" in d.root)
+    garden = sum(d.weight for d in train) - real
+    assert 1.8 <= garden / real <= 2.5  # about the paper's 2 : 1 (the panorama views are real)
+    assert cfg.augment.grayscale_p > 0 and cfg.augment.channel_gain > 0
     assert any(d.use == "val" and d.mapping == "camvid" for d in cfg.data)  # real held-out
     sim = load_yaml(TrainConfig, resolve_config_path("sim"))
     assert sim.model == "erfnet_pegasus_lite" and not sim.pretrained

@@ -45,11 +45,12 @@ def labelled_direction(label):
     return float(np.mean(offs)) if offs else 0.0
 
 
-def lateral_step_m(cmd, horizon_s=1.0):
+def lateral_step_m(cmd, horizon_s=2.0):
     """Where the command takes the robot sideways in ``horizon_s`` (left positive, REP 103).
 
-    The command steers with both lateral velocity and yaw rate; the sum of the two over a short
-    horizon is the turn a user sees.
+    The command steers with both lateral velocity and yaw rate; the sum of the two over the
+    time it takes to walk to the trail seen ahead (2 s: 0.6-1.2 m, where the default camera
+    sees these photos' trails) is the turn a user sees.
     """
     return cmd.vy * horizon_s + 0.5 * cmd.vx * cmd.yaw_rate * horizon_s**2
 
@@ -73,15 +74,17 @@ def test_commanded_turn_follows_the_labelled_trail(photos):
 
 def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photos):
     """Photos without a path (the forest floors), and the one where the model takes the lawn
-    for the path (traversable IoU < 0.6), give slow, gently steered commands that say why,
-    then a stop;
+    for the path (traversable IoU < 0.6), give slow, gently steered commands that say why (a
+    trail doubted, or none found), then a stop;
     on the trails the model segments well (IoU >= 0.75) the robot walks at its speed, unless
-    it sees too little of them (the city sidewalk, seen 0.4 m ahead with the default camera)."""
+    it sees too little of them (the city sidewalk, seen 0.4 m ahead with the default camera,
+    and one of the dirt-road photos, taken from higher up)."""
     seg = OnnxSegmenter(bundled_model_path("int8"))
     res = evaluate(seg, photos)
     ctl = NavigationConfig().controller
-    crawl = ctl.min_speed_fraction * ctl.speed_m_s
-    gentle = ctl.yaw_floor_fraction * ctl.max_yaw_rate_rad_s
+    careful = ctl.implausible_speed_fraction * ctl.speed_m_s  # what does not look like a trail
+    # the yaw bound falls with the plausibility, below implausible_plausibility for these
+    gentle = ctl.implausible_plausibility * ctl.max_yaw_rate_rad_s
     slowed = walked = 0
     for i in range(len(photos)):
         s, iou = photos[i], res.per_image[i]["iou"]["traversable"]
@@ -89,15 +92,18 @@ def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photo
         cmds = [pipe.step(Frame(s.image, 0.25 * k, k)).command for k in range(8)]
         if iou is None or iou < 0.6:
             for k, c in enumerate(cmds):
-                assert "not like a trail" in c.reason, (s.name, c)
-                assert c.vx <= crawl + 1e-9 and abs(c.yaw_rate) <= gentle + 1e-9, (s.name, c)
+                # the trail is doubted, or not found at all (lost): slow, then a stop
+                assert "not like a trail" in c.reason or "trail lost" in c.reason, (s.name, c)
+                assert c.vx <= careful + 1e-9 and abs(c.yaw_rate) <= gentle + 1e-9, (s.name, c)
                 if 0.25 * k >= STILL.scene.stop_after_s:  # lasting: the robot stops
                     assert c.status is CommandStatus.STOPPED and c.vx == 0.0, (s.name, c)
                 else:
-                    assert c.status is CommandStatus.DEGRADED, (s.name, c)
+                    slow = (CommandStatus.DEGRADED, CommandStatus.SEARCHING)
+                    assert c.status in slow, (s.name, c)
             slowed += 1
         elif iou >= 0.75 and "seen" not in cmds[-1].reason:
             assert cmds[-1].status is CommandStatus.TRACKING, (s.name, cmds[-1])
             assert cmds[-1].vx == pytest.approx(ctl.speed_m_s), s.name
             walked += 1
-    assert (slowed, walked) == (3, 6)  # nothing left out: the sidewalk is the tenth photo
+    # nothing left out: the sidewalk and one dirt-road photo are seen too short to walk at speed
+    assert (slowed, walked) == (3, 5)

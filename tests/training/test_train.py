@@ -77,8 +77,8 @@ def test_configs():
     assert paper.data[0].weight == 2.0 and paper.data[0].val_first == 100
     assert paper_config().lr == 1e-5
     assert load_yaml(TrainConfig, folder / "default.yaml").lr == default_config().lr
-    refine = load_yaml(TrainConfig, folder / "bundled_refine.yaml")
-    assert refine.init == "runs/bundled/best.pt" and refine.lr < 1e-3  # starts from stage one
+    site = load_yaml(TrainConfig, folder / "site.yaml")
+    assert site.init == "bundled" and site.lr < 1e-3  # fine-tunes the bundled model
     for preset in folder.glob("*.yaml"):  # every preset the CLI lists loads
         load_yaml(TrainConfig, preset)
     with pytest.raises(ConfigError, match="unknown key"):

@@ -394,11 +394,14 @@ class MotionKalmanFilter:
         some rows of one edge: those rows keep the other edge, the rest keep both.
 
         Returns the measurement, its noise variances, its chord and the width of the rows
-        with both edges inside (0: none), or None without a remembered width or when fewer
+        with both edges inside (0: none), or None without a remembered width of at least
+        the geometry's ``min_trail_width_m`` or when fewer
         than ``min_rows`` rows, or fewer than half the rows that show an edge, have one inside.
         """
         c, g = self.cfg, self._geometry
-        if self.width_m <= 0.0 or obs.edge_valid.ndim != 2 or obs.edge_valid.shape[0] == 0:
+        if self.width_m < g.min_trail_width_m or obs.edge_valid.ndim != 2:
+            return None  # no width, or one no trail has: half of it places no centre
+        if obs.edge_valid.shape[0] == 0:
             return None
         assert self._x is not None and self._p is not None
         d, psi, kappa = (float(v) for v in self._x)

@@ -261,6 +261,7 @@ def observe_trail(
         chord_m=chord,
         width_m=rows.width_m,
         edges_body_m=np.array(rows.edges),
+        visible_mid_y_m=np.array(rows.visible_gy, np.float64),
         edge_valid=np.array(rows.edge_valid),
         plausibility=plaus,
         implausible=implausible,
@@ -371,11 +372,13 @@ def one_edge_measurement(
 
     Returns:
         ``((offset, heading, curvature), chord_m)``, or None when the edge shows on fewer than
-        ``cfg.min_rows`` rows or the width is not positive.
+        ``cfg.min_rows`` rows or the width is below ``cfg.min_trail_width_m``.
     """
     if side not in ("left", "right"):
         raise GeometryError(f"one_edge_measurement.side: expected 'left' or 'right', got {side!r}")
-    if not (obs.found and math.isfinite(width_m) and width_m > 0.0) or obs.edge_valid.size == 0:
+    if not (obs.found and math.isfinite(width_m) and width_m >= cfg.min_trail_width_m):
+        return None  # no width, or one no trail has (``min_trail_width_m``)
+    if obs.edge_valid.size == 0:
         return None
     k = 0 if side == "left" else 1
     sel = obs.edge_valid[:, k]

@@ -167,6 +167,7 @@ class _Rows:
     consistent: list[bool]
     gx: list[float]  # the midpoint on the ground (0 where not valid)
     gy: list[float]
+    visible_gy: list[float]  # the visible run's midpoint, before a border cut is rebuilt
     weights: list[float]
     valid: list[bool]
     n_valid: int
@@ -243,6 +244,8 @@ def _measure_rows(
             (gl[i][1] - gr[i][1]) / math.sqrt(1.0 + sl * sl)
             for i, sl in zip(interior, slope, strict=True)
         ]
+    visible_gy = list(gy)
+    unbounded: set[int] = set()  # rows cut by one border whose centre is only bounded
     if cfg.reconstructed_weight > 0 and any(one_side):
         half = 0.0
         rebuilt_weight = cfg.reconstructed_weight
@@ -267,7 +270,15 @@ def _measure_rows(
                         [edge[i][0] for i in sel], [edge[i][1] for i in sel], side * half
                     )
                     for i, x, y in zip(sel, bx, by, strict=True):
-                        gx[i], gy[i] = x, y
+                        # The trail goes on beyond the border, so its centre lies at least as
+                        # far that way as the visible run's midpoint. A width measured too
+                        # narrow (far rows, another camera than the configured one) would put
+                        # it on the other side: then the row only bounds the centre, and the
+                        # fit does without it (below).
+                        if side * (y - gy[i]) >= 0.0:
+                            gx[i], gy[i] = x, y
+                        else:
+                            unbounded.add(i)
             for i in range(n):
                 if one_side[i]:
                     weights[i] = rebuilt_weight
@@ -278,13 +289,17 @@ def _measure_rows(
         valid[i] = valid[i] and gx[i] <= max_range
     n_valid = sum(valid)
     drop_both = n_valid - sum(v and b for v, b in zip(valid, both, strict=True)) >= 2
+    kept = [i for i in range(n) if valid[i] and not both[i] and i not in unbounded]
+    drop_unbounded = len(kept) >= 2
     for i in range(n):
+        if drop_unbounded and i in unbounded:
+            weights[i] = 0.0
         if drop_both and both[i]:
             # Cut by both borders, a row says nothing about where the centre is; drop it
             # unless nothing else was seen (an all-trail view: found, centred, low confidence).
             weights[i] = 0.0
         if not valid[i]:
-            gx[i] = gy[i] = weights[i] = 0.0
+            gx[i] = gy[i] = weights[i] = visible_gy[i] = 0.0
     width_m = sorted(perp_width)[(len(perp_width) - 1) // 2] if perp_width else 0.0
     return _Rows(
         rows_v=rows_v,
@@ -296,6 +311,7 @@ def _measure_rows(
         consistent=consistent,
         gx=gx,
         gy=gy,
+        visible_gy=visible_gy,
         weights=weights,
         valid=valid,
         n_valid=n_valid,
