@@ -198,8 +198,11 @@ def wait_for_progress(proc, frames: int) -> str:
         chunk = os.read(proc.stderr.fileno(), 65536).decode(errors="replace") if ready else ""
         if not chunk:
             raise AssertionError(f"the run ended or stalled before {frames} frames:\n{text}")
+        # only the new text (and a counter split across reads): the child logs every frame,
+        # and searching all of it each time would fall behind a fast run
+        recent = text[-16:] + chunk
         text += chunk
-        done = [int(m) for m in re.findall(r"(\d+)/2000", text)]
+        done = [int(m) for m in re.findall(r"(\d+)/2000", recent)]
         if done and max(done) >= frames:
             return text
 
