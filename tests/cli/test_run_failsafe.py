@@ -219,7 +219,15 @@ def test_a_signal_stops_the_run_with_a_zero_row_and_finished_outputs(
     clip = long_video(tmp_path / "long.mp4", garden_frames)
     out = tmp_path / "out"
     args = ["run", "--source", clip, "--model", tiny_onnx_model, "--out", out, "--bag"]
-    proc = run_cli(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    # The child starts with the signal at its default disposition, as from a terminal or a
+    # process manager: a shell's background job inherits SIGINT ignored, and the runner
+    # leaves an ignored signal ignored (``runner._Signals``).
+    proc = run_cli(
+        args,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        preexec_fn=lambda: signal.signal(getattr(signal, sig), signal.SIG_DFL),
+    )
     try:
         wait_for_progress(proc, 5)
         proc.send_signal(getattr(signal, sig))
