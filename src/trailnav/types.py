@@ -99,9 +99,6 @@ class TrailObservation:
             the ground within range and without a jump from the row below. With a remembered
             width, one edge alone measures the trail (:func:`~trailnav.navigation.geometry.
             one_edge_measurement`): a grass patch taken for trail moves one edge only.
-        visible_mid_y_m: (N,) the lateral position (left +) of each row's visible run's
-            midpoint on the ground, before a row cut by one border is rebuilt: the trail's
-            centre lies at least this far towards the cut side; 0 where not valid.
         plausibility: 0 (does not look like a trail) to 1 (nothing implausible): how far the
             frame's segmentation looks like a walkable trail (pixel confidence, width, fill of
             the ground, length seen, start at the bottom rows). Not a factor of ``confidence``
@@ -137,7 +134,6 @@ class TrailObservation:
     edge_valid: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 2), dtype=bool))
     plausibility: float = 1.0
     implausible: str = ""
-    visible_mid_y_m: npt.NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True)

@@ -261,7 +261,6 @@ def observe_trail(
         chord_m=chord,
         width_m=rows.width_m,
         edges_body_m=np.array(rows.edges),
-        visible_mid_y_m=np.array(rows.visible_gy, np.float64),
         edge_valid=np.array(rows.edge_valid),
         plausibility=plaus,
         implausible=implausible,

@@ -167,7 +167,6 @@ class _Rows:
     consistent: list[bool]
     gx: list[float]  # the midpoint on the ground (0 where not valid)
     gy: list[float]
-    visible_gy: list[float]  # the visible run's midpoint, before a border cut is rebuilt
     weights: list[float]
     valid: list[bool]
     n_valid: int
@@ -244,7 +243,6 @@ def _measure_rows(
             (gl[i][1] - gr[i][1]) / math.sqrt(1.0 + sl * sl)
             for i, sl in zip(interior, slope, strict=True)
         ]
-    visible_gy = list(gy)
     unbounded: set[int] = set()  # rows cut by one border whose centre is only bounded
     if cfg.reconstructed_weight > 0 and any(one_side):
         half = 0.0
@@ -299,7 +297,7 @@ def _measure_rows(
             # unless nothing else was seen (an all-trail view: found, centred, low confidence).
             weights[i] = 0.0
         if not valid[i]:
-            gx[i] = gy[i] = weights[i] = visible_gy[i] = 0.0
+            gx[i] = gy[i] = weights[i] = 0.0
     width_m = sorted(perp_width)[(len(perp_width) - 1) // 2] if perp_width else 0.0
     return _Rows(
         rows_v=rows_v,
@@ -311,7 +309,6 @@ def _measure_rows(
         consistent=consistent,
         gx=gx,
         gy=gy,
-        visible_gy=visible_gy,
         weights=weights,
         valid=valid,
         n_valid=n_valid,
