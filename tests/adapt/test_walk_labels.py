@@ -143,16 +143,22 @@ def test_footprint_projects_onto_the_path():
 
 
 def test_cli_fine_tunes_on_the_walk_and_exports_fp32_and_int8(walk, tmp_path, capsys):
-    """The whole command: labels, a (short) fine-tune of the bundled model, both exports."""
+    """The whole command: labels, the simulator's frames to mix in, a (short) fine-tune of the
+    bundled model, both exports."""
     from trailnav.segmentation.backends import OnnxSegmenter
 
     out = tmp_path / "site"
     argv = ["adapt", "--bag", str(walk.bag), "--out", str(out), "--quiet", "--rate", "0.5"]
-    assert main([*argv, "--epochs", "1", "--samples-per-epoch", "8"]) == 0
+    assert main([*argv, "--epochs", "1", "--samples-per-epoch", "8", "--sim-frames", "10"]) == 0
     assert "fine-tuned in" in capsys.readouterr().out
     info = json.loads((out / "adapt.json").read_text())
     tune = info["finetune"]
     assert tune["epochs"] == 1 and tune["int8_class_agreement"] > 0.9
+    # the simulator's frames mixed in: train assets, some of them ground with no trail
+    sim = json.loads((out / "sim" / "manifest.json").read_text())
+    assert tune["mixed_in"]["sim_frames"] == len(sim["frames"]) == 10
+    assert sim["config"]["assets"] == "train" and any(f.get("negative") for f in sim["frames"])
+    assert (out / "train" / "config.yaml").read_text().count(str(out / "sim")) == 3
     frame = MaskDataset(out / "images", out / "labels", out / "mapping.yaml").load(0).image
     for name in ("model_fp32.onnx", "model_int8.onnx"):
         seg = OnnxSegmenter(out / name)

@@ -84,12 +84,13 @@ def test_sim_look_and_assets_go_into_the_grid_and_its_config(tmp_path, monkeypat
     assert main([*base, "--out", str(tmp_path / "plain")]) == 0
     saved = yaml.safe_load((tmp_path / "plain" / "config.yaml").read_text())["scene"]
     assert (saved["look"], saved["assets"]) == ("procedural", "all")  # the defaults
-    args = [*base, "--look", "photo", "--assets", "heldout", "--out", str(tmp_path / "photo")]
-    assert main(args) == 0
+    assert saved["site"] is None
+    args = [*base, "--look", "photo", "--assets", "heldout", "--site", "2"]
+    assert main([*args, "--out", str(tmp_path / "photo")]) == 0
     saved = yaml.safe_load((tmp_path / "photo" / "config.yaml").read_text())["scene"]
-    assert (saved["look"], saved["assets"]) == ("photo", "heldout")
-    assert [(c.look, c.assets) for c in scenes] == [("procedural", "all")] * 2 + [
-        ("photo", "heldout")
+    assert (saved["look"], saved["assets"], saved["site"]) == ("photo", "heldout", 2)
+    assert [(c.look, c.assets, c.site) for c in scenes] == [("procedural", "all", None)] * 2 + [
+        ("photo", "heldout", 2)
     ] * 2
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from trailnav.camera import Camera
-from trailnav.config import GeometryConfig
+from trailnav.config import GeometryConfig, NavigationConfig
 from trailnav.errors import ConfigError, GeometryError
 from trailnav.navigation.geometry import (
     TrailGeometry,
@@ -325,6 +325,21 @@ def test_all_trail_map_found_at_border_low_confidence(camera: Camera) -> None:
     assert obs.confidence < 0.05
     assert obs.lateral_offset_m == pytest.approx(0.0, abs=1e-9)
     assert np.isfinite(obs.mid_body_m).all() and np.isfinite(obs.weights).all()
+
+
+def test_a_trail_wider_than_the_near_view_keeps_its_confidence(camera: Camera) -> None:
+    """A 2.2 m trail runs off both image borders near the robot, as it must; its far edges
+    measure it. Those rows do not count against the confidence (the controller walks at full
+    speed above ``min_confidence``), while the same rows cut where the trail would fit in the
+    view do, and a map that is trail everywhere stays near zero (above)."""
+    geo = TrailGeometry(GeometryConfig(), camera)
+    wide = draw_ground_trail(camera, 640, 480, 0.0, 0.0, 0.0, 2.2)
+    obs = geo.observe(wide, 0.0, np.full(wide.shape, 0.9))
+    both = obs.left_at_border & obs.right_at_border
+    assert both.mean() > 0.3  # the near rows see no edge
+    assert obs.confidence >= NavigationConfig().controller.min_confidence
+    narrow = draw_ground_trail(camera, 640, 480, 0.0, 0.0, 0.0, 0.8)
+    assert geo.observe(narrow, 0.0, np.full(narrow.shape, 0.9)).confidence > 0.5
 
 
 def test_sample_grid_symmetric() -> None:

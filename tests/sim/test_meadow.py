@@ -169,6 +169,30 @@ def test_asset_splits_are_disjoint_and_cover_all():
             assert sc.panorama in ph.panorama_names(split)  # type: ignore[arg-type]
 
 
+def test_a_site_is_one_place_in_scenes_of_every_seed(monkeypatch):
+    used: list[str] = []
+    real = ph.ground_photo
+    monkeypatch.setattr(ph, "ground_photo", lambda name: used.append(name) or real(name))
+
+    def look(seed: int, site: int | None) -> tuple[str | None, frozenset[str]]:
+        used.clear()
+        trail = Trail(TrailConfig(length_m=8.0), seed=seed)
+        cfg = SceneConfig(look="photo", assets="heldout", site=site, margin_m=3.0)
+        sc = build_scene(trail, cfg, seed)
+        assert all(ph.asset_split(n) == "heldout" for n in used)
+        return sc.panorama, frozenset(used)
+
+    at_site = {look(seed, 3) for seed in range(4)}
+    assert len(at_site) == 1  # the same panorama and ground photographs, trails of their own
+    assert len({look(seed, None) for seed in range(4)}) > 1
+    assert look(0, 4) != look(0, 3)
+    with pytest.raises(ConfigError, match="site"):
+        SceneConfig(site=-1)
+    # trailnav generate --site: every frame of the set is at the site
+    plan = _scene_plan(GenerateConfig(look="photo", assets="heldout", site=3), 5)
+    assert plan["scene"]["site"] == 3
+
+
 def test_meadow_plans_are_narrow_or_two_track():
     cfg = GenerateConfig(look="photo", meadow_fraction=1.0)
     plans = [_scene_plan(cfg, k) for k in range(30)]

@@ -2,8 +2,12 @@
 
 The labels :func:`~trailnav.adapt.walk.label_walk` wrote (``OUT/images``, ``OUT/labels``,
 ``OUT/mapping.yaml``, a ``masks`` dataset) are drawn with ``walk_weight``; labelled frames of
-the photographic simulator (a ``trailnav generate --look photo`` folder) and CamVid are mixed in
-where given, so that the model keeps what it knew (the ``site`` preset's recipe). The result is
+the photographic simulator and CamVid (where given) are mixed in, so that the model keeps what
+it knew (the ``site`` preset's recipe). The simulator's frames are a ``trailnav generate --look
+photo`` folder given as ``sim_photo``, or else made in ``OUT/sim``: meadow and forest trails and
+ground with no trail at all, from the ``train`` asset split, so that the model learns the walked
+trail without forgetting that ground without a path is not one (a walk's labels are mostly
+trail). The result is
 exported as ``OUT/model_fp32.onnx`` and, calibrated on the walk's own frames,
 ``OUT/model_int8.onnx``; the training run is in ``OUT/train``. Imports torch.
 """
@@ -16,7 +20,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from trailnav.config import from_dict, load_yaml
+from trailnav.config import (
+    check_fields,
+    check_int,
+    check_number,
+    check_positive,
+    check_probability,
+    from_dict,
+    load_yaml,
+)
 from trailnav.data import masks
 from trailnav.data.io import read_spread
 from trailnav.errors import ConfigError
@@ -41,7 +53,13 @@ class FinetuneConfig:
             preset's own: 4 epochs of 300 draws of 8, lr 3e-4, from the bundled weights).
         walk_weight: sampling weight of the walk's frames against the mixed-in sets.
         sim_photo: a ``trailnav generate --domain garden --look photo`` folder mixed in with
-            weight 0.5 (None: none).
+            weight ``sim_weight`` (None: ``sim_frames`` are made in ``OUT/sim``).
+        sim_frames: frames the simulator makes when ``sim_photo`` is None (0: none): half of
+            the trail scenes meadow and forest trails, ``sim_negative_fraction`` of the frames
+            ground with no trail, a fifth of the trail frames seen from beside the trail,
+            ``train`` assets, seed ``seed``.
+        sim_negative_fraction: see ``sim_frames``.
+        sim_weight: sampling weight of the simulator's frames.
         camvid: a CamVid root (``train/images``, ``train/labels``) mixed in with weight 0.5
             (None: none).
         seed: the training seed.
@@ -53,11 +71,52 @@ class FinetuneConfig:
     lr: float = 3e-4
     walk_weight: float = 2.0
     sim_photo: Path | None = None
+    sim_frames: int = 300
+    sim_negative_fraction: float = 0.3
+    sim_weight: float = 1.0
     camvid: Path | None = None
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        check_fields(self, lambda n, v: check_int(n, v, lo=1), "epochs", "samples_per_epoch")
+        check_int("batch_size", self.batch_size, lo=1)
+        check_int("sim_frames", self.sim_frames, lo=0)
+        check_int("seed", self.seed, lo=0)
+        check_number("lr", self.lr, 0.0, 1.0, lo_open=True)
+        check_fields(self, check_positive, "walk_weight", "sim_weight")
+        check_probability("sim_negative_fraction", self.sim_negative_fraction)
 
-def _train_config(out: Path, cfg: FinetuneConfig, progress: bool) -> TrainConfig:
+
+def _sim_folder(out: Path, cfg: FinetuneConfig, progress: bool) -> Path | None:
+    """The simulator's frames to mix in: ``cfg.sim_photo`` checked, or made in ``OUT/sim``."""
+    if cfg.sim_photo is not None:
+        root = Path(cfg.sim_photo)
+        if not (root / "labels").is_dir() or not (root / "mapping.yaml").is_file():
+            raise ConfigError(
+                f"--sim-photo {root}: expected a trailnav generate folder (images/, labels/, "
+                "mapping.yaml)"
+            )
+        return root
+    if cfg.sim_frames == 0:
+        return None
+    from trailnav.sim.dataset import GenerateConfig, generate
+
+    gen = GenerateConfig(
+        domain="garden",
+        look="photo",
+        assets="train",
+        n=cfg.sim_frames,
+        seed=cfg.seed,
+        frames_per_scene=20,
+        meadow_fraction=0.5,
+        negative_fraction=cfg.sim_negative_fraction,
+        off_trail_fraction=0.2,
+    )
+    generate(gen, out / "sim", progress=progress)
+    return out / "sim"
+
+
+def _train_config(out: Path, cfg: FinetuneConfig, sim: Path | None, progress: bool) -> TrainConfig:
     data: list[dict[str, Any]] = [
         {
             "kind": "masks",
@@ -67,20 +126,14 @@ def _train_config(out: Path, cfg: FinetuneConfig, progress: bool) -> TrainConfig
             "weight": cfg.walk_weight,
         }
     ]
-    if cfg.sim_photo is not None:
-        root = Path(cfg.sim_photo)
-        if not (root / "labels").is_dir() or not (root / "mapping.yaml").is_file():
-            raise ConfigError(
-                f"--sim-photo {root}: expected a trailnav generate folder (images/, labels/, "
-                "mapping.yaml)"
-            )
+    if sim is not None:
         data.append(
             {
                 "kind": "masks",
-                "root": str(root / "images"),
-                "annotations": str(root / "labels"),
-                "mapping": str(root / "mapping.yaml"),
-                "weight": 0.5,
+                "root": str(sim / "images"),
+                "annotations": str(sim / "labels"),
+                "mapping": str(sim / "mapping.yaml"),
+                "weight": cfg.sim_weight,
             }
         )
     if cfg.camvid is not None:
@@ -124,8 +177,10 @@ def finetune_and_export(
     from trailnav.training.loop import train
 
     cfg = cfg or FinetuneConfig()
+    ts = time.perf_counter()
+    sim = _sim_folder(out, cfg, progress)
     t0 = time.perf_counter()
-    summary = train(_train_config(out, cfg, progress), out / "train")
+    summary = train(_train_config(out, cfg, sim, progress), out / "train")
     t1 = time.perf_counter()
     best = Path(summary.get("best_checkpoint") or out / "train" / "last.pt")
     model: Any = model_from_checkpoint(best)
@@ -137,6 +192,7 @@ def finetune_and_export(
     return {
         "checkpoint": str(best),
         "epochs": summary.get("epochs_run"),
+        "sim_s": round(t0 - ts, 1),
         "train_s": round(t1 - t0, 1),
         "export_s": round(t2 - t1, 1),
         "model_fp32": str(fp32.path),
@@ -144,6 +200,7 @@ def finetune_and_export(
         "int8_class_agreement": round(float(q.argmax_agreement), 4),
         "mixed_in": {
             "sim_photo": str(cfg.sim_photo) if cfg.sim_photo else None,
+            "sim_frames": 0 if cfg.sim_photo else cfg.sim_frames,
             "camvid": str(cfg.camvid) if cfg.camvid else None,
         },
     }

@@ -34,13 +34,16 @@ beside ground (and far ground the bundled model calls untraversable), and sky wh
 is sure; the rest is ignore (see docs/models.md).
 
 Then (without --labels-only) the bundled model is fine-tuned on those labels, with the
-photographic simulator's frames (--sim-photo) and CamVid (--camvid) mixed in where given (the
-site preset's recipe: 4 epochs of 300 draws from the bundled weights, a few minutes on 2
-cores), and exported in fp32 and int8 (calibrated on the walk's frames).
+photographic simulator's frames mixed in (made in OUT/sim, or --sim-photo: meadow and forest
+trails and ground with no trail, so that the model does not forget that ground without a path
+is not one) and CamVid (--camvid) where given (the site preset's recipe: 4 epochs of 300
+draws from the bundled weights, a few minutes on 2 cores), and exported in fp32 and int8
+(calibrated on the walk's frames).
 
 layout: OUT/images/*.png, OUT/labels/*.png (class ids 0 traversable, 1 untraversable, 2 sky,
         255 ignore), OUT/mapping.yaml (the masks dataset kind), OUT/labels_preview/*.jpg,
-        OUT/model_fp32.onnx, OUT/model_int8.onnx, OUT/train/ (the training run),
+        OUT/model_fp32.onnx, OUT/model_int8.onnx, OUT/sim/ (the simulator's frames mixed in),
+        OUT/train/ (the training run),
         OUT/adapt.json (frames used, label coverage per class, the fine-tune, timings, settings)
 """
 
@@ -52,6 +55,16 @@ def _metres(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected metres, got {text!r}") from None
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive distance, got {text!r}")
+    return v
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"expected 0 or more, got {text!r}")
     return v
 
 
@@ -73,7 +86,17 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--sim-photo",
         type=Path,
-        help="a trailnav generate --look photo folder mixed into the fine-tune (weight 0.5)",
+        help="a trailnav generate --look photo folder mixed into the fine-tune instead of "
+        "the frames --sim-frames makes",
+    )
+    p.add_argument(
+        "--sim-frames",
+        type=_count,
+        default=300,
+        metavar="N",
+        help="without --sim-photo: the simulator makes N labelled frames in OUT/sim (meadow "
+        "and forest trails, 30 %% ground with no trail, train assets) mixed into the fine-tune "
+        "(default 300, about 25 s; 0: none)",
     )
     p.add_argument(
         "--camvid", type=Path, help="a CamVid root (train/images, train/labels) mixed in (0.5)"
@@ -156,6 +179,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
             epochs=args.epochs,
             samples_per_epoch=args.samples_per_epoch,
             sim_photo=args.sim_photo,
+            sim_frames=args.sim_frames,
             camvid=args.camvid,
         )
         extra["finetune"] = finetune_and_export(args.out, tune, progress=not args.quiet)

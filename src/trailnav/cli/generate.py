@@ -92,6 +92,14 @@ def add_parser(sub: Any) -> None:
         "photographs, fixed by name (default all; see docs/simulator.md)",
     )
     p.add_argument(
+        "--site",
+        type=int,
+        metavar="N",
+        help="garden photo look: every frame shows one place, site N (the same panorama and "
+        "ground photographs; the same N as trailnav sim --site), in scenes of its own trails "
+        "and camera poses (default: every scene draws its own)",
+    )
+    p.add_argument(
         "--negative-fraction",
         type=_fraction,
         default=0.0,
@@ -184,6 +192,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
         randomize=not args.no_randomize,
         workers=args.workers,
         assets=args.assets,
+        site=args.site,
         negative_fraction=args.negative_fraction,
         meadow_fraction=args.meadow_fraction,
         off_trail_fraction=args.off_trail_fraction,

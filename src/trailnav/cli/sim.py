@@ -99,6 +99,13 @@ def add_parser(sub: Any) -> None:
         help="photo look: the split of the shipped panoramas and ground photographs, fixed by "
         "name (default all; see docs/simulator.md)",
     )
+    p.add_argument(
+        "--site",
+        type=int,
+        metavar="N",
+        help="photo look: every trail is at one place, site N (the same panorama and ground "
+        "photographs; the same N as trailnav generate --site; default: each trail its own)",
+    )
     p.add_argument("--length", type=_positive_float, help="trail length per run, m (default 40)")
     p.add_argument("--hz", type=_positive_float, help="perception rate (default 4)")
     p.add_argument("--latency", type=float, help="perception-to-command latency, s (default 0.1)")
@@ -163,6 +170,8 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
         scene = replace(scene, look=args.look)
     if args.assets is not None:
         scene = replace(scene, assets=args.assets)
+    if args.site is not None:
+        scene = replace(scene, site=args.site)
     nav = cfg.navigation
     if args.geometry:
         nav = replace(nav, filter=replace(nav.filter, geometry_space=args.geometry))

@@ -194,7 +194,6 @@ def observe_trail(
         expected = max(float(cfg.min_rows), cfg.expected_rows_fraction * tab.n_expected)
         row_term = min(1.0, n_valid / expected)
         consistency_term = sum(rows.consistent) / n
-        border_term = 1.0 - 0.5 * (sum(rows.left_at_border) + sum(rows.right_at_border)) / n
         pix_term = 1.0
         if confidence is not None:
             # (N, n): the tracked rows only; NaN counts as 0 (fmax), then clipped into [0, 1].
@@ -210,12 +209,28 @@ def observe_trail(
         rs, st, en = runs.row_start, runs.start, runs.end
         for k, a in tab.ground_area:
             fill += a * sum(en[j] - st[j] for j in range(rs[k], rs[k + 1]))
+        fill_fraction = fill / tab.cols.size
+        # Edges at the image border count against the confidence, except, where the ground
+        # is not mostly traversable, in rows where the trail (as wide as this frame measures
+        # it, or as remembered) is wider than the view: a wide trail runs off both borders
+        # there as it should, while a field called traversable runs off them everywhere.
+        trail_w = rows.width_m if rows.n_width_rows else (prior_width_m or 0.0)
+        if fill_fraction > cfg.max_ground_fill_fraction:
+            trail_w = 0.0
+        view_w = tab.view_width_m
+        at_border = 0
+        for k, lb_k, rb_k in zip(
+            tr.row_index, rows.left_at_border, rows.right_at_border, strict=True
+        ):
+            if not (lb_k and rb_k and view_w[k] < trail_w):
+                at_border += lb_k + rb_k
+        border_term = 1.0 - 0.5 * at_border / n
         plaus, implausible = trail_plausibility(
             cfg,
             width_m=rows.width_m,
             width_rows_fraction=rows.n_width_rows / n,
             prior_width_m=prior_width_m,
-            fill_fraction=fill / tab.cols.size,
+            fill_fraction=fill_fraction,
             seen_length_m=max(gxl) - min(gxl),
             pixel_confidence=pix_term if confidence is not None else None,
             start_row=tr.row_index[0],

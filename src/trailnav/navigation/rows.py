@@ -57,6 +57,8 @@ class _SizeTables:
     row_range: _I64  # 0 .. R
     # (row, weight): the sampled rows that judge the fill of the ground (_ground_area).
     ground_area: list[tuple[int, float]]
+    # [row]: the ground's width from the left to the right image border, m (0: not ground)
+    view_width_m: list[float]
 
 
 def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -> _SizeTables:
@@ -81,15 +83,15 @@ def _size_tables(cfg: GeometryConfig, camera: Camera, width: int, height: int) -
     in_range = valid & (np.nan_to_num(pts[:, 0], nan=np.inf) <= cfg.max_range_m)
     ground_left = _edge_ground(cam, rows_f, left)
     ground_right = _edge_ground(cam, rows_f, right)
+    view = np.array(
+        [gl[0][1] - gr[-1][1] for gl, gr in zip(ground_left, ground_right, strict=True)]
+    )
+    ok = np.array(
+        [gl[0][2] and gr[-1][2] for gl, gr in zip(ground_left, ground_right, strict=True)]
+    )
     return _SizeTables(
-        ground_area=_ground_area(
-            pts[:, 0],
-            in_range,
-            np.array(
-                [gl[0][1] - gr[-1][1] for gl, gr in zip(ground_left, ground_right, strict=True)]
-            ),
-            cfg.max_trail_width_m,
-        ),
+        ground_area=_ground_area(pts[:, 0], in_range, view, cfg.max_trail_width_m),
+        view_width_m=np.where(ok, view, 0.0).tolist(),
         cols=cols,
         col_slices=slices,
         rows_px=rows_f.tolist(),

@@ -145,6 +145,11 @@ class SceneConfig:
         assets: photo look: which split of the shipped panoramas and ground photographs the
             scene draws from, ``all``, ``train`` or ``heldout`` (fixed by name; see
             :mod:`trailnav.sim.photo`).
+        site: photo look: one place. The panorama, the two ground photographs of the grass,
+            the trail's surface photograph (one for every section) and its tint are
+            drawn from this number instead of the scene's seed, so scenes of different seeds
+            (trail shapes, objects, camera poses, light) are all the same site: what a robot
+            sees on its own trail on another day. None: every scene draws its own.
         no_trail: garden: the ground has no trail at all (a negative: a meadow, lawn or forest
             floor, everything below the horizon untraversable). The trail's centreline still
             gives the raster's extent, keeps objects off the camera's walk and carries the
@@ -187,6 +192,7 @@ class SceneConfig:
     sidewalk_width_m: float = 2.5
     car_density_per_m: float = 0.08
     assets: Assets = "all"
+    site: int | None = None
     no_trail: bool = False
     edge_overgrowth_m: float = 0.0
     two_track: bool = False
@@ -199,6 +205,8 @@ class SceneConfig:
         check_choice("domain", self.domain, typing.get_args(Domain))
         check_choice("look", self.look, typing.get_args(Look))
         check_choice("assets", self.assets, typing.get_args(Assets))
+        if self.site is not None:
+            check_int("site", self.site, lo=0)
         check_number("edge_overgrowth_m", self.edge_overgrowth_m, 0.0, 0.5)
         check_number("centre_strip_fraction", self.centre_strip_fraction, 0.05, 0.8)
         check_probability("trail_grass_blend", self.trail_grass_blend)

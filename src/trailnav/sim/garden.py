@@ -261,11 +261,21 @@ def _photo_tiles(name: str, shape: tuple[int, int], res: float, rng: np.random.G
 
 
 def _photo_grass(
-    rng: np.random.Generator, shape: tuple[int, int], res: float, split: ph.AssetSplit = "all"
+    rng: np.random.Generator,
+    shape: tuple[int, int],
+    res: float,
+    split: ph.AssetSplit = "all",
+    site: int | None = None,
 ) -> F32:
-    """Untraversable ground from two real photographs mixed by large-scale noise."""
+    """Untraversable ground from two real photographs mixed by large-scale noise.
+
+    The photographs are drawn from ``rng``, or from ``site`` where one is given.
+    """
     names = ph.ground_names("grass", split)
-    a, b = (names[int(i)] for i in rng.integers(0, len(names), 2))
+    picks = rng.integers(0, len(names), 2)
+    if site is not None:
+        picks = _rng(site, 52).integers(0, len(names), 2)
+    a, b = (names[int(i)] for i in picks)
     mix = tx.value_noise(rng, shape, 4.0 / res, 2)
     t = np.clip((mix - 0.5) * 3.0 + 0.5, 0, 1)[..., None]
     return _photo_tiles(a, shape, res, rng) * (1 - t) + _photo_tiles(b, shape, res, rng) * t
@@ -305,7 +315,7 @@ def _garden_rgb(
         grass[fy, fx] = pal[rng.integers(0, len(pal), n_fl)]
     prng = _rng(seed, 52)
     if cfg.look == "photo":
-        grass = _photo_grass(prng, (h, w), res, cfg.assets)
+        grass = _photo_grass(prng, (h, w), res, cfg.assets, cfg.site)
     border_rgb = tuple(float(v) for v in grass.reshape(-1, 3).mean(0))
 
     # trail surface per section
@@ -337,12 +347,21 @@ def _garden_rgb(
         # each section a real surface photo; sometimes tinted towards the grass beside it
         names = ph.ground_names("trail", cfg.assets, natural=cfg.natural_surfaces)
         g_mean = np.asarray(border_rgb, np.float32)
+        # a site has one surface photograph and one tint on every section
+        site = None
+        if cfg.site is not None:
+            srng = _rng(cfg.site, 53)
+            site = (int(srng.integers(0, len(names))), srng.random() < 0.35, srng.uniform(0.3, 0.8))
         for k in range(len(ends)):
-            tex = _photo_tiles(names[int(prng.integers(0, len(names)))], (h, w), res, prng)
+            pick = int(prng.integers(0, len(names)))
+            tex = _photo_tiles(names[pick if site is None else site[0]], (h, w), res, prng)
             m = sec == k + 1
-            if prng.random() < 0.35:
+            tinted, blend = prng.random() < 0.35, None
+            if site is not None:
+                tinted, blend = site[1], site[2]
+            if tinted:
                 t_mean = tex[m].mean(0) if m.any() else g_mean
-                blend = prng.uniform(0.3, 0.8)
+                blend = prng.uniform(0.3, 0.8) if blend is None else blend
                 tex *= 1.0 + blend * (g_mean / np.maximum(t_mean, 1.0) - 1.0)
             surf[m] = tex[m]
             light[k + 1] = tex[m].mean(0) if m.any() else light[k + 1]

@@ -60,6 +60,8 @@ class GenerateConfig:
         randomize: domain randomisation of scenes and cameras (off: default configs).
         assets: garden photo look: the split of the shipped panoramas and ground photographs
             (``all``, ``train`` or ``heldout``; see :mod:`trailnav.sim.photo`).
+        site: garden photo look: every scene is this one place (``SceneConfig.site``: the
+            same panorama and ground photographs), else (None) each scene draws its own.
         negative_fraction: garden: this fraction of the frames (rounded to whole frames) shows
             ground with no trail at all (meadows, lawns, forest floors; every ground pixel
             untraversable). They have no path boxes (``negative_boxes`` still adds grass and
@@ -94,6 +96,7 @@ class GenerateConfig:
     randomize: bool = True
     workers: int = 1
     assets: Literal["all", "train", "heldout"] = "all"
+    site: int | None = None
     negative_fraction: float = 0.0
     meadow_fraction: float = 0.0
     off_trail_fraction: float = 0.0
@@ -130,6 +133,8 @@ class GenerateConfig:
         )
         check_fields(self, check_bool, "negative_boxes", "randomize")
         check_choice("assets", self.assets, ("all", "train", "heldout"))
+        if self.site is not None:
+            check_int("site", self.site, lo=0)
         check_fields(
             self, check_probability, "negative_fraction", "meadow_fraction", "off_trail_fraction"
         )
@@ -154,7 +159,7 @@ def _scene_plan(cfg: GenerateConfig, k: int, negative: bool = False) -> dict[str
     meadow = False
     if cfg.domain == "garden":
         trail = TrailConfig(length_m=30.0)
-        scene = SceneConfig(domain="garden", look=cfg.look, assets=cfg.assets)
+        scene = SceneConfig(domain="garden", look=cfg.look, assets=cfg.assets, site=cfg.site)
         if r:
             wmin = _u(rng, 0.5, 1.1)
             trail = dataclasses.replace(

@@ -204,7 +204,7 @@ def build_scene(
     pano: str | None = None
     if cfg.look == "photo" and cfg.domain == "garden":
         names = ph.panorama_names(cfg.assets)
-        pano = names[int(_rng(seed, 90).integers(0, len(names)))]
+        pano = names[int(_rng(seed if cfg.site is None else cfg.site, 90).integers(0, len(names)))]
         if rgb:  # haze towards the panorama's own horizon colour
             band = ph.panorama(pano).rgb[-8:].reshape(-1, 3).mean(0)
             sky["hor"] = tuple(float(v) for v in band)

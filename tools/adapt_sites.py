@@ -1,0 +1,165 @@
+r"""A robot learning its own trail from one walk, site by site, on the ``heldout`` look.
+
+For each site N (``--site N``: one place, the same panorama and ground photographs in every
+scene, all from the ``heldout`` split the bundled model never saw), the tool runs what a user
+runs, as commands:
+
+1. one walk recorded along trail seed ``500 + N`` with perfect perception::
+
+       trailnav sim --perception oracle --look photo --assets heldout --site N --seed 500+N \
+           --trails 1 --speeds 0.6 --record DIR/siteN/walk.mcap
+
+2. ``trailnav adapt --bag DIR/siteN/walk.mcap --out DIR/siteN/adapt`` (plus ``--camvid`` where
+   given);
+3. 100 fresh frames of that site, on trails and from camera poses the walk never saw::
+
+       trailnav generate --domain garden --look photo --assets heldout --site N --n 100 \
+           --seed 9000+N --out DIR/siteN/fresh
+
+4. ``trailnav eval`` of the bundled int8 model and the adapted int8 model on those frames and
+   on the development photos (``tests/data/real_photos``: what the site's model still knows of
+   other ground, and its false trail on ground without a path);
+5. with ``--closed-loop T``: ``trailnav sim --perception model --model M --look photo --assets
+   heldout --site N --trails T --seed 600 --speeds 0.6`` for both models.
+
+Printed: one row per site and the mean; written: ``DIR/sites.json``. Run from the repository
+root with the project's environment (about 5 minutes a site on 2 cores, 4 more with
+``--closed-loop 20``)::
+
+    .venv/bin/python tools/adapt_sites.py --sites 0 1 2 3 4 --out runs/adapt_sites \
+        --closed-loop 20 --camvid ../shared/data/camvid
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+BUNDLED = REPO / "src" / "trailnav" / "models" / "bundled_int8.onnx"
+PHOTOS = REPO / "tests" / "data" / "real_photos"
+
+
+def trailnav(*args: str | Path, log: Path) -> None:
+    """Run one trailnav command, its output appended to ``log``; stop on failure."""
+    cmd = [sys.executable, "-m", "trailnav", *map(str, args)]
+    with log.open("a") as f:
+        f.write("$ " + " ".join(cmd[2:]) + "\n")
+        f.flush()
+        rc = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT)
+    if rc != 0:
+        raise SystemExit(f"{' '.join(cmd[2:])} failed (exit {rc}); see {log}")
+
+
+def evaluate(model: Path, data: Path, out: Path, log: Path) -> dict[str, Any]:
+    """``trailnav eval --json``: traversable IoU (pooled and per image) and false trail."""
+    trailnav("eval", "--model", model, "--data", data, "--json", out, log=log)
+    d = json.loads(out.read_text())
+    ft = d.get("false_trail")
+    return {
+        "traversable_iou": d["iou"].get("traversable"),
+        "per_image_traversable_iou": (d.get("mean_image_iou") or {}).get("traversable"),
+        "false_trail": ft.get("pooled") if isinstance(ft, dict) else ft,
+    }
+
+
+def closed_loop(model: Path, site: int, trails: int, out: Path, log: Path) -> dict[str, Any]:
+    """Success and failures of ``trails`` runs at the site, 0.6 m/s, the improved filter."""
+    trailnav(
+        "sim", "--perception", "model", "--model", model, "--look", "photo",
+        "--assets", "heldout", "--site", site, "--trails", trails, "--seed", 600,
+        "--speeds", 0.6, "--filters", "improved", "--workers", 2, "--quiet",
+        "--out", out, "--json", out / "summary.json", log=log,
+    )  # fmt: skip
+    groups = json.loads((out / "summary.json").read_text())["groups"]
+    g = groups[0]
+    return {k: g.get(k) for k in ("trails", "successes", "success_rate", "outcomes")}
+
+
+def run_site(site: int, root: Path, args: argparse.Namespace) -> dict[str, Any]:
+    """Walk, adapt, generate, evaluate (and drive) at one site."""
+    d = root / f"site{site}"
+    d.mkdir(parents=True, exist_ok=True)
+    log = d / "commands.log"
+    t0 = time.perf_counter()
+    walk = d / "walk.mcap"
+    if not walk.exists():
+        trailnav(
+            "sim", "--perception", "oracle", "--look", "photo", "--assets", "heldout",
+            "--site", site, "--seed", 500 + site, "--trails", 1, "--speeds", 0.6,
+            "--quiet", "--out", d / "walk_run", "--record", walk, log=log,
+        )  # fmt: skip
+    adapted = d / "adapt" / "model_int8.onnx"
+    t1 = time.perf_counter()
+    if not adapted.exists():
+        extra = ["--camvid", args.camvid] if args.camvid else []
+        trailnav("adapt", "--bag", walk, "--out", d / "adapt", "--quiet", *extra, log=log)
+    t2 = time.perf_counter()
+    fresh = d / "fresh"
+    if not fresh.exists():
+        trailnav(
+            "generate", "--domain", "garden", "--look", "photo", "--assets", "heldout",
+            "--site", site, "--n", 100, "--seed", 9000 + site, "--out", fresh, "--quiet",
+            log=log,
+        )  # fmt: skip
+    row: dict[str, Any] = {"site": site, "adapt_s": round(t2 - t1, 1)}
+    for name, model in (("bundled", BUNDLED), ("adapted", adapted)):
+        row[name] = {
+            "fresh": evaluate(model, fresh, d / f"eval_fresh_{name}.json", log),
+            "dev_photos": evaluate(model, PHOTOS, d / f"eval_dev_{name}.json", log),
+        }
+        if args.closed_loop:
+            row[name]["closed_loop"] = closed_loop(
+                model, site, args.closed_loop, d / f"loop_{name}", log
+            )
+    row["seconds"] = round(time.perf_counter() - t0, 1)
+    return row
+
+
+def _f(v: float | None) -> str:
+    return "-" if v is None else f"{v:.3f}"
+
+
+def main() -> None:
+    """Run the sites, print the table, write ``OUT/sites.json``."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--sites", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    p.add_argument("--out", type=Path, default=Path("runs/adapt_sites"))
+    p.add_argument("--closed-loop", type=int, default=0, metavar="T", help="trails a model")
+    p.add_argument("--camvid", type=Path, help="CamVid root mixed into the fine-tune")
+    args = p.parse_args()
+    rows = [run_site(s, args.out, args) for s in args.sites]
+    (args.out / "sites.json").write_text(json.dumps(rows, indent=1))
+    print(
+        "| site | fresh IoU bundled | fresh IoU adapted | gain | dev pooled bundled / adapted "
+        "| dev false trail bundled / adapted | closed loop bundled / adapted | adapt s |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        b, a = r["bundled"], r["adapted"]
+        gain = a["fresh"]["traversable_iou"] - b["fresh"]["traversable_iou"]
+        loop = "-"
+        if "closed_loop" in b:
+            loop = (
+                f"{b['closed_loop']['success_rate']:.0%} / {a['closed_loop']['success_rate']:.0%}"
+            )
+        print(
+            f"| {r['site']} | {_f(b['fresh']['traversable_iou'])} | "
+            f"{_f(a['fresh']['traversable_iou'])} | {gain:+.3f} | "
+            f"{_f(b['dev_photos']['traversable_iou'])} / {_f(a['dev_photos']['traversable_iou'])} "
+            f"| {_f(b['dev_photos']['false_trail'])} / {_f(a['dev_photos']['false_trail'])} "
+            f"| {loop} | {r['adapt_s']:.0f} |"
+        )
+    n = len(rows)
+    mb = sum(r["bundled"]["fresh"]["traversable_iou"] for r in rows) / n
+    ma = sum(r["adapted"]["fresh"]["traversable_iou"] for r in rows) / n
+    print(f"mean fresh IoU over {n} sites: bundled {mb:.3f}, adapted {ma:.3f} ({ma - mb:+.3f})")
+
+
+if __name__ == "__main__":
+    main()
