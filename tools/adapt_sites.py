@@ -58,7 +58,8 @@ def trailnav(*args: str | Path, log: Path) -> None:
 
 def evaluate(model: Path, data: Path, out: Path, log: Path) -> dict[str, Any]:
     """``trailnav eval --json``: traversable IoU (pooled and per image) and false trail."""
-    trailnav("eval", "--model", model, "--data", data, "--json", out, log=log)
+    if not out.exists():  # a folder's results are kept: a rerun adds sites, redoes nothing
+        trailnav("eval", "--model", model, "--data", data, "--json", out, log=log)
     d = json.loads(out.read_text())
     ft = d.get("false_trail")
     return {
@@ -70,12 +71,13 @@ def evaluate(model: Path, data: Path, out: Path, log: Path) -> dict[str, Any]:
 
 def closed_loop(model: Path, site: int, trails: int, out: Path, log: Path) -> dict[str, Any]:
     """Success and failures of ``trails`` runs at the site, 0.6 m/s, the improved filter."""
-    trailnav(
-        "sim", "--perception", "model", "--model", model, "--look", "photo",
-        "--assets", "heldout", "--site", site, "--trails", trails, "--seed", 600,
-        "--speeds", 0.6, "--filters", "improved", "--workers", 2, "--quiet",
-        "--out", out, "--json", out / "summary.json", log=log,
-    )  # fmt: skip
+    if not (out / "summary.json").exists():
+        trailnav(
+            "sim", "--perception", "model", "--model", model, "--look", "photo",
+            "--assets", "heldout", "--site", site, "--trails", trails, "--seed", 600,
+            "--speeds", 0.6, "--filters", "improved", "--workers", 2, "--quiet",
+            "--out", out, "--json", out / "summary.json", log=log,
+        )  # fmt: skip
     groups = json.loads((out / "summary.json").read_text())["groups"]
     g = groups[0]
     return {k: g.get(k) for k in ("trails", "successes", "success_rate", "outcomes")}
