@@ -39,10 +39,10 @@ import numpy as np
 
 from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera
 from trailnav.config import CameraConfig
+from trailnav.experiments.grid import ExperimentConfig, cell_setup
+from trailnav.experiments.walkbag import MIN_RECORD_SIZE_PX, record_walk
 from trailnav.io.walk import read_walk
 from trailnav.segmentation.backends import load_segmenter
-from trailnav.sim.experiment import ExperimentConfig, cell_setup
-from trailnav.sim.walkbag import MIN_RECORD_SIZE_PX, record_walk
 from trailnav.sim.world import FrameRecord, run_closed_loop
 
 NEAR_M = 1.0

@@ -21,7 +21,7 @@ import collections
 import re
 from dataclasses import replace
 
-from trailnav.sim.experiment import ExperimentConfig, cell_setup, model_segmenter
+from trailnav.experiments.grid import ExperimentConfig, cell_setup, model_segmenter
 from trailnav.sim.world import FrameRecord, run_closed_loop
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from helpers.benchrows import check_planner_rows
 from trailnav.cli.main import main
-from trailnav.sim.experiment import wilson_interval
+from trailnav.experiments.grid import wilson_interval
 
 
 def test_sim_grid_writes_every_output(tmp_path):
@@ -69,16 +69,16 @@ def test_sim_video_records_one_run(tmp_path):
 def test_sim_look_and_assets_go_into_the_grid_and_its_config(tmp_path, monkeypatch):
     import yaml
 
-    from trailnav.sim import experiment
+    from trailnav.experiments import grid
 
     scenes = []
-    real = experiment.run_closed_loop
+    real = grid.run_closed_loop
 
     def spy(*args, **kwargs):
         scenes.append(kwargs["scene_cfg"])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(experiment, "run_closed_loop", spy)
+    monkeypatch.setattr(grid, "run_closed_loop", spy)
     base = ["sim", "--trails", "2", "--speeds", "0.8", "--filters", "none", "--length", "2"]
     base += ["--quiet", "--workers", "1"]
     assert main([*base, "--out", str(tmp_path / "plain")]) == 0

@@ -13,8 +13,8 @@ from trailnav.config import NavigationConfig, load_yaml
 from trailnav.config.yamlfile import read_yaml
 from trailnav.data import BoxDataset, DatasetError, load_mapping, write_rgb
 from trailnav.errors import ConfigError
+from trailnav.experiments.grid import ExperimentConfig
 from trailnav.ros.config import NodeConfig
-from trailnav.sim.experiment import ExperimentConfig
 from trailnav.training.config import TrainConfig
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "trailnav"

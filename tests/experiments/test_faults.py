@@ -11,8 +11,8 @@ import pytest
 from trailnav.cli.main import main
 from trailnav.errors import ConfigError
 from trailnav.experiments import faults as fm
-from trailnav.sim import experiment as ex
-from trailnav.sim.experiment import ExperimentConfig
+from trailnav.experiments import grid as ex
+from trailnav.experiments.grid import ExperimentConfig
 from trailnav.sim.world import ClosedLoopConfig
 
 SHORT = ExperimentConfig(loop=replace(ClosedLoopConfig(), run_length_m=5.0))

@@ -13,8 +13,8 @@ pytest.importorskip("torch")
 from trailnav.config import FILTERS
 from trailnav.errors import ConfigError
 from trailnav.experiments import QUICK, run_paper_experiment
+from trailnav.experiments.grid import wilson_interval
 from trailnav.experiments.report import compare
-from trailnav.sim.experiment import wilson_interval
 
 TINY = replace(
     QUICK,

@@ -73,8 +73,8 @@ def test_status_text_outline_stays_on_its_glyphs() -> None:
 
 
 def test_demo_video_frame_writes_the_status_line_once(tmp_path, monkeypatch) -> None:
-    from trailnav.sim import video
-    from trailnav.sim.experiment import ExperimentConfig
+    from trailnav.experiments import video
+    from trailnav.experiments.grid import ExperimentConfig
     from trailnav.sim.world import ClosedLoopConfig
 
     texts: list[list[str]] = []

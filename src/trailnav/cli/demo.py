@@ -69,8 +69,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """Record one run, run the small comparison, write a summary."""
     from trailnav.cli.sim import fault_duration
     from trailnav.errors import ConfigError
-    from trailnav.sim.experiment import ExperimentConfig, markdown_table, run_grid, write_outputs
-    from trailnav.sim.video import record_run
+    from trailnav.experiments.grid import ExperimentConfig, markdown_table, run_grid, write_outputs
+    from trailnav.experiments.video import record_run
     from trailnav.sim.world import ClosedLoopConfig
 
     if not args.speed > 0:
@@ -95,7 +95,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         loop=replace(ClosedLoopConfig(), run_length_m=args.length),
     )
     if args.perception == "model":
-        from trailnav.sim.experiment import model_segmenter
+        from trailnav.experiments.grid import model_segmenter
 
         model_segmenter(base.model_path)  # a missing or bad model fails before anything runs
     res = record_run(base, out / "demo.mp4")

@@ -105,7 +105,7 @@ def cmd_faults(args: argparse.Namespace) -> int:
     from trailnav.config import load_yaml
     from trailnav.errors import ConfigError
     from trailnav.experiments.faults import QUICK_FAULT_MAP, FaultMapGrid, run_fault_map
-    from trailnav.sim.experiment import ExperimentConfig
+    from trailnav.experiments.grid import ExperimentConfig
 
     if args.docs_copy is not None:
         raise ConfigError("experiment faults: --docs-copy only applies to 'paper'")

@@ -130,7 +130,7 @@ def add_parser(sub: Any) -> None:
 def experiment_from_args(args: argparse.Namespace) -> Any:
     """ExperimentConfig from --config and the flags (flags win)."""
     from trailnav.config import load_yaml
-    from trailnav.sim.experiment import ExperimentConfig
+    from trailnav.experiments.grid import ExperimentConfig
 
     cfg = load_yaml(ExperimentConfig, args.config) if args.config else ExperimentConfig()
     top: dict[str, Any] = {}
@@ -180,13 +180,13 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
 
 def cmd_sim(args: argparse.Namespace) -> int:
     """Run the grid (or record one run with --video or --record) and print a summary."""
-    from trailnav.sim.experiment import markdown_table, run_grid, write_outputs
+    from trailnav.experiments.grid import markdown_table, run_grid, write_outputs
 
     cfg = experiment_from_args(args)
     if args.video and args.record:
         raise ConfigError("--video and --record each record one run: give one of them")
     if args.record:
-        from trailnav.sim.walkbag import record_walk
+        from trailnav.experiments.walkbag import record_walk
 
         res = record_walk(cfg, args.record)
         size_mb = args.record.stat().st_size / 1e6
@@ -196,7 +196,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         )
         return 0
     if args.video:
-        from trailnav.sim.video import record_run
+        from trailnav.experiments.video import record_run
 
         res = record_run(cfg, args.video)
         print(

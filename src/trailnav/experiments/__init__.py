@@ -1,4 +1,4 @@
-"""Experiments that reproduce the paper's results as numbers (``trailnav experiment``)."""
+"""The experiment harness: closed-loop grids, fault maps, the paper, reports, videos, walks."""
 
 from trailnav.experiments.paper import FULL, QUICK, PaperGrid, run_paper_experiment
 

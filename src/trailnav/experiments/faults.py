@@ -30,7 +30,7 @@ from trailnav.config import (
     to_dict,
 )
 from trailnav.errors import ConfigError
-from trailnav.sim.experiment import ExperimentConfig, run_grid, summarise
+from trailnav.experiments.grid import ExperimentConfig, run_grid, summarise
 
 __all__ = ["QUICK_FAULT_MAP", "FaultMapGrid", "fault_map_markdown", "run_fault_map"]
 

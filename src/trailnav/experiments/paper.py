@@ -42,11 +42,11 @@ from tqdm import tqdm
 import trailnav.training as tr
 from trailnav.config import FILTERS, load_yaml, to_dict
 from trailnav.errors import ConfigError
+from trailnav.experiments.grid import ExperimentConfig, run_grid, summarise
 from trailnav.experiments.report import write_report
 from trailnav.segmentation.backends import OnnxSegmenter
 from trailnav.sim.config import SceneConfig
 from trailnav.sim.dataset import GenerateConfig, generate
-from trailnav.sim.experiment import ExperimentConfig, run_grid, summarise
 from trailnav.sim.world import ClosedLoopConfig
 from trailnav.training.config import DataSourceConfig, TrainConfig
 from trailnav.training.datasets import open_source

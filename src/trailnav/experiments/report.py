@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from trailnav.config import FILTERS
-from trailnav.sim.experiment import plot_success
+from trailnav.experiments.grid import plot_success
 from trailnav.training.plots import plot_losses
 
 __all__ = ["compare", "write_report"]

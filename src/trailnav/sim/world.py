@@ -11,7 +11,7 @@ does.
 
 The navigation configuration is used as given: its controller speed is the speed asked for, and
 the filter's latency compensation is what the configuration says (the grid in
-:mod:`trailnav.sim.experiment` sets both per cell, so what a run saves is what ran).
+:mod:`trailnav.experiments.grid` sets both per cell, so what a run saves is what ran).
 
 A run succeeds when the body centre reaches ``run_length_m`` along the trail and stayed on the
 trail the whole way: ``|lateral offset from the centreline| <= local half-width +

@@ -28,9 +28,9 @@ from pathlib import Path
 from typing import Any
 
 from trailnav.camera import Camera
+from trailnav.experiments.grid import ExperimentConfig, cell_setup, model_segmenter
 from trailnav.io.bags import BagWriter, bag_format_of
 from trailnav.io.images import SinkError
-from trailnav.sim.experiment import ExperimentConfig, cell_setup, model_segmenter
 from trailnav.sim.robot import RobotState
 from trailnav.sim.world import FrameRecord, RunResult, run_closed_loop
 

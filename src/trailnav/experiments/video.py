@@ -17,8 +17,8 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from trailnav.experiments.grid import cell_setup, model_segmenter
 from trailnav.io.overlay import draw_overlay, open_video
-from trailnav.sim.experiment import cell_setup, model_segmenter
 from trailnav.sim.world import FrameRecord, run_closed_loop
 
 __all__ = ["record_run"]

@@ -1,6 +1,6 @@
 import pytest
 
-from trailnav.sim.experiment import wilson_interval
+from trailnav.experiments.grid import wilson_interval
 
 
 @pytest.mark.parametrize(
@@ -16,7 +16,7 @@ def test_run_grid_cache_resumes_an_interrupted_grid(tmp_path):
     """Finished runs are read back, a torn last line is ignored, only the rest is run."""
     from dataclasses import replace
 
-    from trailnav.sim.experiment import ExperimentConfig, run_grid
+    from trailnav.experiments.grid import ExperimentConfig, run_grid
     from trailnav.sim.world import ClosedLoopConfig
 
     cfg = ExperimentConfig(
@@ -37,7 +37,7 @@ def test_run_grid_cache_resumes_an_interrupted_grid(tmp_path):
 
 
 def test_every_run_of_a_grid_gets_the_grids_scene(monkeypatch):
-    from trailnav.sim import experiment as ex
+    from trailnav.experiments import grid as ex
     from trailnav.sim.config import SceneConfig
 
     seen = []
@@ -72,7 +72,7 @@ def test_saved_configs_are_the_configs_that_ran(monkeypatch, tmp_path):
     import yaml
 
     from trailnav.config import NavigationConfig, from_dict
-    from trailnav.sim import experiment as ex
+    from trailnav.experiments import grid as ex
     from trailnav.sim.world import ClosedLoopConfig
 
     ran = {}
