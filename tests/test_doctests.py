@@ -2,8 +2,9 @@
 
 Every module under ``src/trailnav`` is read (not imported) and each one whose docstrings hold
 an example that runs is tested; nothing is listed by hand. Only the modules that import ROS
-(``rospy``, ``rclpy``: the nodes and the ROS benchmarks in ``trailnav/ros/``) are skipped, with
-the reason, where that client library is not importable; every other module must import.
+(``rospy``, ``rclpy``: the nodes in ``trailnav/ros/``, the ROS benchmarks in ``trailnav/bench/``)
+are skipped, with the reason, where that client library is not importable; every other module
+must import.
 """
 
 from __future__ import annotations

@@ -5,10 +5,12 @@ Layers, lowest first (a module may import its own package and any lower layer):
 0. ``errors``, ``types``: names every layer shares.
 1. ``config``; 2. ``camera``; 3. ``trailnav`` itself (the package's ``__init__``).
 4. ``data``, ``segmentation``, ``navigation``, ``io``: datasets, segmenters, the planner, I/O.
-5. ``sim``, ``training``: the simulator and the training loop, built on layer 4.
-6. ``bench``, ``experiments``, ``runner``, ``adapt``: benchmarks, experiment grids, the replay
-   runner, learning a site from one walk.
-7. ``ros``: the ROS 1 and ROS 2 nodes (the only package that imports ROS).
+5. ``sim``, ``training``: the simulator (the world: trail, scene, renderer, robot, closed loop)
+   and the training loop, built on layer 4.
+6. ``runner``, ``ros``, ``adapt``: the replay runner, the ROS 1 and ROS 2 nodes (the only
+   package that imports ROS at module level), learning a site from one walk.
+7. ``bench``, ``experiments``: the benchmarks (the ROS ones included) and the experiment
+   harness (grids, fault maps, the paper, reports, videos, recorded walks).
 8. ``cli``; 9. ``__main__``.
 
 An import inside a function is allowed in ``cli`` (each subcommand loads what it runs) and,
@@ -36,11 +38,11 @@ LAYERS = {
     "io": 4,
     "sim": 5,
     "training": 5,
-    "bench": 6,
-    "experiments": 6,
     "runner": 6,
+    "ros": 6,
     "adapt": 6,
-    "ros": 7,
+    "bench": 7,
+    "experiments": 7,
     "cli": 8,
     "__main__": 9,
 }

@@ -168,14 +168,15 @@ def test_bench_pipeline_reports_both_rates_and_their_ratio(tmp_path, tiny_onnx_m
 
 
 @pytest.mark.parametrize(
-    ("target", "module", "words"),
+    ("target", "modules", "words"),
     [
-        ("ros", "trailnav.ros.bench", "bench ros needs rospy"),
-        ("ros2", "trailnav.ros.bench2", "bench ros2 needs rclpy"),
+        ("ros", ("rospy",), "bench ros needs rospy"),
+        ("ros2", ("rclpy", "trailnav.ros.node2"), "bench ros2 needs rclpy"),
     ],
 )
-def test_bench_ros_without_ros_says_what_to_install(target, module, words, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, module, None)  # importing it raises ImportError
+def test_bench_ros_without_ros_says_what_to_install(target, modules, words, monkeypatch, capsys):
+    for module in modules:  # the client library (and a node module already loaded) is missing
+        monkeypatch.setitem(sys.modules, module, None)  # importing it raises ImportError
     assert main(["bench", target, "--seconds", "1"]) == 1
     err = capsys.readouterr().err
     assert words in err and ("apt-get install" in err if target == "ros" else "pip install" in err)

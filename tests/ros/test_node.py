@@ -54,7 +54,7 @@ def publish_until(
 
 @pytest.fixture(scope="module")
 def ros_env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, str]]:
-    from trailnav.ros.bench import roscore
+    from trailnav.bench.ros1 import roscore
 
     with roscore(str(tmp_path_factory.mktemp("ros_home"))) as env:
         os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_IP", "ROS_HOSTNAME")})
@@ -421,7 +421,7 @@ def test_a_restarted_master_makes_the_node_exit_with_the_reason(tmp_path, tiny_o
     so and exits non-zero (for roslaunch respawn / systemd), after a zero Twist."""
     import rosgraph
 
-    from trailnav.ros.bench import _free_port, loopback_env
+    from trailnav.bench.ros1 import _free_port, loopback_env
 
     port = _free_port()
     env = loopback_env(port, str(tmp_path))

@@ -133,9 +133,12 @@ def _bench_ros(
 
     try:
         if target == "ros":
-            from trailnav.ros.bench import bench_ros as bench
+            from trailnav.bench.ros1 import bench_ros as bench
+            from trailnav.bench.ros1 import require_ros
         else:
-            from trailnav.ros.bench2 import bench_ros2 as bench
+            from trailnav.bench.ros2 import bench_ros2 as bench
+            from trailnav.bench.ros2 import require_ros
+        require_ros()
     except ImportError as err:
         raise ConfigError(f"bench {target} needs " + _ROS_MISSING[target].format(err=err)) from err
     return bench(

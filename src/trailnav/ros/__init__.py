@@ -1,4 +1,4 @@
-"""The ROS 1 and ROS 2 nodes and their benchmarks: the only package that imports rospy or rclpy."""
+"""The ROS 1 and ROS 2 nodes: the only package that imports rospy or rclpy at module level."""
 
 __all__ = ["NodeConfig"]
 

@@ -1,6 +1,6 @@
 """``trailnav bench ros2``: camera image published -> Twist received, over real DDS.
 
-As ``bench ros`` (:mod:`trailnav.ros.bench`) for ROS 2: the trailnav node runs as a separate
+As ``bench ros`` (:mod:`trailnav.bench.ros1`) for ROS 2: the trailnav node runs as a separate
 process (``python -m trailnav ros2``), this process is the camera and the listener, both on a
 ``ROS_DOMAIN_ID`` of their own with discovery limited to localhost. Frames are published with
 the best-effort QoS of a camera driver (keep last 1), stamped when published; Twists and statuses
@@ -9,6 +9,10 @@ whole frame). Rows are named as ``bench ros``'s with a ``ros2_`` prefix, so
 ``bench ros --ros2-python`` can report both from one run; each rate also says what became of
 every frame published: answered, dropped as stale, replaced by a newer one, lost on the way
 (reported by Fast DDS) or unaccounted (gone without a trace).
+
+rclpy (through :mod:`trailnav.ros.node2`, which preloads its middleware) and the message
+packages are imported by the functions that use them (only :mod:`trailnav.ros` imports ROS at
+module level): :func:`require_ros` fails at once where they are missing.
 """
 
 from __future__ import annotations
@@ -26,16 +30,24 @@ from typing import Any
 
 import numpy as np
 
+from trailnav.bench.latency import baseline_rows, latencies, rate_rows, wait_until
 from trailnav.errors import TrailnavError
 from trailnav.ros.config import use_large_frame_profile
-from trailnav.ros.latency import baseline_rows, latencies, rate_rows, wait_until
-from trailnav.ros.node2 import SENSOR_QOS, rclpy  # the middleware is preloaded there
 from trailnav.sim.frames import trail_images
 
-__all__ = ["bench_ros2"]
+__all__ = ["bench_ros2", "require_ros"]
 
 _NS = "trailnav_bench2"
 _DRAIN_S = 0.3  # between warm-up and window: the warm-up's last frames are answered or dropped
+
+
+def require_ros() -> None:
+    """Import the ROS 2 node's module: rclpy, after its middleware preload, and the messages.
+
+    Raises:
+        ImportError: rclpy or a message package is not installed.
+    """
+    import trailnav.ros.node2  # noqa: F401
 
 
 def bench_ros2(
@@ -67,11 +79,15 @@ def bench_ros2(
 
     Raises:
         TrailnavError: the node did not come up, or no command came back.
+        ImportError: rclpy or a message package is not installed.
     """
+    require_ros()  # first: the middleware is preloaded before rclpy is imported
     from geometry_msgs.msg import Twist
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
     from std_msgs.msg import String
+
+    from trailnav.ros.node2 import SENSOR_QOS, rclpy  # the middleware is preloaded there
 
     w, h = size
     frames = trail_images(12, (w, h))

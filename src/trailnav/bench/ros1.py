@@ -17,6 +17,10 @@ command, and the latency growth (median of the last third of the window minus th
 third): a node that queues frames instead of taking the newest shows a growing latency at a
 rate above what it can process. The baseline is the pipeline's own per-frame time on the same
 frames, measured in this process before the node starts.
+
+rospy and the message packages are imported by the functions that use them (only
+:mod:`trailnav.ros` imports ROS at module level): :func:`require_ros` fails at once where they
+are missing.
 """
 
 from __future__ import annotations
@@ -35,19 +39,27 @@ from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
-import rospy
-from geometry_msgs.msg import Twist
-from sensor_msgs.msg import Image
-from std_msgs.msg import String
 
+from trailnav.bench.latency import baseline_rows, latencies, rate_rows, wait_until
 from trailnav.errors import TrailnavError
-from trailnav.ros.latency import baseline_rows, latencies, rate_rows, wait_until
 from trailnav.sim.frames import trail_images
 
-__all__ = ["bench_ros", "roscore"]
+__all__ = ["bench_ros", "require_ros", "roscore"]
 
 _NS = "trailnav_bench"
 _DRAIN_S = 0.3  # between warm-up and window: the warm-up's last frames are answered or dropped
+
+
+def require_ros() -> None:
+    """Import rospy and the message packages the benchmark uses.
+
+    Raises:
+        ImportError: one of them is not installed.
+    """
+    import rospy  # noqa: F401
+    from geometry_msgs.msg import Twist  # noqa: F401
+    from sensor_msgs.msg import Image  # noqa: F401
+    from std_msgs.msg import String  # noqa: F401
 
 
 def _free_port() -> int:
@@ -108,6 +120,10 @@ class _Listener:
     """Arrival times of the node's Twists and its command statuses."""
 
     def __init__(self, cmd_topic: str, status_topic: str) -> None:
+        import rospy
+        from geometry_msgs.msg import Twist
+        from std_msgs.msg import String
+
         self.lock = threading.Lock()
         self.twists: list[float] = []
         self.status: list[dict[str, Any]] = []
@@ -116,12 +132,12 @@ class _Listener:
             rospy.Subscriber(status_topic, String, self._on_status, queue_size=1000),
         ]
 
-    def _on_twist(self, _msg: Twist) -> None:
+    def _on_twist(self, _msg: Any) -> None:
         t = time.time()
         with self.lock:
             self.twists.append(t)
 
-    def _on_status(self, msg: String) -> None:
+    def _on_status(self, msg: Any) -> None:
         d = json.loads(msg.data)
         with self.lock:
             self.status.append(d)
@@ -136,7 +152,10 @@ class _Listener:
             return list(self.twists), list(self.status)
 
 
-def _image(img: np.ndarray, stamp_s: float) -> Image:
+def _image(img: np.ndarray, stamp_s: float) -> Any:
+    import rospy
+    from sensor_msgs.msg import Image
+
     m = Image()
     m.header.stamp = rospy.Time.from_sec(stamp_s)
     m.height, m.width = img.shape[:2]
@@ -170,13 +189,18 @@ def bench_ros(
         ``latency_growth_ms_<R>hz``, ``node_median_ms_<R>hz`` (frame received by the node to
         its command published), ``commands_per_frame_<R>hz``,
         ``latency_ratio_<R>hz`` (median / baseline), and what became of the frames published
-        (:func:`~trailnav.ros.latency.rate_rows`):
+        (:func:`~trailnav.bench.latency.rate_rows`):
         ``frames_{sent,answered,dropped_stale,replaced,unaccounted}_<R>hz`` and
         ``frames_accounted_<R>hz``.
 
     Raises:
         TrailnavError: roscore or the node did not come up, or no command came back.
+        ImportError: rospy or a message package is not installed.
     """
+    require_ros()
+    import rospy
+    from sensor_msgs.msg import Image
+
     w, h = size
     frames = trail_images(12, (w, h))
     out = baseline_rows(model, frames, threads, rates_hz)
