@@ -46,10 +46,20 @@ def test_runtime_commands_import_neither_the_simulator_nor_scipy():
 
 
 def test_a_simulated_source_loads_the_simulator_when_asked_for():
-    from trailnav.runner import open_source
-
-    source = open_source("sim:3", fps=4.0)
-    assert type(source).__module__ == "trailnav.sim.source"
+    code = "\n".join(
+        [
+            "import sys",
+            "from trailnav.cli.run import open_run_source",
+            "from trailnav.io.sources import registered_schemes",
+            "before = registered_schemes(), 'trailnav.sim' in sys.modules",
+            "source = open_run_source('sim:3', fps=4.0)",
+            "print(before, registered_schemes(), type(source).__module__)",
+        ]
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], check=True, capture_output=True, text=True
+    ).stdout
+    assert out.splitlines()[-1] == "([], False) ['sim'] trailnav.sim.source"
 
 
 def data_files(package: Path) -> set[str]:

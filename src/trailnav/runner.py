@@ -2,13 +2,18 @@
 
 ``trailnav run`` is this module's command line; from Python::
 
+    from trailnav.io import open_source
     from trailnav.navigation import NavigationPipeline
-    from trailnav.runner import open_source, replay
+    from trailnav.runner import replay
     from trailnav.segmentation import load_segmenter
 
     pipeline = NavigationPipeline(load_segmenter(""))          # the bundled int8 model
     result = replay(open_source("walk.mp4"), pipeline, Path("runs/walk"))
     print(result.summary["statuses"], result.rc)
+
+A simulated source, ``sim:SEED``, opens once :mod:`trailnav.sim.source` is imported (it
+registers the scheme; ``trailnav run`` imports it when asked for one): this module does not
+depend on the simulator.
 
 Every frame's command goes to ``commands.csv`` / ``commands.json``; the annotated frames to
 ``overlay.mp4``; optionally the images and Twists to a ROS 1 bag (``out.bag``) or a ROS 2 MCAP
@@ -40,7 +45,6 @@ from tqdm import tqdm
 
 from trailnav.errors import TrailnavError
 from trailnav.io import SourceError
-from trailnav.io import open_source as open_io_source
 from trailnav.io.images import SinkError
 from trailnav.io.overlay import annotate
 from trailnav.io.sinks import BagSink, CommandLog, VideoSink, json_safe, write_json
@@ -56,7 +60,6 @@ __all__ = [
     "Replay",
     "check_out",
     "commit_outputs",
-    "open_source",
     "prepare_out",
     "replay",
 ]
@@ -68,31 +71,6 @@ OUTPUTS = (
 )  # fmt: skip
 BAG_NAMES = {"ros1": "out.bag", "mcap": "out_mcap"}
 STAGING_PREFIX = ".trailnav-partial-"  # OUT/.trailnav-partial-XXXX: outputs being written
-
-
-def open_source(spec: str | Path, topic: str | None = None, fps: float = 4.0) -> FrameSource:
-    """Any frame source by name, the simulator included.
-
-    ``sim:SEED`` is the simulator's camera along trail SEED; anything else is what
-    :func:`trailnav.io.open_source` opens (image folder, video, bag, ``realsense``).
-
-    Raises:
-        SourceError: the name is of no known kind, or its file does not exist.
-    """
-    text = str(spec)
-    if text.startswith("sim:"):
-        try:
-            seed = int(text[4:])
-        except ValueError:
-            raise SourceError(f"{text}: expected sim:SEED with an integer seed") from None
-        try:  # the simulator (and its scipy) only when a simulated source is asked for
-            from trailnav.sim.source import SimSource
-        except ImportError as err:
-            raise SourceError(
-                f"{text}: the simulator needs the 'sim' extra (pip install 'trailnav[sim]'): {err}"
-            ) from err
-        return SimSource(seed, fps=fps)
-    return open_io_source(spec, topic=topic, fps=fps)
 
 
 def check_out(out: Path, source: FrameSource) -> None:

@@ -127,6 +127,19 @@ def test_bad_inputs_fail_before_any_command(tmp_path, frame_folder, tiny_onnx_mo
     assert not (out / "commands.csv").exists()  # nothing was sent
 
 
+def test_a_simulated_source_without_the_simulator_says_what_to_install(
+    tmp_path, monkeypatch, capsys
+):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "trailnav.sim.source", None)  # importing it fails
+    out = tmp_path / "out"
+    assert main(["run", "--source", "sim:3", "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "sim:3: the simulator needs the 'sim' extra (pip install 'trailnav[sim]')" in err
+    assert not out.exists()
+
+
 def test_source_dying_midway_ends_with_zero_velocity(tmp_path, frame_folder, tiny_onnx_model):
     (frame_folder / "0005.png").write_bytes(b"not a png any more")
     out = tmp_path / "out"

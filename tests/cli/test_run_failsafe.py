@@ -167,8 +167,9 @@ def test_an_out_that_holds_the_source_is_refused_before_anything_is_touched(
     assert f"--out {d}" in err and str(src) in err and "Traceback" not in err
     assert {p.name: p.read_bytes() for p in d.iterdir()} == before  # nothing written or removed
     # The same through a path that names the folder another way, and from Python.
+    from trailnav.io import open_source
     from trailnav.io.images import SinkError
-    from trailnav.runner import open_source, replay
+    from trailnav.runner import replay
 
     assert main(["run", "--source", str(src), "--out", str(d / ".." / "d"), *model]) == 1
     with pytest.raises(SinkError, match="source"):

@@ -4,9 +4,9 @@ import pytest
 
 from helpers.bagtools import compressed_msg, image_msg, write_ros1_bag, write_ros2_bag
 from trailnav.io import BagSource, ImageFolderSource, SourceError, VideoSource, open_source
+from trailnav.io import sources as io_sources
 from trailnav.io.images import decode_ros_image
-from trailnav.runner import open_source as open_any_source
-from trailnav.sim.source import SimSource
+from trailnav.sim.source import SimSource  # registers sim:SEED
 
 
 def frames(n: int = 3, h: int = 24, w: int = 32) -> list[np.ndarray]:
@@ -148,7 +148,7 @@ def test_decode_handles_padded_rows_and_mono():
 
 def test_sim_source_renders_a_seeded_trail_deterministically():
 
-    src = open_any_source("sim:3", fps=4.0)
+    src = open_source("sim:3", fps=4.0)
     assert isinstance(src, SimSource) and src.name == "sim:3"
     short = SimSource(3, length_m=1.0, speed_m_s=0.5, fps=4.0, size=(160, 120))
     a, b = list(short), list(short)
@@ -158,7 +158,24 @@ def test_sim_source_renders_a_seeded_trail_deterministically():
     assert all(np.array_equal(x.image, y.image) for x, y in zip(a, b, strict=True))
     assert not np.array_equal(a[0].image, a[-1].image)  # the camera moves along the trail
     with pytest.raises(SourceError, match="sim:SEED"):
-        open_any_source("sim:three")
+        open_source("sim:three")
+
+
+def test_a_registered_scheme_opens_its_sources_and_others_stay_paths(tmp_path, monkeypatch):
+    monkeypatch.setattr(io_sources, "_OPENERS", dict(io_sources._OPENERS))
+    cv2.imwrite(str(tmp_path / "f.png"), frames(1)[0])
+    opened = []
+
+    def opener(spec, fps):
+        opened.append((spec, fps))
+        return ImageFolderSource(tmp_path, fps)
+
+    io_sources.register_source("test", opener)
+    assert "test" in io_sources.registered_schemes() and "sim" in io_sources.registered_schemes()
+    src = open_source("test:a:b", fps=2.0)
+    assert isinstance(src, ImageFolderSource) and opened == [("test:a:b", 2.0)]
+    with pytest.raises(SourceError, match="other:1: no such file or folder"):
+        open_source("other:1")  # no scheme registered: a path, which does not exist
 
 
 def test_realsense_without_pyrealsense2_says_what_to_install():

@@ -9,12 +9,13 @@ from pathlib import Path
 from typing import Any
 
 from trailnav.config import NavigationConfig, load_yaml
-from trailnav.io.sources import check_fps
+from trailnav.io.images import SourceError
+from trailnav.io.sources import FrameSource, check_fps, open_source
 from trailnav.navigation.pipeline import NavigationPipeline
-from trailnav.runner import check_out, open_source, replay
+from trailnav.runner import check_out, replay
 from trailnav.segmentation.backends import load_segmenter
 
-__all__ = ["add_parser", "cmd_run", "load_navigation_config"]
+__all__ = ["add_parser", "cmd_run", "load_navigation_config", "open_run_source"]
 
 EPILOG = """\
 examples:
@@ -92,6 +93,25 @@ PROVIDERS_HELP = (
 )
 
 
+def open_run_source(spec: str, topic: str | None = None, fps: float = 4.0) -> FrameSource:
+    """``--source``: what :func:`trailnav.io.open_source` opens, the simulator's ``sim:SEED`` too.
+
+    The simulator (and its scipy) is imported only when a simulated source is asked for; its
+    module registers the ``sim`` scheme.
+
+    Raises:
+        SourceError: the simulator is not installed, or the source cannot be opened.
+    """
+    if spec.startswith("sim:"):
+        try:
+            import trailnav.sim.source  # noqa: F401  (registers sim:SEED)
+        except ImportError as err:
+            raise SourceError(
+                f"{spec}: the simulator needs the 'sim' extra (pip install 'trailnav[sim]'): {err}"
+            ) from err
+    return open_source(spec, topic=topic, fps=fps)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     """Run the pipeline over the source; 0 when every frame was processed.
 
@@ -101,7 +121,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     # Everything that can be wrong with the inputs fails here, before any command is sent.
     check_fps(args.fps, "--fps")
     nav = load_navigation_config(args.config)
-    source = open_source(args.source, topic=args.topic, fps=args.fps)
+    source = open_run_source(args.source, topic=args.topic, fps=args.fps)
     check_out(args.out, source)
     pipeline = NavigationPipeline(load_segmenter(args.model, args.providers), nav)
     result = replay(

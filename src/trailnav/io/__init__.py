@@ -7,6 +7,7 @@ from trailnav.io.sources import (
     ImageFolderSource,
     VideoSource,
     open_source,
+    register_source,
 )
 
 __all__ = [
@@ -17,4 +18,5 @@ __all__ = [
     "VideoSource",
     "decode_ros_image",
     "open_source",
+    "register_source",
 ]

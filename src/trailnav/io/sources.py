@@ -5,12 +5,17 @@ itself (file order and a nominal rate for folders, the container's timestamps fo
 message header stamps for bags), so a replay is deterministic. Problems with the source are
 reported before the first frame where they can be (missing file, unknown topic) and raised as
 :class:`SourceError` naming the file.
+
+Sources that come from elsewhere are registered by scheme: :func:`register_source` makes
+:func:`open_source` open ``SCHEME:...`` with the given opener. The simulator registers
+``sim`` when :mod:`trailnav.sim.source` is imported (``trailnav run`` imports it when a
+``sim:SEED`` source is asked for), so this package does not depend on it.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -26,8 +31,11 @@ __all__ = [
     "FrameSource",
     "ImageFolderSource",
     "RealSenseSource",
+    "SourceOpener",
     "VideoSource",
     "open_source",
+    "register_source",
+    "registered_schemes",
 ]
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
@@ -258,16 +266,39 @@ class RealSenseSource:
             pipe.stop()
 
 
+SourceOpener = Callable[[str, float], FrameSource]
+"""Opens a registered source: ``opener(spec, fps)``, ``spec`` the whole ``SCHEME:...`` text."""
+
+_OPENERS: dict[str, SourceOpener] = {}
+
+
+def register_source(scheme: str, opener: SourceOpener) -> None:
+    """Open the sources named ``SCHEME:...`` with ``opener`` (a second call replaces the first).
+
+    The opener raises :class:`SourceError` for a name it cannot open.
+    """
+    _OPENERS[scheme] = opener
+
+
+def registered_schemes() -> list[str]:
+    """The schemes :func:`register_source` has registered, sorted."""
+    return sorted(_OPENERS)
+
+
 def open_source(spec: str | Path, topic: str | None = None, fps: float = 4.0) -> FrameSource:
-    """A source: an image folder, a video, a bag or ``realsense[:SERIAL]``.
+    """A source: an image folder, a video, a bag, ``realsense[:SERIAL]`` or a registered scheme.
 
     Bags are ``.bag`` / ``.mcap`` / ``.db3`` files or a ROS 2 bag folder; ``realsense`` opens
-    the camera. :func:`trailnav.runner.open_source` adds the simulator (``sim:SEED``).
+    the camera; ``SCHEME:...`` with a registered scheme goes to its opener (``sim:SEED``, the
+    simulator's camera along trail SEED, once :mod:`trailnav.sim.source` is imported).
 
     Raises:
         SourceError: the path does not exist or is of no known kind.
     """
     text = str(spec)
+    scheme, colon, _ = text.partition(":")
+    if colon and scheme in _OPENERS:
+        return _OPENERS[scheme](text, fps)
     if text == "realsense" or text.startswith("realsense:"):
         return RealSenseSource(text.partition(":")[2])
     path = Path(spec)

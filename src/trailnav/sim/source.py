@@ -1,15 +1,18 @@
-"""The simulator as a frame source: ``sim:SEED`` in ``trailnav run``."""
+"""The simulator as a frame source: ``sim:SEED`` in ``trailnav run``.
+
+Importing this module registers the ``sim`` scheme with :func:`trailnav.io.open_source`.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 
 from trailnav.io.images import SourceError
-from trailnav.io.sources import check_fps
+from trailnav.io.sources import check_fps, register_source
 from trailnav.sim.frames import trail_frames
 from trailnav.types import Frame
 
-__all__ = ["SimSource"]
+__all__ = ["SimSource", "open_sim_source"]
 
 
 class SimSource:
@@ -51,3 +54,19 @@ class SimSource:
         for i, rendered in enumerate(frames):
             assert rendered.image is not None
             yield Frame(rendered.image, rendered.t_s, i)
+
+
+def open_sim_source(spec: str, fps: float) -> SimSource:
+    """``sim:SEED``: the simulator's camera along trail SEED at ``fps`` (the ``sim`` scheme).
+
+    Raises:
+        SourceError: SEED is not an integer.
+    """
+    try:
+        seed = int(spec.partition(":")[2])
+    except ValueError:
+        raise SourceError(f"{spec}: expected sim:SEED with an integer seed") from None
+    return SimSource(seed, fps=fps)
+
+
+register_source("sim", open_sim_source)
