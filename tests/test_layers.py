@@ -16,6 +16,11 @@ Layers, lowest first (a module may import its own package and any lower layer):
 An import inside a function is allowed in ``cli`` (each subcommand loads what it runs) and,
 elsewhere, only of a module that needs torch, ROS, onnx or scipy (the simulator's) when
 imported: those are optional.
+
+The simulator is the world, below what drives it: ``sim`` imports nothing from ``experiments``,
+``bench``, ``runner``, ``ros`` or ``cli``; importing ``runner`` or any ``ros`` module does not
+load ``sim``, and ``runner`` does not import it even inside a function (``sim:SEED`` is a
+registered source).
 """
 
 from __future__ import annotations
@@ -23,6 +28,8 @@ from __future__ import annotations
 import ast
 from dataclasses import dataclass
 from pathlib import Path
+
+import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
@@ -56,6 +63,7 @@ class Import:
     target: str  # the imported module, e.g. trailnav.navigation.planner
     line: int
     top: bool  # at module level (TYPE_CHECKING blocks and try/if at top level count)
+    names: tuple[str, ...] = ()  # what "from target import a, b" imports (modules or not)
 
 
 def module_name(path: Path, src: Path) -> str:
@@ -74,20 +82,30 @@ def imports(path: Path, src: Path) -> list[Import]:
     out = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            names = [a.name for a in node.names]
+            out += [Import(mod, a.name, node.lineno, id(node) in top) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = mod.split(".")
                 if path.name != "__init__.py":
                     base = base[:-1]
                 base = base[: len(base) - node.level + 1]
-                names = [".".join([*base, node.module] if node.module else base)]
+                target = ".".join([*base, node.module] if node.module else base)
             else:
-                names = [node.module or ""]
-        else:
-            continue
-        out += [Import(mod, name, node.lineno, id(node) in top) for name in names]
+                target = node.module or ""
+            names = tuple(a.name for a in node.names)
+            out.append(Import(mod, target, node.lineno, id(node) in top, names))
     return out
+
+
+def all_imports(src: Path) -> dict[str, list[Import]]:
+    """Every module under ``src/trailnav`` by name, with its imports."""
+    files = sorted((src / "trailnav").rglob("*.py"))
+    return {module_name(f, src): imports(f, src) for f in files}
+
+
+def in_package(module: str, key: str) -> bool:
+    """Whether ``module`` is ``trailnav.KEY`` or inside it."""
+    return module == f"trailnav.{key}" or module.startswith(f"trailnav.{key}.")
 
 
 def layer_of(module: str) -> str | None:
@@ -148,8 +166,87 @@ def violations(src: Path) -> list[str]:
     return problems
 
 
+SIM_MUST_NOT_IMPORT = ("experiments", "bench", "runner", "ros", "cli")
+
+
+def sim_imports_of_its_drivers(src: Path) -> list[str]:
+    """Imports in ``sim`` (at the top or inside a function) of what sits above the world."""
+    return [
+        f"{imp.module}:{imp.line}: imports {imp.target}"
+        for name, imps in all_imports(src).items()
+        if in_package(name, "sim")
+        for imp in imps
+        if any(in_package(imp.target, key) for key in SIM_MUST_NOT_IMPORT)
+    ]
+
+
+def runner_imports_of_sim(src: Path) -> list[str]:
+    """Imports of the simulator in the runner, at the top or inside a function."""
+    return [
+        f"{imp.module}:{imp.line}: imports {imp.target}"
+        for name, imps in all_imports(src).items()
+        if in_package(name, "runner")
+        for imp in imps
+        if in_package(imp.target, "sim")
+    ]
+
+
+def loaded_at_import(name: str, by_name: dict[str, list[Import]]) -> dict[str, str]:
+    """The trailnav modules that importing ``name`` loads, each with the module that loads it.
+
+    Importing ``a.b.c`` runs ``a``, ``a.b`` and ``a.b.c``, and each of them runs what it
+    imports at module level (``from a.b import c`` runs ``a.b.c`` where that is a module).
+    """
+    loaded: dict[str, str] = {}
+    todo = [(name, "")]
+    while todo:
+        wanted, by = todo.pop()
+        parts = wanted.split(".")
+        for i in range(1, len(parts) + 1):
+            mod = ".".join(parts[:i])
+            if mod not in by_name or mod in loaded:
+                continue
+            loaded[mod] = by
+            for imp in by_name[mod]:
+                if imp.top and imp.target.startswith("trailnav"):
+                    todo.append((imp.target, mod))
+                    todo += [(f"{imp.target}.{n}", mod) for n in imp.names]
+    return loaded
+
+
+def sim_loaded_by(src: Path, key: str) -> list[str]:
+    """The modules of ``trailnav.KEY`` whose import loads the simulator, with the chain."""
+    by_name = all_imports(src)
+    found = []
+    for name in sorted(by_name):
+        if not in_package(name, key):
+            continue
+        loaded = loaded_at_import(name, by_name)
+        sims = sorted(m for m in loaded if in_package(m, "sim"))
+        if sims:
+            chain = [sims[0]]
+            while loaded[chain[-1]]:
+                chain.append(loaded[chain[-1]])
+            found.append(f"{name} loads the simulator when imported: {' <- '.join(chain)}")
+    return found
+
+
 def test_the_package_imports_only_downwards_and_at_the_top():
     assert violations(SRC) == []
+
+
+def test_the_simulator_imports_nothing_of_experiments_bench_runner_ros_or_cli():
+    assert sim_imports_of_its_drivers(SRC) == []
+
+
+def test_the_runner_does_not_import_the_simulator_even_inside_a_function():
+    assert runner_imports_of_sim(SRC) == []
+
+
+@pytest.mark.parametrize("key", ["runner", "ros"])
+def test_importing_the_runner_or_a_ros_module_does_not_load_the_simulator(key):
+    assert any(in_package(name, key) for name in all_imports(SRC)), f"no trailnav.{key}"
+    assert sim_loaded_by(SRC, key) == []
 
 
 def write(root: Path, rel: str, text: str) -> None:
@@ -181,3 +278,29 @@ def test_the_check_fails_on_a_planted_upward_import(tmp_path):
     assert not any("cli/__init__" in p for p in got), got  # the CLI loads subcommands late
     assert any("newpkg/x.py: package not in the layer table" in p for p in got), got
     assert not any("sim/__init__" in p for p in got), got  # downward is fine
+
+
+def test_the_simulator_checks_fail_on_planted_imports(tmp_path):
+    write(tmp_path, "trailnav/__init__.py", "")
+    write(tmp_path, "trailnav/sim/__init__.py", "")
+    write(tmp_path, "trailnav/sim/frames.py", "")
+    write(tmp_path, "trailnav/sim/world.py", "from trailnav.experiments.grid import run_grid\n")
+    write(tmp_path, "trailnav/sim/video.py", "def f():\n    from trailnav.cli import main\n")
+    write(tmp_path, "trailnav/experiments/grid.py", "from trailnav.sim.world import W\n")
+    write(tmp_path, "trailnav/runner.py", "def f():\n    from trailnav.sim.source import S\n")
+    write(tmp_path, "trailnav/ros/__init__.py", "")
+    write(tmp_path, "trailnav/ros/node.py", "from trailnav.ros.helper import h\n")
+    write(tmp_path, "trailnav/ros/helper.py", "from trailnav.sim import frames\n")
+    write(tmp_path, "trailnav/ros/node2.py", "def f():\n    import trailnav.sim.frames\n")
+    assert sim_imports_of_its_drivers(tmp_path) == [
+        "trailnav.sim.video:2: imports trailnav.cli",  # inside a function counts too
+        "trailnav.sim.world:1: imports trailnav.experiments.grid",
+    ]
+    assert runner_imports_of_sim(tmp_path) == ["trailnav.runner:2: imports trailnav.sim.source"]
+    got = sim_loaded_by(tmp_path, "ros")
+    assert got == [
+        "trailnav.ros.helper loads the simulator when imported: "
+        "trailnav.sim <- trailnav.ros.helper",
+        "trailnav.ros.node loads the simulator when imported: "
+        "trailnav.sim <- trailnav.ros.helper <- trailnav.ros.node",
+    ], got  # node2 imports the simulator only inside a function
