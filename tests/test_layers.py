@@ -285,7 +285,7 @@ def test_the_simulator_checks_fail_on_planted_imports(tmp_path):
     write(tmp_path, "trailnav/sim/__init__.py", "")
     write(tmp_path, "trailnav/sim/frames.py", "")
     write(tmp_path, "trailnav/sim/world.py", "from trailnav.experiments.grid import run_grid\n")
-    write(tmp_path, "trailnav/sim/video.py", "def f():\n    from trailnav.cli import main\n")
+    write(tmp_path, "trailnav/sim/scene.py", "def f():\n    from trailnav.cli import main\n")
     write(tmp_path, "trailnav/experiments/grid.py", "from trailnav.sim.world import W\n")
     write(tmp_path, "trailnav/runner.py", "def f():\n    from trailnav.sim.source import S\n")
     write(tmp_path, "trailnav/ros/__init__.py", "")
@@ -293,7 +293,7 @@ def test_the_simulator_checks_fail_on_planted_imports(tmp_path):
     write(tmp_path, "trailnav/ros/helper.py", "from trailnav.sim import frames\n")
     write(tmp_path, "trailnav/ros/node2.py", "def f():\n    import trailnav.sim.frames\n")
     assert sim_imports_of_its_drivers(tmp_path) == [
-        "trailnav.sim.video:2: imports trailnav.cli",  # inside a function counts too
+        "trailnav.sim.scene:2: imports trailnav.cli",  # inside a function counts too
         "trailnav.sim.world:1: imports trailnav.experiments.grid",
     ]
     assert runner_imports_of_sim(tmp_path) == ["trailnav.runner:2: imports trailnav.sim.source"]

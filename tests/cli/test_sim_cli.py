@@ -56,7 +56,7 @@ def test_sim_grid_writes_every_output(tmp_path):
         assert cells[6] == f"{g['mean_distance_m']:.1f}" and cells[-1] == "-"
 
 
-def test_sim_video_records_one_run(tmp_path):
+def test_the_video_flag_records_one_run(tmp_path):
     path = tmp_path / "run.mp4"
     rc = main(["sim", "--video", str(path), "--length", "3", "--speeds", "0.8", "--seed", "4"])
     assert rc == 0
