@@ -9,7 +9,7 @@ import pytest
 
 from helpers.benchrows import check_planner_rows
 from trailnav.cli.main import main
-from trailnav.sim.experiment import wilson_interval
+from trailnav.experiments.grid import wilson_interval
 
 
 def test_sim_grid_writes_every_output(tmp_path):
@@ -56,7 +56,7 @@ def test_sim_grid_writes_every_output(tmp_path):
         assert cells[6] == f"{g['mean_distance_m']:.1f}" and cells[-1] == "-"
 
 
-def test_sim_video_records_one_run(tmp_path):
+def test_the_video_flag_records_one_run(tmp_path):
     path = tmp_path / "run.mp4"
     rc = main(["sim", "--video", str(path), "--length", "3", "--speeds", "0.8", "--seed", "4"])
     assert rc == 0
@@ -69,16 +69,16 @@ def test_sim_video_records_one_run(tmp_path):
 def test_sim_look_and_assets_go_into_the_grid_and_its_config(tmp_path, monkeypatch):
     import yaml
 
-    from trailnav.sim import experiment
+    from trailnav.experiments import grid
 
     scenes = []
-    real = experiment.run_closed_loop
+    real = grid.run_closed_loop
 
     def spy(*args, **kwargs):
         scenes.append(kwargs["scene_cfg"])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(experiment, "run_closed_loop", spy)
+    monkeypatch.setattr(grid, "run_closed_loop", spy)
     base = ["sim", "--trails", "2", "--speeds", "0.8", "--filters", "none", "--length", "2"]
     base += ["--quiet", "--workers", "1"]
     assert main([*base, "--out", str(tmp_path / "plain")]) == 0
@@ -168,14 +168,15 @@ def test_bench_pipeline_reports_both_rates_and_their_ratio(tmp_path, tiny_onnx_m
 
 
 @pytest.mark.parametrize(
-    ("target", "module", "words"),
+    ("target", "modules", "words"),
     [
-        ("ros", "trailnav.ros.bench", "bench ros needs rospy"),
-        ("ros2", "trailnav.ros.bench2", "bench ros2 needs rclpy"),
+        ("ros", ("rospy",), "bench ros needs rospy"),
+        ("ros2", ("rclpy", "trailnav.ros.node2"), "bench ros2 needs rclpy"),
     ],
 )
-def test_bench_ros_without_ros_says_what_to_install(target, module, words, monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, module, None)  # importing it raises ImportError
+def test_bench_ros_without_ros_says_what_to_install(target, modules, words, monkeypatch, capsys):
+    for module in modules:  # the client library (and a node module already loaded) is missing
+        monkeypatch.setitem(sys.modules, module, None)  # importing it raises ImportError
     assert main(["bench", target, "--seconds", "1"]) == 1
     err = capsys.readouterr().err
     assert words in err and ("apt-get install" in err if target == "ros" else "pip install" in err)
