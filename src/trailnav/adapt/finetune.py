@@ -69,7 +69,7 @@ class FinetuneConfig:
     samples_per_epoch: int = 300
     batch_size: int = 8
     lr: float = 3e-4
-    walk_weight: float = 2.0
+    walk_weight: float = 1.0
     sim_photo: Path | None = None
     sim_frames: int = 300
     sim_negative_fraction: float = 0.3
