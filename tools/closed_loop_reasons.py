@@ -8,7 +8,8 @@ and the last commands of every run that failed. It answers "why is the robot slo
 
     PYTHONPATH=src python tools/closed_loop_reasons.py --perception oracle --seeds 0 1 2
     PYTHONPATH=src python tools/closed_loop_reasons.py --perception model --look photo --seeds 604
-    (and `--assets heldout`, `--model FILE.onnx` for the split and model the grid used)
+    (and `--assets heldout`, `--site N`, `--model FILE.onnx` for the split, site and model the
+    grid used)
 
 Reasons are cut at their first number, so "low confidence 0.25" and "low confidence 0.27"
 count together.
@@ -32,12 +33,14 @@ def main() -> None:
     p.add_argument("--model", help="ONNX model of the model perception (default: bundled int8)")
     p.add_argument("--look", choices=("procedural", "photo"), default="procedural")
     p.add_argument("--assets", choices=("all", "train", "heldout"), default="all")
+    p.add_argument("--site", type=int, help="photo look: one place (trailnav sim --site)")
     p.add_argument("--speed", type=float, default=0.6, help="commanded speed, m/s")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = p.parse_args()
 
     cfg = ExperimentConfig(model_path=args.model)
-    cfg = replace(cfg, scene=replace(cfg.scene, look=args.look, assets=args.assets))
+    scene = replace(cfg.scene, look=args.look, assets=args.assets, site=args.site)
+    cfg = replace(cfg, scene=scene)
     setup = cell_setup(cfg, args.perception, "improved", args.speed)
     segmenter = model_segmenter(cfg.model_path) if args.perception == "model" else None
     statuses: collections.Counter[str] = collections.Counter()

@@ -8,14 +8,16 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from trailnav.cli.arguments import check_output_dir, positive_int
+from trailnav.cli.arguments import check_output_dir, nonnegative_int, positive_int
 
 __all__ = ["add_parser", "cmd_adapt"]
 
 EPILOG = """\
 examples:
   # walk or drive the robot along the trail once while recording, then labels and a model:
-  trailnav adapt --bag walk.mcap --out runs/my_trail --sim-photo DIR/sim/photo --camvid DIR/camvid
+  trailnav adapt --bag walk.mcap --out runs/my_trail --camvid DIR/camvid
+  # your own simulator set mixed in instead of the 300 frames adapt makes
+  trailnav adapt --bag walk.mcap --out runs/my_trail --sim-photo DIR/sim/photo_train
   # the labels only, to look at them first
   trailnav adapt --bag walk.mcap --out runs/my_trail --labels-only
   # other topic names, a wider robot, a camera mounted on a base 0.12 m above the ground
@@ -58,16 +60,6 @@ def _metres(text: str) -> float:
     return v
 
 
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected 0 or more, got {text!r}")
-    return v
-
-
 def add_parser(sub: Any) -> None:
     """Register ``adapt``."""
     p = sub.add_parser(
@@ -91,7 +83,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--sim-frames",
-        type=_count,
+        type=nonnegative_int,
         default=300,
         metavar="N",
         help="without --sim-photo: the simulator makes N labelled frames in OUT/sim (meadow "

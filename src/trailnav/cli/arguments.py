@@ -21,6 +21,7 @@ __all__ = [
     "check_output_dir",
     "check_output_file",
     "input_side_px",
+    "nonnegative_int",
     "positive_int",
 ]
 
@@ -28,15 +29,24 @@ IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 MAX_INPUT_SIDE_PX = 2048  # a model input side; trailnav's models run at 320x240 to 640x480
 
 
-def positive_int(text: str) -> int:
-    """An ``argparse`` type: an integer >= 1."""
+def _int_at_least(text: str, lo: int) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+        raise argparse.ArgumentTypeError(f"expected an integer >= {lo}, got {text!r}") from None
+    if value < lo:
+        raise argparse.ArgumentTypeError(f"expected an integer >= {lo}, got {value}")
     return value
+
+
+def positive_int(text: str) -> int:
+    """An ``argparse`` type: an integer >= 1."""
+    return _int_at_least(text, 1)
+
+
+def nonnegative_int(text: str) -> int:
+    """An ``argparse`` type: an integer >= 0."""
+    return _int_at_least(text, 0)
 
 
 def input_side_px(text: str) -> int:
