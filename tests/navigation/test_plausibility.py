@@ -136,7 +136,8 @@ def test_plausibility_terms_fall_from_their_thresholds() -> None:
         assert p == pytest.approx(expected), key
         assert words in why, (key, why)
     # Narrower than the robot: 0 at half of min_trail_width_m.
-    p, _ = trail_plausibility(cfg, **{**ok, "width_m": 0.175, "prior_width_m": None})  # type: ignore[arg-type]
+    half = 0.5 * cfg.min_trail_width_m
+    p, _ = trail_plausibility(cfg, **{**ok, "width_m": half, "prior_width_m": None})  # type: ignore[arg-type]
     assert p == pytest.approx(0.0)
     # Measured on few rows: too narrow and changed are not judged, too wide is.
     few = {**ok, "width_rows_fraction": 0.1}

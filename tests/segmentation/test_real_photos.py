@@ -73,12 +73,12 @@ def test_commanded_turn_follows_the_labelled_trail(photos):
 
 
 def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photos):
-    """Photos without a path (the forest floors), and the one where the model takes the lawn
-    for the path (traversable IoU < 0.6), give slow, gently steered commands that say why (a
-    trail doubted, or none found), then a stop;
+    """Photos without a path (the two forest floors), and any where the model takes the
+    ground beside the path for it (traversable IoU < 0.6), give slow, gently steered commands
+    that say why (a trail doubted, or none found), then a stop;
     on the trails the model segments well (IoU >= 0.75) the robot walks at its speed, unless
-    it sees too little of them (the city sidewalk, seen 0.4 m ahead with the default camera,
-    and one of the dirt-road photos, taken from higher up)."""
+    it sees too little of them (the city sidewalk, seen 0.4 m ahead with the default camera).
+    The stone path at dusk (0.71) is in between and not judged here."""
     seg = OnnxSegmenter(bundled_model_path("int8"))
     res = evaluate(seg, photos)
     ctl = NavigationConfig().controller
@@ -105,5 +105,6 @@ def test_ground_that_is_not_a_trail_slows_the_robot_and_real_trails_do_not(photo
             assert cmds[-1].status is CommandStatus.TRACKING, (s.name, cmds[-1])
             assert cmds[-1].vx == pytest.approx(ctl.speed_m_s), s.name
             walked += 1
-    # nothing left out: the sidewalk and one dirt-road photo are seen too short to walk at speed
-    assert (slowed, walked) == (3, 5)
+    # nothing else left out: the sidewalk is seen too short to walk at speed, the stone path
+    # at dusk is in between
+    assert (slowed, walked) == (2, 6)

@@ -20,7 +20,7 @@ examples:
   trailnav train --config paper --data-root /data --epochs 150 --device cuda
   torchrun --nproc-per-node 4 -m trailnav train --config my_site.yaml --out runs/ddp
 
-presets (src/trailnav/training/configs/): default, paper, sim, bundled, site.
+presets (src/trailnav/training/configs/): default, paper, sim, bundled, bundled_stage2, site.
 Relative dataset paths in a
 config are taken from --data-root (default: the current folder). The run folder gets
 config.yaml (the resolved config), last.pt / best.pt, history.json, loss.png, tensorboard/

@@ -111,7 +111,8 @@ class GeometryConfig:
             like a trail, multiplies the command's confidence in the planner; each falls
             linearly to 0; ``TrailObservation.implausible`` names the ones that fell). A trail
             narrower than this (the median width of the rows that show both edges) is not
-            walkable (the robot's footprint is 0.25 m wide); 0 at half of it.
+            walkable (the robot's footprint is 0.25 m wide, and worn meadow and forest trails
+            are 0.25-0.6 m); 0 at half of it.
         max_trail_width_m: wider than this it is a meadow, a yard or a floor called traversable,
             not a trail; 0 at 1.5 times it. The simulator's trails are 0.6-2.0 m wide.
         max_width_change_ratio: the width against the one remembered from earlier frames
@@ -164,7 +165,7 @@ class GeometryConfig:
     far_m: float = 2.5
     start_search_fraction: float = 0.25
     expected_rows_fraction: float = 0.5
-    min_trail_width_m: float = 0.35
+    min_trail_width_m: float = 0.25
     max_trail_width_m: float = 3.0
     max_width_change_ratio: float = 2.0
     min_width_rows_fraction: float = 0.25

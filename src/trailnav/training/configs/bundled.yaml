@@ -1,5 +1,6 @@
-# The bundled model (trailnav/models/bundled_{fp32,int8}.onnx): an ImageNet-pretrained
-# EfficientNet-Lite0 + FPN trained in one stage on real urban frames (CamVid, relabelled by the
+# The first stage of the bundled model (trailnav/models/bundled_{fp32,int8}.onnx; the second is
+# bundled_stage2.yaml): an ImageNet-pretrained
+# EfficientNet-Lite0 + FPN trained on real urban frames (CamVid, relabelled by the
 # shipped `camvid` mapping), the labelled perspective views of real panoramas (trails, and
 # meadows with no path), and the simulator's frames with exact labels: the photographic garden,
 # meadow and forest trails (worn dirt, two-track, dry grass beside them, from off the trail,
