@@ -215,8 +215,7 @@ def observe_trail(
         # it, or as remembered) is wider than the view: a wide trail runs off both borders
         # there as it should, while a field called traversable runs off them everywhere.
         trail_w = rows.width_m if rows.n_width_rows else (prior_width_m or 0.0)
-        if fill_fraction > cfg.max_ground_fill_fraction:
-            trail_w = 0.0
+        trail_w *= fill_fraction <= cfg.max_ground_fill_fraction
         view_w = tab.view_width_m
         at_border = 0
         for k, lb_k, rb_k in zip(

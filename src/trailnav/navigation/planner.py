@@ -76,9 +76,10 @@ class Planner:
         self._plausibility = 1.0  # of the last frame that showed a trail
         self._implausible = ""
         self._no_scene_since: float | None = None  # when the scene check started failing
-        self._implausible_since: float | None = None  # when frames stopped looking like a trail
-        # since when no frame has shown a plausible trail (lost or doubted frames alike)
+        # since when no frame has shown a plausible trail (lost or doubted frames alike), and
+        # whether one of those frames showed a trail that does not look like one
         self._no_trail_since: float | None = None
+        self._doubted = False
 
     def reset(self) -> None:
         """Forget the filter state and the last command (standstill)."""
@@ -86,7 +87,8 @@ class Planner:
         self.controller.reset()
         self._last_command = None
         self._plausibility, self._implausible = 1.0, ""
-        self._no_scene_since = self._implausible_since = self._no_trail_since = None
+        self._no_scene_since = self._no_trail_since = None
+        self._doubted = False
 
     @property
     def last_command(self) -> VelocityCommand | None:
@@ -184,22 +186,15 @@ class Planner:
             return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
         if cmd.status is CommandStatus.DEGRADED and self._plausibility < 1.0:
             cmd = replace(cmd, reason=f"{cmd.reason} (not like a trail: {self._implausible})")
-        plausible = obs.found and obs.plausibility >= self.cfg.controller.implausible_plausibility
-        if plausible:
-            self._no_trail_since = None
-        elif self._no_trail_since is None or stamp_s < self._no_trail_since:
-            self._no_trail_since = stamp_s
-        if obs.found:
-            if plausible:
-                self._implausible_since = None
-            elif self._implausible_since is None or stamp_s < self._implausible_since:
-                self._implausible_since = stamp_s
-        if self._implausible_since is not None:
-            # a doubtful trail after a lost one: the stop counts from the last plausible trail
-            since = self._implausible_since
-            if self._no_trail_since is not None:
-                since = min(since, self._no_trail_since)
-            lasted = stamp_s - since
+        if obs.found and obs.plausibility >= self.cfg.controller.implausible_plausibility:
+            self._no_trail_since, self._doubted = None, False
+        else:
+            if self._no_trail_since is None or stamp_s < self._no_trail_since:
+                self._no_trail_since = stamp_s
+            self._doubted = self._doubted or obs.found
+        if self._doubted and self._no_trail_since is not None:
+            # a doubted trail, lost or not before: the stop counts from the last plausible one
+            lasted = stamp_s - self._no_trail_since
             if lasted >= self.cfg.scene.stop_after_s:
                 # A view that keeps not looking like a trail: stop, as for a lost trail.
                 cmd = self.controller.stop(
