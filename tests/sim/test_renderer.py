@@ -8,7 +8,9 @@ from trailnav.camera import Camera
 from trailnav.config import CameraConfig
 from trailnav.errors import ConfigError, SimError
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
-from trailnav.sim.renderer import Renderer, render_preview, trot_disturbance
+from trailnav.sim.preview import render_preview
+from trailnav.sim.render_post import trot_disturbance
+from trailnav.sim.renderer import Renderer
 from trailnav.sim.scene import CITY_TRAIL, CITYSCAPES_TO_CLASS, Occluder, build_scene
 from trailnav.sim.trail import Trail
 

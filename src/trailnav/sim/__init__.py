@@ -3,7 +3,8 @@
 from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.raster import CITYSCAPES_IDS
-from trailnav.sim.renderer import Rendered, Renderer, trot_disturbance
+from trailnav.sim.render_post import trot_disturbance
+from trailnav.sim.renderer import Rendered, Renderer
 from trailnav.sim.scene import Scene, build_scene
 from trailnav.sim.sprites import Occluder
 from trailnav.sim.trail import Trail, TrailProjection

@@ -1,9 +1,10 @@
-"""A contact sheet of the meadow and forest cases of the photographic garden, for people to look at.
+"""Contact sheets of rendered frames beside their labels, for people to look at.
 
+:func:`render_preview` draws frames from random poses along several seeds' trails;
 :func:`render_meadow_preview` writes ``docs/images/sim_meadow.png``: a worn narrow trail with
 grass over its edges, a trail the colour of the dry grass beside it, a two-track trail, a
 trail seen from beside it at an angle, a fork, and ground with no trail, each beside its
-labels in the paper's colours (:func:`~trailnav.sim.renderer.colorize_labels`).
+labels in the paper's colours (:func:`colorize_labels`).
 """
 
 from __future__ import annotations
@@ -16,14 +17,22 @@ import numpy as np
 
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig
+from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig
 from trailnav.sim.meadow import side_trails
 from trailnav.sim.raster import U8
-from trailnav.sim.renderer import Renderer, colorize_labels
+from trailnav.sim.renderer import Renderer
 from trailnav.sim.scene import build_scene
 from trailnav.sim.trail import Trail
+from trailnav.types import CLASS_COLORS_RGB
 
-__all__ = ["MEADOW_CASES", "PreviewCase", "render_meadow_preview"]
+__all__ = [
+    "MEADOW_CASES",
+    "PreviewCase",
+    "colorize_labels",
+    "render_meadow_preview",
+    "render_preview",
+]
 
 _NARROW = TrailConfig(length_m=30.0, min_width_m=0.3, max_width_m=0.55, raggedness_m=0.03)
 _MEADOW = SceneConfig(look="photo", natural_surfaces=True, edge_overgrowth_m=0.08)
@@ -110,5 +119,69 @@ def render_meadow_preview(
     sheet = np.concatenate(
         [np.concatenate(cells[i : i + 2], 1) for i in range(0, len(cells), 2)], 0
     )
+    cv2.imwrite(out_png, cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
+    return sheet
+
+
+def colorize_labels(labels: U8) -> U8:
+    """Class map (H, W) -> RGB image in the paper's colours (ignore / unknown: black)."""
+    lut = np.zeros((256, 3), np.uint8)
+    for k, c in enumerate(CLASS_COLORS_RGB):
+        lut[k] = c
+    return lut[labels]
+
+
+def render_preview(
+    out_png: str,
+    domain: str = "garden",
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4, 5),
+    width_px: int = 320,
+    height_px: int = 240,
+    trail_length_m: float = 40.0,
+) -> U8:
+    """Write a contact sheet of rendered frames with their labels (for people to look at).
+
+    Each cell shows a frame from a random pose along a different seed's trail (random speed,
+    camera height and pitch) and, beside it, its labels in the paper's colours.
+
+    Args:
+        out_png: where to write the PNG.
+        domain: "garden" or "city".
+        seeds: one cell per seed.
+        width_px, height_px: size of each frame.
+        trail_length_m: garden trail length (shorter builds faster).
+
+    Returns:
+        The sheet as an RGB array.
+    """
+    cells = []
+    for seed in seeds:
+        rng = np.random.default_rng([seed, 0x9E11])
+        tcfg = CITY_TRAIL if domain == "city" else TrailConfig(length_m=trail_length_m)
+        trail = Trail(tcfg, seed)
+        scene = build_scene(trail, SceneConfig(domain=domain), seed)  # type: ignore[arg-type]
+        cam_cfg = CameraConfig(
+            height_m=float(
+                rng.uniform(0.25, 0.45) if domain == "garden" else rng.uniform(0.3, 1.4)
+            ),
+            pitch_deg=float(rng.uniform(10, 25) if domain == "garden" else rng.uniform(2, 15)),
+        )
+        r = Renderer(
+            scene, Camera.from_config(cam_cfg), RenderConfig(width_px=width_px, height_px=height_px)
+        )
+        s = float(rng.uniform(0.1, 0.85) * trail.length_m)
+        lat = float(rng.uniform(-0.2, 0.2)) * (8.0 if domain == "city" else 1.0)
+        x, y, yaw = trail.pose_at(s, lat)
+        yaw += float(rng.uniform(-0.25, 0.25))
+        f = r.render(
+            (x, y, yaw), t_s=float(rng.uniform(0, 10)), speed_m_s=float(rng.uniform(0.0, 1.0))
+        )
+        assert f.image is not None
+        cells.append(np.concatenate([f.image, colorize_labels(f.labels)], 1))
+    cols = 2
+    while len(cells) % cols:
+        cells.append(np.zeros_like(cells[0]))
+    rows = [np.concatenate(cells[i : i + cols], 1) for i in range(0, len(cells), cols)]
+    sheet = np.concatenate(rows, 0)
     cv2.imwrite(out_png, cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
     return sheet

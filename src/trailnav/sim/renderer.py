@@ -11,11 +11,10 @@ their labels. Sky: a gradient plus a tiled cloud layer on a plane 800 m up.
 Depth convention: ``depth_m`` is the distance along the optical axis (the z of the point in the
 camera's optical frame, as a depth camera reports it); sky pixels are ``inf``.
 
-:class:`Renderer` draws the ground and post-processes the frame (motion blur, exposure, sensor
-noise) here; it inherits the sky layers (sky, clouds, panorama, distant tree line) from
-:mod:`~trailnav.sim.render_sky` and the standing objects from
-:mod:`~trailnav.sim.render_objects`. This module also writes contact sheets of rendered frames
-for people to look at (:func:`render_preview`).
+:class:`Renderer` draws the ground here; it inherits the sky layers (sky, clouds, panorama,
+distant tree line) from :mod:`~trailnav.sim.render_sky`, the standing objects from
+:mod:`~trailnav.sim.render_objects` and the camera's own effects (the trot, motion blur,
+exposure, sensor noise) from :mod:`~trailnav.sim.render_post`.
 """
 
 from __future__ import annotations
@@ -31,18 +30,17 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig
 from trailnav.errors import SimError
-from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.compositing import _copy_masked, _lerp_u8, _split_rgba, _warp
-from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
+from trailnav.sim.config import RenderConfig, TrotConfig
 from trailnav.sim.raster import CITYSCAPES_IDS, CITYSCAPES_TO_CLASS
 from trailnav.sim.render_objects import _ObjectLayer
+from trailnav.sim.render_post import _PostLayer, trot_disturbance
 from trailnav.sim.render_sky import _SkyLayer
-from trailnav.sim.scene import Scene, build_scene
+from trailnav.sim.scene import Scene
 from trailnav.sim.textures import TiledTexture
-from trailnav.sim.trail import Trail
-from trailnav.types import CLASS_COLORS_RGB, SKY, UNTRAVERSABLE
+from trailnav.types import SKY, UNTRAVERSABLE
 
-__all__ = ["Rendered", "Renderer", "colorize_labels", "render_preview", "trot_disturbance"]
+__all__ = ["Rendered", "Renderer"]
 
 U8 = npt.NDArray[Any]  # uint8 images (OpenCV's stubs do not carry dtypes)
 F32 = npt.NDArray[Any]  # float32 images
@@ -50,31 +48,6 @@ F64 = npt.NDArray[Any]  # float64 arrays
 
 _HAZE_START_M = 2.0  # aerial haze starts this far from the camera
 _SKY_RANGE_H = 1000.0  # ground farther than this many camera heights counts as sky
-
-
-def trot_disturbance(
-    t_s: float, speed_m_s: float, cfg: TrotConfig | None = None
-) -> tuple[float, float, float]:
-    """Camera disturbance of the trot at time ``t_s`` and forward speed ``speed_m_s``.
-
-    Bob and pitch oscillate at the gait frequency (one bob per diagonal footfall), roll at half
-    of it (left and right diagonal pairs alternate); all amplitudes are proportional to the
-    speed (capped at ``cfg.max_speed_m_s``), so a standing robot is still.
-
-    Returns:
-        ``(dz_m, dpitch_rad, droll_rad)``.
-    """
-    cfg = cfg or TrotConfig()
-    if not (math.isfinite(t_s) and math.isfinite(speed_m_s)):
-        raise SimError(
-            f"trot_disturbance: t_s and speed_m_s must be finite, got {t_s}, {speed_m_s}"
-        )
-    v = min(abs(speed_m_s), cfg.max_speed_m_s)
-    ph = 2.0 * math.pi * cfg.frequency_hz * t_s
-    dz = cfg.bob_m_per_m_s * v * math.sin(ph)
-    dpitch = math.radians(cfg.pitch_deg_per_m_s) * v * math.sin(ph + 0.5 * math.pi)
-    droll = math.radians(cfg.roll_deg_per_m_s) * v * math.sin(0.5 * ph)
-    return dz, dpitch, droll
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,7 +85,7 @@ def _tile_map(origin_xy: tuple[float, float], m_px: float) -> F64:
     return np.array([[1.0 / m_px, 0.0, -ox / m_px], [0.0, -1.0 / m_px, oy / m_px], [0, 0, 1.0]])
 
 
-class Renderer(_SkyLayer, _ObjectLayer):
+class Renderer(_SkyLayer, _ObjectLayer, _PostLayer):
     """Renders frames of one scene through one camera.
 
     Args:
@@ -445,28 +418,6 @@ class Renderer(_SkyLayer, _ObjectLayer):
         k = int(np.searchsorted(np.asarray(look.section_ends_m), s))
         return look.section_details[min(k, len(look.section_details) - 1)]
 
-    # --------------------------------------------------------------------------- post
-    def _post(self, img: U8, t_s: float, speed_m_s: float) -> U8:
-        w, h = self.cfg.width_px, self.cfg.height_px
-        # per-frame randomness from a hash of (seed, time): reproducible and cheap
-        hsh = _mix64(self.scene.seed * 0x9E3779B97F4A7C15 + round(t_s * 1e6))
-        if self.trot.motion_blur:
-            k = round(
-                self.trot.blur_px_per_m_s * min(abs(speed_m_s), self.trot.max_speed_m_s) * w / 640.0
-            )
-            if k >= 2:
-                img = cv2.blur(img, (max(k // 3, 1), k))
-        if self.cfg.exposure_jitter > 0:
-            u = ((hsh >> 40) & 0xFFFFFF) / float(0xFFFFFF)  # uniform in [0, 1]
-            g = min(max(1.0 + self.cfg.exposure_jitter * 1.7 * (2.0 * u - 1.0), 0.5), 1.5)
-            img = cv2.convertScaleAbs(img, alpha=g)
-        if self.cfg.noise_std > 0:
-            pos, neg = self._noise_tiles()
-            oy, ox = hsh % h, (hsh >> 20) % w
-            img = cv2.add(img, pos[oy : oy + h, ox : ox + w])
-            img = cv2.subtract(img, neg[oy : oy + h, ox : ox + w])
-        return img
-
     def _filled_img(self, name: str) -> U8:
         """A frame-sized image of the scene look's colour ``name`` ("cloud_rgb", "haze_rgb")."""
         img = self._filled.get(name)
@@ -480,86 +431,3 @@ class Renderer(_SkyLayer, _ObjectLayer):
 
     def _haze_img(self) -> U8:
         return self._filled_img("haze_rgb")
-
-    def _noise_tiles(self) -> tuple[U8, U8]:
-        if self._noise is None:
-            w, h = self.cfg.width_px, self.cfg.height_px
-            rng = np.random.default_rng([self.scene.seed, 0xA015E])
-            n = rng.standard_normal((2 * h, 2 * w, 3), dtype=np.float32) * self.cfg.noise_std
-            self._noise = (
-                np.clip(np.round(n), 0, 255).astype(np.uint8),
-                np.clip(np.round(-n), 0, 255).astype(np.uint8),
-            )
-        return self._noise
-
-
-def _mix64(x: int) -> int:
-    """SplitMix64 finaliser: a well-mixed 64-bit hash of an integer."""
-    x &= 0xFFFFFFFFFFFFFFFF
-    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
-    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
-    return x ^ (x >> 31)
-
-
-def colorize_labels(labels: U8) -> U8:
-    """Class map (H, W) -> RGB image in the paper's colours (ignore / unknown: black)."""
-    lut = np.zeros((256, 3), np.uint8)
-    for k, c in enumerate(CLASS_COLORS_RGB):
-        lut[k] = c
-    return lut[labels]
-
-
-def render_preview(
-    out_png: str,
-    domain: str = "garden",
-    seeds: tuple[int, ...] = (0, 1, 2, 3, 4, 5),
-    width_px: int = 320,
-    height_px: int = 240,
-    trail_length_m: float = 40.0,
-) -> U8:
-    """Write a contact sheet of rendered frames with their labels (for people to look at).
-
-    Each cell shows a frame from a random pose along a different seed's trail (random speed,
-    camera height and pitch) and, beside it, its labels in the paper's colours.
-
-    Args:
-        out_png: where to write the PNG.
-        domain: "garden" or "city".
-        seeds: one cell per seed.
-        width_px, height_px: size of each frame.
-        trail_length_m: garden trail length (shorter builds faster).
-
-    Returns:
-        The sheet as an RGB array.
-    """
-    cells = []
-    for seed in seeds:
-        rng = np.random.default_rng([seed, 0x9E11])
-        tcfg = CITY_TRAIL if domain == "city" else TrailConfig(length_m=trail_length_m)
-        trail = Trail(tcfg, seed)
-        scene = build_scene(trail, SceneConfig(domain=domain), seed)  # type: ignore[arg-type]
-        cam_cfg = CameraConfig(
-            height_m=float(
-                rng.uniform(0.25, 0.45) if domain == "garden" else rng.uniform(0.3, 1.4)
-            ),
-            pitch_deg=float(rng.uniform(10, 25) if domain == "garden" else rng.uniform(2, 15)),
-        )
-        r = Renderer(
-            scene, Camera.from_config(cam_cfg), RenderConfig(width_px=width_px, height_px=height_px)
-        )
-        s = float(rng.uniform(0.1, 0.85) * trail.length_m)
-        lat = float(rng.uniform(-0.2, 0.2)) * (8.0 if domain == "city" else 1.0)
-        x, y, yaw = trail.pose_at(s, lat)
-        yaw += float(rng.uniform(-0.25, 0.25))
-        f = r.render(
-            (x, y, yaw), t_s=float(rng.uniform(0, 10)), speed_m_s=float(rng.uniform(0.0, 1.0))
-        )
-        assert f.image is not None
-        cells.append(np.concatenate([f.image, colorize_labels(f.labels)], 1))
-    cols = 2
-    while len(cells) % cols:
-        cells.append(np.zeros_like(cells[0]))
-    rows = [np.concatenate(cells[i : i + cols], 1) for i in range(0, len(cells), cols)]
-    sheet = np.concatenate(rows, 0)
-    cv2.imwrite(out_png, cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
-    return sheet
