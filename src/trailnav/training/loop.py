@@ -18,7 +18,6 @@ import logging
 import math
 import os
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,13 +27,10 @@ import torch.distributed as dist
 import torch.nn.functional as F
 import yaml
 from torch import nn
-from torch.utils.data import DataLoader, Dataset, Sampler
+from torch.utils.data import DataLoader
 
 from trailnav.config import to_dict
-from trailnav.data.base import SegmentationDataset
 from trailnav.data.errors import DatasetError
-from trailnav.data.mixing import MixedDataset, weighted_indices
-from trailnav.data.transforms import augment, resize_pair, to_chw_float
 from trailnav.segmentation.errors import ModelError
 from trailnav.segmentation.registry import create_model
 from trailnav.training.checkpoint import load_checkpoint, load_init_weights, save_checkpoint
@@ -42,77 +38,14 @@ from trailnav.training.config import TrainConfig
 from trailnav.training.datasets import build_datasets
 from trailnav.training.metrics import ConfusionMatrix, json_text, metrics_from_confusion
 from trailnav.training.plots import plot_losses
+from trailnav.training.samples import EpochSampler, TrainItems, ValItems
 from trailnav.types import CLASS_NAMES, IGNORE
 
-__all__ = ["EpochSampler", "train"]
+__all__ = ["train"]
 
 log = logging.getLogger(__name__)
 
 NUM_CLASSES = len(CLASS_NAMES)
-
-
-class EpochSampler(Sampler[tuple[int, int]]):
-    """Yields (item index, augmentation seed) pairs; a pure function of (seed, epoch, rank).
-
-    One training part: a permutation per epoch. Several parts: weighted draws with replacement
-    (:meth:`MixedDataset.sample_weights`). The epoch sample is padded to a multiple of the world
-    size and shard ``rank`` takes every ``world``-th draw.
-    """
-
-    def __init__(
-        self, dataset: MixedDataset, n: int, seed: int, rank: int = 0, world: int = 1
-    ) -> None:
-        self.dataset, self.n, self.seed, self.rank, self.world = dataset, n, seed, rank, world
-        self.epoch = 0
-
-    def set_epoch(self, epoch: int) -> None:
-        """Select the epoch whose sample is drawn."""
-        self.epoch = epoch
-
-    def __len__(self) -> int:
-        """Draws of this shard."""
-        return math.ceil(self.n / self.world)
-
-    def __iter__(self) -> Iterator[tuple[int, int]]:
-        """The shard's (index, seed) pairs."""
-        rng = np.random.default_rng([self.seed, self.epoch, 0x5EED])
-        total = len(self) * self.world
-        if len(self.dataset.datasets) == 1:
-            reps = math.ceil(total / len(self.dataset))
-            idx = np.concatenate([rng.permutation(len(self.dataset)) for _ in range(reps)])[:total]
-        else:
-            idx = weighted_indices(self.dataset.sample_weights(), total, rng)
-        seeds = rng.integers(0, 2**62, size=total)
-        for i in range(self.rank, total, self.world):
-            yield int(idx[i]), int(seeds[i])
-
-
-class _TrainSet(Dataset[tuple[torch.Tensor, torch.Tensor]]):
-    def __init__(self, ds: SegmentationDataset, cfg: TrainConfig) -> None:
-        self.ds, self.cfg = ds, cfg
-
-    def __len__(self) -> int:
-        return len(self.ds)
-
-    def __getitem__(self, key: tuple[int, int]) -> tuple[torch.Tensor, torch.Tensor]:
-        index, seed = key
-        s = self.ds[index]
-        size = (self.cfg.input_height_px, self.cfg.input_width_px)
-        img, lab = augment(s.image, s.label, size, self.cfg.augment, np.random.default_rng(seed))
-        return torch.from_numpy(to_chw_float(img)), torch.from_numpy(lab.astype(np.int64))
-
-
-class _ValSet(Dataset[tuple[torch.Tensor, torch.Tensor]]):
-    def __init__(self, ds: SegmentationDataset, cfg: TrainConfig) -> None:
-        self.ds, self.cfg = ds, cfg
-
-    def __len__(self) -> int:
-        return len(self.ds)
-
-    def __getitem__(self, index: int) -> tuple[torch.Tensor, torch.Tensor]:
-        s = self.ds[index]
-        img, lab = resize_pair(s.image, s.label, self.cfg.input_height_px, self.cfg.input_width_px)
-        return torch.from_numpy(to_chw_float(img)), torch.from_numpy(lab.astype(np.int64))
 
 
 def _ce_sum(logits: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, int]:
@@ -231,7 +164,7 @@ def train(
     n_draws = cfg.samples_per_epoch or len(train_set)
     sampler = EpochSampler(train_set, n_draws, cfg.seed, rank, world)
     loader = DataLoader(
-        _TrainSet(train_set, cfg),
+        TrainItems(train_set, cfg),
         batch_size=cfg.batch_size,
         sampler=sampler,
         num_workers=cfg.num_workers,
@@ -243,7 +176,7 @@ def train(
     if val_set is not None:
         val_idx = list(range(rank, len(val_set), world))
         val_loader = DataLoader(
-            torch.utils.data.Subset(_ValSet(val_set, cfg), val_idx),
+            torch.utils.data.Subset(ValItems(val_set, cfg), val_idx),
             batch_size=cfg.batch_size,
             shuffle=False,
             num_workers=cfg.num_workers,
