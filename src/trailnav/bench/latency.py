@@ -5,8 +5,10 @@ No ROS import: each benchmark is its client library's camera and listener around
 
 from __future__ import annotations
 
+import json
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -18,7 +20,19 @@ from trailnav.ros.config import NodeConfig
 from trailnav.segmentation.backends import OnnxSegmenter
 from trailnav.types import Frame
 
-__all__ = ["baseline_ms", "baseline_rows", "latencies", "rate_rows", "wait_until"]
+__all__ = [
+    "Replies",
+    "baseline_ms",
+    "baseline_rows",
+    "latencies",
+    "rate_rows",
+    "sweep_rates",
+    "wait_until",
+]
+
+DRAIN_S = 0.3  # between warm-up and window: the warm-up's last frames are answered or dropped
+WARM_UP_S = 2.0  # frames published at each rate before its window
+SETTLE_S = 0.5  # after a window: the last frame's command arrives before the counts are read
 
 
 def wait_until(
@@ -155,3 +169,98 @@ def rate_rows(
             rows[f"frames_unaccounted_{tag}"] = (float(unaccounted), "frames")
         rows[f"frames_accounted_{tag}"] = (accounted / max(1, n_sent), "x")
     return [{"name": prefix + k, "value": v, "unit": u} for k, (v, u) in rows.items()]
+
+
+class Replies:
+    """What the node sends back: its Twists' arrival times and its command statuses.
+
+    The transports' subscription callbacks call :meth:`on_twist` and :meth:`on_status` (from
+    their own threads); :func:`sweep_rates` reads and clears them.
+    """
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.twists: list[float] = []
+        self.status: list[dict[str, Any]] = []
+
+    def on_twist(self, _msg: Any) -> None:
+        """A command arrived (its content does not matter here)."""
+        t = time.time()
+        with self.lock:
+            self.twists.append(t)
+
+    def on_status(self, msg: Any) -> None:
+        """A std_msgs/String status arrived."""
+        d = json.loads(msg.data)
+        with self.lock:
+            self.status.append(d)
+
+    def take(self) -> tuple[list[float], list[dict[str, Any]]]:
+        """Everything received since the last take, which starts afresh."""
+        with self.lock:
+            out = list(self.twists), list(self.status)
+            self.twists.clear()
+            self.status.clear()
+        return out
+
+    def snapshot(self) -> tuple[list[float], list[dict[str, Any]]]:
+        """Everything received since the last take."""
+        with self.lock:
+            return list(self.twists), list(self.status)
+
+
+def sweep_rates(
+    name: str,
+    rates_hz: Sequence[float],
+    seconds: float,
+    frames: Sequence[npt.NDArray[np.uint8]],
+    publish: Callable[[npt.NDArray[np.uint8], float], None],
+    wait_until_mono: Callable[[float], None],
+    replies: Replies,
+    base_ms: float,
+    prefix: str = "",
+) -> list[dict[str, Any]]:
+    """Publish ``frames`` at each camera rate and measure what comes back.
+
+    Per rate: :data:`WARM_UP_S` of frames, :data:`DRAIN_S` for them to settle, then a window of
+    ``seconds``; each frame is stamped (wall clock) as it is published. Between frames the
+    transport waits with ``wait_until_mono(t)`` (a sleep, or an executor spinning until the
+    monotonic time ``t``), so that its callbacks run.
+
+    Returns:
+        :func:`rate_rows` of every rate, tagged ``<R>hz``.
+
+    Raises:
+        TrailnavError: no command came back at a rate.
+    """
+    out: list[dict[str, Any]] = []
+    for rate in rates_hz:
+        period = 1.0 / rate
+        sent: set[float] = set()
+        n_sent = 0
+        before: dict[str, Any] | None = None
+        for phase, dur in (("warm-up", WARM_UP_S), ("measure", seconds)):
+            if phase == "measure":
+                wait_until_mono(time.monotonic() + DRAIN_S)
+            warm = replies.take()[1]
+            if phase == "measure" and warm:
+                before = warm[-1]  # the node's counters before the window
+            t_end = time.monotonic() + dur
+            t_next = time.monotonic()
+            i = 0
+            while time.monotonic() < t_end:
+                stamp = time.time()
+                publish(frames[i % len(frames)], stamp)
+                if phase == "measure":
+                    sent.add(round(stamp, 4))
+                    n_sent += 1
+                i += 1
+                t_next += period
+                wait_until_mono(t_next)
+        wait_until_mono(time.monotonic() + SETTLE_S)
+        twists, status = replies.take()
+        lat = np.asarray(latencies(twists, status, sent)) * 1e3
+        if lat.size == 0:
+            raise TrailnavError(f"{name}: no command came back at {rate:g} Hz")
+        out += rate_rows(f"{rate:g}hz", lat, n_sent, base_ms, status, prefix=prefix, before=before)
+    return out

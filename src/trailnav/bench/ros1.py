@@ -25,14 +25,12 @@ are missing.
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -40,14 +38,13 @@ from typing import Any
 
 import numpy as np
 
-from trailnav.bench.latency import baseline_rows, latencies, rate_rows, wait_until
+from trailnav.bench.latency import Replies, baseline_rows, sweep_rates, wait_until
 from trailnav.errors import TrailnavError
 from trailnav.sim.frames import trail_images
 
 __all__ = ["bench_ros", "require_ros", "roscore"]
 
 _NS = "trailnav_bench"
-_DRAIN_S = 0.3  # between warm-up and window: the warm-up's last frames are answered or dropped
 
 
 def require_ros() -> None:
@@ -114,42 +111,6 @@ def roscore(home: str) -> Iterator[dict[str, str]]:
     finally:
         os.killpg(core.pid, signal.SIGTERM)
         core.wait(timeout=20)
-
-
-class _Listener:
-    """Arrival times of the node's Twists and its command statuses."""
-
-    def __init__(self, cmd_topic: str, status_topic: str) -> None:
-        import rospy
-        from geometry_msgs.msg import Twist
-        from std_msgs.msg import String
-
-        self.lock = threading.Lock()
-        self.twists: list[float] = []
-        self.status: list[dict[str, Any]] = []
-        self.subs = [
-            rospy.Subscriber(cmd_topic, Twist, self._on_twist, queue_size=1000),
-            rospy.Subscriber(status_topic, String, self._on_status, queue_size=1000),
-        ]
-
-    def _on_twist(self, _msg: Any) -> None:
-        t = time.time()
-        with self.lock:
-            self.twists.append(t)
-
-    def _on_status(self, msg: Any) -> None:
-        d = json.loads(msg.data)
-        with self.lock:
-            self.status.append(d)
-
-    def clear(self) -> None:
-        with self.lock:
-            self.twists.clear()
-            self.status.clear()
-
-    def snapshot(self) -> tuple[list[float], list[dict[str, Any]]]:
-        with self.lock:
-            return list(self.twists), list(self.status)
 
 
 def _image(img: np.ndarray, stamp_s: float) -> Any:
@@ -222,49 +183,36 @@ def bench_ros(
             start_new_session=True,
         )  # fmt: skip
         try:
+            from geometry_msgs.msg import Twist
+            from std_msgs.msg import String
+
             rospy.init_node("trailnav_bench_camera", anonymous=True, disable_signals=True)
-            listener = _Listener(cmd_topic, f"/{_NS}/status")
+            replies = Replies()
+            subs = [
+                rospy.Subscriber(cmd_topic, Twist, replies.on_twist, queue_size=1000),
+                rospy.Subscriber(f"/{_NS}/status", String, replies.on_status, queue_size=1000),
+            ]
             pub = rospy.Publisher(image_topic, Image, queue_size=1)
 
             def node_up() -> bool:
                 if node.poll() is not None:
                     err = node.stderr.read().decode(errors="replace") if node.stderr else ""
                     raise TrailnavError(f"bench ros: the node exited: {err[-2000:]}")
-                return pub.get_num_connections() > 0 and bool(listener.snapshot()[0])
+                return pub.get_num_connections() > 0 and bool(replies.snapshot()[0])
 
             wait_until("bench ros", node_up, 60.0, "the trailnav node (its watchdog Twist)", _sleep)
-            for rate in rates_hz:
-                period = 1.0 / rate
-                sent: set[float] = set()
-                n_sent = 0
-                before: dict[str, Any] | None = None
-                for phase, dur in (("warm-up", 2.0), ("measure", seconds)):
-                    if phase == "measure":
-                        time.sleep(_DRAIN_S)  # the warm-up's frames settle
-                        warm = listener.snapshot()[1]
-                        before = warm[-1] if warm else None  # the counters before the window
-                    listener.clear()
-                    t_end = time.monotonic() + dur
-                    t_next = time.monotonic()
-                    i = 0
-                    while time.monotonic() < t_end:
-                        stamp = time.time()
-                        pub.publish(_image(frames[i % len(frames)], stamp))
-                        if phase == "measure":
-                            sent.add(round(stamp, 4))
-                            n_sent += 1
-                        i += 1
-                        t_next += period
-                        time.sleep(max(0.0, t_next - time.monotonic()))
-                # Let the last frame's command arrive before reading.
-                time.sleep(0.5)
-                twists, status = listener.snapshot()
-                lat = np.asarray(latencies(twists, status, sent)) * 1e3
-                if lat.size == 0:
-                    raise TrailnavError(f"bench ros: no command came back at {rate:g} Hz")
-                out += rate_rows(f"{rate:g}hz", lat, n_sent, base_ms, status, before=before)
-            for s in listener.subs:
-                s.unregister()
+            out += sweep_rates(
+                "bench ros",
+                rates_hz,
+                seconds,
+                frames,
+                lambda img, stamp: pub.publish(_image(img, stamp)),
+                lambda t: time.sleep(max(0.0, t - time.monotonic())),
+                replies,
+                base_ms,
+            )
+            for sub in subs:
+                sub.unregister()
             pub.unregister()
         finally:
             os.killpg(node.pid, signal.SIGTERM)

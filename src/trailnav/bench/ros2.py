@@ -17,20 +17,18 @@ module level): :func:`require_ros` fails at once where they are missing.
 
 from __future__ import annotations
 
-import json
 import os
 import random
 import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from typing import Any
 
 import numpy as np
 
-from trailnav.bench.latency import baseline_rows, latencies, rate_rows, wait_until
+from trailnav.bench.latency import Replies, baseline_rows, sweep_rates, wait_until
 from trailnav.errors import TrailnavError
 from trailnav.ros.config import use_large_frame_profile
 from trailnav.sim.frames import trail_images
@@ -38,7 +36,6 @@ from trailnav.sim.frames import trail_images
 __all__ = ["bench_ros2", "require_ros"]
 
 _NS = "trailnav_bench2"
-_DRAIN_S = 0.3  # between warm-up and window: the warm-up's last frames are answered or dropped
 
 
 def require_ros() -> None:
@@ -113,23 +110,11 @@ def bench_ros2(
     )  # fmt: skip
     rclpy.init()
     node = rclpy.create_node("trailnav_bench2_camera")
-    lock = threading.Lock()
-    twists: list[float] = []
-    status: list[dict[str, Any]] = []
-
-    def on_twist(_msg: Any) -> None:
-        t = time.time()
-        with lock:
-            twists.append(t)
-
-    def on_status(msg: Any) -> None:
-        d = json.loads(msg.data)
-        with lock:
-            status.append(d)
+    replies = Replies()
 
     reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    node.create_subscription(Twist, cmd_topic, on_twist, reliable)
-    node.create_subscription(String, f"/{_NS}/status", on_status, reliable)
+    node.create_subscription(Twist, cmd_topic, replies.on_twist, reliable)
+    node.create_subscription(String, f"/{_NS}/status", replies.on_status, reliable)
     pub = node.create_publisher(Image, image_topic, SENSOR_QOS)
     # One thread publishes and, between frames, spins (callbacks run only while spinning).
     executor = rclpy.executors.SingleThreadedExecutor()
@@ -158,8 +143,7 @@ def bench_ros2(
                 log.seek(0)
                 err = log.read().decode(errors="replace")
                 raise TrailnavError(f"bench ros2: the node exited: {err[-2000:]}")
-            with lock:
-                return pub.get_subscription_count() > 0 and bool(twists)
+            return pub.get_subscription_count() > 0 and bool(replies.snapshot()[0])
 
         wait_until(
             "bench ros2",
@@ -168,38 +152,17 @@ def bench_ros2(
             "the trailnav node (its watchdog Twist)",
             lambda: spin_until(time.monotonic() + 0.01),
         )
-        for rate in rates_hz:
-            period = 1.0 / rate
-            sent: set[float] = set()
-            n_sent = 0
-            before: dict[str, Any] | None = None
-            for phase, dur in (("warm-up", 2.0), ("measure", seconds)):
-                if phase == "measure":
-                    spin_until(time.monotonic() + _DRAIN_S)  # the warm-up's frames settle
-                with lock:
-                    if phase == "measure" and status:
-                        before = status[-1]  # the node's counters before the window
-                    twists.clear()
-                    status.clear()
-                t_end = time.monotonic() + dur
-                t_next = time.monotonic()
-                i = 0
-                while time.monotonic() < t_end:
-                    stamp = time.time()
-                    pub.publish(image(frames[i % len(frames)], stamp))
-                    if phase == "measure":
-                        sent.add(round(stamp, 4))
-                        n_sent += 1
-                    i += 1
-                    t_next += period
-                    spin_until(t_next)
-            spin_until(time.monotonic() + 0.5)  # the last frame's command arrives
-            with lock:
-                tw, st = list(twists), list(status)
-            lat = np.asarray(latencies(tw, st, sent)) * 1e3
-            if lat.size == 0:
-                raise TrailnavError(f"bench ros2: no command came back at {rate:g} Hz")
-            out += rate_rows(f"{rate:g}hz", lat, n_sent, base, st, prefix="ros2_", before=before)
+        out += sweep_rates(
+            "bench ros2",
+            rates_hz,
+            seconds,
+            frames,
+            lambda img, stamp: pub.publish(image(img, stamp)),
+            spin_until,
+            replies,
+            base,
+            prefix="ros2_",
+        )
     finally:
         node_proc.send_signal(signal.SIGTERM)
         try:
