@@ -56,13 +56,7 @@ def bench_ros2(
 ) -> list[dict[str, Any]]:
     """Latency from image published to Twist received over DDS, per camera rate.
 
-    Args:
-        model: the ONNX model the node loads.
-        rates_hz: camera rates to measure, each for ``seconds`` after a 2 s warm-up.
-        seconds: measured window per rate.
-        size: (width, height) of the published frames.
-        threads: the node's ONNX Runtime threads (0: ONNX Runtime's default); the baseline
-            uses as many.
+    The arguments are :func:`~trailnav.bench.ros1.bench_ros`'s.
 
     Returns:
         ``{"name", "value", "unit"}`` rows: ``ros2_baseline_pipeline_ms`` (this process, frames
