@@ -10,6 +10,7 @@ import pytest
 
 from helpers.walkbag import write_walk
 from trailnav.adapt import ground_grid, path_ahead
+from trailnav.adapt.beside import BesideConfig
 from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera
 from trailnav.camera import Camera
 from trailnav.cli.main import main
@@ -171,15 +172,14 @@ def test_labels_only_refuses_what_only_a_fine_tune_uses(walk, tmp_path, capsys):
     assert "not with --labels-only" in capsys.readouterr().err
 
 
-def _scores(pairs):
+def _scores(pairs, near_px=12):
     """Traversable precision and recall, untraversable precision, and the share of the ground
-    beside the trail (within 12 px of it at 320x240) labelled untraversable."""
+    beside the trail (within ``near_px`` of it at 320x240) labelled untraversable."""
     lab = np.stack([p[0] for p in pairs])
     exact = np.stack([p[1] for p in pairs])
     trav, untrav = lab == 0, lab == 1
-    near = np.stack(
-        [cv2.dilate((e == 0).astype(np.uint8), np.ones((25, 25), np.uint8)) for e in exact]
-    )
+    kernel = np.ones((2 * near_px + 1,) * 2, np.uint8)
+    near = np.stack([cv2.dilate((e == 0).astype(np.uint8), kernel) for e in exact])
     beside = near.astype(bool) & (exact == 1)
     return (
         (trav & (exact == 0)).sum() / max(trav.sum(), 1),
@@ -190,23 +190,30 @@ def _scores(pairs):
 
 
 def test_labels_stay_on_a_trail_that_looks_like_the_grass(tmp_path):
-    """Heldout photographic look, trail close in colour to the grass: precise, with negatives."""
+    """Heldout photographic look, trail close in colour to the grass: precise, with negatives;
+    the trail's width measured along the walk labels much more of the ground beside it."""
     scene = SceneConfig(look="photo", assets="heldout")
-    w = write_walk(tmp_path / "walk", seed=500, length_m=5.0, image_hz=1.0, scene=scene)
+    w = write_walk(tmp_path / "walk", seed=500, length_m=10.0, scene=scene)
     bag = read_walk(w.bag)
     camera, _ = walk_camera(bag, CameraConfig(), 0.0)
     stamps = np.array(sorted(w.labels))
-    pairs = []
+    scores = {}
+    for enabled in (False, True):
+        pairs = []
 
-    def keep(_i, stamp_s, labels):
-        pairs.append((labels, w.labels[int(stamps[np.argmin(np.abs(stamps - stamp_s * 1e9))])]))
+        def keep(_i, stamp_s, labels, pairs=pairs):
+            exact = w.labels[int(stamps[np.argmin(np.abs(stamps - stamp_s * 1e9))])]
+            pairs.append((labels, exact))
 
-    cfg = WalkConfig(rate_hz=1.0)
-    label_walk(
-        bag, camera, load_segmenter(""), tmp_path / "out", cfg, progress=False, on_frame=keep
-    )
-    precision, recall, untrav_precision, beside = _scores(pairs)
+        cfg = WalkConfig(beside=BesideConfig(enabled=enabled))
+        out = tmp_path / f"out{enabled}"
+        label_walk(bag, camera, load_segmenter(""), out, cfg, progress=False, on_frame=keep)
+        scores[enabled] = (*_scores(pairs), _scores(pairs, near_px=40)[3])
+    precision, recall, untrav_precision, beside, band = scores[True]
     assert precision >= 0.95, precision
     assert recall >= 0.8, recall
     assert untrav_precision >= 0.97, untrav_precision
     assert beside >= 0.1, beside  # negatives on the ground right beside the trail
+    assert scores[True][:2] == scores[False][:2]  # the traversable labels are the same
+    assert untrav_precision >= scores[False][2] - 0.005  # as precise as without the profile
+    assert band >= scores[False][4] + 0.04, (band, scores[False][4])  # within 40 px: more

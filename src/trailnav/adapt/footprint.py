@@ -98,13 +98,17 @@ def ground_grid(
     return GroundGrid(pts.reshape(h, w, 2), ground.reshape(h, w), above.reshape(h, w))
 
 
-def path_distances(points_xy: F64, path_xy: F64, path_arc_m: F64) -> tuple[F64, F64]:
+def path_distances(
+    points_xy: F64, path_xy: F64, path_arc_m: F64, *, signed: bool = False
+) -> tuple[F64, F64]:
     """Each point's distance to the path polyline and the arc length of its nearest point.
 
     Args:
         points_xy: (M, 2) ground points (NaN rows give NaN).
         path_xy: (P, 2) the path, P >= 1.
         path_arc_m: (P,) arc length at each path point.
+        signed: the distance is positive left of the path (seen walking along it) and
+            negative right of it.
 
     Returns:
         lateral_m: (M,) distance to the nearest point of the path.
@@ -114,6 +118,10 @@ def path_distances(points_xy: F64, path_xy: F64, path_arc_m: F64) -> tuple[F64, 
     ...                       np.array([0.0, 2.0]))
     >>> float(d[0]), float(s[0])
     (0.5, 1.0)
+    >>> d, _ = path_distances(np.array([[1.0, -0.5]]), np.array([[0.0, 0.0], [2.0, 0.0]]),
+    ...                       np.array([0.0, 2.0]), signed=True)
+    >>> float(d[0])
+    -0.5
     """
     m = len(points_xy)
     if len(path_xy) == 1:
@@ -122,14 +130,16 @@ def path_distances(points_xy: F64, path_xy: F64, path_arc_m: F64) -> tuple[F64, 
     lateral, along = np.empty(m), np.empty(m)
     for i in range(0, m, _CHUNK):
         part = slice(i, min(i + _CHUNK, m))
-        lateral[part], along[part] = _nearest(points_xy[part], path_xy, path_arc_m)
+        lateral[part], along[part] = _nearest(points_xy[part], path_xy, path_arc_m, signed)
     return lateral, along
 
 
 _CHUNK = 4096  # points per pass: (chunk, segments, 2) float64 stays a few MB
 
 
-def _nearest(points_xy: F64, path_xy: F64, path_arc_m: F64) -> tuple[F64, F64]:
+def _nearest(
+    points_xy: F64, path_xy: F64, path_arc_m: F64, signed: bool = False
+) -> tuple[F64, F64]:
     a = path_xy[:-1]  # (S, 2) segment starts
     seg = path_xy[1:] - a  # (S, 2)
     seg_len2 = np.maximum((seg**2).sum(axis=1), 1e-12)  # (S,)
@@ -140,6 +150,10 @@ def _nearest(points_xy: F64, path_xy: F64, path_arc_m: F64) -> tuple[F64, F64]:
     best = np.argmin(np.where(np.isnan(dist2), np.inf, dist2), axis=1)  # (M,)
     rows = np.arange(len(points_xy))
     lateral = np.sqrt(dist2[rows, best])
+    if signed:  # left of the segment: its direction x the offset points up
+        d = diff[rows, best]  # (M, 2)
+        cross = seg[best, 0] * d[:, 1] - seg[best, 1] * d[:, 0]
+        lateral = np.where(cross < 0.0, -lateral, lateral)
     seg_arc = np.diff(path_arc_m)
     along = path_arc_m[:-1][best] + t[rows, best] * seg_arc[best]
     return lateral, along

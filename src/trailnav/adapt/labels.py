@@ -138,12 +138,18 @@ class FrameLabels:
         labels: (H, W) uint8 class ids (255 ignore).
         footprint: (H, W) bool, the projected footprint alone (rule 1).
         n_seeds, n_grown: superpixels that were seeds / joined by growth.
+        offset_m: (H, W) float32 each ground pixel's signed distance from the walked path
+            (left positive; NaN off the ground or beyond the path's end).
+        along_m: (H, W) float32 the path's arc length from the frame's pose there (NaN
+            likewise).
     """
 
     labels: U8
     footprint: npt.NDArray[np.bool_]
     n_seeds: int
     n_grown: int
+    offset_m: npt.NDArray[np.float32]
+    along_m: npt.NDArray[np.float32]
 
 
 def _features(
@@ -235,9 +241,13 @@ def label_frame(
     lateral = np.full((h, w), np.inf)
     along = np.full((h, w), np.inf)
     g = grid.ground
-    lat, alo = path_distances(grid.xy[g], path_xy, path_arc_m)
-    lateral[g], along[g] = lat, alo
+    lat, alo = path_distances(grid.xy[g], path_xy, path_arc_m, signed=True)
+    lateral[g], along[g] = np.abs(lat), alo
     known = g & (along < path_arc_m[-1] - 0.2)  # beside the known path, not past its end
+    offset = np.full((h, w), np.nan, np.float32)
+    offset[g] = lat
+    offset[~known] = np.nan
+    along_known = np.where(known, along, np.nan).astype(np.float32)
     footprint = (
         g & (lateral <= cfg.footprint_width_m / 2) & (along >= cfg.near_m) & (along <= cfg.far_m)
     )
@@ -320,4 +330,6 @@ def label_frame(
     labels[untrav] = UNTRAVERSABLE
     labels[above & (model_classes == SKY) & conf_ok] = SKY
     labels[trail_px] = TRAVERSABLE
-    return FrameLabels(labels, footprint, len(seeds), int(trail.sum()) - len(seeds))
+    return FrameLabels(
+        labels, footprint, len(seeds), int(trail.sum()) - len(seeds), offset, along_known
+    )

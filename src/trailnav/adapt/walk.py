@@ -24,11 +24,12 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from trailnav.adapt.beside import BesideConfig, WidthProfile, beside_mask
 from trailnav.adapt.footprint import ground_grid, path_ahead
-from trailnav.adapt.labels import LabelConfig, label_frame
+from trailnav.adapt.labels import UNTRAVERSABLE, LabelConfig, label_frame
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig, check_nonnegative, check_positive
-from trailnav.data.io import write_label, write_rgb
+from trailnav.data.io import read_rgb, write_label, write_rgb
 from trailnav.errors import ConfigError
 from trailnav.io.overlay import colorize
 from trailnav.io.walk import WalkBag
@@ -64,7 +65,8 @@ class WalkConfig:
         min_ahead_m: frames with less walked path after them than this are skipped.
         base_height_m: height of the base frame's origin above the ground (the TF mounting is
             measured from it).
-        labels: the labelling rules.
+        labels: the labelling rules of one frame.
+        beside: the ground beside the trail, from its width along the whole walk.
     """
 
     rate_hz: float = 2.0
@@ -72,6 +74,7 @@ class WalkConfig:
     min_ahead_m: float = 2.0
     base_height_m: float = 0.0
     labels: LabelConfig = field(default_factory=LabelConfig)
+    beside: BesideConfig = field(default_factory=BesideConfig)
 
     def __post_init__(self) -> None:
         check_positive("rate_hz", self.rate_hz)
@@ -190,6 +193,8 @@ def label_walk(
         disable=not progress,
         dynamic_ncols=True,
     )
+    profile = WidthProfile(cfg.beside, cfg.labels.max_lateral_m)
+    kept: list[tuple[str, float, np.ndarray, float, np.ndarray, np.ndarray, int]] = []
     try:
         for frame in walk.images(1.0 / cfg.rate_hz):
             bar.update(1)
@@ -215,26 +220,57 @@ def label_walk(
             path_xy, path_s = path_ahead(odo.t_s, odo.x_m, odo.y_m, odo.yaw_rad, t, context_m)
             conf = seg.confidence if seg.confidence is not None else np.zeros((h, w), np.float32)
             fl = label_frame(small, grids[(w, h)], path_xy, path_s, seg.class_map, conf, cfg.labels)
+            s0 = float(np.interp(t, odo.t_s, arc))
+            if cfg.beside.enabled:
+                bc = cfg.beside
+                with np.errstate(invalid="ignore"):
+                    m = (fl.labels == 0) & (fl.along_m >= bc.measure_from_m)
+                    m &= fl.along_m <= bc.measure_to_m
+                profile.add(s0 + fl.along_m[m].astype(np.float64), fl.offset_m[m].astype(float))
             t2 = time.perf_counter()
-            labels = fl.labels
-            if (w, h) != (w0, h0):
-                labels = np.asarray(
-                    cv2.resize(labels, (w0, h0), interpolation=cv2.INTER_NEAREST), np.uint8
-                )
             name = f"{n_done:05d}"
             write_rgb(out / "images" / f"{name}.png", img)
-            write_label(out / "labels" / f"{name}.png", labels)
-            write_rgb(out / "labels_preview" / f"{name}.jpg", _preview(small, fl.labels))
+            kept.append(
+                (name, t, fl.labels, s0, fl.offset_m.astype(np.float16),
+                 fl.along_m.astype(np.float16),
+                 int(np.count_nonzero(fl.footprint)) * (w0 * h0) // (w * h))
+            )  # fmt: skip
             timing["segment_s"] += t1 - t0
             timing["label_s"] += t2 - t1
             timing["write_s"] += time.perf_counter() - t2
-            for i in range(3):
-                counts[i] += int(np.count_nonzero(labels == i))
-            counts[3] += int(np.count_nonzero(labels == IGNORE))
-            footprint_px += int(np.count_nonzero(fl.footprint)) * (w0 * h0) // (w * h)
-            if on_frame is not None:
-                on_frame(n_done, t, labels)
             n_done += 1
+        edges = profile.edges()
+        for i, (name, stamp, small_labels, s0, offset, along, fp_px) in enumerate(kept):
+            t2 = time.perf_counter()
+            labels = small_labels
+            if cfg.beside.enabled:
+                along32 = along.astype(np.float32)
+                beside = beside_mask(
+                    s0 + along32, offset.astype(np.float32), along32, labels == 0, edges,
+                    cfg.beside,
+                )  # fmt: skip
+                labels = labels.copy()
+                labels[beside & (labels == IGNORE)] = UNTRAVERSABLE
+            t3 = time.perf_counter()
+            img = read_rgb(out / "images" / f"{name}.png")
+            h, w = labels.shape
+            small = img
+            if img.shape[:2] != (h, w):
+                small = np.asarray(cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA), np.uint8)
+            write_rgb(out / "labels_preview" / f"{name}.jpg", _preview(small, labels))
+            if img.shape[:2] != (h, w):
+                labels = np.asarray(
+                    cv2.resize(labels, img.shape[1::-1], interpolation=cv2.INTER_NEAREST), np.uint8
+                )
+            write_label(out / "labels" / f"{name}.png", labels)
+            timing["label_s"] += t3 - t2
+            timing["write_s"] += time.perf_counter() - t3
+            for c in range(3):
+                counts[c] += int(np.count_nonzero(labels == c))
+            counts[3] += int(np.count_nonzero(labels == IGNORE))
+            footprint_px += fp_px
+            if on_frame is not None:
+                on_frame(i, stamp, labels)
     finally:
         bar.close()
     if n_done == 0:
