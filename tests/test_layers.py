@@ -17,6 +17,11 @@ An import inside a function is allowed in ``cli`` (each subcommand loads what it
 elsewhere, only of a module that needs torch, ROS, onnx or scipy (the simulator's) when
 imported: those are optional.
 
+Inside ``navigation`` the modules follow the data flow too (:data:`NAVIGATION_STAGES`): the
+class map's rows and fits, the plausibility rules, the observation, the filters (one package),
+the controller and the scene check, the planner, the pipeline, the driver loop; a module may
+import its own stage and those before it.
+
 The simulator is the world, below what drives it: ``sim`` imports nothing from ``experiments``,
 ``bench``, ``runner``, ``ros`` or ``cli``; importing ``runner`` or any ``ros`` module does not
 load ``sim``, and ``runner`` does not import it even inside a function (``sim:SEED`` is a
@@ -166,6 +171,55 @@ def violations(src: Path) -> list[str]:
     return problems
 
 
+# The stages of ``trailnav.navigation``, in the order of the data flow, by module (a package
+# counts as one: ``filters`` is every module in ``navigation/filters/``); "" is the package's
+# ``__init__``.
+NAVIGATION_STAGES = (
+    ("linalg3", "runs", "fits", "rows"),  # the class map's runs and rows, fitted on the ground
+    ("plausibility",),  # whether what was tracked looks like a trail, and what follows from it
+    ("observation", "geometry"),  # one class map -> one TrailObservation
+    ("filters",),  # the path filters, their parts and their registry
+    ("control", "scene", "watchdog"),  # the controller, the scene check, the no-frame watchdog
+    ("planner",),
+    ("pipeline",),
+    ("driver",),  # the loop every front end runs
+    ("",),
+)
+_NAV_STAGE = {key: i for i, keys in enumerate(NAVIGATION_STAGES) for key in keys}
+
+
+def navigation_stage(module: str) -> str | None:
+    """The stage key of a module inside ``trailnav.navigation`` (None: outside it)."""
+    parts = module.split(".")
+    if parts[:2] != ["trailnav", "navigation"]:
+        return None
+    return parts[2] if len(parts) > 2 else ""
+
+
+def navigation_violations(src: Path) -> list[str]:
+    """Imports inside ``navigation`` that point up the data flow, and modules not in the table."""
+    problems = []
+    for name, imps in all_imports(src).items():
+        here = navigation_stage(name)
+        if here is None:
+            continue
+        if here not in _NAV_STAGE:
+            problems.append(f"{name}: not in NAVIGATION_STAGES")
+            continue
+        for imp in imps:
+            there = navigation_stage(imp.target)
+            if there is None or there == here:
+                continue
+            if there not in _NAV_STAGE:
+                problems.append(f"{name}:{imp.line}: imports {imp.target}, not in the table")
+            elif _NAV_STAGE[there] > _NAV_STAGE[here]:
+                problems.append(
+                    f"{name}:{imp.line}: {here} (stage {_NAV_STAGE[here]}) imports "
+                    f"{imp.target} (stage {_NAV_STAGE[there]}): up the data flow"
+                )
+    return problems
+
+
 SIM_MUST_NOT_IMPORT = ("experiments", "bench", "runner", "ros", "cli")
 
 
@@ -233,6 +287,10 @@ def sim_loaded_by(src: Path, key: str) -> list[str]:
 
 def test_the_package_imports_only_downwards_and_at_the_top():
     assert violations(SRC) == []
+
+
+def test_navigation_imports_follow_the_data_flow():
+    assert navigation_violations(SRC) == []
 
 
 def test_the_simulator_imports_nothing_of_experiments_bench_runner_ros_or_cli():
@@ -304,3 +362,30 @@ def test_the_simulator_checks_fail_on_planted_imports(tmp_path):
         "trailnav.ros.node loads the simulator when imported: "
         "trailnav.sim <- trailnav.ros.helper <- trailnav.ros.node",
     ], got  # node2 imports the simulator only inside a function
+
+
+def test_the_navigation_check_fails_on_planted_imports(tmp_path):
+    write(tmp_path, "trailnav/__init__.py", "")
+    write(
+        tmp_path, "trailnav/navigation/__init__.py", "from trailnav.navigation.planner import P\n"
+    )
+    write(tmp_path, "trailnav/navigation/planner.py", "from trailnav.navigation.filters import F\n")
+    write(tmp_path, "trailnav/navigation/filters/__init__.py", "from .kalman import K\n")
+    write(
+        tmp_path,
+        "trailnav/navigation/filters/kalman.py",
+        "from trailnav.navigation.fits import f\nfrom trailnav.navigation.planner import P\n",
+    )
+    write(
+        tmp_path,
+        "trailnav/navigation/fits.py",
+        "from trailnav.navigation.filters.kalman import K\n",
+    )
+    write(tmp_path, "trailnav/navigation/odometry.py", "")
+    assert sorted(navigation_violations(tmp_path)) == [
+        "trailnav.navigation.filters.kalman:2: filters (stage 3) imports "
+        "trailnav.navigation.planner (stage 5): up the data flow",
+        "trailnav.navigation.fits:1: fits (stage 0) imports "
+        "trailnav.navigation.filters.kalman (stage 3): up the data flow",
+        "trailnav.navigation.odometry: not in NAVIGATION_STAGES",
+    ]

@@ -97,8 +97,9 @@ class TrailObservation:
             (x_left, y_left, x_right, y_right); 0 where ``edge_valid`` is False.
         edge_valid: (N, 2) the left / right edge is the trail's (not the image border), on
             the ground within range and without a jump from the row below. With a remembered
-            width, one edge alone measures the trail (:func:`~trailnav.navigation.geometry.
-            one_edge_measurement`): a grass patch taken for trail moves one edge only.
+            width, one edge alone measures the trail (:func:`~trailnav.navigation.filters.
+            association.one_edge_measurement`): a grass patch taken for trail moves one edge
+            only.
         plausibility: 0 (does not look like a trail) to 1 (nothing implausible): how far the
             frame's segmentation looks like a walkable trail (pixel confidence, width, fill of
             the ground, length seen, start at the bottom rows). Not a factor of ``confidence``

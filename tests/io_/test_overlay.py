@@ -9,7 +9,7 @@ from trailnav.camera import Camera
 from trailnav.config import CameraConfig
 from trailnav.io import overlay
 from trailnav.io.overlay import draw_overlay
-from trailnav.navigation.filter import chord_measurement, predict_path
+from trailnav.navigation.filters.arc import chord_measurement, predict_path
 from trailnav.types import PathEstimate
 
 

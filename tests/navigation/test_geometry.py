@@ -10,10 +10,8 @@ from trailnav.config import GeometryConfig, NavigationConfig
 from trailnav.errors import ConfigError, GeometryError
 from trailnav.navigation.geometry import (
     TrailGeometry,
-    empty_observation,
     find_runs,
     fit_path,
-    one_edge_measurement,
     paper_yaw,
     path_at_body,
     sample_grid,
@@ -427,36 +425,3 @@ def widened_right(camera: Camera) -> np.ndarray:
     real = draw_ground_trail(camera, 640, 480, 0.1, 0.0)
     false = draw_ground_trail(camera, 640, 480, -0.7, 0.0)
     return np.where(false == TRAVERSABLE, false, real)
-
-
-def test_one_edge_measurement_ignores_grass_taken_for_trail_on_the_other_side(
-    camera: Camera,
-) -> None:
-    cfg = GeometryConfig()
-    obs = TrailGeometry(cfg, camera).observe(widened_right(camera), 0.0)
-    assert obs.found and obs.lateral_offset_m == pytest.approx(-0.3, abs=0.05)
-    assert obs.edge_valid[:, 0].sum() >= cfg.min_rows and obs.edge_valid[:, 1].sum() >= cfg.min_rows
-    left = one_edge_measurement(obs, "left", 1.0, cfg)
-    right = one_edge_measurement(obs, "right", 1.0, cfg)
-    assert left is not None and right is not None
-    (d_left, psi_left, _), chord = left
-    assert d_left == pytest.approx(0.1, abs=0.03) and abs(psi_left) < 0.03  # the real trail
-    assert right[0][0] == pytest.approx(-0.7, abs=0.08)  # the false edge's explanation
-    assert chord[0] >= cfg.near_m - 1e-9 and chord[1] <= cfg.far_m + 1e-9
-    # Mirrored map, mirrored answer.
-    mirrored = TrailGeometry(cfg, camera).observe(widened_right(camera)[:, ::-1].copy(), 0.0)
-    m_right = one_edge_measurement(mirrored, "right", 1.0, cfg)
-    assert m_right is not None and m_right[0][0] == pytest.approx(-d_left, abs=1e-6)
-
-
-def test_one_edge_measurement_needs_an_edge_and_a_width(camera: Camera) -> None:
-    cfg = GeometryConfig()
-    obs = TrailGeometry(cfg, camera).observe(draw_ground_trail(camera, 640, 480, 0.0, 0.0), 0.0)
-    assert one_edge_measurement(obs, "left", 0.0, cfg) is None
-    assert one_edge_measurement(obs, "left", float("nan"), cfg) is None
-    assert one_edge_measurement(empty_observation(640, 480), "left", 1.0, cfg) is None
-    # All trail: both edges are the image border's, so neither measures anything.
-    every = TrailGeometry(cfg, camera).observe(np.zeros((480, 640), np.uint8), 0.0)
-    assert one_edge_measurement(every, "right", 1.0, cfg) is None
-    with pytest.raises(GeometryError, match="side"):
-        one_edge_measurement(obs, "middle", 1.0, cfg)

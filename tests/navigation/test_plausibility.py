@@ -1,12 +1,16 @@
 """Frames that do not look like a trail give slow, gently turning commands, never TRACKING.
 
-Each non-trail scene (``nontrail.NON_TRAIL``: noise, a wall, a hallway, a meadow with no path
-either way it is segmented, random blobs) runs through the real ``NavigationPipeline`` for a
-sequence of frames with the confidence maps a segmenter gives; trail maps of normal width
-(straight, curved, offset, as the other tests draw them) still give TRACKING.
+The plausibility stage on its own (its rules, the verdict it holds, the stop after a doubted
+view), then through the pipeline: each non-trail scene (``nontrail.NON_TRAIL``: noise, a wall,
+a hallway, a meadow with no path either way it is segmented, random blobs) runs through the
+real ``NavigationPipeline`` for a sequence of frames with the confidence maps a segmenter
+gives; trail maps of normal width (straight, curved, offset, as the other tests draw them)
+still give TRACKING.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,14 +18,18 @@ import pytest
 from trailnav.camera import Camera
 from trailnav.config import FilterConfig, GeometryConfig, NavigationConfig
 from trailnav.errors import ConfigError
-from trailnav.navigation.geometry import TrailGeometry, trail_plausibility
+from trailnav.navigation.geometry import TrailGeometry, empty_observation
 from trailnav.navigation.pipeline import NavigationPipeline
+from trailnav.navigation.plausibility import PlausibilityStage, Verdict, trail_plausibility
 from trailnav.types import (
     SKY,
     TRAVERSABLE,
     CommandStatus,
     Frame,
+    PathEstimate,
     SegmentationResult,
+    TrailObservation,
+    VelocityCommand,
 )
 
 from .conftest import draw_ground_trail
@@ -29,6 +37,55 @@ from .nontrail import NON_TRAIL
 
 N_FRAMES = 16
 SEEDS = range(4)
+NOTHING = empty_observation(8, 8)  # a frame without a trail
+
+
+def seen(plausibility: float, why: str = "") -> TrailObservation:
+    """A frame that shows a trail of this plausibility."""
+    return replace(NOTHING, found=True, plausibility=plausibility, implausible=why)
+
+
+def test_verdict_weighs_the_estimate_and_explains_a_degraded_command() -> None:
+    est = PathEstimate(True, 0.1, 0.2, 0.0, 0.8, 1.0)
+    assert Verdict(1.0, "", "").weigh(est) is est
+    weighed = Verdict(0.25, "trail 4.20 m wide", "").weigh(est)
+    assert weighed.confidence == pytest.approx(0.2) and weighed.plausibility == 0.25
+    assert (weighed.lateral_offset_m, weighed.heading_error_rad) == (0.1, 0.2)
+    slow = VelocityCommand(0.1, 0.0, 0.1, 1.0, CommandStatus.DEGRADED, "low confidence 0.20")
+    told = Verdict(0.25, "trail 4.20 m wide", "").explain(slow)
+    assert told.reason == "low confidence 0.20 (not like a trail: trail 4.20 m wide)"
+    assert Verdict(1.0, "", "").explain(slow) is slow
+    tracking = replace(slow, status=CommandStatus.TRACKING, reason="")
+    assert Verdict(0.25, "trail 4.20 m wide", "").explain(tracking) is tracking
+
+
+def test_stage_holds_the_last_trail_seen_and_stops_after_a_doubted_view() -> None:
+    stage = PlausibilityStage(implausible_plausibility=0.5, stop_after_s=1.0)
+    assert stage.judge(NOTHING, 0.0) == Verdict(1.0, "", "")  # lost only: no doubt, no stop
+    assert stage.judge(NOTHING, 2.0).stop == ""
+    assert stage.judge(seen(0.8, "seen 0.80 m ahead only"), 2.25).plausibility == 0.8
+    # Mild doubt is plausible enough: it slows, it never stops.
+    assert stage.judge(seen(0.8, "seen 0.80 m ahead only"), 5.0).stop == ""
+    # Frames without a trail keep the last plausibility (the filter coasts).
+    assert stage.judge(NOTHING, 5.25) == Verdict(0.8, "seen 0.80 m ahead only", "")
+    # A doubted trail: the stop counts from the first frame after it without a plausible trail
+    # (5.25 s), lost or doubted alike.
+    assert stage.judge(seen(0.2, "trail 4.20 m wide"), 5.5).stop == ""
+    assert stage.judge(NOTHING, 5.75).stop == ""
+    verdict = stage.judge(NOTHING, 6.25)
+    assert verdict.plausibility == 0.2
+    assert verdict.stop == "not like a trail for 1.00 s: trail 4.20 m wide"
+    assert stage.judge(seen(1.0), 6.5) == Verdict(1.0, "", "")  # a trail again: walk on
+
+
+def test_stage_restarts_its_clock_when_it_jumps_back_and_on_reset() -> None:
+    stage = PlausibilityStage(implausible_plausibility=0.5, stop_after_s=1.0)
+    stage.judge(seen(0.1, "bends at 0.50 m radius"), 10.0)
+    assert stage.judge(seen(0.1, "bends at 0.50 m radius"), 2.0).stop == ""  # clock jumped back
+    assert stage.judge(seen(0.1, "bends at 0.50 m radius"), 3.0).stop != ""
+    stage.reset()
+    assert stage.judge(NOTHING, 4.0) == Verdict(1.0, "", "")
+    assert stage.judge(NOTHING, 9.0).stop == ""  # lost only, since the reset
 
 
 class SceneSegmenter:

@@ -18,7 +18,7 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import FILTERS, FilterConfig, NavigationConfig
 from trailnav.navigation.control import Controller
-from trailnav.navigation.filter import PathFilter, make_filter
+from trailnav.navigation.filters import PathFilter, make_filter
 from trailnav.navigation.geometry import TrailGeometry
 from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.navigation.planner import Planner

@@ -1,12 +1,19 @@
-"""Navigation: trail geometry, path filters, controller, planner and the whole pipeline."""
+"""Navigation: trail geometry, path filters, plausibility, controller, planner and pipeline."""
 
-from trailnav.navigation.compensation import PaperCompensation, PerFramePath
 from trailnav.navigation.control import Controller
-from trailnav.navigation.filter import MotionKalmanFilter, PathFilter, make_filter
+from trailnav.navigation.filters import (
+    MotionKalmanFilter,
+    PaperCompensation,
+    PathFilter,
+    PerFramePath,
+    list_filters,
+    make_filter,
+)
 from trailnav.navigation.geometry import TrailGeometry
 from trailnav.navigation.observation import observe_trail, validate_class_map
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
 from trailnav.navigation.planner import Planner, PlannerOutput
+from trailnav.navigation.plausibility import PlausibilityStage, trail_plausibility
 
 __all__ = [
     "Controller",
@@ -18,8 +25,11 @@ __all__ = [
     "PipelineOutput",
     "Planner",
     "PlannerOutput",
+    "PlausibilityStage",
     "TrailGeometry",
+    "list_filters",
     "make_filter",
     "observe_trail",
+    "trail_plausibility",
     "validate_class_map",
 ]

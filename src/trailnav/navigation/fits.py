@@ -216,7 +216,7 @@ def path_at_body(
     chord. For a path ``y = d + t x + k x^2 / 2`` that is heading ``atan(t + k (a + b) / 2)``
     and offset ``d - k a b / 2``: the trail's direction mid-chord, which the controller steers
     by (look-ahead), not the tangent at the body. The improved filter, whose state is the arc
-    at the body, converts (:class:`~trailnav.navigation.filter.MotionKalmanFilter`).
+    at the body, converts (:class:`~trailnav.navigation.filters.improved.MotionKalmanFilter`).
 
     Returns:
         ``(lateral_offset_m, heading_rad, curvature_1_m)``.

@@ -49,13 +49,7 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import GeometryConfig
 from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
-from trailnav.navigation.observation import (
-    empty_observation,
-    observe_trail,
-    one_edge_measurement,
-    trail_plausibility,
-    validate_class_map,
-)
+from trailnav.navigation.observation import empty_observation, observe_trail, validate_class_map
 from trailnav.navigation.rows import _size_tables, _SizeTables
 from trailnav.navigation.runs import (
     Runs,
@@ -76,13 +70,11 @@ __all__ = [
     "find_runs",
     "fit_path",
     "observe_trail",
-    "one_edge_measurement",
     "paper_yaw",
     "path_at_body",
     "sample_grid",
     "subsample",
     "track_trail",
-    "trail_plausibility",
     "validate_class_map",
 ]
 

@@ -1,13 +1,13 @@
-"""Observation: measuring the trail in one class map, and its plausibility.
+"""Observation: measuring the trail in one class map.
 
 :func:`observe_trail` runs the trail geometry's pipeline on one class map: it checks the map
 (:func:`validate_class_map`), finds and tracks the trail's runs
 (:mod:`~trailnav.navigation.runs`), measures the tracked rows (:mod:`~trailnav.navigation.rows`),
 fits them (:mod:`~trailnav.navigation.fits`) and returns the
-:class:`~trailnav.types.TrailObservation`, with :func:`trail_plausibility` judging how far the
-tracked region looks like a walkable trail. :func:`one_edge_measurement` measures the trail
-from one of its edges alone, given its width; :func:`empty_observation` is the NaN-free
-"nothing found" observation.
+:class:`~trailnav.types.TrailObservation`, with the plausibility rules
+(:func:`~trailnav.navigation.plausibility.trail_plausibility`) judging how far the tracked
+region looks like a walkable trail. :func:`empty_observation` is the NaN-free "nothing found"
+observation.
 """
 
 from __future__ import annotations
@@ -20,19 +20,13 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import GeometryConfig
 from trailnav.errors import GeometryError
-from trailnav.navigation.fits import _beside_edge, chord_span, fit_path, paper_yaw, path_at_body
+from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
+from trailnav.navigation.plausibility import trail_plausibility
 from trailnav.navigation.rows import _measure_rows, _size_tables, _SizeTables
 from trailnav.navigation.runs import _sample_columns, _trail_runs, track_trail
 from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE, TrailObservation
 
-__all__ = [
-    "centreline_measurement",
-    "empty_observation",
-    "observe_trail",
-    "one_edge_measurement",
-    "trail_plausibility",
-    "validate_class_map",
-]
+__all__ = ["empty_observation", "observe_trail", "validate_class_map"]
 
 _VALID_CLASSES = (TRAVERSABLE, UNTRAVERSABLE, SKY, IGNORE)
 
@@ -279,149 +273,3 @@ def observe_trail(
         plausibility=plaus,
         implausible=implausible,
     )
-
-
-def trail_plausibility(
-    cfg: GeometryConfig,
-    *,
-    width_m: float,
-    width_rows_fraction: float,
-    prior_width_m: float | None,
-    fill_fraction: float,
-    seen_length_m: float,
-    pixel_confidence: float | None,
-    start_row: int,
-    start_rows: int,
-    curvature_1_m: float,
-) -> tuple[float, str]:
-    """How far a tracked trail looks like a walkable trail: ``(plausibility, reasons)``.
-
-    The product of the terms of :class:`~trailnav.config.GeometryConfig` (each in [0, 1],
-    falling linearly from its threshold) and the terms that fell, as text.
-
-    Args:
-        cfg: the thresholds.
-        width_m: median ground width of the rows showing both edges (0: none; not judged).
-        width_rows_fraction: the fraction of the tracked rows that ``width_m`` comes from; below
-            ``cfg.min_width_rows_fraction`` the width is judged only for being too wide.
-        prior_width_m: the width remembered from earlier frames (None: none yet).
-        fill_fraction: the traversable fraction of the ground in view, area-weighted.
-        seen_length_m: how far the trail's midpoints on the ground reach, nearest to farthest.
-        pixel_confidence: the segmenter's mean confidence inside the trail (None: no map).
-        start_row: the sampled row (0 the bottom one) the trail starts in.
-        start_rows: how many sampled rows the start is looked for in.
-        curvature_1_m: the curvature of the frame's fitted path (left turn +).
-
-    >>> from trailnav.config import GeometryConfig
-    >>> p, why = trail_plausibility(GeometryConfig(), width_m=4.2, width_rows_fraction=0.5,
-    ...     prior_width_m=None,
-    ...     fill_fraction=0.5, seen_length_m=3.0, pixel_confidence=0.9, start_row=0,
-    ...     start_rows=16, curvature_1_m=0.1)
-    >>> round(p, 2), why
-    (0.2, 'trail 4.20 m wide')
-    """
-    terms: list[tuple[float, str]] = []
-    if width_m > 0:
-        lo, hi = cfg.min_trail_width_m, cfg.max_trail_width_m
-        measured = width_rows_fraction >= cfg.min_width_rows_fraction
-        if width_m > hi:
-            terms.append((1.0 - (width_m - hi) / (0.5 * hi), f"trail {width_m:.2f} m wide"))
-        elif width_m < lo and measured:
-            terms.append((2.0 * width_m / lo - 1.0, f"trail {width_m:.2f} m wide"))
-        if measured and prior_width_m is not None and prior_width_m > 0:
-            ratio = max(width_m / prior_width_m, prior_width_m / width_m)
-            r = cfg.max_width_change_ratio
-            if ratio > r:
-                terms.append(
-                    (2.0 - ratio / r, f"width {width_m:.2f} m against {prior_width_m:.2f} m")
-                )
-    k_max, k_abs = cfg.max_trail_curvature_1_m, abs(curvature_1_m)
-    if k_max > 0 and k_abs > k_max:
-        terms.append((2.0 - k_abs / k_max, f"bends at {1.0 / k_abs:.2f} m radius"))
-    if seen_length_m < cfg.min_seen_length_m:
-        terms.append(
-            (seen_length_m / cfg.min_seen_length_m, f"seen {seen_length_m:.2f} m ahead only")
-        )
-    f, f0 = cfg.max_ground_fill_fraction, cfg.zero_ground_fill_fraction
-    if fill_fraction > f:
-        terms.append(
-            (
-                (f0 - fill_fraction) / (f0 - f),
-                f"traversable {100 * fill_fraction:.0f} % of the ground",
-            )
-        )
-    if pixel_confidence is not None and pixel_confidence < cfg.full_pixel_confidence:
-        lo = cfg.min_pixel_confidence
-        terms.append(
-            (
-                (pixel_confidence - lo) / (cfg.full_pixel_confidence - lo),
-                f"pixel confidence {pixel_confidence:.2f}",
-            )
-        )
-    if start_row > 0 and cfg.start_rows_weight > 0:
-        terms.append(
-            (
-                1.0 - cfg.start_rows_weight * start_row / max(1, start_rows),
-                f"starts {start_row} rows above the bottom",
-            )
-        )
-    p = 1.0
-    for t, _ in terms:
-        p *= min(1.0, max(0.0, t))
-    return p, "; ".join(why for _, why in terms)
-
-
-def one_edge_measurement(
-    obs: TrailObservation, side: str, width_m: float, cfg: GeometryConfig
-) -> tuple[tuple[float, float, float], tuple[float, float]] | None:
-    """The trail measured from one of its edges alone, given its width.
-
-    The centreline is rebuilt half of ``width_m`` inside the ``side`` ("left" or "right") edge,
-    perpendicular to it, on every row where that edge is the trail's (``edge_valid``), then
-    fitted and measured as :func:`observe_trail` does. A patch of grass or a verge taken for
-    trail widens the trail on one side and leaves the other edge where it was, so when the
-    midline disagrees with a tracked estimate, the untouched edge still agrees with it
-    (:class:`~trailnav.navigation.filter.MotionKalmanFilter` tries both).
-
-    Returns:
-        ``((offset, heading, curvature), chord_m)``, or None when the edge shows on fewer than
-        ``cfg.min_rows`` rows or the width is below ``cfg.min_trail_width_m``.
-    """
-    if side not in ("left", "right"):
-        raise GeometryError(f"one_edge_measurement.side: expected 'left' or 'right', got {side!r}")
-    if not (obs.found and math.isfinite(width_m) and width_m >= cfg.min_trail_width_m):
-        return None  # no width, or one no trail has (``min_trail_width_m``)
-    if obs.edge_valid.size == 0:
-        return None
-    k = 0 if side == "left" else 1
-    sel = obs.edge_valid[:, k]
-    if int(np.count_nonzero(sel)) < max(cfg.min_rows, 2):
-        return None
-    # The centre lies right of the left edge (y smaller) and left of the right one.
-    inward = -0.5 * width_m if side == "left" else 0.5 * width_m
-    bx, by = _beside_edge(
-        obs.edges_body_m[sel, 2 * k].tolist(), obs.edges_body_m[sel, 2 * k + 1].tolist(), inward
-    )
-    cx = np.array(bx)
-    return centreline_measurement(cx, np.array(by), np.ones(cx.size), cfg)
-
-
-def centreline_measurement(
-    x: npt.NDArray[np.float64],
-    y: npt.NDArray[np.float64],
-    w: npt.NDArray[np.float64],
-    cfg: GeometryConfig,
-) -> tuple[tuple[float, float, float], tuple[float, float]] | None:
-    """The look-ahead measurement of centreline points ``(x, y)`` on the ground (weights ``w``).
-
-    Fitted and measured as :func:`observe_trail` does (:func:`fit_path`, :func:`path_at_body`).
-
-    Returns:
-        ``((offset, heading, curvature), chord_m)``, or None when the fit is not finite.
-    """
-    coef = fit_path(x, y, w, cfg.fit_order)
-    x_lo, x_hi = float(x.min()), float(x.max())
-    z = path_at_body(coef, cfg.near_m, cfg.far_m, x_lo, x_hi)
-    if not all(math.isfinite(v) for v in z):
-        return None
-    return z, chord_span(cfg.near_m, cfg.far_m, x_lo, x_hi)

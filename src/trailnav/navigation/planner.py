@@ -6,11 +6,12 @@ nodes, :mod:`trailnav.runner` and the closed-loop simulator) step; each pipeline
 planner. On the robot it fails safe: a bad class map, a non-finite stamp or any unexpected
 error inside the stack gives a zero-velocity FAULT command with the reason (and a log line)
 instead of an exception that would leave the last command running.
-:meth:`Planner.observe_strict` raises instead, for callers who want the error. The command's
-confidence is the filter's times the plausibility
-(:func:`~trailnav.navigation.observation.trail_plausibility`) of the last frame that showed a
-trail: a frame that does not look like a trail gives a DEGRADED command, slowed and with a
-bounded yaw rate, whose reason says what was implausible.
+:meth:`Planner.observe_strict` raises instead, for callers who want the error. Between the
+filter and the controller runs the plausibility stage
+(:class:`~trailnav.navigation.plausibility.PlausibilityStage`): the command's confidence is
+the filter's times the plausibility of the last frame that showed a trail, so a frame that
+does not look like a trail gives a DEGRADED command, slowed and with a bounded yaw rate, whose
+reason says what was implausible; a view doubted for ``scene.stop_after_s`` stops the robot.
 """
 
 from __future__ import annotations
@@ -26,11 +27,11 @@ from trailnav.camera import Camera
 from trailnav.config import NavigationConfig
 from trailnav.errors import TrailnavError
 from trailnav.navigation.control import Controller
-from trailnav.navigation.filter import PathFilter, make_filter
+from trailnav.navigation.filters import PathFilter, make_filter
 from trailnav.navigation.geometry import TrailGeometry
+from trailnav.navigation.plausibility import PlausibilityStage
 from trailnav.types import (
     BodyMotion,
-    CommandStatus,
     PathEstimate,
     TrailObservation,
     VelocityCommand,
@@ -58,7 +59,7 @@ class PlannerOutput:
 
 
 class Planner:
-    """Geometry -> filter (``cfg.filter.kind``) -> controller, one class map at a time.
+    """Geometry -> filter (``cfg.filter.kind``) -> plausibility -> controller, one map at a time.
 
     Args:
         cfg: the navigation configuration.
@@ -71,24 +72,20 @@ class Planner:
         self.camera = camera if camera is not None else Camera.from_config(cfg.camera)
         self.geometry = TrailGeometry(cfg.geometry, self.camera)
         self.filter: PathFilter = make_filter(cfg.filter, cfg.geometry)
+        self.plausibility = PlausibilityStage(
+            cfg.controller.implausible_plausibility, cfg.scene.stop_after_s
+        )
         self.controller = Controller(cfg.controller)
         self._last_command: VelocityCommand | None = None
-        self._plausibility = 1.0  # of the last frame that showed a trail
-        self._implausible = ""
         self._no_scene_since: float | None = None  # when the scene check started failing
-        # since when no frame has shown a plausible trail (lost or doubted frames alike), and
-        # whether one of those frames showed a trail that does not look like one
-        self._no_trail_since: float | None = None
-        self._doubted = False
 
     def reset(self) -> None:
         """Forget the filter state and the last command (standstill)."""
         self.filter.reset()
+        self.plausibility.reset()
         self.controller.reset()
         self._last_command = None
-        self._plausibility, self._implausible = 1.0, ""
-        self._no_scene_since = self._no_trail_since = None
-        self._doubted = False
+        self._no_scene_since = None
 
     @property
     def last_command(self) -> VelocityCommand | None:
@@ -169,37 +166,18 @@ class Planner:
             return self._fault(stamp_s, f"bad class map: {err}")
         try:
             est = self.filter.update(obs, stamp_s, motion)
-            if obs.found:
-                self._plausibility, self._implausible = obs.plausibility, obs.implausible
-            if self._plausibility < 1.0:
-                # What was seen last does not look like a trail: the command's confidence falls
-                # (the controller slows) and its yaw rate is bounded, but not the filter's
-                # weight of the frame. Held through frames without a trail (the filter coasts).
-                est = replace(
-                    est,
-                    confidence=est.confidence * self._plausibility,
-                    plausibility=self._plausibility,
-                )
-            cmd = self.controller.update(est, stamp_s)
+            verdict = self.plausibility.judge(obs, stamp_s)
+            # What was seen last does not look like a trail: the command's confidence falls
+            # (the controller slows) and its yaw rate is bounded, but not the filter's weight
+            # of the frame. Held through frames without a trail (the filter coasts).
+            est = verdict.weigh(est)
+            cmd = verdict.explain(self.controller.update(est, stamp_s))
         except Exception as err:  # fail safe on the robot: never leave the last command running
             log.exception("planner: internal error")
             return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
-        if cmd.status is CommandStatus.DEGRADED and self._plausibility < 1.0:
-            cmd = replace(cmd, reason=f"{cmd.reason} (not like a trail: {self._implausible})")
-        if obs.found and obs.plausibility >= self.cfg.controller.implausible_plausibility:
-            self._no_trail_since, self._doubted = None, False
-        else:
-            if self._no_trail_since is None or stamp_s < self._no_trail_since:
-                self._no_trail_since = stamp_s
-            self._doubted = self._doubted or obs.found
-        if self._doubted and self._no_trail_since is not None:
-            # a doubted trail, lost or not before: the stop counts from the last plausible one
-            lasted = stamp_s - self._no_trail_since
-            if lasted >= self.cfg.scene.stop_after_s:
-                # A view that keeps not looking like a trail: stop, as for a lost trail.
-                cmd = self.controller.stop(
-                    stamp_s, f"not like a trail for {lasted:.2f} s: {self._implausible}"
-                )
+        if verdict.stop:
+            # A view that keeps not looking like a trail: stop, as for a lost trail.
+            cmd = self.controller.stop(stamp_s, verdict.stop)
         self._last_command = cmd
         return PlannerOutput(cmd, est, obs)
 

@@ -3,10 +3,10 @@
 The trail near the robot is a constant-curvature arc ``x = (d, psi, kappa)`` that crosses the
 body's y axis at ``y = d`` (left +) with direction ``psi`` (left +) and curvature ``kappa``
 (left turn +). This module holds the pure functions on such an arc that the improved filter
-(:class:`~trailnav.navigation.filter.MotionKalmanFilter`) is built on: the body's exact planar
-displacement under constant velocity (:func:`body_displacement`), the arc seen from the moved
-body (:func:`predict_path`), the look-ahead chord the geometry measures of an arc, with its
-Jacobian (:func:`chord_measurement`), and the arc that gives a measured chord
+(:class:`~trailnav.navigation.filters.improved.MotionKalmanFilter`) is built on: the body's
+exact planar displacement under constant velocity (:func:`body_displacement`), the arc seen
+from the moved body (:func:`predict_path`), the look-ahead chord the geometry measures of an
+arc, with its Jacobian (:func:`chord_measurement`), and the arc that gives a measured chord
 (:func:`arc_from_chord`). None of them keeps state.
 """
 

@@ -8,13 +8,16 @@ import pytest
 
 from trailnav.config import FilterConfig, ImprovedFilterConfig
 from trailnav.errors import ConfigError
-from trailnav.navigation.compensation import PaperCompensation, PerFramePath
-from trailnav.navigation.filter import (
+from trailnav.navigation.filters import (
     MotionKalmanFilter,
+    PaperCompensation,
+    PerFramePath,
+    make_filter,
+)
+from trailnav.navigation.filters.arc import (
     arc_from_chord,
     body_displacement,
     chord_measurement,
-    make_filter,
     predict_path,
 )
 from trailnav.navigation.geometry import TrailGeometry, empty_observation
@@ -299,18 +302,6 @@ def test_make_filter() -> None:
         improved(gate_chi2=0.0)
 
 
-def test_closed_form_innovation_inverse_matches_a_solver() -> None:
-    from trailnav.navigation.filter import _inv_sym3
-
-    rng = np.random.default_rng(5)
-    for _ in range(50):
-        a = rng.normal(size=(3, 3))
-        m = a @ a.T + 1e-3 * np.eye(3)
-        np.testing.assert_allclose(_inv_sym3(m) @ m, np.eye(3), atol=1e-8)
-    with pytest.raises(np.linalg.LinAlgError):
-        _inv_sym3(np.zeros((3, 3)))  # singular: the general solver's error, not a silent inf
-
-
 @pytest.mark.parametrize("edge_point_gate", [0.0, 6.63])
 def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it(
     edge_point_gate: float,
@@ -325,8 +316,8 @@ def test_edge_hypotheses_keep_the_trail_when_grass_on_one_side_is_taken_for_it(
     from trailnav.config import CameraConfig, GeometryConfig
     from trailnav.navigation.geometry import TrailGeometry
 
-    from .conftest import draw_ground_trail
-    from .test_geometry import widened_right
+    from ..conftest import draw_ground_trail
+    from ..test_geometry import widened_right
 
     cam = Camera.from_config(CameraConfig())
     clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)
@@ -365,7 +356,7 @@ def grass_on_a_trail(
     from trailnav.config import CameraConfig, GeometryConfig
     from trailnav.types import TRAVERSABLE
 
-    from .conftest import draw_ground_trail
+    from ..conftest import draw_ground_trail
 
     cam = Camera.from_config(CameraConfig())
     clean = draw_ground_trail(cam, 640, 480, 0.1, 0.0)

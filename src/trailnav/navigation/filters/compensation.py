@@ -1,4 +1,4 @@
-"""The paper's trajectory compensation (Sec. V) and the "learning only" baseline.
+"""The paper's trajectory compensation (Sec. V), registered as ``filter.kind: paper``.
 
 Each frame the midpoint sequence is fitted with a polynomial, and the coefficients and the yaw
 are blended with the previous frame's:
@@ -37,7 +37,9 @@ Readings of the paper where its text is ambiguous (documented choices):
   ``max_hold_s`` (the robot keeps its last command), then the estimate becomes invalid and the
   next observation restarts the blend. "Learning only" has no memory: no trail, no estimate.
 
-The robot's own motion is not used (that is what trailnav's improved filter adds).
+The robot's own motion is not used (that is what trailnav's improved filter adds). The
+"learning only" baseline (:mod:`~trailnav.navigation.filters.learning`) is the same per-frame
+computation without blending.
 """
 
 from __future__ import annotations
@@ -49,13 +51,13 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.config import FilterConfig, GeometryConfig
+from trailnav.navigation.filters.registry import register_filter
 from trailnav.navigation.fits import chord_span, fit_path, path_at_body
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
 __all__ = [
     "PaperCompensation",
     "PaperMeasurement",
-    "PerFramePath",
     "attenuation",
     "paper_measurement",
 ]
@@ -157,11 +159,14 @@ def _median(values: list[float]) -> float:
     return 0.5 * (v[(m - 1) // 2] + v[m // 2])
 
 
+@register_filter("paper")
 class PaperCompensation:
     """The paper's trajectory compensation with deviation attenuation.
 
     Args:
         cfg: filter settings; ``cfg.paper`` holds the weights, ``cfg.geometry_space`` the space.
+        geometry: the geometry settings; their ``near_m, far_m`` are the reference distances
+            of the metric fit (default: :class:`~trailnav.config.GeometryConfig`'s).
         blend: False gives "learning only": the same per-frame computation without memory.
 
     Attributes:
@@ -169,7 +174,7 @@ class PaperCompensation:
     """
 
     def __init__(
-        self, cfg: FilterConfig, *, blend: bool = True, geometry: GeometryConfig | None = None
+        self, cfg: FilterConfig, geometry: GeometryConfig | None = None, *, blend: bool = True
     ) -> None:
         self.cfg = cfg
         self.geometry = geometry or GeometryConfig()
@@ -288,13 +293,3 @@ class PaperCompensation:
         self._last_used_s = stamp_s
         self._history.append((new_off, meas.alpha))
         return self._estimate(stamp_s, accepted=True)
-
-
-class PerFramePath(PaperCompensation):
-    """Learning only: the paper's per-frame fit and yaw without temporal blending.
-
-    The outputs are defined exactly as in :class:`PaperCompensation`, so the two compare fairly.
-    """
-
-    def __init__(self, cfg: FilterConfig, geometry: GeometryConfig | None = None) -> None:
-        super().__init__(cfg, blend=False, geometry=geometry)

@@ -9,16 +9,12 @@ import pytest
 from trailnav.camera import Camera
 from trailnav.config import CompensationConfig, FilterConfig, GeometryConfig
 from trailnav.errors import ConfigError
-from trailnav.navigation.compensation import (
-    PaperCompensation,
-    PerFramePath,
-    attenuation,
-    paper_measurement,
-)
+from trailnav.navigation.filters import PaperCompensation, PerFramePath
+from trailnav.navigation.filters.compensation import attenuation, paper_measurement
 from trailnav.navigation.geometry import TrailGeometry, path_at_body
 from trailnav.types import TRAVERSABLE, PathEstimate, TrailObservation
 
-from .conftest import draw_ground_trail
+from ..conftest import draw_ground_trail
 
 
 def observe(camera: Camera, offset: float, heading_deg: float = 0.0) -> TrailObservation:
