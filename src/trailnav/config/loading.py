@@ -65,11 +65,17 @@ def _check_value(name: str, tp: Any, value: Any) -> Any:
     return value
 
 
+def _key(prefix: str, key: object) -> str:
+    return f"{prefix}.{key}" if prefix else str(key)
+
+
 def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
     """Fill dataclass ``cls`` from ``data``; unknown keys and wrong types raise ConfigError.
 
     ``prefix`` is the dotted path of ``cls`` in the tree being built; every error names its
-    field under it, the checks of the dataclasses' ``__post_init__`` included.
+    field under it, the checks of the dataclasses' ``__post_init__`` included. A key that a
+    dataclass has renamed (its ``RENAMED_KEYS`` class attribute, old -> new) is refused with
+    an error that names the new key.
 
     >>> from trailnav.config import NavigationConfig
     >>> from_dict(NavigationConfig, {"filter": {"improved": {"latency_s": -1}}})
@@ -83,6 +89,11 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
     all_fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     fields = {f.name for f in all_fields}
     unknown = sorted(set(data) - fields, key=str)
+    renamed: dict[str, str] = getattr(cls, "RENAMED_KEYS", {})
+    for key in unknown:
+        if key in renamed:
+            new = _key(prefix, renamed[key])
+            raise ConfigError(f"renamed to {new}; write {new} instead", path=_key(prefix, key))
     if unknown:
         raise ConfigError(
             f"{prefix or cls.__name__}: unknown key(s) {brief(unknown)}; "
