@@ -63,7 +63,8 @@ def test_the_camera_info_topic_sits_beside_the_image_topic(image_topic, info_top
 
 
 @pytest.mark.parametrize(
-    ("field", "value"), [("odom_timeout_s", 0.0), ("watchdog_s", -1.0), ("base_height_m", 9.0)]
+    ("field", "value"),
+    [("odom_timeout_s", 0.0), ("no_frame_timeout_s", -1.0), ("base_height_m", 9.0)],
 )
 def test_node_settings_out_of_range_name_the_field(field, value) -> None:
     from trailnav.ros.config import NodeConfig

@@ -109,7 +109,7 @@ BAD = [
     (GenerateConfig, {"box_format": "pascal"}, "box_format"),
     (GenerateConfig, {"min_box_fraction": 0.6, "max_box_fraction": 0.5}, "max_box_fraction"),
     (GenerateConfig, {"speeds_m_s": (0.5, -1.0)}, "speeds_m_s[1]"),
-    (NodeConfig, {"watchdog_s": 0.0}, "watchdog_s"),
+    (NodeConfig, {"no_frame_timeout_s": 0.0}, "no_frame_timeout_s"),
     (NodeConfig, {"base_height_m": 9.0}, "base_height_m"),
     (NodeConfig, {"image_topic": ""}, "image_topic"),
     (Node2Config, {"twist_stamped": 1}, "twist_stamped"),
@@ -180,7 +180,7 @@ def test_the_message_says_what_was_expected_and_what_came() -> None:
             {"navigation": {"controller": {"speed_m_s": 0}}},
             "navigation.controller.speed_m_s",
         ),
-        (NodeConfig, {"watchdog_s": 0}, "watchdog_s"),
+        (NodeConfig, {"no_frame_timeout_s": 0}, "no_frame_timeout_s"),
         (
             TrainConfig,
             {"data": [{"kind": "voc", "root": "images"}]},

@@ -61,7 +61,7 @@ def test_each_limit_refuses_just_beyond_its_ends_naming_field_and_range(key: str
     cls, name = _cls(key)
     limit = LIMITS[key]
     # Keep the ROS watchdog's two looks per period out of the way of its own two limits.
-    base = {"watchdog_rate_hz": 100.0} if cls is NodeConfig and name == "watchdog_s" else {}
+    base = {"watchdog_rate_hz": 100.0} if cls is NodeConfig and name == "no_frame_timeout_s" else {}
     for bad in (limit.hi * 1.01 + 1e-9, limit.lo - 1e-6 if not limit.lo_open else limit.lo):
         with pytest.raises(ConfigError) as info:
             cls(**{**base, name: bad})
@@ -91,8 +91,8 @@ def test_the_watchdog_cannot_be_configured_away(tmp_path) -> None:
     # 0.2 Hz would look once in 5 s: the zero up to 5 s late for a 0.5 s watchdog.
     with pytest.raises(ConfigError, match=r"watchdog_rate_hz: expected at least 4 Hz"):
         NodeConfig(watchdog_rate_hz=2.0)
-    with pytest.raises(ConfigError, match=r"watchdog_s: expected a finite number in \[0.05, 5\]"):
-        NodeConfig(watchdog_s=1e9)
+    with pytest.raises(ConfigError, match=r"no_frame_timeout_s: expected a finite number in \[0"):
+        NodeConfig(no_frame_timeout_s=1e9)
     p = tmp_path / "node.yaml"
     p.write_text("watchdog_rate_hz: 1.0e+300\n")
     with pytest.raises(ConfigError) as info:

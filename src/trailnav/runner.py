@@ -15,7 +15,11 @@ A simulated source, ``sim:SEED``, opens once :mod:`trailnav.sim.source` is impor
 registers the scheme; ``trailnav run`` imports it when asked for one): this module does not
 depend on the simulator.
 
-Every frame's command goes to ``commands.csv`` / ``commands.json``; the annotated frames to
+The frames go through the same :class:`~trailnav.navigation.driver.Driver` the ROS nodes and
+the closed-loop simulator step, on the frames' own stamps (a recording has no live clock, so no
+watchdog and no latency); a source that reports the body's motion with each frame (``motion()``)
+gives it to the path filter. The outputs are the driver's command sink: every frame's command
+goes to ``commands.csv`` / ``commands.json``; the annotated frames to
 ``overlay.mp4``; optionally the images and Twists to a ROS 1 bag (``out.bag``) or a ROS 2 MCAP
 bag folder (``out_mcap/``); rates and statuses to ``summary.json``. An output folder that is or
 holds the source is refused. The outputs are written in a staging folder inside ``out`` and
@@ -32,7 +36,6 @@ import logging
 import os
 import shutil
 import signal
-import tempfile
 import threading
 import time
 from collections import Counter
@@ -46,137 +49,17 @@ from tqdm import tqdm
 from trailnav.errors import TrailnavError
 from trailnav.io import SourceError
 from trailnav.io.images import SinkError
+from trailnav.io.outdir import BAG_NAMES, check_out, commit_outputs, prepare_out
 from trailnav.io.overlay import annotate
 from trailnav.io.sinks import BagSink, CommandLog, VideoSink, json_safe, write_json
 from trailnav.io.sources import FrameSource, check_fps
-from trailnav.navigation.pipeline import NavigationPipeline
-from trailnav.types import CommandStatus, VelocityCommand
+from trailnav.navigation.driver import Driver
+from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
+from trailnav.types import CommandStatus, Frame, VelocityCommand
 
-__all__ = [
-    "BAG_NAMES",
-    "OUTPUTS",
-    "STAGING_PREFIX",
-    "Interrupted",
-    "Replay",
-    "check_out",
-    "commit_outputs",
-    "prepare_out",
-    "replay",
-]
+__all__ = ["Interrupted", "Replay", "replay"]
 
 log = logging.getLogger(__name__)
-
-OUTPUTS = (
-    "commands.csv", "commands.json", "summary.json", "overlay.mp4", "out.bag", "out_mcap"
-)  # fmt: skip
-BAG_NAMES = {"ros1": "out.bag", "mcap": "out_mcap"}
-STAGING_PREFIX = ".trailnav-partial-"  # OUT/.trailnav-partial-XXXX: outputs being written
-
-
-def check_out(out: Path, source: FrameSource) -> None:
-    """Refuse an output folder that is, or holds, the source's file or folder.
-
-    ``--source d/out.bag --out d`` would replace or remove its own input; ``--source
-    d/overlay.mp4 --out d`` would write over the video it reads. Sources without a path
-    (``sim:SEED``, ``realsense``) pass.
-
-    Raises:
-        SinkError: naming both paths, before anything is written or removed.
-    """
-    path = getattr(source, "path", None)
-    if path is None:
-        return
-    src, dst = Path(path).resolve(), out.resolve()
-    if src == dst:
-        raise SinkError(
-            f"--out {out} is the source {path}: the run would write into its own input; "
-            "choose an --out outside the source"
-        )
-    if dst in src.parents:
-        raise SinkError(
-            f"--out {out} holds the source {path}: the run could write over, replace or "
-            "remove its own input; choose an --out that does not hold the source"
-        )
-
-
-def prepare_out(out: Path) -> Path:
-    """Create the output folder and, in it, the staging folder this run writes into.
-
-    Outputs are written in ``OUT/.trailnav-partial-XXXX/`` under their final names and renamed
-    into ``OUT`` at the end, so a run that dies never leaves a half-written file under a final
-    name; a staging folder left by a killed run is reported, not removed.
-
-    Raises:
-        SinkError: the folder cannot be created (an existing file, a read-only parent).
-    """
-    if out.exists() and not out.is_dir():
-        raise SinkError(f"--out {out}: exists and is not a folder; choose another --out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        left = sorted(p.name for p in out.glob(STAGING_PREFIX + "*"))
-        staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
-    except OSError as err:
-        raise SinkError(
-            f"--out {out}: cannot create the output folder ({err.strerror or err}); "
-            "choose a writable --out"
-        ) from err
-    if left:
-        log.warning(
-            "--out %s holds %s, left by a run that did not finish (killed?); remove it when "
-            "its partial outputs are not needed",
-            out,
-            ", ".join(left),
-        )
-    return staging
-
-
-def commit_outputs(out: Path, staging: Path, names: list[str]) -> dict[str, str]:
-    """Rename the finished outputs ``names`` from ``staging`` into ``out``; remove the others.
-
-    A previous run's output that this run did not write (another bag format, ``--no-video``,
-    an output that failed) is removed, so ``out`` never mixes two runs. ``summary.json``,
-    written last, is left to the caller.
-
-    Returns:
-        for each output that could not be put in place, why.
-    """
-    failed: dict[str, str] = {}
-    old = [
-        name
-        for name in OUTPUTS
-        if name != "summary.json" and ((out / name).exists() or (out / name).is_symlink())
-    ]
-    for name in names:
-        src, dst = staging / name, out / name
-        try:
-            if dst.is_dir() and not dst.is_symlink():
-                shutil.rmtree(dst)
-            elif src.is_dir() and (dst.exists() or dst.is_symlink()):
-                dst.unlink()
-            os.replace(src, dst)
-        except OSError as err:
-            failed[name] = f"{dst}: cannot put it in place ({err.strerror or err})"
-    stale = [name for name in old if name not in names]
-    for name in stale:
-        try:
-            if (out / name).is_dir() and not (out / name).is_symlink():
-                shutil.rmtree(out / name)
-            else:
-                (out / name).unlink()
-        except OSError as err:
-            failed[name] = f"{out / name}: cannot remove this output of a previous run ({err})"
-    replaced = [name for name in old if name in names]
-    if old:
-        log.warning(
-            "--out %s holds a previous run's outputs: %s%s",
-            out,
-            "replacing " + ", ".join(replaced) if replaced else "",
-            ("; " if replaced else "")
-            + ("removed " + ", ".join(stale) + " (this run does not write them)")
-            if stale
-            else "",
-        )
-    return failed
 
 
 class Interrupted(KeyboardInterrupt):
@@ -292,6 +175,73 @@ def replay(
         shutil.rmtree(staging, ignore_errors=True)
 
 
+class _Outputs:
+    """The runner's command sink: ``commands.csv``, the overlay video, the bag, the counts.
+
+    A frame's command and what goes with it are written with signals held back
+    (:meth:`_Signals.shielded`), so no sink is left halfway through a write. The final zero
+    (no frame) goes to the commands and the bag, each on its own: a sink that just failed may
+    fail again.
+    """
+
+    def __init__(
+        self,
+        commands: CommandLog,
+        video: VideoSink | None,
+        bag: BagSink | None,
+        pipeline: NavigationPipeline,
+        signals: _Signals,
+        shown: Callable[[str], str],
+    ) -> None:
+        self.commands, self.video, self.bag = commands, video, bag
+        self.pipeline, self.signals, self.shown = pipeline, signals, shown
+        self.statuses: Counter[str] = Counter()
+        self.first_fault: str | None = None
+        self.seg_ms: list[float] = []
+        self.plan_ms: list[float] = []
+        self.n = 0
+        self.closed: set[str] = set()  # sinks already finished ("bag" for the bag)
+
+    def send(
+        self, command: VelocityCommand, output: PipelineOutput | None, frame: Frame | None
+    ) -> None:
+        if output is None or frame is None:
+            self._zero(command)
+            return
+        with self.signals.shielded():  # a signal now is raised after this frame's writes
+            self.commands.write(frame.frame_id, command)
+            self.statuses[command.status.value] += 1
+            if command.status is CommandStatus.FAULT and self.first_fault is None:
+                self.first_fault = command.reason
+            self.seg_ms.append(output.segment_ms)
+            self.plan_ms.append(output.plan_ms)
+            self.n += 1
+            if self.video is not None:  # every frame, faults included (dimmed, the reason)
+                self.video.write(annotate(frame.image, output, self.pipeline.planner.camera))
+            if self.bag is not None:
+                self.bag.write(frame.image, frame.stamp_s, command)
+
+    def _zero(self, zero: VelocityCommand) -> None:
+        """The final zero command, to the commands and the bag if still open."""
+        bag = self.bag
+        writes: list[tuple[str, Callable[[], None]]] = [
+            ("commands", lambda: self.commands.write(-1, zero))
+        ]
+        if bag is not None and not bag.failed and "bag" not in self.closed:
+            writes.append(("bag", lambda: bag.write_command(zero.stamp, zero)))
+        for what, write in writes:
+            try:
+                write()
+            except Exception as err:  # reported; the other outputs are still written
+                log.error(
+                    "could not write the zero command to the %s: %s", what, self.shown(str(err))
+                )
+
+
+def _median(values: list[float], digits: int) -> float | None:
+    return round(sorted(values)[len(values) // 2], digits) if values else None
+
+
 def _replay(
     source: FrameSource,
     pipeline: NavigationPipeline,
@@ -319,12 +269,6 @@ def _replay(
     if bag_sink is not None and bag is not None:
         sinks[BAG_NAMES[bag]] = bag_sink
     not_written: dict[str, str] = {}  # output -> why it is not in place
-    statuses: Counter[str] = Counter()
-    first_fault: str | None = None
-    seg_ms: list[float] = []
-    plan_ms: list[float] = []
-    n = 0
-    last_stamp = 0.0
     error: str | None = None
     failure = ""  # what failed, for the output that failed
     rc = 0
@@ -332,28 +276,21 @@ def _replay(
     def shown(text: str) -> str:  # messages name the outputs' final paths
         return text.replace(f"{staging}{os.sep}", f"{out}{os.sep}")
 
+    outputs = _Outputs(commands, video_sink, bag_sink, pipeline, signals, shown)
+    # Recorded frames: the driver runs on their stamps (no live clock, so no watchdog), and
+    # each command goes to the outputs as the frame is processed. A source that reports the
+    # body's motion with each frame (motion(), as the driver's frame sources do) gives it to
+    # the filter; otherwise the last command stands in.
+    driver = Driver(pipeline, outputs)
     t0 = time.perf_counter()
     try:
-        for frame in tqdm(source, total=len(source) or None, disable=not progress, unit="frame"):
-            res = pipeline.step(frame)
-            cmd = res.command
-            last_stamp = frame.stamp_s
-            with signals.shielded():  # a signal now is raised after this frame's writes
-                commands.write(frame.frame_id, cmd)
-                statuses[cmd.status.value] += 1
-                if cmd.status is CommandStatus.FAULT and first_fault is None:
-                    first_fault = cmd.reason
-                seg_ms.append(res.segment_ms)
-                plan_ms.append(res.plan_ms)
-                n += 1
-                if video_sink is not None:  # every frame, faults included (dimmed, the reason)
-                    video_sink.write(annotate(frame.image, res, pipeline.planner.camera))
-                if bag_sink is not None:
-                    bag_sink.write(frame.image, frame.stamp_s, cmd)
+        frames = tqdm(source, total=len(source) or None, disable=not progress, unit="frame")
+        driver.run(frames, getattr(source, "motion", None))
     except (Exception, KeyboardInterrupt) as err:
         # Fail safe, whatever went wrong (the source, a sink, a bug, a signal): the last
         # command is a zero one with the reason, and what was written so far is kept.
         signals.stopping = True
+        n = outputs.n
         if isinstance(err, Interrupted):
             name = signal.Signals(err.signum).name
             error, rc = f"interrupted ({name}) after {n} frames", 128 + err.signum
@@ -369,25 +306,10 @@ def _replay(
         log.error("%s -> zero velocity", error)
         failure = shown(str(err))
     signals.stopping = True
+    n, statuses, closed = outputs.n, outputs.statuses, outputs.closed
     if error is None and n == 0:
         error, rc = f"no frames read from {source.name}", 1
         log.error("%s -> zero velocity", error)
-    closed: set[str] = set()
-
-    def stop(reason: str) -> None:
-        """The final zero command, with the reason, to the commands and the bag if open."""
-        zero = VelocityCommand.zero(last_stamp, CommandStatus.FAULT, reason)
-        # Each fail-safe write on its own: a sink that just failed may fail again.
-        writes: list[tuple[str, Callable[[], None]]] = [
-            ("commands", lambda: commands.write(-1, zero))
-        ]
-        if bag_sink is not None and not bag_sink.failed and "bag" not in closed:
-            writes.append(("bag", lambda: bag_sink.write_command(last_stamp, zero)))
-        for what, write in writes:
-            try:
-                write()
-            except Exception as err2:  # reported; the other outputs are still written
-                log.error("could not write the zero command to the %s: %s", what, shown(str(err2)))
 
     if error is not None:
         # An output whose writes failed goes first: on a full disk that frees room for the
@@ -396,9 +318,9 @@ def _replay(
             if sink.failed and not isinstance(sink, CommandLog):
                 sink.discard()
                 not_written[name] = failure
-        stop(error)
+        driver.final_zero(error, CommandStatus.FAULT)  # to the commands and the bag if open
     elif statuses[CommandStatus.FAULT.value] == n:
-        error, rc = f"every one of {n} frames faulted: first reason: {first_fault}", 1
+        error, rc = f"every one of {n} frames faulted: first reason: {outputs.first_fault}", 1
         log.error("%s", error)
     # The video and the bag are finished before the commands, so that a failure there (the
     # bag's index on a full disk) still ends the commands with a zero one.
@@ -413,7 +335,7 @@ def _replay(
             sink.discard()
             if error is None and sink is not commands:
                 error, rc = not_written[name], 1
-                stop(error)
+                driver.final_zero(error, CommandStatus.FAULT)
         closed.add("bag" if sink is bag_sink else name)
     try:
         write_json(staging / "commands.json", {"commands": commands.rows}, indent=1)
@@ -434,8 +356,8 @@ def _replay(
         "frames": n,
         "wall_s": round(wall, 3),
         "frames_per_s": round(n / wall, 2) if wall > 0 else 0.0,
-        "segment_ms_median": round(sorted(seg_ms)[len(seg_ms) // 2], 2) if seg_ms else None,
-        "plan_ms_median": round(sorted(plan_ms)[len(plan_ms) // 2], 3) if plan_ms else None,
+        "segment_ms_median": _median(outputs.seg_ms, 2),
+        "plan_ms_median": _median(outputs.plan_ms, 3),
         "statuses": dict(statuses),
         "error": error,
         "not_written": not_written,

@@ -3,7 +3,7 @@
     python ros2_params.py NODE_NAME
 
 Prints one JSON document: each parameter's type, read-only flag, range ([from, to] or null),
-value and description, and the result of setting ``watchdog_s`` to 0.3 while the node runs.
+value and description, and the result of setting ``no_frame_timeout_s`` to 0.3 while the node runs.
 """
 
 from __future__ import annotations
@@ -46,8 +46,8 @@ def main() -> int:
             "value": parameter_value_to_python(v),
             "description": d.description,
         }
-    result = done(client.set_parameters([Parameter("watchdog_s", value=0.3)])).results[0]
-    out["set_watchdog_s"] = {"successful": bool(result.successful), "reason": result.reason}
+    result = done(client.set_parameters([Parameter("no_frame_timeout_s", value=0.3)])).results[0]
+    out["set_no_frame_timeout_s"] = {"successful": bool(result.successful), "reason": result.reason}
     print(json.dumps(out))
     node.destroy_node()
     rclpy.shutdown()

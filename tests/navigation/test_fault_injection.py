@@ -106,7 +106,7 @@ def trail_left(camera: Camera) -> np.ndarray:
 def rig(trail_left: np.ndarray):  # type: ignore[no-untyped-def]
     clock = FakeClock()
     seg = FaultySegmenter(trail_left, clock)
-    pipe = NavigationPipeline(seg, watchdog_s=WATCHDOG_S, clock=clock, image_checks=False)
+    pipe = NavigationPipeline(seg, segment_time_limit_s=WATCHDOG_S, clock=clock, image_checks=False)
     img = np.zeros((480, 640, 3), np.uint8)
     cmds = [pipe.step(Frame(img, PERIOD_S * i, i)).command for i in range(8)]
     assert cmds[-1].status is CommandStatus.TRACKING and cmds[-1].vx > 0.1  # walking

@@ -60,14 +60,14 @@ def test_parameter_values_are_their_type_or_a_named_error() -> None:
     from trailnav.ros.config import NODE_PARAMETERS, parameter_value
 
     p = NODE_PARAMETERS
-    assert parameter_value("x", p["watchdog_s"], 1) == 1.0  # -p watchdog_s:=1
-    assert parameter_value("x", p["watchdog_s"], "1e-1") == 0.1  # YAML 1.1's string
+    assert parameter_value("x", p["no_frame_timeout_s"], 1) == 1.0  # -p no_frame_timeout_s:=1
+    assert parameter_value("x", p["no_frame_timeout_s"], "1e-1") == 0.1  # YAML 1.1's string
     assert parameter_value("x", p["threads"], "2") == 2
     for name, raw, what in [
         ("use_tf", "false", "true or false"),  # bool("false") is True
         ("threads", 1.5, "an integer"),
         ("threads", True, "an integer"),
-        ("watchdog_s", "abc", "a number"),
+        ("no_frame_timeout_s", "abc", "a number"),
         ("image_topic", 5, "a string"),
     ]:
         with pytest.raises(ConfigError, match=f"^parameter {name}: expected {what}, got"):
@@ -78,7 +78,7 @@ def test_settings_errors_name_their_source_and_the_limit() -> None:
     from trailnav.ros.config import Node2Config, with_settings
 
     cases = [
-        ({"watchdog_s": 1e9}, r"--watchdog: expected a finite number in \[0.05, 5\] s"),
+        ({"no_frame_timeout_s": 1e9}, r"--no-frame-timeout: expected a finite number in \[0.05, 5"),
         ({"speed_m_s": 50.0}, r"parameter speed_m_s: expected a finite number in \(0, 2\] m/s"),
         ({"watchdog_rate_hz": 1e300}, r"watchdog_rate_hz: expected a finite number in \[1, 100\]"),
         ({"watchdog_rate_hz": 2.0}, r"watchdog_rate_hz: expected at least 4 Hz"),
@@ -86,7 +86,7 @@ def test_settings_errors_name_their_source_and_the_limit() -> None:
         ({"filter": "kalman"}, r"parameter filter: 'kalman' is not one of"),
         ({"camera_height_m": -0.2}, r"parameter camera_height_m: expected a finite number > 0"),
     ]
-    labels = {"watchdog_s": "--watchdog", "speed_m_s": "parameter speed_m_s"}
+    labels = {"no_frame_timeout_s": "--no-frame-timeout", "speed_m_s": "parameter speed_m_s"}
     labels |= {"filter": "parameter filter", "camera_height_m": "parameter camera_height_m"}
     for values, message in cases:
         with pytest.raises(ConfigError, match=message):
@@ -98,10 +98,14 @@ def test_settings_errors_name_their_source_and_the_limit() -> None:
 @pytest.mark.parametrize(
     "argv, line",
     [
-        (["ros", "--watchdog", "1e9"], "trailnav ros: error: --watchdog: expected a finite "
-                                       "number in [0.05, 5] s, got 1000000000.0"),
+        (["ros", "--no-frame-timeout", "1e9"], "trailnav ros: error: --no-frame-timeout: "
+                                   "expected a finite number in [0.05, 5] s, got 1000000000.0"),
         (["ros2", "--max-frame-age", "-1"], "trailnav ros2: error: --max-frame-age: expected a "
                                             "finite number in (0, 5] s, got -1.0"),
+        (["ros2", "--segment-time-limit", "0"], "trailnav ros2: error: --segment-time-limit: "
+                                                "expected a finite number in (0, 5] s, got 0.0"),
+        (["ros", "--watchdog", "0.3"], "trailnav ros: error: --watchdog: renamed to "
+                                       "--no-frame-timeout"),
     ],
 )  # fmt: skip
 def test_a_flag_out_of_range_is_refused_before_ros_starts(argv, line) -> None:

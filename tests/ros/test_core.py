@@ -44,7 +44,7 @@ def core(tmp_path):  # type: ignore[no-untyped-def]
     rec = Recorder()
     pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
     c = NodeCore(
-        pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
+        pipe, rec, image_topic="/cam/image_raw", compressed=False, no_frame_timeout_s=5.0,
         max_frame_age_s=5.0, camera_info_topic="/cam/camera_info",
     )  # fmt: skip
     yield c, rec
@@ -165,7 +165,7 @@ def test_a_watchdog_that_raises_hands_the_node_its_stop(core) -> None:
     c, rec = core
     stopped: list[str] = []
     c.on_fail = stopped.append  # the node: final zero, then exit with EXIT_FAULT
-    c._watchdog = BrokenWatchdog()  # type: ignore[assignment]
+    c.driver.watchdog = BrokenWatchdog()  # type: ignore[assignment]
     c.watchdog()  # the transport's timer: must not raise (a timer thread would die)
     assert stopped == ["the watchdog failed: ZeroDivisionError('float division by zero')"]
     assert any(lvl == "fatal" and "watchdog failed" in m for lvl, m in rec.logs)
@@ -175,7 +175,7 @@ def test_a_watchdog_that_raises_hands_the_node_its_stop(core) -> None:
 
 def test_a_watchdog_that_raises_without_a_node_sends_the_zero_itself(core) -> None:
     c, rec = core
-    c._watchdog = BrokenWatchdog()  # type: ignore[assignment]
+    c.driver.watchdog = BrokenWatchdog()  # type: ignore[assignment]
     c.watchdog()
     last = rec.status[-1]
     assert last["status"] == "fault" and last["vx"] == 0.0 and "watchdog failed" in last["reason"]
@@ -185,7 +185,7 @@ def test_a_watchdog_that_raises_without_a_node_sends_the_zero_itself(core) -> No
 def test_a_watchdog_that_stops_looking_is_noticed(core) -> None:
     c, _rec = core
     assert c.watchdog_stalled() is None
-    later = c.last_look + c.watchdog_s + 2.5
+    later = c.last_look + c.no_frame_timeout_s + 2.5
     assert "has not looked for" in (c.watchdog_stalled(later) or "")
 
 
@@ -194,7 +194,7 @@ def test_odometry_that_stops_gives_the_motion_back_to_the_last_command(tmp_path)
     rec = Recorder()
     pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
     c = NodeCore(
-        pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
+        pipe, rec, image_topic="/cam/image_raw", compressed=False, no_frame_timeout_s=5.0,
         max_frame_age_s=5.0, odom_topic="/odom", odom_timeout_s=0.2,
     )  # fmt: skip
     try:
@@ -232,7 +232,7 @@ def held_core(tmp_path, rec: HeldRecorder) -> tuple[NodeCore, SimpleNamespace]: 
     model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
     pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
     c = NodeCore(
-        pipe, rec, image_topic="/cam/image_raw", compressed=False, watchdog_s=5.0,
+        pipe, rec, image_topic="/cam/image_raw", compressed=False, no_frame_timeout_s=5.0,
         max_frame_age_s=5.0,
     )  # fmt: skip
     img = scene("left", 160, 120)
@@ -304,3 +304,13 @@ def test_the_final_zero_waits_for_a_command_being_published_and_goes_out_last(tm
     finally:
         c.stopping = True
         rec.release.set()
+
+
+def test_the_nodes_pipeline_takes_the_segmentation_time_limit_not_the_timeout(tmp_path) -> None:
+    from trailnav.ros.config import NodeConfig
+    from trailnav.ros.core import node_pipeline
+
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
+    cfg = NodeConfig(model=str(model), no_frame_timeout_s=2.0, segment_time_limit_s=0.3)
+    pipe, _ = node_pipeline(cfg)
+    assert pipe.segment_time_limit_s == 0.3

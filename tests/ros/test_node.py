@@ -114,7 +114,7 @@ def node(ros_env: dict[str, str], tiny_onnx_model: Path) -> Iterator[subprocess.
             str(tiny_onnx_model),
             "--name",
             name,
-            "_watchdog_s:=0.5",
+            "_no_frame_timeout_s:=0.5",
         ],
         env=ros_env,
         stdout=subprocess.PIPE,
@@ -569,11 +569,14 @@ def test_private_parameters_override_the_config_and_a_bad_one_is_named() -> None
     assert cfg.inference_threads == 1
     assert cfg.navigation.camera.height_m == 0.6
     assert cfg.navigation.controller.speed_m_s == 0.4 and cfg.navigation.filter.kind == "paper"
-    params["watchdog_s"] = "1e9"  # YAML 1.1 (rospy's _watchdog_s:=1e9) reads a string
-    with pytest.raises(ConfigError, match=r"^parameter /tn/watchdog_s: expected a finite number "
-                                          r"in \[0.05, 5\] s, got 1000000000.0"):  # fmt: skip
+    params["no_frame_timeout_s"] = "1e9"  # YAML 1.1 (rospy's _no_frame_timeout_s:=1e9): a string
+    expected = (
+        r"^parameter /tn/no_frame_timeout_s: expected a finite number in \[0.05, 5\] s, "
+        r"got 1000000000.0"
+    )
+    with pytest.raises(ConfigError, match=expected):
         resolve()
-    params["watchdog_s"] = 0.5
+    params["no_frame_timeout_s"] = 0.5
     params["camera_pitch_deg"] = "steep"
     with pytest.raises(ConfigError, match="parameter /tn/camera_pitch_deg: expected a number"):
         resolve()
@@ -590,6 +593,11 @@ def test_private_parameters_override_the_config_and_a_bad_one_is_named() -> None
     unknown = "unknown parameters /tn/navigation/speed_m_s, /tn/watchdog; the node's parameters"
     with pytest.raises(ConfigError, match=unknown):
         resolve()
+    params.pop("watchdog"), params.pop("navigation/speed_m_s")
+    params["watchdog_s"] = 0.3  # the old name of no_frame_timeout_s
+    renamed = r"unknown parameter /tn/watchdog_s \(watchdog_s is now no_frame_timeout_s\);"
+    with pytest.raises(ConfigError, match=renamed):
+        resolve()
 
 
 def test_the_shutdown_wait_ends_only_when_the_zero_is_on_the_wire() -> None:
@@ -598,7 +606,7 @@ def test_the_shutdown_wait_ends_only_when_the_zero_is_on_the_wire() -> None:
     from collections import deque
     from types import SimpleNamespace
 
-    from trailnav.ros.node import _sent_counts, _written
+    from trailnav.ros.master import sent_counts, written
 
     def conn(cid: int, sent: int, queued: int = 0, idle: bool = True, done: bool = False):
         cond = SimpleNamespace(_waiters=deque([object()] if idle else []))
@@ -609,14 +617,14 @@ def test_the_shutdown_wait_ends_only_when_the_zero_is_on_the_wire() -> None:
     def pub(*conns):
         return SimpleNamespace(impl=SimpleNamespace(connections=list(conns)))
 
-    before = _sent_counts(pub(conn(1, 5), conn(2, 7), conn(3, 1, done=True)))
+    before = sent_counts(pub(conn(1, 5), conn(2, 7), conn(3, 1, done=True)))
     assert before == {1: 5, 2: 7}  # closed connections are not waited for
-    assert not _written(pub(conn(1, 5), conn(2, 8)), before)  # 1 has not sent since
-    assert not _written(pub(conn(1, 6, queued=1), conn(2, 8)), before)  # the zero still queued
-    assert not _written(pub(conn(1, 6, idle=False), conn(2, 8)), before)  # the zero being sent
-    assert _written(pub(conn(1, 6), conn(2, 8), conn(4, 0)), before)  # 4 came later: not waited
-    assert _written(pub(conn(1, 5, done=True), conn(2, 8)), before)  # 1 closed meanwhile
-    assert _sent_counts(SimpleNamespace()) == {} and _written(SimpleNamespace(), before)
+    assert not written(pub(conn(1, 5), conn(2, 8)), before)  # 1 has not sent since
+    assert not written(pub(conn(1, 6, queued=1), conn(2, 8)), before)  # the zero still queued
+    assert not written(pub(conn(1, 6, idle=False), conn(2, 8)), before)  # the zero being sent
+    assert written(pub(conn(1, 6), conn(2, 8), conn(4, 0)), before)  # 4 came later: not waited
+    assert written(pub(conn(1, 5, done=True), conn(2, 8)), before)  # 1 closed meanwhile
+    assert sent_counts(SimpleNamespace()) == {} and written(SimpleNamespace(), before)
 
 
 def refused(env: dict[str, str], args: list[str]) -> tuple[int, str]:
@@ -663,7 +671,7 @@ def _publishers() -> list:
 
 
 def test_an_unknown_private_parameter_is_refused_by_name(ros_env, tiny_onnx_model) -> None:
-    """A typo (``~watchdog`` for ``~watchdog_s``) set outside the command line: refused by
+    """A typo (``~watchdog`` for ``~no_frame_timeout_s``) set outside the command line: refused by
     name, with how to clear it (the node does not delete what it did not set)."""
     name = "trailnav_unknown"
     rospy.set_param(f"/{name}/watchdog", 0.3)

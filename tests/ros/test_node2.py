@@ -132,7 +132,7 @@ def probe(env: dict[str, str], name: str, phases: list[dict], linger_s: float = 
 def node(ros2: dict[str, str], colour_model: Path) -> Iterator[str]:
     name = "trailnav_r2"
     proc = start_node(
-        ros2, colour_model, name, "--ros-args", "-p", "watchdog_s:=0.5", "-p", "threads:=1"
+        ros2, colour_model, name, "--ros-args", "-p", "no_frame_timeout_s:=0.5", "-p", "threads:=1"
     )
     try:
         yield name
@@ -315,9 +315,10 @@ def refused_start(env: dict[str, str], model: Path, name: str, *extra: str) -> t
 @pytest.mark.parametrize(
     "params, line",
     [
-        (["watchdog_s:=1.0e9"], "parameter watchdog_s: expected a finite number in [0.05, 5] s, "
-                                "got 1000000000.0"),
-        (["watchdog_s:=abc"], "parameter watchdog_s: expected a number, got 'abc' (str)"),
+        (["no_frame_timeout_s:=1.0e9"], "parameter no_frame_timeout_s: expected a finite "
+                                         "number in [0.05, 5] s, got 1000000000.0"),
+        (["no_frame_timeout_s:=abc"], "parameter no_frame_timeout_s: expected a number, got "
+                                       "'abc' (str)"),
         (["threads:=1.5"], "parameter threads: expected an integer, got 1.5 (float)"),
         (["speed_m_s:=50.0"], "parameter speed_m_s: expected a finite number in (0, 2] m/s, got "
                               "50.0"),
@@ -325,8 +326,10 @@ def refused_start(env: dict[str, str], model: Path, name: str, *extra: str) -> t
                                         "in [1, 100] Hz, got 1e+300"),
         (["watchdog:=0.3", "foo:=1"], "unknown parameters foo, watchdog for node /trailnav_bad; "
                                       "its parameters are image_topic"),
+        (["watchdog_s:=0.3"], "unknown parameter watchdog_s (watchdog_s is now "
+                              "no_frame_timeout_s) for node /trailnav_bad"),
     ],
-    ids=["range", "type", "int", "speed", "rate", "unknown"],
+    ids=["range", "type", "int", "speed", "rate", "unknown", "renamed"],
 )  # fmt: skip
 def test_a_bad_parameter_refuses_the_start_with_one_line_naming_it(
     ros2, colour_model, params, line
@@ -361,7 +364,7 @@ def test_the_parameters_publish_the_limits_ranges_and_are_read_only(ros2, node) 
     got = json.loads(res.stdout.decode().strip().splitlines()[-1])
     params = got["parameters"]
     assert set(NODE_PARAMETERS) <= set(params)
-    for key in ("watchdog_s", "watchdog_rate_hz", "max_frame_age_s", "max_clock_skew_s",
+    for key in ("no_frame_timeout_s", "watchdog_rate_hz", "max_frame_age_s", "max_clock_skew_s",
                 "odom_timeout_s"):  # fmt: skip
         lo, hi = LIMITS[f"node.{key}"].ros2_range()
         assert params[key]["range"] == pytest.approx([lo, hi]), key
@@ -369,12 +372,12 @@ def test_the_parameters_publish_the_limits_ranges_and_are_read_only(ros2, node) 
     assert params["speed_m_s"]["range"] == pytest.approx([lo, hi])
     assert params["threads"]["range"] == [0, 256]
     assert all(params[k]["read_only"] for k in NODE_PARAMETERS)
-    # the values in force: -p watchdog_s:=0.5 -p threads:=1, the rest from the defaults
-    assert params["watchdog_s"]["value"] == 0.5 and params["threads"]["value"] == 1
+    # the values in force: -p no_frame_timeout_s:=0.5 -p threads:=1, the rest from the defaults
+    assert params["no_frame_timeout_s"]["value"] == 0.5 and params["threads"]["value"] == 1
     assert params["max_clock_skew_s"]["value"] == 0.1
     # a parameter read at the start cannot be changed while the node runs, and says so
-    assert not got["set_watchdog_s"]["successful"]
-    assert "read-only" in got["set_watchdog_s"]["reason"]
+    assert not got["set_no_frame_timeout_s"]["successful"]
+    assert "read-only" in got["set_no_frame_timeout_s"]["reason"]
 
 
 def test_a_failing_watchdog_zeroes_the_command_and_exits_with_4(ros2, colour_model) -> None:

@@ -9,7 +9,7 @@ its JSON ``~status`` (which carries the stamp of the frame each command came fro
 The node publishes the Twist and then the status of one frame from the same thread, so the
 k-th command Twist and the k-th command status belong together; the latency of a frame is the
 Twist's arrival time minus the frame's stamp (one clock: both ends are on this machine).
-Watchdog commands (no frame for ``watchdog_s``; their status has no ``segment_ms``) are
+Watchdog commands (no frame for ``no_frame_timeout_s``; their status has no ``segment_ms``) are
 excluded.
 
 Per rate: median, p99 and max latency, the fraction of published frames that produced a

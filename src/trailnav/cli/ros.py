@@ -16,7 +16,8 @@ FLAG_NAMES = {
     "image_topic": "--image-topic",
     "cmd_topic": "--cmd-topic",
     "compressed": "--compressed",
-    "watchdog_s": "--watchdog",
+    "no_frame_timeout_s": "--no-frame-timeout",
+    "segment_time_limit_s": "--segment-time-limit",
     "max_frame_age_s": "--max-frame-age",
     "camera_info_topic": "--camera-info-topic",
     "odom_topic": "--odom-topic",
@@ -29,11 +30,11 @@ examples:
   trailnav ros --image-topic /camera/color/image_raw/compressed --cmd-topic /robot/cmd_vel
   trailnav ros --config node.yaml                      # NodeConfig from YAML
   trailnav ros --odom-topic /odom                      # the filter moves with the odometry
-  rosrun-style parameters also work: trailnav ros _watchdog_s:=0.3 _image_topic:=/cam/image
+  rosrun-style parameters also work: trailnav ros _no_frame_timeout_s:=0.3 _image_topic:=/cam/image
 private parameters (~name; those that bound motion or timing in the ranges of config.limits):
-  image_topic compressed cmd_topic model providers threads speed_m_s filter watchdog_s
-  watchdog_rate_hz max_frame_age_s max_clock_skew_s camera_info_topic odom_topic odom_timeout_s
-  use_tf base_frame base_height_m camera_height_m camera_pitch_deg
+  image_topic compressed cmd_topic model providers threads speed_m_s filter no_frame_timeout_s
+  segment_time_limit_s watchdog_rate_hz max_frame_age_s max_clock_skew_s camera_info_topic
+  odom_topic odom_timeout_s use_tf base_frame base_height_m camera_height_m camera_pitch_deg
 A parameter in the node's namespace that is not one of these, of the wrong type or out of
 range, a bad flag or an invalid topic name refuses the start (exit status 1) with a one-line
 error naming it; a refused start removes the private parameters its own command line set
@@ -79,7 +80,15 @@ def add_node_arguments(p: argparse.ArgumentParser, config_class: str) -> None:
     p.add_argument("--image-topic", help="camera topic")
     p.add_argument("--cmd-topic", help="velocity command output topic")
     p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
-    p.add_argument("--watchdog", type=float, help="zero command after this long without frames, s")
+    p.add_argument(
+        "--no-frame-timeout", type=float, help="zero command after this long without frames, s"
+    )
+    p.add_argument(
+        "--segment-time-limit",
+        type=float,
+        help="a segmentation that takes longer gives a zero command, s",
+    )
+    p.add_argument("--watchdog", type=float, help=argparse.SUPPRESS)  # renamed: an error
     p.add_argument("--max-frame-age", type=float, help="drop frames older than this, s")
     p.add_argument(
         "--camera-info-topic",
@@ -90,7 +99,15 @@ def add_node_arguments(p: argparse.ArgumentParser, config_class: str) -> None:
 
 
 def node_flags(args: argparse.Namespace) -> dict[str, Any]:
-    """The node settings given as flags (config field -> value), unset ones left out."""
+    """The node settings given as flags (config field -> value), unset ones left out.
+
+    Raises:
+        ConfigError: ``--watchdog``, the old name of ``--no-frame-timeout``.
+    """
+    if args.watchdog is not None:
+        from trailnav.errors import ConfigError
+
+        raise ConfigError("renamed to --no-frame-timeout", path="--watchdog")
     flags = {
         "model": args.model,
         "providers": args.providers,
@@ -98,7 +115,8 @@ def node_flags(args: argparse.Namespace) -> dict[str, Any]:
         "image_topic": args.image_topic,
         "cmd_topic": args.cmd_topic,
         "compressed": args.compressed,
-        "watchdog_s": args.watchdog,
+        "no_frame_timeout_s": args.no_frame_timeout,
+        "segment_time_limit_s": args.segment_time_limit,
         "max_frame_age_s": args.max_frame_age,
         "camera_info_topic": args.camera_info_topic,
         "odom_topic": args.odom_topic,
@@ -109,7 +127,8 @@ def node_flags(args: argparse.Namespace) -> dict[str, Any]:
 def checked_flags(cfg: Any, flags: dict[str, Any]) -> dict[str, Any]:
     """``flags``, once the configuration ``cfg`` with them passes its checks.
 
-    Errors name the flag: ``--watchdog: expected a finite number in [0.05, 5] s, got 1e+09``.
+    Errors name the flag: ``--no-frame-timeout: expected a finite number in [0.05, 5] s, got
+    1e+09``.
     """
     from trailnav.ros.config import with_settings
 

@@ -19,8 +19,9 @@ examples:
 parameters (ros2 param list /trailnav; read-only, each with a description and, where numeric,
 the range the configuration checks: config.limits for those that bound motion or timing):
   image_topic compressed cmd_topic twist_stamped model providers threads config speed_m_s filter
-  watchdog_s watchdog_rate_hz max_frame_age_s max_clock_skew_s camera_info_topic odom_topic
-  odom_timeout_s use_tf base_frame base_height_m camera_height_m camera_pitch_deg
+  no_frame_timeout_s segment_time_limit_s watchdog_rate_hz max_frame_age_s max_clock_skew_s
+  camera_info_topic odom_topic odom_timeout_s use_tf base_frame base_height_m camera_height_m
+  camera_pitch_deg
 A parameter given for the node that it does not have, of the wrong type or out of range, a bad
 flag or an invalid topic name refuses the start (exit status 1) with a one-line error naming it.
 Exit status 4: the watchdog or another callback failed (after a zero command).

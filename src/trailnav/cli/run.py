@@ -10,9 +10,10 @@ from typing import Any
 
 from trailnav.config import NavigationConfig, load_yaml
 from trailnav.io.images import SourceError
+from trailnav.io.outdir import check_out
 from trailnav.io.sources import FrameSource, check_fps, open_source
 from trailnav.navigation.pipeline import NavigationPipeline
-from trailnav.runner import check_out, replay
+from trailnav.runner import replay
 from trailnav.segmentation.backends import load_segmenter
 
 __all__ = ["add_parser", "cmd_run", "load_navigation_config", "open_run_source"]

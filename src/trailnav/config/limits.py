@@ -124,7 +124,10 @@ LIMITS: dict[str, Limit] = {
     ),
     "filter.paper.max_hold_s": _s(0.0, 10.0, "the paper's filter holds its estimate this long"),
     # The ROS nodes: how soon a missing camera stops the robot.
-    "node.watchdog_s": _s(0.05, 5.0, "no frame for this long: zero command"),
+    "node.no_frame_timeout_s": _s(0.05, 5.0, "no frame for this long: zero command"),
+    "node.segment_time_limit_s": _s(
+        0.0, 5.0, "a segmentation that takes longer: zero command", lo_open=True
+    ),
     "node.max_frame_age_s": _s(0.0, 5.0, "frames older than this are dropped", True),
     "node.max_clock_skew_s": _s(
         0.0, 5.0, "frames stamped further ahead of the node's clock are refused", True

@@ -1,6 +1,7 @@
-"""Navigation: trail geometry, path filters, plausibility, controller, planner and pipeline."""
+"""Navigation: geometry, path filters, plausibility, controller, planner, pipeline, driver."""
 
 from trailnav.navigation.control import Controller
+from trailnav.navigation.driver import Driver
 from trailnav.navigation.filters import (
     MotionKalmanFilter,
     PaperCompensation,
@@ -17,6 +18,7 @@ from trailnav.navigation.plausibility import PlausibilityStage, trail_plausibili
 
 __all__ = [
     "Controller",
+    "Driver",
     "MotionKalmanFilter",
     "NavigationPipeline",
     "PaperCompensation",

@@ -1,15 +1,16 @@
 """``NavigationPipeline``: frame in, velocity command out.
 
 Composes a segmenter (class map + confidence) with the planner (trail geometry -> path filter ->
-controller). It is unaware of where frames come from: both ROS nodes, the video/bag runner
-(:mod:`trailnav.runner`) and the closed-loop simulator all drive this same object; the nodes and
-the simulator zero the command with a :class:`~trailnav.navigation.watchdog.Watchdog` when
+controller). It is unaware of where frames come from: the one
+:class:`~trailnav.navigation.driver.Driver` under both ROS nodes, the video/bag runner
+(:mod:`trailnav.runner`) and the closed-loop simulator steps it, and zeroes the command when
 frames stop. Frame stamps drive the filter and the controller's rate limits, not wall time, so
 a replay is deterministic.
 
 It fails safe at its boundaries: a frame that is not RGB uint8, a stamp that does not advance
 past the previous frame's (repeated: the frame is dropped; earlier: the clock jumped back and
-the path history is reset), a segmenter that raises, takes longer than ``watchdog_s``, or
+the path history is reset), a segmenter that raises, takes longer than
+``segment_time_limit_s`` (by ``clock``), or
 returns a class map or confidence that is non-finite, of the wrong shape or outside the class
 ids, each give a zero FAULT command whose reason (also logged) names the cause. A change of
 frame size resets the path history (logged) and the command ramps up from standstill.
@@ -107,11 +108,12 @@ class NavigationPipeline:
     Args:
         segmenter: turns each frame into a class map and confidence.
         cfg: the navigation configuration.
-        watchdog_s: a segmentation that takes longer than this gives a zero FAULT command (its
-            result would steer by a view that old); the ROS node passes its own watchdog.
+        segment_time_limit_s: a segmentation that takes longer than this (by ``clock``) gives
+            a zero FAULT command: its result would steer by a view that old.
         clock: the clock that times the segmenter (seconds; monotonic). The simulator passes
             its own time, which stands still while a frame is processed (it models the delay
-            with its latency), so a slow host never changes a run.
+            with its latency), so a slow host never changes a run and the time limit never
+            fires there.
         camera: the camera the class maps come from (default: from ``cfg.camera``).
         image_checks: judge the image itself in the scene check (texture, brightness, a
             frozen camera); False where the frame is not what the class map was made from
@@ -123,18 +125,21 @@ class NavigationPipeline:
         segmenter: Segmenter,
         cfg: NavigationConfig | None = None,
         *,
-        watchdog_s: float = 0.5,
+        segment_time_limit_s: float = 0.5,
         clock: Callable[[], float] = time.perf_counter,
         camera: Camera | None = None,
         image_checks: bool = True,
     ) -> None:
-        if not (math.isfinite(watchdog_s) and watchdog_s > 0):
-            raise ConfigError(f"watchdog_s: expected a positive number, got {watchdog_s!r}")
+        if not (math.isfinite(segment_time_limit_s) and segment_time_limit_s > 0):
+            raise ConfigError(
+                f"expected a positive number of seconds, got {segment_time_limit_s!r}",
+                path="segment_time_limit_s",
+            )
         self.cfg = cfg or NavigationConfig()
         self.segmenter = segmenter
         self.planner = Planner(self.cfg, camera=camera)
         self.scene = SceneCheck(self.cfg.scene, image_checks=image_checks)
-        self.watchdog_s = watchdog_s
+        self.segment_time_limit_s = segment_time_limit_s
         self._clock = clock
         self._last_stamp: float | None = None
         self._frame_hw: tuple[int, int] | None = None
@@ -217,11 +222,12 @@ class NavigationPipeline:
             what = str(err) if known else f"{type(err).__name__}: {err}"
             return self._fault(stamp, f"frame {frame.frame_id}: segmentation failed: {what}")
         t1 = self._clock()
-        if t1 - t0 > self.watchdog_s:
+        if t1 - t0 > self.segment_time_limit_s:
             return self._fault(
                 stamp,
                 f"frame {frame.frame_id}: segmentation took {t1 - t0:.2f} s, more than the "
-                f"{self.watchdog_s:g} s watchdog; its result is too old to steer by",
+                f"{self.segment_time_limit_s:g} s segmentation time limit "
+                "(segment_time_limit_s); its result is too old to steer by",
                 seg_ms=1e3 * (t1 - t0),
             )
         bad = check_segmentation(seg, hw)

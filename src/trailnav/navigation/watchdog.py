@@ -1,9 +1,10 @@
 """``Watchdog``: no command from a frame for ``timeout_s`` -> the driver sends a zero command.
 
-Every driver of the pipeline holds one: the ROS nodes (on their monotonic clock, checked by a
-timer) and the closed-loop simulator (on simulated time, checked every robot step). A frame that
-yields a command kicks it; a camera that stops, frames that are dropped or a segmenter that
-stalls let it expire, and the driver then holds the robot still until commands return.
+The :class:`~trailnav.navigation.driver.Driver` holds one, with its ``no_frame_timeout_s``: on
+the ROS nodes' monotonic clock (checked by a timer) and on the closed-loop simulator's time
+(checked every robot step). A frame that yields a command kicks it; a camera that stops, frames
+that are dropped or a segmenter that stalls let it expire, and the driver then holds the robot
+still until commands return.
 """
 
 from __future__ import annotations
@@ -33,7 +34,8 @@ class Watchdog:
     def __init__(self, timeout_s: float, now_s: float = 0.0) -> None:
         if not (isinstance(timeout_s, int | float) and math.isfinite(timeout_s) and timeout_s > 0):
             raise ConfigError(
-                f"watchdog_s: expected a positive number of seconds, got {timeout_s!r}"
+                f"expected a positive number of seconds, got {timeout_s!r}",
+                path="no_frame_timeout_s",
             )
         self.timeout_s = float(timeout_s)
         self._last = float(now_s)

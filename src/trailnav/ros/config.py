@@ -7,7 +7,7 @@ import re
 from collections.abc import Mapping, MutableMapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 from trailnav.camera import Camera
 from trailnav.config import (
@@ -28,12 +28,14 @@ __all__ = [
     "BASE_HEIGHT_RANGE_M",
     "DDS_PROFILE",
     "NODE_PARAMETERS",
+    "RENAMED_PARAMETERS",
     "THREADS_RANGE",
     "Node2Config",
     "NodeConfig",
     "NodeParameter",
     "camera_info_topic_for",
     "parameter_value",
+    "renamed_note",
     "unknown_parameters",
     "use_large_frame_profile",
     "with_settings",
@@ -67,9 +69,12 @@ class NodeConfig:
         threads: ONNX Runtime intra-op threads on the CPU (0: ONNX Runtime's default, one
             per physical core); fewer leave cores to the camera driver and the locomotion
             controller on the same computer.
-        watchdog_s: no frame for this long -> zero Twist, repeated until frames return.
-        watchdog_rate_hz: how often the watchdog looks; at least two looks per ``watchdog_s``,
-            so that the zero comes at most half a watchdog period late.
+        no_frame_timeout_s: no frame processed for this long -> zero Twist, repeated until
+            frames return (the watchdog).
+        segment_time_limit_s: a segmentation that takes longer than this gives a zero FAULT
+            Twist: its result would steer by a view that old.
+        watchdog_rate_hz: how often the watchdog looks; at least two looks per
+            ``no_frame_timeout_s``, so that the zero comes at most half a timer period late.
         max_frame_age_s: frames older than this when processing starts are dropped.
         max_clock_skew_s: frames stamped further ahead of the node's clock than this are a
             clock fault: each is refused with a zero command that says how far ahead it is
@@ -99,7 +104,8 @@ class NodeConfig:
     model: str = ""
     providers: str = "cpu"
     threads: int = 0
-    watchdog_s: float = 0.5
+    no_frame_timeout_s: float = 0.5
+    segment_time_limit_s: float = 0.5
     max_frame_age_s: float = 0.25
     max_clock_skew_s: float = 0.1
     watchdog_rate_hz: float = 20.0
@@ -111,6 +117,8 @@ class NodeConfig:
     base_frame: str = "base_link"
     base_height_m: float = 0.0
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
+
+    RENAMED_KEYS: ClassVar[dict[str, str]] = {"watchdog_s": "no_frame_timeout_s"}
 
     def __post_init__(self) -> None:
         for name in ("image_topic", "cmd_topic", "base_frame"):
@@ -128,10 +136,11 @@ class NodeConfig:
         if self.compressed is not None:
             check_bool("compressed", self.compressed)
         check_limits(self, "node")
-        if self.watchdog_rate_hz * self.watchdog_s < 2.0:
+        timeout = self.no_frame_timeout_s
+        if self.watchdog_rate_hz * timeout < 2.0:
             raise ConfigError(
-                f"expected at least {2.0 / self.watchdog_s:g} Hz, two looks per watchdog_s "
-                f"({self.watchdog_s:g} s), got {self.watchdog_rate_hz:g} Hz (the zero command "
+                f"expected at least {2.0 / timeout:g} Hz, two looks per no_frame_timeout_s "
+                f"({timeout:g} s), got {self.watchdog_rate_hz:g} Hz (the zero command "
                 "would come up to a timer period late)",
                 path="watchdog_rate_hz",
             )
@@ -242,11 +251,15 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     ),
     "speed_m_s": _timing("controller.speed_m_s", "forward speed asked for, m/s"),
     "filter": NodeParameter(str, "path filter: none (learning only), paper or improved"),
-    "watchdog_s": _timing(
-        "node.watchdog_s", "zero command after this long without a processed frame, s"
+    "no_frame_timeout_s": _timing(
+        "node.no_frame_timeout_s", "zero command after this long without a processed frame, s"
+    ),
+    "segment_time_limit_s": _timing(
+        "node.segment_time_limit_s", "a segmentation that takes longer gives a zero command, s"
     ),
     "watchdog_rate_hz": _timing(
-        "node.watchdog_rate_hz", "watchdog looks per second (at least two per watchdog_s), Hz"
+        "node.watchdog_rate_hz",
+        "watchdog looks per second (at least two per no_frame_timeout_s), Hz",
     ),
     "max_frame_age_s": _timing(
         "node.max_frame_age_s", "frames older than this when picked up are dropped, s"
@@ -272,6 +285,8 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "camera_height_m": NodeParameter(float, "camera above the ground when TF has no mounting, m"),
     "camera_pitch_deg": NodeParameter(float, "camera pitch (down +) when TF has no mounting, deg"),
 }
+# old parameter name -> its name now (an old name is refused with an error naming the new one)
+RENAMED_PARAMETERS = {"watchdog_s": "no_frame_timeout_s"}
 # parameter -> (navigation section, field): the settings that go into cfg.navigation
 _NAVIGATION_SETTINGS = {
     "speed_m_s": ("controller", "speed_m_s"),
@@ -287,7 +302,7 @@ def parameter_value(label: str, param: NodeParameter, raw: object) -> Any:
     """``raw`` as ``param``'s type; :class:`ConfigError` at ``label`` when it is not one.
 
     An integer is taken for a float, and a number written as a string (ROS 1 reads
-    ``_watchdog_s:=1e-1`` as YAML 1.1, where ``1e-1`` is a string) for a number; a string is
+    ``_no_frame_timeout_s:=1e-1`` as YAML 1.1, where ``1e-1`` is a string) for a number; a string is
     never taken for true or false. The range is the config's to check.
 
     >>> parameter_value("parameter threads", NODE_PARAMETERS["threads"], "abc")
@@ -317,6 +332,16 @@ def unknown_parameters(names: list[str], ros1: bool) -> list[str]:
     return sorted(n for n in names if n not in known)
 
 
+def renamed_note(unknown: list[str]) -> str:
+    """For the unknown-parameter error: what each renamed one of ``unknown`` is called now.
+
+    >>> renamed_note(["watchdog_s", "foo"])
+    ' (watchdog_s is now no_frame_timeout_s)'
+    """
+    now = [f"{n} is now {RENAMED_PARAMETERS[n]}" for n in unknown if n in RENAMED_PARAMETERS]
+    return f" ({'; '.join(now)})" if now else ""
+
+
 C = TypeVar("C", bound=NodeConfig)
 
 
@@ -325,13 +350,14 @@ def with_settings(cfg: C, values: Mapping[str, Any], labels: Mapping[str, str] |
 
     Every value goes through the config's own checks (the ranges of
     :data:`~trailnav.config.limits.LIMITS`); an error names the value's source as ``labels``
-    gives it (``--watchdog``, ``parameter watchdog_s``), or the setting's name.
+    gives it (``--no-frame-timeout``, ``parameter no_frame_timeout_s``), or the setting's name.
 
     Example:
-        >>> with_settings(NodeConfig(), {"watchdog_s": 1e9}, {"watchdog_s": "--watchdog"})
+        >>> flag = {"no_frame_timeout_s": "--no-frame-timeout"}
+        >>> with_settings(NodeConfig(), {"no_frame_timeout_s": 1e9}, flag)
         Traceback (most recent call last):
         ...
-        trailnav.errors.ConfigError: --watchdog: expected a finite number in [0.05, 5] s, ...
+        trailnav.errors.ConfigError: --no-frame-timeout: expected a finite number in [0.05, 5] ...
 
     Raises:
         ConfigError: a value out of range or of the wrong type, a bad navigation YAML.

@@ -1,7 +1,9 @@
 """``trailnav ros``: the ROS 1 node, camera topic in, ``/cmd_vel`` out.
 
-The frame handling (newest-frame slot, worker, stale frames, watchdog, bad messages) is the
-shared :class:`~trailnav.ros.core.NodeCore`; this module is its rospy transport. The subscriber
+The frame handling (newest-frame slot, worker, bad messages) is the shared
+:class:`~trailnav.ros.core.NodeCore`, over the :class:`~trailnav.navigation.driver.Driver`
+(stale frames, watchdog, fail-safe zero) that ``trailnav run`` and the simulator step too; this
+module is its rospy transport. The subscriber
 has a queue of one and a receive buffer big enough for a whole frame. The node also listens to
 the camera's ``sensor_msgs/CameraInfo``, looks the camera's mounting up in TF once a second
 (``tf2_ros``, when installed) and, when ``odom_topic`` is set, reads ``nav_msgs/Odometry``.
@@ -29,7 +31,6 @@ import signal
 import sys
 import threading
 import time
-import xmlrpc.client
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -48,10 +49,12 @@ from trailnav.ros.config import (
     NODE_PARAMETERS,
     NodeConfig,
     parameter_value,
+    renamed_note,
     unknown_parameters,
     with_settings,
 )
-from trailnav.ros.core import EXIT_FAULT, node_core, node_pipeline
+from trailnav.ros.core import EXIT_FAULT, node_core, node_pipeline, node_topics, started_line
+from trailnav.ros.master import master_pid, sent_counts, written
 from trailnav.types import CommandStatus, VelocityCommand
 
 __all__ = [
@@ -66,63 +69,10 @@ EXIT_MASTER_RESTARTED = 3
 MASTER_CHECK_S = 1.0
 
 
-class _TimeoutTransport(xmlrpc.client.Transport):
-    """XML-RPC over HTTP with a socket timeout (an unreachable master must not hang a check)."""
-
-    def make_connection(self, host: Any) -> Any:
-        conn = super().make_connection(host)
-        conn.timeout = 2.0
-        return conn
-
-
-def master_pid(uri: str, caller_id: str) -> int | None:
-    """The process id of the ROS master at ``uri``; None when it does not answer."""
-    try:
-        proxy = xmlrpc.client.ServerProxy(uri, transport=_TimeoutTransport())
-        reply: Any = proxy.getPid(caller_id)
-        code, _msg, pid = reply
-    except (OSError, xmlrpc.client.Error, ValueError, TypeError):
-        return None
-    return int(pid) if code == 1 else None
-
-
 def _twist(cmd: VelocityCommand) -> Twist:
     t = Twist()
     t.linear.x, t.linear.y, t.angular.z = cmd.vx, cmd.vy, cmd.yaw_rate
     return t
-
-
-def _connections(pub: rospy.Publisher) -> list[Any]:
-    """The live connections of ``pub`` (rospy internals: none where they are not there)."""
-    impl = getattr(pub, "impl", None)
-    return [c for c in list(getattr(impl, "connections", ())) if not getattr(c, "done", True)]
-
-
-def _sent_counts(pub: rospy.Publisher) -> dict[Any, int]:
-    """Messages written so far to each live connection of ``pub`` ({}: no statistics, no wait)."""
-    try:
-        return {c.id: int(c.stat_num_msg) for c in _connections(pub)}
-    except (AttributeError, TypeError, ValueError):
-        return {}
-
-
-def _written(pub: rospy.Publisher, before: dict[Any, int]) -> bool:
-    """Whether each live connection in ``before`` wrote since, queues nothing and is idle.
-
-    rospy's queued connections write on their own thread, which takes the queue before it
-    sends and counts the message after: an empty queue alone does not mean the last message is
-    out. The writer waits on the connection's condition when it has sent everything. A closed
-    connection counts as done.
-    """
-    for c in _connections(pub):
-        if c.id not in before:
-            continue
-        if c.stat_num_msg <= before[c.id] or getattr(c, "_queue", None):
-            return False
-        cond = getattr(c, "_cond_data_available", None)
-        if cond is not None and not getattr(cond, "_waiters", True):
-            return False  # still sending
-    return True
 
 
 class _Rospy:
@@ -203,7 +153,7 @@ class TrailnavNode:
             from nav_msgs.msg import Odometry  # only with an odometry topic: python3-nav-msgs
 
             self._extra_subs.append(
-                rospy.Subscriber(cfg.odom_topic, Odometry, self._on_odom, queue_size=1)
+                rospy.Subscriber(cfg.odom_topic, Odometry, self.core.odometry_message, queue_size=1)
             )
         self._tf: Any = None
         self._tf_listener: Any = None
@@ -231,14 +181,7 @@ class TrailnavNode:
         self._timer = rospy.Timer(
             rospy.Duration(1.0 / cfg.watchdog_rate_hz), lambda _e: self.core.watchdog()
         )
-        rospy.loginfo(
-            "trailnav: %s (%s) -> %s; watchdog %.2f s, max frame age %.2f s",
-            cfg.image_topic,
-            "CompressedImage" if compressed else "Image",
-            cfg.cmd_topic,
-            cfg.watchdog_s,
-            cfg.max_frame_age_s,
-        )
+        rospy.loginfo(started_line(cfg, "Twist"))
 
     @property
     def processed(self) -> int:
@@ -269,10 +212,6 @@ class TrailnavNode:
     def _on_camera_info(self, msg: Any) -> None:
         self.core.camera_info(msg.width, msg.height, msg.K, msg.header.frame_id, msg.D)
 
-    def _on_odom(self, msg: Any) -> None:
-        t = msg.twist.twist
-        self.core.odometry(t.linear.x, t.linear.y, t.angular.z)
-
     def _lookup_mount(self) -> None:
         """The camera's mounting from TF, ``base_frame`` -> the image's frame."""
         tf = self._tf
@@ -299,11 +238,11 @@ class TrailnavNode:
         # Counted here, off the per-frame path: a frame's command may still go out before the
         # zero, but the wait also needs empty queues and idle writers, which come after the zero.
         pubs = (self.transport.cmd_pub, self.transport.status_pub)
-        before = {pub: _sent_counts(pub) for pub in pubs}
+        before = {pub: sent_counts(pub) for pub in pubs}
         status = CommandStatus.FAULT if exit_code == EXIT_FAULT else CommandStatus.STOPPED
         self.core.final_zero(reason, status)  # nothing after the zero command
         deadline = time.monotonic() + 2.0
-        while not (out := all(_written(pub, counts) for pub, counts in before.items())):
+        while not (out := all(written(pub, counts) for pub, counts in before.items())):
             if time.monotonic() >= deadline:
                 break
             time.sleep(0.01)
@@ -349,15 +288,7 @@ class TrailnavNode:
 
 def check_topic_names(cfg: NodeConfig) -> None:
     """Raise :class:`ConfigError` naming the setting of a topic name ROS 1 does not allow."""
-    topics = {
-        "image_topic": cfg.image_topic,
-        "cmd_topic": cfg.cmd_topic,
-        "overlay_topic": cfg.overlay_topic,
-        "status_topic": cfg.status_topic,
-        "camera_info_topic": cfg.resolved_camera_info_topic or "",
-        "odom_topic": cfg.odom_topic,
-    }
-    for key, topic in topics.items():
+    for key, topic in node_topics(cfg).items():
         if not rosgraph.names.is_legal_name(topic):
             raise ConfigError(
                 f"{topic!r} is not a legal ROS topic name (a letter, '/' or '~', then "
@@ -386,8 +317,8 @@ def resolve_config(
         known = [k for k, p in NODE_PARAMETERS.items() if p.ros1]
         raise ConfigError(
             f"unknown parameter{'s' * (len(unknown) > 1)} "
-            f"{', '.join(prefix + u for u in unknown)}; the node's parameters are "
-            f"{', '.join(known)}"
+            f"{', '.join(prefix + u for u in unknown)}{renamed_note(unknown)}; the node's "
+            f"parameters are {', '.join(known)}"
         )
     labels = {key: f"parameter {prefix}{key}" for key in params}
     values = {

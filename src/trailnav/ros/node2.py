@@ -1,24 +1,26 @@
 """``trailnav ros2``: the ROS 2 node (rclpy), camera topic in, ``/cmd_vel`` out.
 
 The frame handling is the shared :class:`~trailnav.ros.core.NodeCore` (the same newest-frame
-slot, worker, stale-frame rule and watchdog as the ROS 1 node); this module is its rclpy
-transport. QoS: the image subscription is best effort, keep last 5 (ROS 2's sensor-data
-profile: it matches reliable and best-effort cameras); the command is reliable, keep last 1.
-The status counts every frame: received (then answered, replaced by a newer one or dropped as
-stale) or lost on the way, as Fast DDS reports when a frame never arrives whole. The node
-also listens to the camera's ``sensor_msgs/CameraInfo`` and, when ``odom_topic`` is set,
-``nav_msgs/Odometry`` (both best effort, which matches reliable and best-effort publishers),
-and looks the camera's mounting up in TF once a second where the
-environment has ``tf2_ros`` (a sourced ``/opt/ros/jazzy``; the pip wheels have none: the
-mounting then comes from the ``camera_height_m`` / ``camera_pitch_deg`` parameters).
+slot and worker as the ROS 1 node, over the same :class:`~trailnav.navigation.driver.Driver`:
+stale-frame rule, watchdog, fail-safe zero); this module is its rclpy transport. QoS: the image
+subscription is best effort, keep last 5 (ROS 2's sensor-data profile: it matches reliable and
+best-effort cameras); the command is reliable, keep last 1. The status counts every frame:
+received (then answered, replaced by a newer one or dropped as stale) or lost on the way, as
+Fast DDS reports when a frame never arrives whole. The node also listens to the camera's
+``sensor_msgs/CameraInfo`` and, when ``odom_topic`` is set, ``nav_msgs/Odometry`` (both best
+effort, which matches reliable and best-effort publishers), and looks the camera's mounting up
+in TF once a second where the environment has ``tf2_ros`` (a sourced ``/opt/ros/jazzy``; the
+pip wheels have none: the mounting then comes from the ``camera_height_m`` /
+``camera_pitch_deg`` parameters).
 
 Parameters (:data:`PARAMETERS`) are declared read-only (they are read at the start) with
 descriptions and, where numeric, the ranges the configuration checks (those of
 :data:`~trailnav.config.limits.LIMITS` for what bounds motion or timing), so ``ros2 param
 list / describe / get`` show them and the values in force; they override ``--config`` and are
 overridden by the command-line flags. A parameter given for this node that it does not have
-(``-p watchdog:=0.3``), of the wrong type or out of range refuses the start with a one-line
-error naming it (exit status 1), as an invalid topic name does.
+(``-p watchdog:=0.3``; a renamed one, ``watchdog_s``, is refused naming its new name), of the
+wrong type or out of range refuses the start with a one-line error naming it (exit status 1),
+as an invalid topic name does.
 
 rclpy comes from the environment: a sourced ``/opt/ros/jazzy`` (Ubuntu's apt packages) or the
 ``ros-jazzy-*`` wheels of ``pip install 'trailnav[ros2]'``. With the wheels, the middleware
@@ -87,10 +89,17 @@ from trailnav.ros.config import (  # noqa: E402
     NODE_PARAMETERS,
     Node2Config,
     parameter_value,
+    renamed_note,
     unknown_parameters,
     with_settings,
 )
-from trailnav.ros.core import EXIT_FAULT, node_core, node_pipeline  # noqa: E402
+from trailnav.ros.core import (  # noqa: E402
+    EXIT_FAULT,
+    node_core,
+    node_pipeline,
+    node_topics,
+    started_line,
+)
 from trailnav.types import CommandStatus, VelocityCommand  # noqa: E402
 
 __all__ = [
@@ -204,8 +213,9 @@ def declare_parameters(
     unknown = [n for n in unknown_parameters(list(overrides), False) if not node.has_parameter(n)]
     if unknown:
         raise ConfigError(
-            f"unknown parameter{'s' * (len(unknown) > 1)} {', '.join(unknown)} for node "
-            f"{node.get_fully_qualified_name()}; its parameters are {', '.join(PARAMETERS)}"
+            f"unknown parameter{'s' * (len(unknown) > 1)} {', '.join(unknown)}"
+            f"{renamed_note(unknown)} for node {node.get_fully_qualified_name()}; its "
+            f"parameters are {', '.join(PARAMETERS)}"
         )
     labels = {name: f"parameter {name}" for name in overrides}
     values = {
@@ -252,15 +262,7 @@ def _in_force(cfg: Node2Config, name: str, values: Mapping[str, Any]) -> Any:
 
 def check_topic_names(node: Node, cfg: Node2Config) -> None:
     """Raise :class:`ConfigError` naming the setting of a topic name ROS 2 does not allow."""
-    topics = {
-        "image_topic": cfg.image_topic,
-        "cmd_topic": cfg.cmd_topic,
-        "overlay_topic": cfg.overlay_topic,
-        "status_topic": cfg.status_topic,
-        "camera_info_topic": cfg.resolved_camera_info_topic or "",
-        "odom_topic": cfg.odom_topic,
-    }
-    for key, topic in topics.items():
+    for key, topic in node_topics(cfg).items():
         if not topic and key in ("camera_info_topic", "odom_topic"):
             continue  # not subscribed
         try:
@@ -317,7 +319,9 @@ class TrailnavNode2:
             from nav_msgs.msg import Odometry  # ros-jazzy-nav-msgs (the ros2 extra has it)
 
             self.extra_subs.append(
-                node.create_subscription(Odometry, cfg.odom_topic, self._on_odom, SENSOR_QOS)
+                node.create_subscription(
+                    Odometry, cfg.odom_topic, self.core.odometry_message, SENSOR_QOS
+                )
             )
         self.timer = node.create_timer(1.0 / cfg.watchdog_rate_hz, self.core.watchdog)
         self._tf: Any = None
@@ -334,11 +338,7 @@ class TrailnavNode2:
                 self._tf = tf2_ros.Buffer()
                 self._tf_listener = tf2_ros.TransformListener(self._tf, node)
                 self.tf_timer = node.create_timer(1.0, self._lookup_mount)
-        node.get_logger().info(
-            f"trailnav: {cfg.image_topic} ({'CompressedImage' if compressed else 'Image'}) -> "
-            f"{cfg.cmd_topic} ({'TwistStamped' if cfg.twist_stamped else 'Twist'}); watchdog "
-            f"{cfg.watchdog_s:.2f} s, max frame age {cfg.max_frame_age_s:.2f} s"
-        )
+        node.get_logger().info(started_line(cfg, "TwistStamped" if cfg.twist_stamped else "Twist"))
 
     def _fail(self, reason: str) -> None:
         """The core cannot go on: a FAULT zero, then the spin loop ends (:data:`EXIT_FAULT`)."""
@@ -355,10 +355,6 @@ class TrailnavNode2:
 
     def _on_camera_info(self, msg: Any) -> None:
         self.core.camera_info(msg.width, msg.height, msg.k, msg.header.frame_id, msg.d)
-
-    def _on_odom(self, msg: Any) -> None:
-        t = msg.twist.twist
-        self.core.odometry(t.linear.x, t.linear.y, t.angular.z)
 
     def _lookup_mount(self) -> None:
         """The camera's mounting from TF, ``base_frame`` -> the image's frame."""

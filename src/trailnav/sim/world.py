@@ -1,13 +1,16 @@
 """The closed loop: camera -> perception -> planner -> robot, in a procedural garden.
 
-Time runs in steps of ``dt_s`` (robot dynamics). Every ``1 / perception_hz`` seconds a frame is
-rendered at the robot's (trot-disturbed) camera pose and goes through the same
-:class:`~trailnav.navigation.pipeline.NavigationPipeline` the robot runs, with the perception
-mode as its segmenter (:mod:`trailnav.sim.perception`: the rendered labels, the labels with
-injected faults, or a model on the rendered RGB). The command takes effect ``latency_s`` later
-and is held until the next one, as on the real robot; when no frame has given a command for
-``watchdog_s``, a :class:`~trailnav.navigation.watchdog.Watchdog` zeroes it, as the ROS node's
-does.
+Time runs in steps of ``dt_s`` (robot dynamics). The robot's camera
+(:class:`~trailnav.sim.source.SimCamera`) is the frame source of the same
+:class:`~trailnav.navigation.driver.Driver` the ROS nodes and ``trailnav run`` step: every
+``1 / perception_hz`` seconds it renders a frame at the robot's (trot-disturbed) camera pose,
+and the driver runs it through the :class:`~trailnav.navigation.pipeline.NavigationPipeline`
+with the perception mode as its segmenter (:mod:`trailnav.sim.perception`: the rendered labels,
+the labels with injected faults, or a model on the rendered RGB). The driver puts the command
+into effect ``latency_s`` later and holds it until the next one, and zeroes it when no frame has
+given a command for ``no_frame_timeout_s``, as on the robot; the simulated robot is its command
+sink. Simulated time stands still while a frame is processed (``latency_s`` is the delay), so
+the pipeline's segmentation time limit never fires here and a slow host never changes a run.
 
 The navigation configuration is used as given: its controller speed is the speed asked for, and
 the filter's latency compensation is what the configuration says (the grid in
@@ -26,6 +29,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -39,17 +43,18 @@ from trailnav.config import (
     check_positive,
 )
 from trailnav.errors import SimError
-from trailnav.navigation.pipeline import NavigationPipeline, Segmenter
+from trailnav.navigation.driver import Driver
+from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput, Segmenter
 from trailnav.navigation.planner import PlannerOutput
-from trailnav.navigation.watchdog import Watchdog
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.faults import FaultConfig, FaultInjector
 from trailnav.sim.perception import FaultySegmenter, OracleSegmenter
 from trailnav.sim.renderer import Rendered, Renderer
 from trailnav.sim.robot import Robot, RobotConfig, RobotState
 from trailnav.sim.scene import build_scene
+from trailnav.sim.source import Capture, SimCamera
 from trailnav.sim.trail import Trail
-from trailnav.types import CommandStatus, Frame
+from trailnav.types import CommandStatus, Frame, VelocityCommand
 
 __all__ = [
     "ClosedLoopConfig",
@@ -75,9 +80,9 @@ class ClosedLoopConfig:
         render_width_px, render_height_px: size of the rendered frame / class map (the
             geometry subsamples any map to about 160 px wide, so the oracle renders at that).
         on_trail_tolerance_m: slack beyond the smooth trail edge before a run counts as failed.
-        watchdog_s: no command from a frame for this long (dropped frames) -> zero velocity,
-            as the ROS node's watchdog does on the robot; 0 turns it off (the last command is
-            then held until the next frame).
+        no_frame_timeout_s: no command from a frame for this long (dropped frames) -> zero
+            velocity, as the ROS nodes' ``no_frame_timeout_s`` on the robot; 0 turns the
+            watchdog off (the last command is then held until the next frame).
         stuck_window_s, stuck_min_progress_m: less progress than this in the window = stuck.
         timeout_factor: a run may take this many times ``run_length_m / speed`` (+ 10 s).
     """
@@ -89,10 +94,12 @@ class ClosedLoopConfig:
     render_width_px: int = 160
     render_height_px: int = 120
     on_trail_tolerance_m: float = 0.05
-    watchdog_s: float = 0.5
+    no_frame_timeout_s: float = 0.5
     stuck_window_s: float = 10.0
     stuck_min_progress_m: float = 0.3
     timeout_factor: float = 3.0
+
+    RENAMED_KEYS: ClassVar[dict[str, str]] = {"watchdog_s": "no_frame_timeout_s"}
 
     def __post_init__(self) -> None:
         check_fields(
@@ -109,7 +116,7 @@ class ClosedLoopConfig:
             check_nonnegative,
             "latency_s",
             "on_trail_tolerance_m",
-            "watchdog_s",
+            "no_frame_timeout_s",
             "stuck_min_progress_m",
         )
         check_int("render_width_px", self.render_width_px, lo=8)
@@ -224,6 +231,37 @@ class _TrailTracker:
         return s, lat, hd, hw
 
 
+class _Actuator:
+    """The simulated robot's command input: the driver's command sink."""
+
+    def __init__(self) -> None:
+        self.velocity = (0.0, 0.0, 0.0)  # (vx, vy, yaw rate) in force
+
+    def send(
+        self, command: VelocityCommand, output: PipelineOutput | None, frame: Frame | None
+    ) -> None:
+        self.velocity = (command.vx, command.vy, command.yaw_rate)
+
+
+def _faults_of(cap: Capture, segmenter: Segmenter) -> tuple[str, ...]:
+    """The faults injected into the frame of ``cap`` (``drop``: it never reached the pipeline)."""
+    if cap.dropped:
+        return ("drop",)
+    return segmenter.faults if isinstance(segmenter, FaultySegmenter) else ()
+
+
+def _frame_record(
+    cap: Capture,
+    trail: Trail,
+    camera: Camera,
+    faults: tuple[str, ...],
+    step: PipelineOutput | None,
+) -> FrameRecord:
+    class_map = step.segmentation.class_map if step is not None and step.segmentation else None
+    planner = step.planner if step is not None else None
+    return FrameRecord(cap.t_s, cap.pose, trail, camera, cap.rendered, class_map, faults, planner)
+
+
 def run_closed_loop(
     seed: int,
     loop: ClosedLoopConfig,
@@ -280,36 +318,40 @@ def run_closed_loop(
         RenderConfig(width_px=loop.render_width_px, height_px=loop.render_height_px),
         trot or TrotConfig(),
     )
-    oracle: OracleSegmenter | FaultySegmenter | None = None
+    injector = FaultInjector(faults, rng) if faults is not None else None
+    truth = segmenter is None
     if segmenter is None:
         oracle = OracleSegmenter()
-        if faults is not None:
-            oracle = FaultySegmenter(oracle, FaultInjector(faults, rng))
-        segmenter = oracle
+        segmenter = oracle if injector is None else FaultySegmenter(oracle, injector)
     t = 0.0
     # Simulated time stands still while a frame is processed: ``latency_s`` is the delay.
-    # The ground-truth perception renders no camera image: the scene check judges its class
+    # The ground-truth perception sees no camera image: the scene check judges its class
     # maps only.
     pipeline = NavigationPipeline(
-        segmenter, nav, clock=lambda: t, camera=camera, image_checks=oracle is None
+        segmenter, nav, clock=lambda: t, camera=camera, image_checks=not truth
     )
-    blank = np.zeros((loop.render_height_px, loop.render_width_px, 3), np.uint8)
-
     x0, y0, yaw0 = trail.start_pose()
     robot = Robot(robot_cfg, RobotState(x0, y0, yaw0), rng)
-
     period = 1.0 / loop.perception_hz
-    next_frame = 0.0
-    held = (0.0, 0.0, 0.0)
-    watchdog = Watchdog(loop.watchdog_s, now_s=0.0) if loop.watchdog_s > 0 else None
-    pending: list[tuple[float, tuple[float, float, float]]] = []
+    eyes = SimCamera(
+        renderer, robot, lambda: t, period, rgb=want_rgb, truth=truth, injector=injector
+    )
+    legs = _Actuator()
+    driver = Driver(
+        pipeline,
+        legs,
+        source=eyes,
+        clock=lambda: t,
+        no_frame_timeout_s=loop.no_frame_timeout_s,
+        latency_s=loop.latency_s,
+    )
+
     last_yaw_cmd: tuple[float, float] | None = None
     jerk_sq: list[float] = []
     lat_abs: list[float] = []
     head_abs: list[float] = []
     time_lost = 0.0
     lost = False
-    frames = 0
     n_faults = 0
     tracker = _TrailTracker(trail)
     progress_log: list[tuple[float, float]] = [(0.0, 0.0)]
@@ -322,44 +364,25 @@ def run_closed_loop(
 
     step_i = 0
     while t < t_max:
-        if t >= next_frame - 1e-9:
-            next_frame += period
-            st = robot.state
-            pose = (st.x, st.y, st.yaw)
-            rendered = renderer.render(pose, t, st.vx, rgb=want_rgb)
-            dropped = isinstance(oracle, FaultySegmenter) and oracle.begin_frame(t)
-            out = None
-            class_map: npt.NDArray[np.uint8] | None = None
-            if not dropped:
-                if oracle is not None:
-                    oracle.show(rendered.labels)
-                image = rendered.image if rendered.image is not None else blank
-                step = pipeline.step(Frame(image, t, frames), motion=robot.odometry())
-                out = step.planner
-                class_map = step.segmentation.class_map if step.segmentation else None
+        step = driver.tick()  # a frame when one is due; then the command in force
+        cap = eyes.captured
+        if cap is not None:
+            if step is not None:
                 cmd = step.command
-                pending.append((t + loop.latency_s, (cmd.vx, cmd.vy, cmd.yaw_rate)))
-                if watchdog is not None:
-                    watchdog.kick(t)
                 lost = cmd.status in (CommandStatus.SEARCHING, CommandStatus.STOPPED)
                 if last_yaw_cmd is not None:
                     dy = (cmd.yaw_rate - last_yaw_cmd[1]) / max(t - last_yaw_cmd[0], 1e-6)
                     jerk_sq.append(dy * dy)
                 last_yaw_cmd = (t, cmd.yaw_rate)
-            frame_faults = oracle.faults if isinstance(oracle, FaultySegmenter) else ()
+            frame_faults = _faults_of(cap, segmenter)
             n_faults += bool(frame_faults)
-            frames += 1
             if record is not None:
-                record(FrameRecord(t, pose, trail, camera, rendered, class_map, frame_faults, out))
+                record(_frame_record(cap, trail, camera, frame_faults, step))
             if keep_trajectory:
-                trajectory.append((st.x, st.y))
-        while pending and pending[0][0] <= t + 1e-9:
-            held = pending.pop(0)[1]
-        if watchdog is not None and not pending and watchdog.expired(t):
-            held = (0.0, 0.0, 0.0)  # frames stopped coming: the watchdog's zero command
+                trajectory.append((cap.pose[0], cap.pose[1]))
         if on_step is not None:
             on_step(t, robot.state)
-        robot.step(held, loop.dt_s)
+        robot.step(legs.velocity, loop.dt_s)
         t += loop.dt_s
         step_i += 1
         if lost:
@@ -398,7 +421,7 @@ def run_closed_loop(
         mean_abs_heading_rad=float(np.mean(head_abs)) if head_abs else 0.0,
         yaw_jerk_rms_rad_s2=float(math.sqrt(np.mean(jerk_sq))) if jerk_sq else 0.0,
         time_lost_s=time_lost,
-        frames=frames,
+        frames=eyes.frames,
         faults=n_faults,
         trajectory=trajectory,
     )
