@@ -11,12 +11,20 @@ runs, as commands:
 
 2. ``trailnav adapt --bag DIR/siteN/walk.mcap --out DIR/siteN/adapt`` (plus ``--camvid`` where
    given);
-3. 100 fresh frames of that site, on trails and from camera poses the walk never saw::
+3. 100 fresh frames of that site, on trails and from camera poses the walk never saw, two
+   ways: ``fresh``, generate's randomised scenes (trail widths, light, shadows, objects) and
+   cameras (0.25-1.5 m up, 0-25 deg down, 58-90 deg wide)::
 
        trailnav generate --domain garden --look photo --assets heldout --site N --n 100 \
            --seed 9000+N --out DIR/siteN/fresh
 
-4. ``trailnav eval`` of the bundled int8 model and the adapted int8 model on those frames and
+   and ``robot``, the site's own scenes as the closed loop meets them, seen through the robot's
+   camera (the walk's: 0.30 m up, 20 deg down, 69 deg wide), ten frames a scene::
+
+       trailnav generate --domain garden --look photo --assets heldout --site N --n 100 \
+           --seed 9000+N --no-randomize --frames-per-scene 10 --out DIR/siteN/robot
+
+4. ``trailnav eval`` of the bundled int8 model and the adapted int8 model on both sets and
    on the development photos (``tests/data/real_photos``: what the site's model still knows of
    other ground, and its false trail on ground without a path);
 5. with ``--closed-loop T``: ``trailnav sim --perception model --model M --look photo --assets
@@ -109,10 +117,18 @@ def run_site(site: int, root: Path, args: argparse.Namespace) -> dict[str, Any]:
             "--site", site, "--n", 100, "--seed", 9000 + site, "--out", fresh, "--quiet",
             log=log,
         )  # fmt: skip
+    robot = d / "robot"
+    if not robot.exists():
+        trailnav(
+            "generate", "--domain", "garden", "--look", "photo", "--assets", "heldout",
+            "--site", site, "--n", 100, "--seed", 9000 + site, "--no-randomize",
+            "--frames-per-scene", 10, "--out", robot, "--quiet", log=log,
+        )  # fmt: skip
     row: dict[str, Any] = {"site": site, "adapt_s": round(t2 - t1, 1)}
     for name, model in (("bundled", BUNDLED), ("adapted", adapted)):
         row[name] = {
             "fresh": evaluate(model, fresh, d / f"eval_fresh_{name}.json", log),
+            "robot": evaluate(model, robot, d / f"eval_robot_{name}.json", log),
             "dev_photos": evaluate(model, PHOTOS, d / f"eval_dev_{name}.json", log),
         }
         if args.closed_loop:
@@ -138,29 +154,34 @@ def main() -> None:
     rows = [run_site(s, args.out, args) for s in args.sites]
     (args.out / "sites.json").write_text(json.dumps(rows, indent=1))
     print(
-        "| site | fresh IoU bundled | fresh IoU adapted | gain | dev pooled bundled / adapted "
-        "| dev false trail bundled / adapted | closed loop bundled / adapted | adapt s |"
+        "| site | robot-camera IoU bundled / adapted | gain | fresh IoU bundled / adapted | gain "
+        "| dev pooled bundled / adapted | dev false trail bundled / adapted "
+        "| closed loop bundled / adapted | adapt s |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         b, a = r["bundled"], r["adapted"]
         gain = a["fresh"]["traversable_iou"] - b["fresh"]["traversable_iou"]
+        gain_r = a["robot"]["traversable_iou"] - b["robot"]["traversable_iou"]
         loop = "-"
         if "closed_loop" in b:
             loop = (
                 f"{b['closed_loop']['success_rate']:.0%} / {a['closed_loop']['success_rate']:.0%}"
             )
         print(
-            f"| {r['site']} | {_f(b['fresh']['traversable_iou'])} | "
+            f"| {r['site']} | {_f(b['robot']['traversable_iou'])} / "
+            f"{_f(a['robot']['traversable_iou'])} | {gain_r:+.3f} "
+            f"| {_f(b['fresh']['traversable_iou'])} / "
             f"{_f(a['fresh']['traversable_iou'])} | {gain:+.3f} | "
             f"{_f(b['dev_photos']['traversable_iou'])} / {_f(a['dev_photos']['traversable_iou'])} "
             f"| {_f(b['dev_photos']['false_trail'])} / {_f(a['dev_photos']['false_trail'])} "
             f"| {loop} | {r['adapt_s']:.0f} |"
         )
     n = len(rows)
-    mb = sum(r["bundled"]["fresh"]["traversable_iou"] for r in rows) / n
-    ma = sum(r["adapted"]["fresh"]["traversable_iou"] for r in rows) / n
-    print(f"mean fresh IoU over {n} sites: bundled {mb:.3f}, adapted {ma:.3f} ({ma - mb:+.3f})")
+    for key in ("robot", "fresh"):
+        mb = sum(r["bundled"][key]["traversable_iou"] for r in rows) / n
+        ma = sum(r["adapted"][key]["traversable_iou"] for r in rows) / n
+        print(f"mean {key} IoU over {n} sites: bundled {mb:.3f}, adapted {ma:.3f} ({ma - mb:+.3f})")
 
 
 if __name__ == "__main__":
