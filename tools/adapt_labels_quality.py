@@ -48,10 +48,11 @@ from trailnav.sim.world import FrameRecord, run_closed_loop
 NEAR_M = 1.0
 
 
-def experiment(seed: int) -> ExperimentConfig:
-    """The grid ``trailnav sim --perception oracle --look photo --assets heldout`` records."""
+def experiment(seed: int, site: int | None = None) -> ExperimentConfig:
+    """The walk ``trailnav sim --perception oracle --look photo --assets heldout`` records."""
     cfg = ExperimentConfig(trails=1, seed0=seed, speeds_m_s=(0.6,), perceptions=("oracle",))
-    return replace(cfg, scene=replace(cfg.scene, look="photo", assets="heldout"), workers=1)
+    scene = replace(cfg.scene, look="photo", assets="heldout", site=site)
+    return replace(cfg, scene=scene, workers=1)
 
 
 def _outside_m(fr: FrameRecord) -> np.ndarray:
@@ -72,13 +73,13 @@ def _outside_m(fr: FrameRecord) -> np.ndarray:
     return out.reshape(h, w)
 
 
-def truth(seed: int, data: Path) -> dict[str, np.ndarray]:
+def truth(seed: int, data: Path, site: int | None = None) -> dict[str, np.ndarray]:
     """The exact labels and edge distances of every frame of the walk (cached)."""
     cache = data / f"walk{seed}.truth.npz"
     if cache.exists():
         with np.load(cache) as z:
             return dict(z)
-    cfg = experiment(seed)
+    cfg = experiment(seed, site)
     setup = cell_setup(cfg, "oracle", cfg.filters[0], cfg.speeds_m_s[0])
     loop = replace(
         setup.loop, render_width_px=MIN_RECORD_SIZE_PX[0], render_height_px=MIN_RECORD_SIZE_PX[1]

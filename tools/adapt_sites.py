@@ -30,6 +30,11 @@ runs, as commands:
 5. with ``--closed-loop T``: ``trailnav sim --perception model --model M --look photo --assets
    heldout --site N --trails T --seed 600 --speeds 0.6`` for both models.
 
+With ``--exact-labels``, a third model is fine-tuned the same way on the walk's frames with the
+simulator's exact labels instead of the walk's (``DIR/siteN/exact``, the truth rendered by
+``tools/adapt_labels_quality.py``): what perfect labels of the same frames would give, the
+ceiling of any labelling of one walk.
+
 Printed: one row per site and the mean; written: ``DIR/sites.json``. Run from the repository
 root with the project's environment (about 5 minutes a site on 2 cores, 4 more with
 ``--closed-loop 20``)::
@@ -47,6 +52,8 @@ import sys
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 BUNDLED = REPO / "src" / "trailnav" / "models" / "bundled_int8.onnx"
@@ -91,6 +98,42 @@ def closed_loop(model: Path, site: int, trails: int, out: Path, log: Path) -> di
     return {k: g.get(k) for k in ("trails", "successes", "success_rate", "outcomes")}
 
 
+def exact_labels_model(site: int, d: Path, args: argparse.Namespace) -> Path:
+    """The model fine-tuned on the walk's kept frames with the simulator's exact labels."""
+    out = d / "exact"
+    model = out / "model_int8.onnx"
+    if model.exists():
+        return model
+    sys.path.insert(0, str(REPO / "tools"))
+    from adapt_labels_quality import truth
+
+    from trailnav.adapt.finetune import FinetuneConfig, finetune_and_export
+    from trailnav.adapt.walk import MAPPING_YAML, WalkConfig
+    from trailnav.data.io import write_label, write_rgb
+    from trailnav.io.walk import read_walk
+
+    ref = truth(500 + site, d, site)  # cached beside the walk
+    bag = read_walk(d / "walk.mcap")
+    odo, cfg = bag.odometry, WalkConfig()
+    arc = odo.arc_length_m()
+    for sub in ("images", "labels"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
+    (out / "mapping.yaml").write_text(MAPPING_YAML)
+    n = 0
+    for frame in bag.images(1.0 / cfg.rate_hz):  # the frames trailnav adapt keeps
+        t = frame.stamp_s
+        inside = odo.t_s[0] <= t <= odo.t_s[-1]
+        if not inside or float(arc[-1] - np.interp(t, odo.t_s, arc)) < cfg.min_ahead_m:
+            continue
+        k = int(np.argmin(np.abs(ref["stamps_s"] - t)))
+        write_rgb(out / "images" / f"{n:05d}.png", frame.image)
+        write_label(out / "labels" / f"{n:05d}.png", ref["labels"][k].astype(np.uint8))
+        n += 1
+    ft = FinetuneConfig(camvid=args.camvid, sim_photo=d / "adapt" / "sim")
+    finetune_and_export(out, ft, progress=False)
+    return model
+
+
 def run_site(site: int, root: Path, args: argparse.Namespace) -> dict[str, Any]:
     """Walk, adapt, generate, evaluate (and drive) at one site."""
     d = root / f"site{site}"
@@ -125,7 +168,10 @@ def run_site(site: int, root: Path, args: argparse.Namespace) -> dict[str, Any]:
             "--frames-per-scene", 10, "--out", robot, "--quiet", log=log,
         )  # fmt: skip
     row: dict[str, Any] = {"site": site, "adapt_s": round(t2 - t1, 1)}
-    for name, model in (("bundled", BUNDLED), ("adapted", adapted)):
+    models = [("bundled", BUNDLED), ("adapted", adapted)]
+    if args.exact_labels:
+        models.append(("exact", exact_labels_model(site, d, args)))
+    for name, model in models:
         row[name] = {
             "fresh": evaluate(model, fresh, d / f"eval_fresh_{name}.json", log),
             "robot": evaluate(model, robot, d / f"eval_robot_{name}.json", log),
@@ -150,6 +196,7 @@ def main() -> None:
     p.add_argument("--out", type=Path, default=Path("runs/adapt_sites"))
     p.add_argument("--closed-loop", type=int, default=0, metavar="T", help="trails a model")
     p.add_argument("--camvid", type=Path, help="CamVid root mixed into the fine-tune")
+    p.add_argument("--exact-labels", action="store_true", help="also fine-tune on the exact labels")
     args = p.parse_args()
     rows = [run_site(s, args.out, args) for s in args.sites]
     (args.out / "sites.json").write_text(json.dumps(rows, indent=1))
@@ -177,6 +224,15 @@ def main() -> None:
             f"| {_f(b['dev_photos']['false_trail'])} / {_f(a['dev_photos']['false_trail'])} "
             f"| {loop} | {r['adapt_s']:.0f} |"
         )
+    for r in rows:
+        if "exact" in r:
+            e = r["exact"]
+            loop = e["closed_loop"]["success_rate"] if "closed_loop" in e else None
+            print(
+                f"site {r['site']}, exact labels: robot-camera {_f(e['robot']['traversable_iou'])}"
+                f", fresh {_f(e['fresh']['traversable_iou'])}"
+                + ("" if loop is None else f", closed loop {loop:.0%}")
+            )
     n = len(rows)
     for key in ("robot", "fresh"):
         mb = sum(r["bundled"][key]["traversable_iou"] for r in rows) / n
