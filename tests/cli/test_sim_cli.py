@@ -206,10 +206,21 @@ def test_yaml_that_would_do_nothing_or_the_wrong_thing_is_refused(
 
 @pytest.mark.parametrize("hz", ["inf", "nan", "0"])
 def test_hz_must_be_positive_and_finite(tmp_path, capsys, hz):
+    """The flag is refused by its field's declared range, naming the flag, before any run."""
+    assert main(["sim", "--hz", hz, "--trails", "1", "--out", str(tmp_path / "o")]) == 1
+    assert "--hz: expected a finite number > 0 Hz, got" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_flag_value_of_the_wrong_type_is_a_usage_error(tmp_path, capsys):
     with pytest.raises(SystemExit) as err:
-        main(["sim", "--hz", hz, "--trails", "1", "--out", str(tmp_path / "o")])
+        main(["sim", "--hz", "fast", "--out", str(tmp_path / "o")])
     assert err.value.code == 2
-    assert "positive finite" in capsys.readouterr().err
+    assert "argument --hz: expected a number, got 'fast'" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as err:
+        main(["sim", "--filters", "kalman", "--out", str(tmp_path / "o")])
+    assert err.value.code == 2
+    assert "argument --filters: invalid choice: 'kalman'" in capsys.readouterr().err
 
 
 def test_negative_workers_flag_is_refused(tmp_path, capsys):

@@ -106,3 +106,90 @@ def test_saved_configs_are_the_configs_that_ran(monkeypatch, tmp_path):
         assert loaded.controller.speed_m_s == speed and loaded.filter.kind == kind
         assert loaded.filter.improved.latency_s == 0.2  # the loop's latency, compensated
         assert data["loop"]["latency_s"] == 0.2 and data["faults"] is None
+
+
+def test_the_saved_grid_config_is_complete_and_holds_only_what_ran(monkeypatch, tmp_path):
+    """config.yaml has the trail, the trot and the code version, and no setting no cell ran."""
+    from dataclasses import replace
+
+    import yaml
+
+    import trailnav
+    from trailnav.experiments import grid as ex
+    from trailnav.sim.config import TrailConfig, TrotConfig
+    from trailnav.sim.world import ClosedLoopConfig
+
+    seen = []
+    real = ex.run_closed_loop
+
+    def spy(seed, loop, nav, **kwargs):
+        seen.append((kwargs["trail_cfg"], kwargs["trot"], kwargs["pixel"]))
+        return real(seed, loop, nav, **kwargs)
+
+    monkeypatch.setattr(ex, "run_closed_loop", spy)
+    trail, trot = TrailConfig(max_width_m=1.5), TrotConfig(frequency_hz=3.0)
+    cfg = ex.ExperimentConfig(
+        trails=1,
+        speeds_m_s=(0.5,),
+        filters=("improved",),
+        loop=replace(ClosedLoopConfig(), run_length_m=1.0, latency_s=0.15),
+        trail=trail,
+        trot=trot,
+        workers=1,
+    )
+    ex.write_outputs(cfg, ex.run_grid(cfg, progress=False), tmp_path)
+    assert seen == [(trail, trot, None)]  # the grid's trail and trot are what ran
+    saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    assert saved["code_version"] == ex.code_version()
+    assert saved["code_version"].startswith(trailnav.__version__)
+    assert saved["trot"]["frequency_hz"] == 3.0 and saved["trail"]["max_width_m"] == 1.5
+    # set per cell (configs/ has them), by the loop, or not run at all: not in the grid's file
+    nav = saved["navigation"]
+    assert "speed_m_s" not in nav["controller"] and "kind" not in nav["filter"]
+    assert "latency_s" not in nav["filter"]["improved"] and "length_m" not in saved["trail"]
+    assert not {"fault_rate", "fault_duration_s", "model_path"} & set(saved)
+    assert saved["speeds_m_s"] == [0.5] and saved["loop"]["latency_s"] == 0.15
+    # read back, the grid runs every cell as it ran
+    again = ex.load_experiment(tmp_path / "config.yaml")
+    assert ex.cell_setup(again, "oracle", "improved", 0.5) == ex.cell_setup(
+        cfg, "oracle", "improved", 0.5
+    )
+    cell = yaml.safe_load((tmp_path / "configs" / "oracle_improved_0.5.yaml").read_text())
+    assert cell["code_version"] == saved["code_version"]
+    assert cell["trot"] == saved["trot"] and cell["trail"] == saved["trail"]
+    assert cell["navigation"]["controller"]["speed_m_s"] == 0.5
+
+
+def test_the_pixel_geometry_is_the_experiments_and_reaches_the_paper_filter(monkeypatch):
+    from dataclasses import replace
+
+    from trailnav.config import PixelGeometryConfig
+    from trailnav.experiments import grid as ex
+    from trailnav.navigation.filters.compensation import PaperCompensation
+    from trailnav.navigation.pipeline import NavigationPipeline
+    from trailnav.sim.world import ClosedLoopConfig
+
+    filters = []
+    real = NavigationPipeline.__init__
+
+    def spy(self, *args, **kwargs):
+        real(self, *args, **kwargs)
+        filters.append(self.planner.filter)
+
+    monkeypatch.setattr(NavigationPipeline, "__init__", spy)
+    pixel = PixelGeometryConfig(pixel_offset_scale_m=0.4)
+    cfg = ex.ExperimentConfig(
+        trails=1,
+        speeds_m_s=(0.5,),
+        filters=("paper",),
+        loop=replace(ClosedLoopConfig(), run_length_m=1.0),
+        pixel_geometry=pixel,
+        workers=1,
+    )
+    ex.run_grid(cfg, progress=False)
+    (paper,) = filters
+    assert isinstance(paper, PaperCompensation) and paper.pixel is pixel
+    assert ex.saved_config(cfg)["pixel_geometry"] == {
+        "pixel_offset_scale_m": 0.4,
+        "sigma_offset_px": 24.0,
+    }

@@ -1,7 +1,7 @@
 """A node whose watchdog fails, for the ROS nodes' fail-safe tests."""
 
 # A node whose watchdog raises once three frames have been processed (a fault no configuration
-# can make any more: config.limits bounds the watchdog's rate), started as `trailnav ...`.
+# can make any more: the watchdog's rate has a declared range), started as `trailnav ...`.
 FAILING_WATCHDOG = """
 import sys
 from trailnav.navigation import watchdog as w

@@ -41,19 +41,22 @@ def test_threads_are_onnx_runtime_s_default_unless_set() -> None:
         NodeConfig(threads=-1)
 
 
-def test_every_parameter_that_bounds_motion_or_timing_takes_its_range_from_limits() -> None:
-    """One table of ranges: the ROS 2 descriptors publish LIMITS's, and every node setting
-    LIMITS bounds is a parameter of both nodes."""
-    from trailnav.config.limits import LIMITS
-    from trailnav.ros.config import NODE_PARAMETERS
+def test_each_parameter_is_made_from_the_field_it_sets() -> None:
+    """One declaration: a parameter's type, description and range are its field's."""
+    from trailnav.config.params import field_info
+    from trailnav.ros.config import NODE_PARAMETERS, Node2Config
 
-    bounded = {f"node.{k}": k for k in NODE_PARAMETERS} | {"controller.speed_m_s": "speed_m_s"}
-    for key, name in bounded.items():
-        if key in LIMITS:
-            param = NODE_PARAMETERS[name]
-            assert param.limit is LIMITS[key] and param.range == LIMITS[key].ros2_range(), name
-    node_limits = {k.split(".", 1)[1] for k in LIMITS if k.startswith("node.")}
-    assert node_limits <= {k for k, p in NODE_PARAMETERS.items() if p.ros1}
+    paths = {k: p.path for k, p in NODE_PARAMETERS.items()}
+    assert paths["speed_m_s"] == "navigation.controller.speed_m_s"
+    assert paths["filter"] == "navigation.filter.kind"
+    assert paths["camera_height_m"] == "navigation.camera.height_m"
+    assert paths["config"] == ""  # a navigation YAML, not a field
+    for name, p in NODE_PARAMETERS.items():
+        if p.path:
+            info = field_info(Node2Config, p.path)
+            assert p.param is info.param and p.description.startswith(info.param.help), name
+    # the node's own settings keep their field's name as the parameter's
+    assert all(p.path == k for k, p in NODE_PARAMETERS.items() if p.path and "." not in p.path)
 
 
 def test_parameter_values_are_their_type_or_a_named_error() -> None:
@@ -84,7 +87,10 @@ def test_settings_errors_name_their_source_and_the_limit() -> None:
         ({"watchdog_rate_hz": 2.0}, r"watchdog_rate_hz: expected at least 4 Hz"),
         ({"max_clock_skew_s": -1.0}, r"max_clock_skew_s: expected a finite number in \(0, 5\] s"),
         ({"filter": "kalman"}, r"parameter filter: 'kalman' is not one of"),
-        ({"camera_height_m": -0.2}, r"parameter camera_height_m: expected a finite number > 0"),
+        (
+            {"camera_height_m": -0.2},
+            r"parameter camera_height_m: expected a finite number in \(0, 5\] m",
+        ),
     ]
     labels = {"no_frame_timeout_s": "--no-frame-timeout", "speed_m_s": "parameter speed_m_s"}
     labels |= {"filter": "parameter filter", "camera_height_m": "parameter camera_height_m"}

@@ -352,9 +352,9 @@ def test_an_invalid_topic_name_refuses_the_start(ros2, colour_model) -> None:
     assert "odom_topic: 'odom?' is not a legal ROS 2 topic name" in out, out[-2000:]
 
 
-def test_the_parameters_publish_the_limits_ranges_and_are_read_only(ros2, node) -> None:
-    from trailnav.config.limits import LIMITS
-    from trailnav.ros.config import NODE_PARAMETERS
+def test_the_parameters_publish_their_fields_ranges_and_are_read_only(ros2, node) -> None:
+    from trailnav.config.params import field_info
+    from trailnav.ros.config import NODE_PARAMETERS, Node2Config
 
     res = subprocess.run(
         [ros2["TRAILNAV_ROS2_PYTHON"], str(REPO / "tests" / "helpers" / "ros2_params.py"), node],
@@ -364,13 +364,19 @@ def test_the_parameters_publish_the_limits_ranges_and_are_read_only(ros2, node) 
     got = json.loads(res.stdout.decode().strip().splitlines()[-1])
     params = got["parameters"]
     assert set(NODE_PARAMETERS) <= set(params)
-    for key in ("no_frame_timeout_s", "watchdog_rate_hz", "max_frame_age_s", "max_clock_skew_s",
-                "odom_timeout_s"):  # fmt: skip
-        lo, hi = LIMITS[f"node.{key}"].ros2_range()
-        assert params[key]["range"] == pytest.approx([lo, hi]), key
-    lo, hi = LIMITS["controller.speed_m_s"].ros2_range()
-    assert params["speed_m_s"]["range"] == pytest.approx([lo, hi])
+    ranged = 0
+    for key, p in NODE_PARAMETERS.items():  # every parameter as `ros2 param describe` shows it
+        info = field_info(Node2Config, p.path) if p.path else None
+        if info is not None and info.is_number:
+            ranged += 1
+            want = info.param.closed_range(integer=info.kind is int)
+            assert params[key]["range"] == pytest.approx(list(want)), key
+            assert params[key]["description"].startswith(info.param.help), key
+        else:
+            assert params[key]["range"] is None, key
+    assert ranged >= 10
     assert params["threads"]["range"] == [0, 256]
+    assert params["speed_m_s"]["range"][1] == 2.0 and 0 < params["speed_m_s"]["range"][0] < 1e-300
     assert all(params[k]["read_only"] for k in NODE_PARAMETERS)
     # the values in force: -p no_frame_timeout_s:=0.5 -p threads:=1, the rest from the defaults
     assert params["no_frame_timeout_s"]["value"] == 0.5 and params["threads"]["value"] == 1

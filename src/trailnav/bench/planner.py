@@ -89,7 +89,7 @@ def _bench_size(
     out.append({"name": f"baseline_count_{tag}", "value": base, "unit": "ms"})
     out.append({"name": f"geometry_{tag}", "value": _per_call_ms(geometry, n), "unit": "ms"})
     for kind in FILTERS:
-        filt = make_filter(FilterConfig(kind=kind))  # type: ignore[arg-type]
+        filt = make_filter(FilterConfig(kind=kind))
 
         def filter_step(i: int, f: PathFilter = filt) -> object:
             return f.update(obs[i % 8], 0.25 * i, motion)
@@ -104,7 +104,7 @@ def _bench_size(
 
     out.append({"name": f"controller_{tag}", "value": _per_call_ms(control, n), "unit": "ms"})
     for kind in FILTERS:
-        planner = Planner(NavigationConfig(filter=FilterConfig(kind=kind)), camera=camera)  # type: ignore[arg-type]
+        planner = Planner(NavigationConfig(filter=FilterConfig(kind=kind)), camera=camera)
 
         def step(i: int, p: Planner = planner) -> object:
             return p.step(maps[i % 8], 0.25 * i)

@@ -9,6 +9,9 @@ import platform
 from pathlib import Path
 from typing import Any
 
+from trailnav.cli.arguments import FieldFlag, FieldFlags
+from trailnav.config import SegmenterConfig
+
 __all__ = ["add_parser", "cmd_bench"]
 
 EPILOG = """\
@@ -89,9 +92,9 @@ def add_parser(sub: Any) -> None:
         help="segment / pipeline: intra-op threads (default: all cores); ros / ros2: the "
         "node's and the baseline's (default: ONNX Runtime's)",
     )
-    p.add_argument(
-        "--model", help="pipeline / ros / ros2: ONNX model (default: the bundled int8 model)"
-    )
+    FieldFlags(
+        SegmenterConfig, FieldFlag("--model", "model", note="pipeline / ros / ros2: ")
+    ).add_to(p)
     p.add_argument(
         "--rates", type=float, nargs="+", help="ros / ros2: camera rates, Hz (default 15 30)"
     )

@@ -9,9 +9,11 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from trailnav.cli.arguments import FieldFlag, FieldFlags
+from trailnav.cli.sim import EXPERIMENT_CONFIG
 from trailnav.config import FILTERS
 
-__all__ = ["add_parser", "cmd_demo"]
+__all__ = ["DEMO_FLAGS", "add_parser", "cmd_demo"]
 
 EPILOG = """\
 examples:
@@ -21,6 +23,22 @@ examples:
   trailnav demo --perception oracle+faults --fault-rate 0.1 --fault-duration 1 2   # persistent ones
   trailnav demo --model runs/site/model_fp32.onnx             # your own model
 """
+
+
+# The demo's settings (its defaults: a recorded run and a small comparison at 0.6 m/s).
+DEMO_FLAGS = FieldFlags(
+    EXPERIMENT_CONFIG,
+    FieldFlag("--seed", "seed0", default=1, note="the recorded run's seed; "),
+    FieldFlag("--speed", "speeds_m_s", one=True, default=0.6),
+    FieldFlag("--length", "loop.run_length_m", default=40.0),
+    FieldFlag("--trails", "trails", default=4),
+    FieldFlag("--perception", "perceptions", one=True, default="model"),
+    FieldFlag("--model", "model_path"),
+    FieldFlag("--fault-rate", "fault_rate", default=0.25),
+    FieldFlag(
+        "--fault-duration", "fault_duration_s", nargs=2, default=(0.0, 0.5), metavar=("MIN", "MAX")
+    ),
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -37,63 +55,20 @@ def add_parser(sub: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder")
-    p.add_argument("--seed", type=int, default=1, help="trail seed of the recorded run")
-    p.add_argument("--speed", type=float, default=0.6, help="forward speed, m/s")
-    p.add_argument("--length", type=float, default=40.0, help="trail length per run, m")
-    p.add_argument("--trails", type=int, default=4, help="trails per filter in the comparison")
-    p.add_argument(
-        "--perception",
-        choices=("model", "oracle", "oracle+faults"),
-        default="model",
-        help="model: the segmenter on rendered frames (default); oracle: rendered labels; "
-        "oracle+faults: rendered labels with injected faults",
-    )
-    p.add_argument(
-        "--model", type=Path, help="ONNX model for --perception model (default: bundled fp32)"
-    )
-    p.add_argument(
-        "--fault-rate", type=float, default=0.25, help="fault rate of --perception oracle+faults"
-    )
-    p.add_argument(
-        "--fault-duration",
-        type=float,
-        nargs=2,
-        default=(0.0, 0.5),
-        metavar=("MIN", "MAX"),
-        help="length range of the false-trail and false-edge episodes, s (default 0 0.5)",
-    )
+    DEMO_FLAGS.add_to(p)
     p.set_defaults(func=cmd_demo)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """Record one run, run the small comparison, write a summary."""
-    from trailnav.cli.sim import fault_duration
-    from trailnav.errors import ConfigError
     from trailnav.experiments.grid import ExperimentConfig, markdown_table, run_grid, write_outputs
     from trailnav.experiments.video import record_run
-    from trailnav.sim.world import ClosedLoopConfig
 
-    if not args.speed > 0:
-        raise ConfigError(f"--speed: expected a positive speed in m/s, got {args.speed}")
-    if not args.length > 0:
-        raise ConfigError(f"--length: expected a positive length in m, got {args.length}")
-    if args.trails < 1:
-        raise ConfigError(f"--trails: expected at least 1, got {args.trails}")
-    lo, hi = fault_duration(args.fault_duration)
+    base = DEMO_FLAGS.apply(ExperimentConfig(filters=("improved",)), args)
+    lo, hi = base.fault_duration_s
     t0 = time.perf_counter()
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    base = ExperimentConfig(
-        trails=args.trails,
-        seed0=args.seed,
-        speeds_m_s=(args.speed,),
-        filters=("improved",),
-        perceptions=(args.perception,),
-        fault_rate=args.fault_rate,
-        fault_duration_s=(lo, hi),
-        model_path=str(args.model) if args.model else None,
-        loop=replace(ClosedLoopConfig(), run_length_m=args.length),
-    )
     if args.perception == "model":
         from trailnav.experiments.grid import model_segmenter
 

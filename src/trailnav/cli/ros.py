@@ -6,23 +6,40 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-__all__ = ["FLAG_NAMES", "add_parser", "checked_flags", "cmd_ros"]
+from trailnav.cli.arguments import FieldFlag, FieldFlags
 
-# config field -> the flag that sets it (errors name the flag)
-FLAG_NAMES = {
-    "model": "--model",
-    "providers": "--providers",
-    "threads": "--threads",
-    "image_topic": "--image-topic",
-    "cmd_topic": "--cmd-topic",
-    "compressed": "--compressed",
-    "no_frame_timeout_s": "--no-frame-timeout",
-    "segment_time_limit_s": "--segment-time-limit",
-    "max_frame_age_s": "--max-frame-age",
-    "camera_info_topic": "--camera-info-topic",
-    "odom_topic": "--odom-topic",
-    "twist_stamped": "--twist-stamped",
-}
+__all__ = [
+    "NODE2_FLAGS",
+    "NODE_FLAGS",
+    "add_node_arguments",
+    "add_parser",
+    "checked_flags",
+    "cmd_ros",
+    "node_flags",
+]
+
+
+# The flags both nodes take, each setting the node setting (and parameter) of its field.
+NODE_FLAGS = FieldFlags(
+    "trailnav.ros.config:Node2Config",
+    FieldFlag("--model", "model"),
+    FieldFlag("--providers", "providers"),
+    FieldFlag("--threads", "threads"),
+    FieldFlag("--image-topic", "image_topic"),
+    FieldFlag("--cmd-topic", "cmd_topic"),
+    FieldFlag("--compressed", "compressed", nargs=0),
+    FieldFlag("--no-frame-timeout", "no_frame_timeout_s"),
+    FieldFlag("--segment-time-limit", "segment_time_limit_s"),
+    FieldFlag("--max-frame-age", "max_frame_age_s"),
+    FieldFlag("--camera-info-topic", "camera_info_topic"),
+    FieldFlag("--odom-topic", "odom_topic"),
+)
+# The ROS 2 node's: those and its own.
+NODE2_FLAGS = FieldFlags(
+    "trailnav.ros.config:Node2Config",
+    *NODE_FLAGS.flags,
+    FieldFlag("--twist-stamped", "twist_stamped", nargs=0),
+)
 
 EPILOG = """\
 examples:
@@ -31,7 +48,7 @@ examples:
   trailnav ros --config node.yaml                      # NodeConfig from YAML
   trailnav ros --odom-topic /odom                      # the filter moves with the odometry
   rosrun-style parameters also work: trailnav ros _no_frame_timeout_s:=0.3 _image_topic:=/cam/image
-private parameters (~name; those that bound motion or timing in the ranges of config.limits):
+private parameters (~name; each checked against the range its config field declares):
   image_topic compressed cmd_topic model providers threads speed_m_s filter no_frame_timeout_s
   segment_time_limit_s watchdog_rate_hz max_frame_age_s max_clock_skew_s camera_info_topic
   odom_topic odom_timeout_s use_tf base_frame base_height_m camera_height_m camera_pitch_deg
@@ -65,41 +82,21 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=cmd_ros)
 
 
-def add_node_arguments(p: argparse.ArgumentParser, config_class: str) -> None:
-    """The flags both ROS nodes take."""
+def add_node_arguments(
+    p: argparse.ArgumentParser, config_class: str, flags: FieldFlags = NODE_FLAGS
+) -> None:
+    """The flags of a ROS node: ``--config``, the node's ``flags`` and ``--name``."""
     p.add_argument("--config", type=Path, help=f"YAML filling {config_class}")
-    p.add_argument("--model", help="ONNX model (default: the bundled int8 model)")
-    p.add_argument(
-        "--providers", help="ONNX Runtime execution providers: cpu (default), auto, or a list"
-    )
-    p.add_argument(
-        "--threads",
-        type=int,
-        help="ONNX Runtime CPU threads (default 0: ONNX Runtime's, one per physical core)",
-    )
-    p.add_argument("--image-topic", help="camera topic")
-    p.add_argument("--cmd-topic", help="velocity command output topic")
-    p.add_argument("--compressed", action="store_true", default=None, help="CompressedImage")
-    p.add_argument(
-        "--no-frame-timeout", type=float, help="zero command after this long without frames, s"
-    )
-    p.add_argument(
-        "--segment-time-limit",
-        type=float,
-        help="a segmentation that takes longer gives a zero command, s",
-    )
+    flags.add_to(p)
     p.add_argument("--watchdog", type=float, help=argparse.SUPPRESS)  # renamed: an error
-    p.add_argument("--max-frame-age", type=float, help="drop frames older than this, s")
-    p.add_argument(
-        "--camera-info-topic",
-        help="sensor_msgs/CameraInfo (default: camera_info beside the image topic; none: off)",
-    )
-    p.add_argument("--odom-topic", help="nav_msgs/Odometry for the filter (default: none)")
     p.add_argument("--name", default="trailnav", help="node name")
 
 
-def node_flags(args: argparse.Namespace) -> dict[str, Any]:
-    """The node settings given as flags (config field -> value), unset ones left out.
+def node_flags(args: argparse.Namespace, flags: FieldFlags = NODE_FLAGS) -> dict[str, Any]:
+    """The node settings given as ``flags`` (parameter name -> value), unset ones left out.
+
+    Every flag of the nodes sets one of the node's own settings, whose parameter has the
+    field's name.
 
     Raises:
         ConfigError: ``--watchdog``, the old name of ``--no-frame-timeout``.
@@ -108,23 +105,12 @@ def node_flags(args: argparse.Namespace) -> dict[str, Any]:
         from trailnav.errors import ConfigError
 
         raise ConfigError("renamed to --no-frame-timeout", path="--watchdog")
-    flags = {
-        "model": args.model,
-        "providers": args.providers,
-        "threads": args.threads,
-        "image_topic": args.image_topic,
-        "cmd_topic": args.cmd_topic,
-        "compressed": args.compressed,
-        "no_frame_timeout_s": args.no_frame_timeout,
-        "segment_time_limit_s": args.segment_time_limit,
-        "max_frame_age_s": args.max_frame_age,
-        "camera_info_topic": args.camera_info_topic,
-        "odom_topic": args.odom_topic,
-    }
-    return {k: v for k, v in flags.items() if v is not None}
+    return flags.values(args)
 
 
-def checked_flags(cfg: Any, flags: dict[str, Any]) -> dict[str, Any]:
+def checked_flags(
+    cfg: Any, flags: dict[str, Any], names: FieldFlags = NODE_FLAGS
+) -> dict[str, Any]:
     """``flags``, once the configuration ``cfg`` with them passes its checks.
 
     Errors name the flag: ``--no-frame-timeout: expected a finite number in [0.05, 5] s, got
@@ -132,7 +118,7 @@ def checked_flags(cfg: Any, flags: dict[str, Any]) -> dict[str, Any]:
     """
     from trailnav.ros.config import with_settings
 
-    with_settings(cfg, flags, FLAG_NAMES)
+    with_settings(cfg, flags, names.labels())
     return flags
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from trailnav.cli.ros import add_node_arguments, checked_flags, node_flags
+from trailnav.cli.ros import NODE2_FLAGS, add_node_arguments, checked_flags, node_flags
 
 __all__ = ["add_parser", "cmd_ros2"]
 
@@ -16,8 +16,8 @@ examples:
   trailnav ros2 --ros-args -p speed_m_s:=0.4 -p filter:=improved -p twist_stamped:=true
   trailnav ros2 --config node.yaml                     # Node2Config from YAML
   trailnav ros2 --odom-topic /odom                     # the filter moves with the odometry
-parameters (ros2 param list /trailnav; read-only, each with a description and, where numeric,
-the range the configuration checks: config.limits for those that bound motion or timing):
+parameters (ros2 param list /trailnav; read-only, each with its config field's description
+and, where numeric, the range the field declares, which the configuration checks):
   image_topic compressed cmd_topic twist_stamped model providers threads config speed_m_s filter
   no_frame_timeout_s segment_time_limit_s watchdog_rate_hz max_frame_age_s max_clock_skew_s
   camera_info_topic odom_topic odom_timeout_s use_tf base_frame base_height_m camera_height_m
@@ -48,8 +48,7 @@ def add_parser(sub: Any) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    add_node_arguments(p, "Node2Config")
-    p.add_argument("--twist-stamped", action="store_true", default=None, help="TwistStamped")
+    add_node_arguments(p, "Node2Config", NODE2_FLAGS)
     p.add_argument(
         "--dds-profile-path",
         action="store_true",
@@ -70,10 +69,7 @@ def cmd_ros2(args: argparse.Namespace) -> int:
         print(DDS_PROFILE)
         return 0
     cfg = load_yaml(Node2Config, args.config) if args.config else Node2Config()
-    flags = node_flags(args)
-    if args.twist_stamped is not None:
-        flags["twist_stamped"] = args.twist_stamped
-    flags = checked_flags(cfg, flags)  # before rclpy starts
+    flags = checked_flags(cfg, node_flags(args, NODE2_FLAGS), NODE2_FLAGS)  # before rclpy starts
     # Before rclpy starts: frames larger than Fast DDS's default shared-memory segment
     # (0.5 MB; 640x480 rgb8 is 0.9 MB) would go over UDP, where best-effort frames get lost.
     use_large_frame_profile()

@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from trailnav.config import NavigationConfig, load_yaml
+from trailnav.cli.arguments import FieldFlag, FieldFlags
+from trailnav.config import NavigationConfig, SegmenterConfig, load_yaml
 from trailnav.io.images import SourceError
 from trailnav.io.outdir import check_out
 from trailnav.io.sources import FrameSource, check_fps, open_source
@@ -16,7 +17,7 @@ from trailnav.navigation.pipeline import NavigationPipeline
 from trailnav.runner import replay
 from trailnav.segmentation.backends import load_segmenter
 
-__all__ = ["add_parser", "cmd_run", "load_navigation_config", "open_run_source"]
+__all__ = ["RUN_FLAGS", "add_parser", "cmd_run", "load_navigation_config", "open_run_source"]
 
 EPILOG = """\
 examples:
@@ -28,6 +29,12 @@ examples:
   trailnav run --source sim:3 --fps 4 --out runs/sim3          # the simulator's camera, trail 3
   trailnav run --source realsense --out runs/live              # needs trailnav[realsense]
 """
+
+
+# The segmenter's flags (its fields': the ROS nodes take the same).
+RUN_FLAGS = FieldFlags(
+    SegmenterConfig, FieldFlag("--model", "model"), FieldFlag("--providers", "providers")
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -58,8 +65,7 @@ def add_parser(sub: Any) -> None:
         default=4.0,
         help="frame rate of an image folder or sim: source (above 0, at most 1000)",
     )
-    p.add_argument("--model", default="", help="ONNX model (default: the bundled int8 model)")
-    p.add_argument("--providers", default="cpu", help=PROVIDERS_HELP)
+    RUN_FLAGS.add_to(p)
     p.add_argument("--config", type=Path, help="YAML filling NavigationConfig")
     p.add_argument(
         "--out",
@@ -85,13 +91,6 @@ def add_parser(sub: Any) -> None:
 def load_navigation_config(path: Path | None) -> NavigationConfig:
     """NavigationConfig from a YAML file, or the defaults."""
     return load_yaml(NavigationConfig, path) if path else NavigationConfig()
-
-
-PROVIDERS_HELP = (
-    "ONNX Runtime execution providers: cpu (default), auto (TensorRT, CUDA, CPU: those "
-    "installed, e.g. onnxruntime-gpu on a Jetson), or a comma-separated list such as "
-    "TensorrtExecutionProvider,CPUExecutionProvider"
-)
 
 
 def open_run_source(spec: str, topic: str | None = None, fps: float = 4.0) -> FrameSource:
@@ -122,9 +121,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     # Everything that can be wrong with the inputs fails here, before any command is sent.
     check_fps(args.fps, "--fps")
     nav = load_navigation_config(args.config)
+    seg = RUN_FLAGS.apply(SegmenterConfig(), args)
     source = open_run_source(args.source, topic=args.topic, fps=args.fps)
     check_out(args.out, source)
-    pipeline = NavigationPipeline(load_segmenter(args.model, args.providers), nav)
+    pipeline = NavigationPipeline(load_segmenter(seg.model, seg.providers), nav)
     result = replay(
         source,
         pipeline,

@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from trailnav.config import FILTERS
+from trailnav.cli.arguments import FieldFlag, FieldFlags
 from trailnav.errors import ConfigError
 
-__all__ = ["add_parser", "cmd_sim", "fault_duration"]
+__all__ = ["EXPERIMENT_CONFIG", "SIM_FLAGS", "add_parser", "cmd_sim", "experiment_from_args"]
 
 EPILOG = """\
 examples:
@@ -30,25 +29,28 @@ examples:
   trailnav sim --config experiment.yaml --out runs/custom
 """
 
-PERCEPTIONS = ("oracle", "oracle+faults", "model")
 
-
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
-    return v
-
-
-def fault_duration(values: Any) -> tuple[float, float]:
-    """``--fault-duration MIN MAX`` checked: 0 <= MIN <= MAX seconds."""
-    lo, hi = (float(v) for v in values)
-    if not 0.0 <= lo <= hi:
-        raise ConfigError(f"--fault-duration: expected 0 <= MIN <= MAX, got {lo:g} {hi:g}")
-    return lo, hi
+# ExperimentConfig's module imports the simulator: imported when a flag needs it.
+EXPERIMENT_CONFIG = "trailnav.experiments.grid:ExperimentConfig"
+# The grid settings a flag sets, each with its field's help, unit and range.
+SIM_FLAGS = FieldFlags(
+    EXPERIMENT_CONFIG,
+    FieldFlag("--trails", "trails"),
+    FieldFlag("--seed", "seed0"),
+    FieldFlag("--speeds", "speeds_m_s", nargs="+"),
+    FieldFlag("--filters", "filters", nargs="+"),
+    FieldFlag("--perception", "perceptions", nargs="+"),
+    FieldFlag("--model", "model_path"),
+    FieldFlag("--fault-rate", "fault_rate"),
+    FieldFlag("--fault-duration", "fault_duration_s", nargs=2, metavar=("MIN", "MAX")),
+    FieldFlag("--look", "scene.look"),
+    FieldFlag("--assets", "scene.assets"),
+    FieldFlag("--site", "scene.site", metavar="N"),
+    FieldFlag("--length", "loop.run_length_m"),
+    FieldFlag("--hz", "loop.perception_hz"),
+    FieldFlag("--latency", "loop.latency_s"),
+    FieldFlag("--workers", "workers"),
+)
 
 
 def add_parser(sub: Any) -> None:
@@ -57,60 +59,21 @@ def add_parser(sub: Any) -> None:
         "sim",
         help="closed-loop runs in the procedural garden (success rates, plots, videos)",
         description="Run seeded trails x speeds x filters x perception modes in closed loop; "
-        "write runs.csv, summary.md (success with 95 %% intervals), summary.json, plots and "
-        "the resolved config into --out.",
+        "write runs.csv, summary.md (success with 95 % intervals), summary.json, plots and "
+        "the configuration that ran (config.yaml, configs/) into --out.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--config", type=Path, help="YAML file filling ExperimentConfig")
-    p.add_argument("--trails", type=int, help="seeded trails per cell (default 20)")
-    p.add_argument("--seed", type=int, help="first trail seed (default 0)")
-    p.add_argument("--speeds", type=_positive_float, nargs="+", help="forward speeds, m/s")
-    p.add_argument("--filters", nargs="+", choices=FILTERS, help="path filters to compare")
     p.add_argument(
-        "--perception",
-        nargs="+",
-        choices=PERCEPTIONS,
-        help="perception modes: oracle (rendered labels), oracle+faults, model (a segmenter on "
-        "the rendered RGB frames)",
+        "--config", type=Path, help="YAML file filling ExperimentConfig (a grid's config.yaml)"
     )
+    SIM_FLAGS.add_to(p)
     p.add_argument(
-        "--model",
-        type=Path,
-        help="ONNX model of the model perception mode (default: the bundled fp32 model)",
+        "--geometry",
+        choices=("metric", "pixel"),
+        help="geometry space of the paper's filters: metric (the robot's) or the paper's pixel "
+        "space (sets pixel_geometry)",
     )
-    p.add_argument("--fault-rate", type=float, help="rate of each fault in oracle+faults")
-    p.add_argument(
-        "--fault-duration",
-        type=float,
-        nargs=2,
-        metavar=("MIN", "MAX"),
-        help="length range of the false-trail and false-edge episodes, s (default 0 0.5)",
-    )
-    p.add_argument(
-        "--look",
-        choices=("procedural", "photo"),
-        help="garden look: procedural textures, or real ground photographs and panorama skies "
-        "(default procedural)",
-    )
-    p.add_argument(
-        "--assets",
-        choices=("all", "train", "heldout"),
-        help="photo look: the split of the shipped panoramas and ground photographs, fixed by "
-        "name (default all; see docs/simulator.md)",
-    )
-    p.add_argument(
-        "--site",
-        type=int,
-        metavar="N",
-        help="photo look: every trail is at one place, site N (the same panorama and ground "
-        "photographs; the same N as trailnav generate --site; default: each trail its own)",
-    )
-    p.add_argument("--length", type=_positive_float, help="trail length per run, m (default 40)")
-    p.add_argument("--hz", type=_positive_float, help="perception rate (default 4)")
-    p.add_argument("--latency", type=float, help="perception-to-command latency, s (default 0.1)")
-    p.add_argument("--geometry", choices=("metric", "pixel"), help="geometry space")
-    p.add_argument("--workers", type=int, help="processes (default: all cores)")
     p.add_argument("--out", type=Path, default=Path("runs/sim"), help="output folder")
     p.add_argument("--json", type=Path, help="also write the summary JSON here")
     p.add_argument(
@@ -128,54 +91,17 @@ def add_parser(sub: Any) -> None:
 
 
 def experiment_from_args(args: argparse.Namespace) -> Any:
-    """ExperimentConfig from --config and the flags (flags win)."""
-    from trailnav.config import load_yaml
-    from trailnav.experiments.grid import ExperimentConfig
+    """ExperimentConfig from --config and the flags (flags win), checked by its fields."""
+    from trailnav.config import PixelGeometryConfig
+    from trailnav.experiments.grid import ExperimentConfig, load_experiment
 
-    cfg = load_yaml(ExperimentConfig, args.config) if args.config else ExperimentConfig()
-    top: dict[str, Any] = {}
-    if args.trails is not None:
-        if args.trails < 1:
-            raise ConfigError(f"--trails: expected at least 1, got {args.trails}")
-        top["trails"] = args.trails
-    if args.seed is not None:
-        top["seed0"] = args.seed
-    if args.speeds:
-        top["speeds_m_s"] = tuple(args.speeds)
-    if args.filters:
-        top["filters"] = tuple(args.filters)
-    if args.perception:
-        top["perceptions"] = tuple(args.perception)
-    if args.fault_rate is not None:
-        if not 0.0 <= args.fault_rate <= 1.0:
-            raise ConfigError(f"--fault-rate: expected 0..1, got {args.fault_rate}")
-        top["fault_rate"] = args.fault_rate
-    if args.fault_duration is not None:
-        top["fault_duration_s"] = fault_duration(args.fault_duration)
-    if args.workers is not None:
-        top["workers"] = args.workers
-    if args.model is not None:
-        top["model_path"] = str(args.model)
-    loop = cfg.loop
-    if args.length is not None:
-        loop = replace(loop, run_length_m=args.length)
-    if args.hz is not None:
-        loop = replace(loop, perception_hz=args.hz)
-    if args.latency is not None:
-        if args.latency < 0:
-            raise ConfigError(f"--latency: expected >= 0, got {args.latency}")
-        loop = replace(loop, latency_s=args.latency)
-    scene = cfg.scene
-    if args.look is not None:
-        scene = replace(scene, look=args.look)
-    if args.assets is not None:
-        scene = replace(scene, assets=args.assets)
-    if args.site is not None:
-        scene = replace(scene, site=args.site)
-    nav = cfg.navigation
-    if args.geometry:
-        nav = replace(nav, filter=replace(nav.filter, geometry_space=args.geometry))
-    return replace(cfg, loop=loop, scene=scene, navigation=nav, **top)
+    cfg = load_experiment(args.config) if args.config else ExperimentConfig()
+    cfg = SIM_FLAGS.apply(cfg, args)
+    if args.geometry == "pixel":
+        cfg = replace(cfg, pixel_geometry=cfg.pixel_geometry or PixelGeometryConfig())
+    elif args.geometry == "metric":
+        cfg = replace(cfg, pixel_geometry=None)
+    return cfg
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -210,5 +136,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"groups": rows}, indent=2))
     print(markdown_table(rows))
-    print(f"wrote {args.out}/runs.csv, summary.md, summary.json, success_vs_speed.png, config.yaml")
+    print(
+        f"wrote {args.out}/runs.csv, summary.md, summary.json, success_vs_speed.png, "
+        "config.yaml, configs/"
+    )
     return 0

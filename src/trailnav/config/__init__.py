@@ -1,11 +1,14 @@
 """Configuration: one frozen dataclass per component, units in the names.
 
-The camera's and the navigation pipeline's dataclasses are in :mod:`.navigation`; the
-simulator, training and ROS nodes keep theirs beside their code. Every config dataclass checks
-its own fields in ``__post_init__`` with the shared checks of :mod:`.checks`
-(:func:`check_number`, :func:`check_positive`, :func:`check_probability`, :func:`check_int`,
-:func:`check_pair`, :func:`check_choice`, ...) and raises :class:`~trailnav.errors.ConfigError`
-naming the field, e.g. ``latency_s: expected a finite number >= 0, got -1``. YAML files only
+The camera's, the segmenter's and the navigation pipeline's dataclasses are here, one module per
+component (:class:`NavigationConfig` composes them); the simulator, training and ROS nodes keep
+theirs beside their code. Each tunable field declares its unit, range and help once, with
+:func:`~trailnav.config.params.param`; ``__post_init__`` checks every field against that
+declaration (:func:`check_params`), with the shared checks of :mod:`.checks`
+(:func:`check_number`, :func:`check_int`, :func:`check_pair`, :func:`check_choice`, ...) for
+the rest, and raises :class:`~trailnav.errors.ConfigError` naming the field, e.g.
+``latency_s: expected a finite number in [0, 2] s, got -1``. The CLI flags and the ROS
+parameters that set a field are generated from its declaration. YAML files only
 fill these dataclasses (:mod:`.loading`); unknown keys are errors, and :func:`from_dict` /
 :func:`load_yaml` name the full dotted path and the file
 (``nav.yaml: filter.improved.latency_s: ...``). :func:`to_dict` gives the resolved
@@ -14,6 +17,7 @@ configuration that is written next to every run so results can be reproduced.
 
 from __future__ import annotations
 
+from trailnav.config.camera import CameraConfig
 from trailnav.config.checks import (
     check_bool,
     check_choice,
@@ -27,20 +31,21 @@ from trailnav.config.checks import (
     check_probability,
     check_str,
 )
-from trailnav.config.loading import from_dict, load_yaml, to_dict
-from trailnav.config.navigation import (
+from trailnav.config.controller import ControllerConfig
+from trailnav.config.filters import (
     FILTERS,
-    CameraConfig,
     CompensationConfig,
-    ControllerConfig,
     FilterConfig,
     FilterKind,
-    GeometryConfig,
-    GeometrySpace,
     ImprovedFilterConfig,
-    NavigationConfig,
-    SceneConfig,
+    PixelGeometryConfig,
 )
+from trailnav.config.geometry import GeometryConfig
+from trailnav.config.loading import from_dict, load_yaml, to_dict
+from trailnav.config.navigation import NavigationConfig
+from trailnav.config.params import Param, check_params, param
+from trailnav.config.scene import SceneConfig
+from trailnav.config.segmenter import SegmenterConfig
 
 __all__ = [
     "FILTERS",
@@ -50,10 +55,12 @@ __all__ = [
     "FilterConfig",
     "FilterKind",
     "GeometryConfig",
-    "GeometrySpace",
     "ImprovedFilterConfig",
     "NavigationConfig",
+    "Param",
+    "PixelGeometryConfig",
     "SceneConfig",
+    "SegmenterConfig",
     "check_bool",
     "check_choice",
     "check_fields",
@@ -62,10 +69,12 @@ __all__ = [
     "check_nonnegative",
     "check_number",
     "check_pair",
+    "check_params",
     "check_positive",
     "check_probability",
     "check_str",
     "from_dict",
     "load_yaml",
+    "param",
     "to_dict",
 ]

@@ -75,7 +75,8 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
     ``prefix`` is the dotted path of ``cls`` in the tree being built; every error names its
     field under it, the checks of the dataclasses' ``__post_init__`` included. A key that a
     dataclass has renamed (its ``RENAMED_KEYS`` class attribute, old -> new) is refused with
-    an error that names the new key.
+    an error that names the new key; one that left it (``MOVED_KEYS``, old -> why) with the
+    reason given there, which says where the setting is now.
 
     >>> from trailnav.config import NavigationConfig
     >>> from_dict(NavigationConfig, {"filter": {"improved": {"latency_s": -1}}})
@@ -90,10 +91,13 @@ def from_dict(cls: type[T], data: dict[str, Any], prefix: str = "") -> T:
     fields = {f.name for f in all_fields}
     unknown = sorted(set(data) - fields, key=str)
     renamed: dict[str, str] = getattr(cls, "RENAMED_KEYS", {})
+    moved: dict[str, str] = getattr(cls, "MOVED_KEYS", {})
     for key in unknown:
         if key in renamed:
             new = _key(prefix, renamed[key])
             raise ConfigError(f"renamed to {new}; write {new} instead", path=_key(prefix, key))
+        if key in moved:
+            raise ConfigError(moved[key], path=_key(prefix, key))
     if unknown:
         raise ConfigError(
             f"{prefix or cls.__name__}: unknown key(s) {brief(unknown)}; "

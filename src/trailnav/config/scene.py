@@ -4,16 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from trailnav.config.checks import (
-    check_bool,
-    check_fields,
-    check_nonnegative,
-    check_number,
-    check_probability,
-)
-from trailnav.config.limits import check_limits
+from trailnav.config.params import check_params, param
 
 __all__ = ["SceneConfig"]
+
+_F = (0.0, 1.0)  # a fraction
 
 
 @dataclass(frozen=True)
@@ -49,35 +44,40 @@ class SceneConfig:
             (zero velocity, STOPPED) until a frame that does returns.
     """
 
-    enabled: bool = True
-    ground_rows_fraction: float = 0.4
-    flat_laplacian: float = 2.0
-    flat_directional: float = 0.5
-    max_flat_fraction: float = 0.25
-    max_low_sky_fraction: float = 0.03
-    min_sky_brightness_ratio: float = 0.8
-    min_sky_fraction: float = 0.02
-    frozen_max_diff: float = 0.05
-    frozen_after_s: float = 1.0
-    moving_speed_m_s: float = 0.05
-    stop_after_s: float = 1.5
+    enabled: bool = param(True, help="check each frame (false: every frame passes)")
+    ground_rows_fraction: float = param(
+        0.4, "", _F, lo_open=True, help="the bottom fraction of the image that must be textured"
+    )
+    flat_laplacian: float = param(
+        2.0, "grey levels", (0.0, None), help="a block with a weaker mean Laplacian is flat"
+    )
+    flat_directional: float = param(
+        0.5, "grey levels", (0.0, None), help="a block varying less along one axis is flat"
+    )
+    max_flat_fraction: float = param(
+        0.25, "", _F, help="more flat blocks in the lower image: no texture"
+    )
+    max_low_sky_fraction: float = param(
+        0.03, "", _F, help="more sky in the bottom third: the camera looks up or is rolled"
+    )
+    min_sky_brightness_ratio: float = param(
+        0.8, "", (0.0, None), help="a sky darker against the ground: inverted or night"
+    )
+    min_sky_fraction: float = param(
+        0.02, "", _F, help="the brightness rule needs at least this much sky"
+    )
+    frozen_max_diff: float = param(
+        0.05, "grey levels", (0.0, None), help="a thumbnail changing less is the same image"
+    )
+    frozen_after_s: float = param(
+        1.0, "s", (0.0, 10.0), lo_open=True, help="a camera image unchanged this long while moving"
+    )
+    moving_speed_m_s: float = param(
+        0.05, "m/s", (0.0, 0.5), help="the robot walks (for the frozen-camera rule) above this"
+    )
+    stop_after_s: float = param(
+        1.5, "s", (0.0, 10.0), help="a view that is not a trail scene this long: stop"
+    )
 
     def __post_init__(self) -> None:
-        check_bool("enabled", self.enabled)
-        check_limits(self, "scene")
-        check_number("ground_rows_fraction", self.ground_rows_fraction, 0.0, 1.0, lo_open=True)
-        check_fields(
-            self,
-            check_probability,
-            "max_flat_fraction",
-            "max_low_sky_fraction",
-            "min_sky_fraction",
-        )
-        check_fields(
-            self,
-            check_nonnegative,
-            "flat_laplacian",
-            "flat_directional",
-            "min_sky_brightness_ratio",
-            "frozen_max_diff",
-        )
+        check_params(self)

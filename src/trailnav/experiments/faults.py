@@ -22,6 +22,7 @@ from typing import Any
 
 from trailnav.config import (
     FILTERS,
+    FilterKind,
     check_choice,
     check_int,
     check_pair,
@@ -62,7 +63,7 @@ class FaultMapGrid:
         (0.5, 1.0),
         (1.0, 2.0),
     )
-    filters: tuple[str, ...] = tuple(FILTERS)
+    filters: tuple[FilterKind, ...] = tuple(FILTERS)
     baseline: str = "none"
     regime_below: float = 0.8
     workers: int = 0

@@ -7,7 +7,9 @@ with Wilson 95 % intervals, plots, a JSON summary, the grid's configuration and,
 The grid axes are the only place the forward speed, the filter and the filter's latency
 compensation are set: :func:`cell_setup` makes each cell's navigation configuration from the
 base one (speed and filter from the cell, latency compensation equal to the loop's latency),
-and the run uses that configuration as it is.
+and the run uses that configuration as it is. The saved configurations hold every setting the
+runs used (the trail's and the trot's too) and the code version, and none that no run used
+(:func:`saved_config`).
 """
 
 from __future__ import annotations
@@ -16,32 +18,37 @@ import csv
 import dataclasses
 import itertools
 import json
-import math
+import logging
 import multiprocessing as mp
 import os
-from collections.abc import Iterable, Sequence
+import subprocess
+import typing
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from tqdm import tqdm
 
+import trailnav
 from trailnav.config import (
     FILTERS,
+    ControllerConfig,
+    FilterKind,
     NavigationConfig,
-    check_choice,
-    check_instance,
-    check_int,
-    check_pair,
-    check_positive,
-    check_probability,
-    check_str,
+    PixelGeometryConfig,
+    check_params,
+    from_dict,
+    param,
     to_dict,
 )
+from trailnav.config.params import declared
+from trailnav.config.yamlfile import read_yaml
 from trailnav.errors import ConfigError
+from trailnav.experiments.summary import markdown_table, plot_success, summarise, wilson_interval
+from trailnav.navigation.pipeline import Segmenter
 from trailnav.segmentation.backends import OnnxSegmenter, bundled_model_path
-from trailnav.sim.config import SceneConfig
+from trailnav.sim.config import SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.faults import FaultConfig
 from trailnav.sim.robot import RobotConfig
 from trailnav.sim.world import ClosedLoopConfig, RunResult, run_closed_loop
@@ -52,12 +59,21 @@ __all__ = [
     "CellSetup",
     "ExperimentConfig",
     "cell_setup",
+    "code_version",
+    "load_experiment",
+    "markdown_table",
     "model_segmenter",
     "run_grid",
+    "saved_config",
     "summarise",
     "wilson_interval",
     "write_outputs",
 ]
+
+log = logging.getLogger(__name__)
+
+Perception = Literal["oracle", "oracle+faults", "model"]
+PERCEPTIONS: tuple[str, ...] = typing.get_args(Perception)
 
 
 @dataclass(frozen=True)
@@ -65,60 +81,61 @@ class ExperimentConfig:
     """A grid of closed-loop runs.
 
     Attributes:
-        trails: seeded trails per cell (seeds ``seed0 .. seed0 + trails - 1``; the same trails
-            in every cell, so cells differ only in what the grid varies).
-        speeds_m_s, filters, perceptions: the grid axes.
-        fault_rate: rate of each injected fault in ``oracle+faults`` (see FaultConfig.uniform).
-        fault_duration_s: (min, max) length of the false-trail-blob and false-edge episodes.
-        model_path: the ONNX model of the ``model`` perception mode (None: the bundled fp32
-            model). Frames are rendered at the model's input size and segmented by ONNX
+        trails: the seeds are ``seed0 .. seed0 + trails - 1``, the same trails in every cell, so
+            cells differ only in what the grid varies.
+        model_path: frames are rendered at the model's input size and segmented by ONNX
             Runtime with one thread per worker process.
-        scene: what stands around the trail (stress features on or off).
-        workers: processes (default: all cores).
+        loop, scene, navigation, robot, trail, trot: what every run of the grid runs with
+            (its speed, filter and latency compensation set per cell, and the trail's length
+            from the loop's ``run_length_m``).
+        pixel_geometry: the paper's pixel-space geometry for the paper's two filters (the paper
+            experiment's geometry ablation); None: the robot's metric geometry.
     """
 
-    trails: int = 20
-    seed0: int = 0
-    speeds_m_s: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0)
-    filters: tuple[str, ...] = tuple(FILTERS)
-    perceptions: tuple[str, ...] = ("oracle",)
-    fault_rate: float = 0.2
-    fault_duration_s: tuple[float, float] = (0.0, 0.5)
-    model_path: str | None = None
+    trails: int = param(20, "", (1, None), help="seeded trails per cell")
+    seed0: int = param(0, "", (0, None), help="the first trail seed")
+    speeds_m_s: tuple[float, ...] = param(
+        (0.2, 0.4, 0.6, 0.8, 1.0),
+        like=declared(ControllerConfig, "speed_m_s"),
+        nonempty=True,
+        help="forward speeds, each a cell's controller speed",
+    )
+    filters: tuple[FilterKind, ...] = param(
+        tuple(FILTERS),
+        nonempty=True,
+        help="path filters to compare",
+    )
+    perceptions: tuple[Perception, ...] = param(
+        ("oracle",),
+        nonempty=True,
+        help="perception modes: oracle (rendered labels), oracle+faults, model (a segmenter "
+        "on the rendered RGB frames)",
+    )
+    fault_rate: float = param(0.2, "", (0.0, 1.0), help="rate of each fault in oracle+faults")
+    fault_duration_s: tuple[float, float] = param(
+        (0.0, 0.5),
+        "s",
+        (0.0, 10.0),
+        help="length range (min, max) of the false-trail and false-edge episodes",
+    )
+    model_path: str | None = param(
+        None,
+        nonempty=True,
+        help="ONNX model of the model perception mode (unset: the bundled fp32 model)",
+    )
     loop: ClosedLoopConfig = field(default_factory=ClosedLoopConfig)
     scene: SceneConfig = field(default_factory=SceneConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
-    workers: int = 0
+    trail: TrailConfig = field(default_factory=TrailConfig)
+    trot: TrotConfig = field(default_factory=TrotConfig)
+    pixel_geometry: PixelGeometryConfig | None = param(
+        None, help="the paper's pixel-space geometry for its filters (unset: metric)"
+    )
+    workers: int = param(0, "", (0, None), help="processes (0: all cores)")
 
     def __post_init__(self) -> None:
-        check_int("trails", self.trails, lo=1)
-        check_int("seed0", self.seed0, lo=0)
-        check_int("workers", self.workers, lo=0)
-        for name, allowed in (("perceptions", PERCEPTIONS), ("filters", tuple(FILTERS))):
-            values = getattr(self, name)
-            if not isinstance(values, tuple | list) or not values:
-                raise ConfigError(f"expected at least one of {list(allowed)}", path=name)
-            for i, v in enumerate(values):
-                check_choice(f"{name}[{i}]", v, allowed)
-        if not isinstance(self.speeds_m_s, tuple | list) or not self.speeds_m_s:
-            raise ConfigError("expected at least one speed", path="speeds_m_s")
-        for i, v in enumerate(self.speeds_m_s):
-            check_positive(f"speeds_m_s[{i}]", v)
-        check_probability("fault_rate", self.fault_rate)
-        check_pair("fault_duration_s", self.fault_duration_s, lo=0.0)
-        if self.model_path is not None:
-            check_str("model_path", self.model_path, nonempty=True)
-        for name, cls in (
-            ("loop", ClosedLoopConfig),
-            ("scene", SceneConfig),
-            ("navigation", NavigationConfig),
-            ("robot", RobotConfig),
-        ):
-            check_instance(name, getattr(self, name), cls)
-
-
-PERCEPTIONS = ("oracle", "oracle+faults", "model")
+        check_params(self)
 
 
 @dataclass(frozen=True)
@@ -150,11 +167,42 @@ def model_segmenter(model_path: str | None, num_threads: int | None = 1) -> Onnx
 
 @dataclass(frozen=True)
 class CellSetup:
-    """What one cell runs with: its loop, navigation configuration and faults."""
+    """Everything one cell runs with, but the seed: what :meth:`run` passes to the closed loop.
+
+    ``model_path`` is set only for ``model`` perception, ``faults`` only for ``oracle+faults``.
+    """
 
     loop: ClosedLoopConfig
     navigation: NavigationConfig
     faults: FaultConfig | None
+    scene: SceneConfig
+    robot: RobotConfig
+    trail: TrailConfig
+    trot: TrotConfig
+    pixel_geometry: PixelGeometryConfig | None
+    model_path: str | None
+
+    def run(self, seed: int, segmenter: Segmenter | None = None, **hooks: Any) -> RunResult:
+        """The closed-loop run of trail ``seed`` (``hooks``: ``record``, ``on_step``).
+
+        ``model`` perception segments with ``segmenter``, by default :func:`model_segmenter`
+        of ``model_path``.
+        """
+        if segmenter is None and self.model_path is not None:
+            segmenter = model_segmenter(self.model_path)
+        return run_closed_loop(
+            seed,
+            self.loop,
+            self.navigation,
+            trail_cfg=self.trail,
+            scene_cfg=self.scene,
+            robot_cfg=self.robot,
+            faults=self.faults,
+            trot=self.trot,
+            segmenter=segmenter,
+            pixel=self.pixel_geometry,
+            **hooks,
+        )
 
 
 def cell_setup(cfg: ExperimentConfig, perception: str, filter: str, speed_m_s: float) -> CellSetup:
@@ -175,30 +223,22 @@ def cell_setup(cfg: ExperimentConfig, perception: str, filter: str, speed_m_s: f
         ),
     )
     loop = cfg.loop
+    model_path = None
     if perception == "model":
-        h, w = model_segmenter(cfg.model_path).input_size
+        model_path = cfg.model_path or str(bundled_model_path("fp32"))
+        h, w = model_segmenter(model_path).input_size
         loop = replace(loop, render_width_px=w, render_height_px=h)
-    faults = (
-        FaultConfig.uniform(cfg.fault_rate, cfg.fault_duration_s)
-        if perception == "oracle+faults"
-        else None
-    )
-    return CellSetup(loop, nav, faults)
+    faults = None
+    if perception == "oracle+faults":
+        faults = FaultConfig.uniform(cfg.fault_rate, cfg.fault_duration_s)
+    world = (cfg.scene, cfg.robot, cfg.trail, cfg.trot, cfg.pixel_geometry)
+    return CellSetup(loop, nav, faults, *world, model_path)
 
 
 def _run_cell(args: tuple[ExperimentConfig, Cell]) -> tuple[Cell, RunResult]:
     cfg, cell = args
     setup = cell_setup(cfg, cell.perception, cell.filter, cell.speed_m_s)
-    res = run_closed_loop(
-        cell.seed,
-        setup.loop,
-        setup.navigation,
-        scene_cfg=cfg.scene,
-        robot_cfg=cfg.robot,
-        faults=setup.faults,
-        segmenter=model_segmenter(cfg.model_path) if cell.perception == "model" else None,
-    )
-    return cell, res
+    return cell, setup.run(cell.seed)
 
 
 def cells_of(cfg: ExperimentConfig) -> list[Cell]:
@@ -288,69 +328,84 @@ def run_grid(
     return [(c, results[c]) for c in cells]
 
 
-def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k / n (95 % by default)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p = k / n
-    d = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / d
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (max(0.0, centre - half), min(1.0, centre + half))
+def code_version() -> str:
+    """The version of the code that runs: trailnav's, with ``git describe`` of its checkout.
+
+    ``0.1.0 (v0.1.0-12-gabc1234-dirty)`` from a git checkout, ``0.1.0`` from an installed
+    package (or where git cannot say).
+    """
+    root = Path(trailnav.__file__).resolve().parents[2]
+    described = ""
+    if (root / ".git").exists():
+        try:
+            described = subprocess.run(
+                ["git", "-C", str(root), "describe", "--always", "--dirty", "--tags"],
+                capture_output=True,
+                text=True,
+                timeout=10,
+                check=True,
+            ).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            described = ""
+    return f"{trailnav.__version__} ({described})" if described else trailnav.__version__
 
 
-def summarise(results: Iterable[tuple[Cell, RunResult]]) -> list[dict[str, Any]]:
-    """One row per (perception, filter, speed) group."""
-    groups: dict[tuple[str, str, float], list[RunResult]] = {}
-    for cell, res in results:
-        groups.setdefault((cell.perception, cell.filter, cell.speed_m_s), []).append(res)
-    rows = []
-    for (p, f, s), rs in groups.items():
-        k = sum(r.success for r in rs)
-        lo, hi = wilson_interval(k, len(rs))
-        rows.append(
-            {
-                "perception": p,
-                "filter": f,
-                "speed_m_s": s,
-                "trails": len(rs),
-                "successes": k,
-                "success_rate": k / len(rs),
-                "ci95": [round(lo, 4), round(hi, 4)],
-                "mean_distance_m": sum(r.distance_m for r in rs) / len(rs),
-                "mean_abs_lateral_m": sum(r.mean_abs_lateral_m for r in rs) / len(rs),
-                "max_abs_lateral_m": max(r.max_abs_lateral_m for r in rs),
-                "mean_abs_heading_rad": sum(r.mean_abs_heading_rad for r in rs) / len(rs),
-                "yaw_jerk_rms_rad_s2": sum(r.yaw_jerk_rms_rad_s2 for r in rs) / len(rs),
-                "time_lost_s": sum(r.time_lost_s for r in rs) / len(rs),
-                "outcomes": {
-                    o: sum(r.outcome == o for r in rs) for o in sorted({r.outcome for r in rs})
-                },
-            }
-        )
-    return rows
+# Settings of a grid that each cell sets itself (configs/ holds each cell's value), and the
+# trail's length, which the loop's run_length_m sets (plus a margin beyond the finish).
+_SET_PER_CELL = (
+    ("navigation", "controller", "speed_m_s"),
+    ("navigation", "filter", "kind"),
+    ("navigation", "filter", "improved", "latency_s"),
+    ("trail", "length_m"),
+)
 
 
-def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The summary as a markdown table."""
-    head = (
-        "| perception | filter | speed (m/s) | trails | success | 95 % CI | distance (m) "
-        "| mean abs lat (m) | max abs lat (m) | mean abs heading (deg) | yaw jerk (rad/s²) "
-        "| time lost (s) | failures |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
-    )
-    lines = []
-    for r in rows:
-        fails = ", ".join(f"{k} {v}" for k, v in r["outcomes"].items() if k != "success") or "-"
-        lines.append(
-            f"| {r['perception']} | {r['filter']} | {r['speed_m_s']:.1f} | {r['trails']} "
-            f"| {100 * r['success_rate']:.1f} % "
-            f"| {100 * r['ci95'][0]:.1f}-{100 * r['ci95'][1]:.1f} % "
-            f"| {r['mean_distance_m']:.1f} | {r['mean_abs_lateral_m']:.3f} "
-            f"| {r['max_abs_lateral_m']:.3f} | {math.degrees(r['mean_abs_heading_rad']):.1f} "
-            f"| {r['yaw_jerk_rms_rad_s2']:.2f} | {r['time_lost_s']:.2f} | {fails} |"
-        )
-    return head + "\n".join(lines) + "\n"
+def _drop(data: dict[str, Any], keys: tuple[str, ...]) -> None:
+    node = data
+    for k in keys[:-1]:
+        node = node[k]
+    node.pop(keys[-1], None)
+
+
+def saved_config(cfg: ExperimentConfig) -> dict[str, Any]:
+    """The grid's configuration as it ran, with the code version, for ``config.yaml``.
+
+    Every setting the runs used is there (the loop, scene, navigation, robot, trail and trot
+    configurations); the ones no run used are not: the speed, filter and latency compensation
+    each cell sets itself (``configs/`` has them), the trail's length (the loop's
+    ``run_length_m`` sets it), the fault settings without ``oracle+faults`` and the model
+    without ``model`` perception. :func:`load_experiment` reads it back.
+    """
+    data = to_dict(cfg)
+    for keys in _SET_PER_CELL:
+        _drop(data, keys)
+    if "oracle+faults" not in cfg.perceptions:
+        del data["fault_rate"], data["fault_duration_s"]
+    if "model" not in cfg.perceptions:
+        del data["model_path"]
+    return {"code_version": code_version(), **data}
+
+
+def load_experiment(path: str | Path) -> ExperimentConfig:
+    """An :class:`ExperimentConfig` from a YAML file, a grid's saved ``config.yaml`` included.
+
+    The saved ``code_version`` is not a setting: it is logged when it is not this code's.
+
+    Raises:
+        ConfigError: naming the file and the field.
+    """
+    data = read_yaml(path)
+    if data is None:
+        data = {}
+    if isinstance(data, dict) and "code_version" in data:
+        data = dict(data)
+        saved = data.pop("code_version")
+        if saved != code_version():
+            log.warning("%s was written by trailnav %s; this is %s", path, saved, code_version())
+    try:
+        return from_dict(ExperimentConfig, data)
+    except ConfigError as err:
+        raise err.in_file(path) from err
 
 
 def write_outputs(
@@ -358,8 +413,8 @@ def write_outputs(
 ) -> list[dict[str, Any]]:
     """Write runs.csv, summary.md, summary.json, config.yaml, configs/ and plots into ``out_dir``.
 
-    ``config.yaml`` is the grid; ``configs/PERCEPTION_FILTER_SPEED.yaml`` the loop, navigation
-    configuration and faults each group of runs ran with (:func:`cell_setup`).
+    ``config.yaml`` is the grid (:func:`saved_config`); ``configs/PERCEPTION_FILTER_SPEED.yaml``
+    everything each group of runs ran with (:func:`cell_setup`), with the code version.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = summarise(results)
@@ -378,41 +433,14 @@ def write_outputs(
             writer.writerow(row)
     (out_dir / "summary.md").write_text(markdown_table(rows))
     (out_dir / "summary.json").write_text(json.dumps({"groups": rows}, indent=2))
-    (out_dir / "config.yaml").write_text(yaml.safe_dump(to_dict(cfg), sort_keys=False))
+    (out_dir / "config.yaml").write_text(yaml.safe_dump(saved_config(cfg), sort_keys=False))
     ran = out_dir / "configs"
     ran.mkdir(exist_ok=True)
+    version = code_version()
     for p, f, v in sorted({(c.perception, c.filter, c.speed_m_s) for c, _ in results}):
-        setup = cell_setup(cfg, p, f, v)
-        text = yaml.safe_dump(to_dict(setup), sort_keys=False)
+        data = to_dict(cell_setup(cfg, p, f, v))
+        _drop(data, ("trail", "length_m"))
+        text = yaml.safe_dump({"code_version": version, **data}, sort_keys=False)
         (ran / f"{p}_{f}_{v:g}.yaml").write_text(text)
     plot_success(rows, out_dir / "success_vs_speed.png")
     return rows
-
-
-def plot_success(rows: Sequence[dict[str, Any]], path: Path) -> None:
-    """Success rate against speed, one line per (perception, filter), with 95 % intervals."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
-    keys = sorted({(r["perception"], r["filter"]) for r in rows})
-    for p, f in keys:
-        rs = sorted(
-            (r for r in rows if r["perception"] == p and r["filter"] == f),
-            key=lambda r: r["speed_m_s"],
-        )
-        xs = [r["speed_m_s"] for r in rs]
-        ys = [100 * r["success_rate"] for r in rs]
-        lo = [100 * (r["success_rate"] - r["ci95"][0]) for r in rs]
-        hi = [100 * (r["ci95"][1] - r["success_rate"]) for r in rs]
-        ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=f"{p} / {f}")
-    ax.set_xlabel("forward speed (m/s)")
-    ax.set_ylabel("success rate (%)")
-    ax.set_ylim(-2, 102)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)

@@ -14,9 +14,11 @@ Steps, in order; each writes its result under ``out/`` and is skipped when that 
    both, garden weighted 2 to city 1); exported to ONNX.
 3. ``segmentation``: per-class IoU and mIoU of each model on the held-out garden frames; a grid
    of raw frames and C / G / CG predictions; IoU against trotting speed.
-4. ``navigation``: closed loop with the CG model at 0.4-1.0 m/s for learning only, the paper's
-   compensation and the improved filter; the stress scenes separately.
-5. ``ablations``: pixel vs metric geometry, polynomial order, perception rate, latency.
+4. ``navigation`` (:mod:`.paper_loop`): closed loop with the CG model at 0.4-1.0 m/s for
+   learning only, the paper's compensation and the improved filter; the stress scenes
+   separately.
+5. ``ablations``: pixel vs metric geometry, polynomial order, perception rate, latency (the
+   pixel space is this experiment's setting, not the robot's: :mod:`.paper_loop`).
 6. ``runtime``: frames/s of each model here.
 
 Seeds are fixed by the grid; the same grid gives the same numbers up to thread timing.
@@ -40,14 +42,12 @@ import numpy as np
 from tqdm import tqdm
 
 import trailnav.training as tr
-from trailnav.config import FILTERS, load_yaml, to_dict
+from trailnav.config import load_yaml
 from trailnav.errors import ConfigError
-from trailnav.experiments.grid import ExperimentConfig, run_grid, summarise
+from trailnav.experiments.paper_loop import step_ablations, step_navigation
 from trailnav.experiments.report import write_report
 from trailnav.segmentation.backends import OnnxSegmenter
-from trailnav.sim.config import SceneConfig
 from trailnav.sim.dataset import GenerateConfig, generate
-from trailnav.sim.world import ClosedLoopConfig
 from trailnav.training.config import DataSourceConfig, TrainConfig
 from trailnav.training.datasets import open_source
 from trailnav.training.evaluate import colour_class_map, evaluate
@@ -297,116 +297,6 @@ def _qualitative(ctx: _Ctx, root: Path, path: Path, n: int = 4) -> None:
         rows.append(np.full((3, rows[-1].shape[1], 3), 255, np.uint8))
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), np.ascontiguousarray(np.concatenate(rows[:-1])[:, :, ::-1]))
-
-
-# ------------------------------------------------------------------------------ closed loop
-def _experiment(ctx: _Ctx, **kw: Any) -> Any:
-
-    g = ctx.grid
-    base = ExperimentConfig(
-        perceptions=("model",),
-        model_path=ctx.results["train"]["CG"]["onnx"],
-        seed0=g.seed,
-        loop=replace(ClosedLoopConfig(), run_length_m=g.nav_length_m),
-        workers=g.workers,
-    )
-    return replace(base, **kw)
-
-
-def _grid_rows(ctx: _Ctx, name: str, cfg: Any) -> list[dict[str, Any]]:
-
-    key = hashlib.sha1(json.dumps(to_dict(cfg), sort_keys=True, default=str).encode())
-    cache = ctx.path("runs", f"{name}-{key.hexdigest()[:10]}.jsonl")
-    results = run_grid(cfg, progress=ctx.progress, cache=cache, desc=name)
-    return summarise(results)
-
-
-STRESS_SCENES: dict[str, dict[str, Any]] = {
-    # Every stress feature off, then each on its own, stronger than in the default garden.
-    "plain": {"shadows": False, "trail_coloured_grass": False, "occluders": False},
-    "shadows": {
-        "shadows": True,
-        "shadow_rate_per_m": 0.3,
-        "shadow_strength": 0.7,
-        "trail_coloured_grass": False,
-        "occluders": False,
-    },
-    "trail-coloured grass": {
-        "shadows": False,
-        "trail_coloured_grass": True,
-        "grass_patch_rate_per_m": 0.25,
-        "occluders": False,
-    },
-    "occluders": {
-        "shadows": False,
-        "trail_coloured_grass": False,
-        "occluders": True,
-        "occluder_density_per_m": 0.8,
-        "occluder_clearance_m": 0.05,
-    },
-}
-
-
-def step_navigation(ctx: _Ctx) -> dict[str, Any]:
-    """CG model in closed loop: filters x speeds, then filters x stress scenes."""
-    g = ctx.grid
-    main = _grid_rows(
-        ctx,
-        "navigation",
-        _experiment(ctx, trails=g.nav_trails, speeds_m_s=g.nav_speeds_m_s, filters=tuple(FILTERS)),
-    )
-    stress: dict[str, list[dict[str, Any]]] = {}
-    for scene, kw in STRESS_SCENES.items():
-        cfg = _experiment(
-            ctx,
-            trails=g.stress_trails,
-            speeds_m_s=(g.ablation_speed_m_s,),
-            filters=tuple(FILTERS),
-            scene=SceneConfig(**kw),
-        )
-        stress[scene] = _grid_rows(ctx, f"stress-{scene.replace(' ', '_')}", cfg)
-    return {"main": main, "stress": stress}
-
-
-def step_ablations(ctx: _Ctx) -> dict[str, Any]:
-    """Geometry space, polynomial order, perception rate and latency, one at a time."""
-    g = ctx.grid
-    base = _experiment(ctx, trails=g.ablation_trails, speeds_m_s=(g.ablation_speed_m_s,))
-    nav, loop = base.navigation, base.loop
-    out: dict[str, list[dict[str, Any]]] = {}
-
-    def run(name: str, variant: str, cfg: Any) -> None:
-        rows = _grid_rows(ctx, f"ablation-{name}-{variant}", cfg)
-        for r in rows:
-            r["variant"] = variant
-        out.setdefault(name, []).extend(rows)
-
-    def nav_with(**kw: Any) -> Any:
-        return replace(nav, filter=replace(nav.filter, **kw))
-
-    for space in ("pixel", "metric"):
-        cfg = replace(base, filters=("none", "paper"), navigation=nav_with(geometry_space=space))
-        run("geometry", space, cfg)
-    for order in (1, 2, 3):
-        paper = replace(nav.filter.paper, poly_order=order)
-        run(
-            "poly_order",
-            str(order),
-            replace(base, filters=("paper",), navigation=nav_with(paper=paper)),
-        )
-    for hz in (2.0, 4.0, 8.0):
-        run(
-            "rate_hz",
-            f"{hz:g}",
-            replace(base, filters=tuple(FILTERS), loop=replace(loop, perception_hz=hz)),
-        )
-    for lat in (0.0, 0.1, 0.25):
-        run(
-            "latency_s",
-            f"{lat:g}",
-            replace(base, filters=tuple(FILTERS), loop=replace(loop, latency_s=lat)),
-        )
-    return out
 
 
 # --------------------------------------------------------------------------------- runtime

@@ -19,7 +19,7 @@ import numpy.typing as npt
 
 from trailnav.experiments.grid import cell_setup, model_segmenter
 from trailnav.io.overlay import draw_overlay, open_video
-from trailnav.sim.world import FrameRecord, run_closed_loop
+from trailnav.sim.world import FrameRecord
 
 __all__ = ["record_run"]
 
@@ -58,7 +58,8 @@ def _inset(
 def record_run(cfg: Any, path: Path) -> Any:
     """Run the first cell of experiment ``cfg`` with recording on and write the mp4 to ``path``.
 
-    The run has the grid's scene (``--look``, ``--assets``), loop and robot configuration.
+    The run has the grid's scene (``--look``, ``--assets``), loop, robot, trail and trot
+    configuration.
 
     Returns the run's :class:`~trailnav.sim.world.RunResult`.
     """
@@ -101,16 +102,7 @@ def record_run(cfg: Any, path: Path) -> Any:
         writer.write(cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
 
     try:
-        res = run_closed_loop(
-            cfg.seed0,
-            loop,
-            nav,
-            scene_cfg=cfg.scene,
-            robot_cfg=cfg.robot,
-            faults=setup.faults,
-            segmenter=segmenter,
-            record=record,
-        )
+        res = replace(setup, loop=loop).run(cfg.seed0, segmenter, record=record)
     finally:
         writer.release()
     return res

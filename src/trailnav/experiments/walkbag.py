@@ -32,7 +32,7 @@ from trailnav.experiments.grid import ExperimentConfig, cell_setup, model_segmen
 from trailnav.io.bags import BagWriter, bag_format_of
 from trailnav.io.images import SinkError
 from trailnav.sim.robot import RobotState
-from trailnav.sim.world import FrameRecord, RunResult, run_closed_loop
+from trailnav.sim.world import FrameRecord, RunResult
 
 __all__ = [
     "CAMERA_INFO_TOPIC",
@@ -125,17 +125,7 @@ def record_walk(cfg: ExperimentConfig, path: Path) -> RunResult:
         # about it; the transform is the nominal one the planner measures with).
         mount = Camera.from_config(setup.navigation.camera)
         bag.write(tf_static, 0.0, bag.camera_mount(0.0, BASE_FRAME, OPTICAL_FRAME, mount))
-        res = run_closed_loop(
-            cfg.seed0,
-            loop,
-            setup.navigation,
-            scene_cfg=cfg.scene,
-            robot_cfg=cfg.robot,
-            faults=setup.faults,
-            segmenter=segmenter,
-            record=frame,
-            on_step=step,
-        )
+        res = replace(setup, loop=loop).run(cfg.seed0, segmenter, record=frame, on_step=step)
         bag.close()
     except BaseException:
         bag.discard()

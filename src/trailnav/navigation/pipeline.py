@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
-from trailnav.config import NavigationConfig
+from trailnav.config import NavigationConfig, PixelGeometryConfig
 from trailnav.errors import ConfigError, TrailnavError
 from trailnav.navigation.planner import Planner, PlannerOutput
 from trailnav.navigation.scene import SceneCheck
@@ -118,6 +118,8 @@ class NavigationPipeline:
         image_checks: judge the image itself in the scene check (texture, brightness, a
             frozen camera); False where the frame is not what the class map was made from
             (the simulator's ground-truth perception renders no camera image).
+        pixel: the paper's filters fit in its pixel space with these settings (the paper
+            experiment's geometry ablation; None: on the ground plane, as on the robot).
     """
 
     def __init__(
@@ -129,6 +131,7 @@ class NavigationPipeline:
         clock: Callable[[], float] = time.perf_counter,
         camera: Camera | None = None,
         image_checks: bool = True,
+        pixel: PixelGeometryConfig | None = None,
     ) -> None:
         if not (math.isfinite(segment_time_limit_s) and segment_time_limit_s > 0):
             raise ConfigError(
@@ -137,7 +140,7 @@ class NavigationPipeline:
             )
         self.cfg = cfg or NavigationConfig()
         self.segmenter = segmenter
-        self.planner = Planner(self.cfg, camera=camera)
+        self.planner = Planner(self.cfg, camera=camera, pixel=pixel)
         self.scene = SceneCheck(self.cfg.scene, image_checks=image_checks)
         self.segment_time_limit_s = segment_time_limit_s
         self._clock = clock

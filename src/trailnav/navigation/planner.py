@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
-from trailnav.config import NavigationConfig
+from trailnav.config import NavigationConfig, PixelGeometryConfig
 from trailnav.errors import TrailnavError
 from trailnav.navigation.control import Controller
 from trailnav.navigation.filters import PathFilter, make_filter
@@ -65,13 +65,21 @@ class Planner:
         cfg: the navigation configuration.
         camera: the camera the class maps come from (default: ``Camera.from_config(cfg.camera)``);
             it is scaled to each class map's size.
+        pixel: the paper's filters fit in its pixel space with these settings (an experiment's;
+            None: on the ground plane, as on the robot).
     """
 
-    def __init__(self, cfg: NavigationConfig, camera: Camera | None = None) -> None:
+    def __init__(
+        self,
+        cfg: NavigationConfig,
+        camera: Camera | None = None,
+        *,
+        pixel: PixelGeometryConfig | None = None,
+    ) -> None:
         self.cfg = cfg
         self.camera = camera if camera is not None else Camera.from_config(cfg.camera)
         self.geometry = TrailGeometry(cfg.geometry, self.camera)
-        self.filter: PathFilter = make_filter(cfg.filter, cfg.geometry)
+        self.filter: PathFilter = make_filter(cfg.filter, cfg.geometry, pixel)
         self.plausibility = PlausibilityStage(
             cfg.controller.implausible_plausibility, cfg.scene.stop_after_s
         )

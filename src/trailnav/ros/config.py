@@ -10,30 +10,20 @@ from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
 from trailnav.camera import Camera
-from trailnav.config import (
-    NavigationConfig,
-    check_bool,
-    check_fields,
-    check_instance,
-    check_int,
-    check_number,
-    check_str,
-    load_yaml,
-)
+from trailnav.config import NavigationConfig, SegmenterConfig, check_params, load_yaml, param
 from trailnav.config.checks import brief
-from trailnav.config.limits import LIMITS, Limit, check_limits
+from trailnav.config.params import FieldInfo, Param, field_info, with_values
 from trailnav.errors import ConfigError
 
 __all__ = [
-    "BASE_HEIGHT_RANGE_M",
     "DDS_PROFILE",
     "NODE_PARAMETERS",
     "RENAMED_PARAMETERS",
-    "THREADS_RANGE",
     "Node2Config",
     "NodeConfig",
     "NodeParameter",
     "camera_info_topic_for",
+    "parameter_in_force",
     "parameter_value",
     "renamed_note",
     "unknown_parameters",
@@ -45,97 +35,94 @@ __all__ = [
 DDS_PROFILE = Path(__file__).resolve().parent / "data" / "fastdds_large_frames.xml"
 _PROFILE_VARS = ("FASTDDS_DEFAULT_PROFILES_FILE", "FASTRTPS_DEFAULT_PROFILES_FILE")
 
-# The ranges of the node's settings that do not bound motion or timing (those are in LIMITS);
-# NodeConfig checks them and the ROS 2 parameter descriptors publish them.
-THREADS_RANGE = (0, 256)
-BASE_HEIGHT_RANGE_M = (-2.0, 5.0)
-
 
 @dataclass(frozen=True)
-class NodeConfig:
-    """Topics, timing and the navigation configuration of ``trailnav ros``.
+class NodeConfig(SegmenterConfig):
+    """Topics, timing, the segmenter and the navigation configuration of ``trailnav ros``.
+
+    Each field's help, unit and range are declared on it (they are the parameters' descriptions
+    and ranges, and the flags' help). More on some of them:
 
     Attributes:
-        image_topic: sensor_msgs/Image (or CompressedImage when ``compressed``); the default is
-            what realsense2_camera publishes.
-        compressed: subscribe to sensor_msgs/CompressedImage (default: when the topic ends in
-            ``/compressed``).
-        cmd_topic: geometry_msgs/Twist output.
-        overlay_topic: sensor_msgs/Image rgb8 overlay (published only while subscribed).
-        status_topic: std_msgs/String with a JSON status per frame.
-        model: ONNX model file; empty for the bundled model.
-        providers: ONNX Runtime execution providers: ``cpu``, ``auto`` (TensorRT, CUDA, CPU:
-            those installed) or a comma-separated list of provider names.
-        threads: ONNX Runtime intra-op threads on the CPU (0: ONNX Runtime's default, one
-            per physical core); fewer leave cores to the camera driver and the locomotion
-            controller on the same computer.
-        no_frame_timeout_s: no frame processed for this long -> zero Twist, repeated until
-            frames return (the watchdog).
-        segment_time_limit_s: a segmentation that takes longer than this gives a zero FAULT
-            Twist: its result would steer by a view that old.
-        watchdog_rate_hz: how often the watchdog looks; at least two looks per
-            ``no_frame_timeout_s``, so that the zero comes at most half a timer period late.
-        max_frame_age_s: frames older than this when processing starts are dropped.
-        max_clock_skew_s: frames stamped further ahead of the node's clock than this are a
-            clock fault: each is refused with a zero command that says how far ahead it is
-            (the camera's and this computer's clocks disagree), never taken as fresh.
-        buff_size_bytes: receive buffer; must hold at least one frame or rospy drops data.
-        camera_info_topic: sensor_msgs/CameraInfo with the camera's intrinsics and image size;
-            empty: ``camera_info`` beside the image topic (``/camera/color/camera_info`` for
-            ``/camera/color/image_raw``); ``none``: use ``navigation.camera`` only.
-        odom_topic: nav_msgs/Odometry whose twist (body frame) moves the path filter between
-            frames; empty: the last command stands for the motion.
-        odom_timeout_s: odometry older than this is not used (the last command is, with a
-            warning).
-        use_tf: look up the camera's mounting (height, pitch, roll, forward offset) from TF,
-            ``base_frame`` -> the image's ``frame_id`` (an optical frame, REP 103); until it is
-            found, ``navigation.camera`` gives it.
-        base_frame: the body frame of the TF lookup (and of TwistStamped headers in ROS 2).
-        base_height_m: height of ``base_frame``'s origin above the ground (0 for
-            ``base_footprint``; the body's height when ``base_frame`` is ``base_link`` at the
-            body centre).
+        image_topic: the default is what realsense2_camera publishes.
+        no_frame_timeout_s: the watchdog's: the zero is repeated until frames return.
+        segment_time_limit_s: a result that late would steer by a view that old.
+        watchdog_rate_hz: at least two looks per ``no_frame_timeout_s``, so that the zero comes
+            at most half a timer period late.
+        max_clock_skew_s: such a frame is a clock fault: each is refused with a zero command
+            that says how far ahead it is (the camera's and this computer's clocks disagree),
+            never taken as fresh.
+        buff_size_bytes: rospy drops data when a frame does not fit.
+        camera_info_topic: empty: ``camera_info`` beside the image topic
+            (``/camera/color/camera_info`` for ``/camera/color/image_raw``); ``none``: use
+            ``navigation.camera`` only.
+        use_tf: ``base_frame`` -> the image's ``frame_id`` (an optical frame, REP 103) gives the
+            camera's height, pitch, roll and forward offset; until it is found,
+            ``navigation.camera`` gives them.
+        base_height_m: 0 for ``base_footprint``; the body's height when ``base_frame`` is
+            ``base_link`` at the body centre.
     """
 
-    image_topic: str = "/camera/color/image_raw"
-    compressed: bool | None = None
-    cmd_topic: str = "/cmd_vel"
-    overlay_topic: str = "~overlay"
-    status_topic: str = "~status"
-    model: str = ""
-    providers: str = "cpu"
-    threads: int = 0
-    no_frame_timeout_s: float = 0.5
-    segment_time_limit_s: float = 0.5
-    max_frame_age_s: float = 0.25
-    max_clock_skew_s: float = 0.1
-    watchdog_rate_hz: float = 20.0
-    buff_size_bytes: int = 1 << 24
-    camera_info_topic: str = ""
-    odom_topic: str = ""
-    odom_timeout_s: float = 0.5
-    use_tf: bool = True
-    base_frame: str = "base_link"
-    base_height_m: float = 0.0
+    image_topic: str = param(
+        "/camera/color/image_raw",
+        nonempty=True,
+        help="camera topic (sensor_msgs/Image, or CompressedImage)",
+    )
+    compressed: bool | None = param(
+        None,
+        help="subscribe to sensor_msgs/CompressedImage (unset: when the topic ends in compressed)",
+    )
+    cmd_topic: str = param("/cmd_vel", nonempty=True, help="velocity command output topic")
+    overlay_topic: str = param(
+        "~overlay", help="sensor_msgs/Image rgb8 overlay (published only while subscribed)"
+    )
+    status_topic: str = param("~status", help="std_msgs/String with a JSON status per frame")
+    no_frame_timeout_s: float = param(
+        0.5, "s", (0.05, 5.0), help="no frame processed for this long: zero command"
+    )
+    segment_time_limit_s: float = param(
+        0.5,
+        "s",
+        (0.0, 5.0),
+        lo_open=True,
+        help="a segmentation that takes longer: zero command",
+    )
+    max_frame_age_s: float = param(
+        0.25, "s", (0.0, 5.0), lo_open=True, help="frames older than this are dropped"
+    )
+    max_clock_skew_s: float = param(
+        0.1,
+        "s",
+        (0.0, 5.0),
+        lo_open=True,
+        help="frames stamped further ahead of the node's clock are refused",
+    )
+    watchdog_rate_hz: float = param(20.0, "Hz", (1.0, 100.0), help="how often the watchdog looks")
+    buff_size_bytes: int = param(
+        1 << 24, "bytes", (1, None), help="receive buffer; must hold at least one frame"
+    )
+    camera_info_topic: str = param(
+        "", help="sensor_msgs/CameraInfo (empty: camera_info beside the image topic; none: off)"
+    )
+    odom_topic: str = param(
+        "", help="nav_msgs/Odometry for the filter's motion (empty: the last command)"
+    )
+    odom_timeout_s: float = param(
+        0.5, "s", (0.0, 5.0), lo_open=True, help="odometry older than this is not used"
+    )
+    use_tf: bool = param(
+        True, help="camera mounting from TF base_frame -> image frame (needs tf2_ros)"
+    )
+    base_frame: str = param(
+        "base_link", nonempty=True, help="body frame: TF lookups and TwistStamped headers"
+    )
+    base_height_m: float = param(0.0, "m", (-2.0, 5.0), help="base_frame's origin above the ground")
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
 
     RENAMED_KEYS: ClassVar[dict[str, str]] = {"watchdog_s": "no_frame_timeout_s"}
 
     def __post_init__(self) -> None:
-        for name in ("image_topic", "cmd_topic", "base_frame"):
-            check_str(name, getattr(self, name), nonempty=True)
-        check_fields(
-            self,
-            check_str,
-            "overlay_topic",
-            "status_topic",
-            "model",
-            "providers",
-            "camera_info_topic",
-            "odom_topic",
-        )
-        if self.compressed is not None:
-            check_bool("compressed", self.compressed)
-        check_limits(self, "node")
+        check_params(self)
         timeout = self.no_frame_timeout_s
         if self.watchdog_rate_hz * timeout < 2.0:
             raise ConfigError(
@@ -144,16 +131,6 @@ class NodeConfig:
                 "would come up to a timer period late)",
                 path="watchdog_rate_hz",
             )
-        check_int("buff_size_bytes", self.buff_size_bytes, lo=1)
-        check_int("threads", self.threads, *THREADS_RANGE)
-        check_bool("use_tf", self.use_tf)
-        check_number("base_height_m", self.base_height_m, *BASE_HEIGHT_RANGE_M)
-        check_instance("navigation", self.navigation, NavigationConfig)
-
-    @property
-    def inference_threads(self) -> int | None:
-        """``threads`` for ONNX Runtime; None (``threads`` 0) for its default."""
-        return self.threads or None
 
     @property
     def subscribes_compressed(self) -> bool:
@@ -184,116 +161,89 @@ def camera_info_topic_for(image_topic: str) -> str:
 class Node2Config(NodeConfig):
     """Topics, timing and the navigation configuration of ``trailnav ros2``.
 
-    As :class:`NodeConfig`, with ROS 2 names for the node's own topics, and:
-
-    Attributes:
-        twist_stamped: publish geometry_msgs/TwistStamped (header: now, ``base_frame``).
+    As :class:`NodeConfig`, with ROS 2 names for the node's own topics, and ``twist_stamped``.
     """
 
-    overlay_topic: str = "~/overlay"
-    status_topic: str = "~/status"
-    twist_stamped: bool = False
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        check_bool("twist_stamped", self.twist_stamped)
+    overlay_topic: str = param(
+        "~/overlay", help="sensor_msgs/Image rgb8 overlay (published only while subscribed)"
+    )
+    status_topic: str = param("~/status", help="std_msgs/String with a JSON status per frame")
+    twist_stamped: bool = param(
+        False, help="publish geometry_msgs/TwistStamped (header: now, base_frame) instead of Twist"
+    )
 
 
 @dataclass(frozen=True)
 class NodeParameter:
-    """One parameter of the nodes (ROS 1 ``~name``, ROS 2 ``name``): its type and range.
+    """One parameter of the nodes (ROS 1 ``~name``, ROS 2 ``name``), made from its field.
 
     Attributes:
+        path: the :class:`Node2Config` field it sets, dotted (``navigation.controller.
+            speed_m_s``); "" for ``config``, which names a navigation YAML.
         type: ``str``, ``bool``, ``int`` or ``float`` (an integer is taken for a float).
-        description: what it sets (``ros2 param describe`` shows it).
-        limit: for a setting that bounds motion or timing, its entry of
-            :data:`~trailnav.config.limits.LIMITS` (which the config checks at load).
-        bounds: for another numeric setting, the closed range its config checks.
+        description: the field's help and unit (``ros2 param describe`` shows it).
+        param: the field's declaration, whose range the config checks at load.
         ros1: the ROS 1 node reads it too (``config`` and ``twist_stamped`` are ROS 2's).
     """
 
+    path: str
     type: type
     description: str
-    limit: Limit | None = None
-    bounds: tuple[float, float] | None = None
+    param: Param | None = None
     ros1: bool = True
 
     @property
     def range(self) -> tuple[float, float] | None:
         """The closed range a ROS 2 descriptor publishes (None: none)."""
-        return self.limit.ros2_range() if self.limit is not None else self.bounds
+        if self.param is None or self.type not in (int, float):
+            return None
+        return self.param.closed_range(integer=self.type is int)
 
 
-def _timing(key: str, description: str) -> NodeParameter:
-    """A float parameter of a setting that bounds motion or timing (its range: ``LIMITS``)."""
-    return NodeParameter(float, description, LIMITS[key])
+_TYPES = {bool: bool, int: int, float: float, str: str}
 
 
-# Every parameter of the nodes; each names the config field it sets (camera_height_m and
-# camera_pitch_deg: navigation.camera's height_m and pitch_deg, speed_m_s: the controller's,
-# filter: the filter's kind, config: a navigation YAML).
+def _from_field(path: str, ros1: bool = True) -> NodeParameter:
+    """The parameter that sets field ``path`` of Node2Config: its type, help and range."""
+    info: FieldInfo = field_info(Node2Config, path)
+    typ = str if info.choices is not None else _TYPES[info.kind]
+    p = info.param
+    assert p is not None, f"{path}: a node parameter's field is declared with param()"
+    text = f"{p.help}, in {p.unit}" if p.unit else p.help
+    return NodeParameter(path, typ, text, p, ros1)
+
+
+# Every parameter of the nodes, by name -> the field it sets (the name is the field's own for
+# the node's settings; speed_m_s, filter and camera_*: navigation's; config: a navigation YAML).
 NODE_PARAMETERS: dict[str, NodeParameter] = {
-    "image_topic": NodeParameter(str, "camera topic (sensor_msgs/Image, or CompressedImage)"),
-    "compressed": NodeParameter(bool, "subscribe to sensor_msgs/CompressedImage"),
-    "cmd_topic": NodeParameter(str, "velocity command output topic"),
-    "twist_stamped": NodeParameter(
-        bool, "publish geometry_msgs/TwistStamped instead of Twist", ros1=False
-    ),
-    "model": NodeParameter(str, "ONNX model file (empty: the bundled int8 model)"),
-    "providers": NodeParameter(str, "ONNX Runtime providers: cpu, auto, or a comma-separated list"),
-    "threads": NodeParameter(
-        int,
-        "ONNX Runtime CPU threads (0: its default, one per physical core)",
-        bounds=THREADS_RANGE,
-    ),
+    "image_topic": _from_field("image_topic"),
+    "compressed": _from_field("compressed"),
+    "cmd_topic": _from_field("cmd_topic"),
+    "twist_stamped": _from_field("twist_stamped", ros1=False),
+    "model": _from_field("model"),
+    "providers": _from_field("providers"),
+    "threads": _from_field("threads"),
     "config": NodeParameter(
-        str, "navigation configuration YAML (NavigationConfig; empty: defaults)", ros1=False
+        "", str, "navigation configuration YAML (NavigationConfig; empty: defaults)", ros1=False
     ),
-    "speed_m_s": _timing("controller.speed_m_s", "forward speed asked for, m/s"),
-    "filter": NodeParameter(str, "path filter: none (learning only), paper or improved"),
-    "no_frame_timeout_s": _timing(
-        "node.no_frame_timeout_s", "zero command after this long without a processed frame, s"
-    ),
-    "segment_time_limit_s": _timing(
-        "node.segment_time_limit_s", "a segmentation that takes longer gives a zero command, s"
-    ),
-    "watchdog_rate_hz": _timing(
-        "node.watchdog_rate_hz",
-        "watchdog looks per second (at least two per no_frame_timeout_s), Hz",
-    ),
-    "max_frame_age_s": _timing(
-        "node.max_frame_age_s", "frames older than this when picked up are dropped, s"
-    ),
-    "max_clock_skew_s": _timing(
-        "node.max_clock_skew_s",
-        "frames stamped further ahead of the node's clock are refused (a clock fault), s",
-    ),
-    "camera_info_topic": NodeParameter(
-        str, "sensor_msgs/CameraInfo (empty: camera_info beside the image topic; none: not used)"
-    ),
-    "odom_topic": NodeParameter(
-        str, "nav_msgs/Odometry for the filter's motion (empty: last command)"
-    ),
-    "odom_timeout_s": _timing("node.odom_timeout_s", "odometry older than this is not used, s"),
-    "use_tf": NodeParameter(
-        bool, "camera mounting from TF base_frame -> image frame (needs tf2_ros)"
-    ),
-    "base_frame": NodeParameter(str, "body frame: TF lookups and TwistStamped headers"),
-    "base_height_m": NodeParameter(
-        float, "base_frame's origin above the ground, m", bounds=BASE_HEIGHT_RANGE_M
-    ),
-    "camera_height_m": NodeParameter(float, "camera above the ground when TF has no mounting, m"),
-    "camera_pitch_deg": NodeParameter(float, "camera pitch (down +) when TF has no mounting, deg"),
+    "speed_m_s": _from_field("navigation.controller.speed_m_s"),
+    "filter": _from_field("navigation.filter.kind"),
+    "no_frame_timeout_s": _from_field("no_frame_timeout_s"),
+    "segment_time_limit_s": _from_field("segment_time_limit_s"),
+    "watchdog_rate_hz": _from_field("watchdog_rate_hz"),
+    "max_frame_age_s": _from_field("max_frame_age_s"),
+    "max_clock_skew_s": _from_field("max_clock_skew_s"),
+    "camera_info_topic": _from_field("camera_info_topic"),
+    "odom_topic": _from_field("odom_topic"),
+    "odom_timeout_s": _from_field("odom_timeout_s"),
+    "use_tf": _from_field("use_tf"),
+    "base_frame": _from_field("base_frame"),
+    "base_height_m": _from_field("base_height_m"),
+    "camera_height_m": _from_field("navigation.camera.height_m"),
+    "camera_pitch_deg": _from_field("navigation.camera.pitch_deg"),
 }
 # old parameter name -> its name now (an old name is refused with an error naming the new one)
 RENAMED_PARAMETERS = {"watchdog_s": "no_frame_timeout_s"}
-# parameter -> (navigation section, field): the settings that go into cfg.navigation
-_NAVIGATION_SETTINGS = {
-    "speed_m_s": ("controller", "speed_m_s"),
-    "filter": ("filter", "kind"),
-    "camera_height_m": ("camera", "height_m"),
-    "camera_pitch_deg": ("camera", "pitch_deg"),
-}
 _INT = re.compile(r"[+-]?\d+")
 _EXPECTED = {str: "a string", bool: "true or false", int: "an integer", float: "a number"}
 
@@ -348,9 +298,9 @@ C = TypeVar("C", bound=NodeConfig)
 def with_settings(cfg: C, values: Mapping[str, Any], labels: Mapping[str, str] | None = None) -> C:
     """``cfg`` with the settings ``values`` (parameter name -> value, as :data:`NODE_PARAMETERS`).
 
-    Every value goes through the config's own checks (the ranges of
-    :data:`~trailnav.config.limits.LIMITS`); an error names the value's source as ``labels``
-    gives it (``--no-frame-timeout``, ``parameter no_frame_timeout_s``), or the setting's name.
+    Every value goes through the config's own checks (each field's declared range); an error
+    names the value's source as ``labels`` gives it (``--no-frame-timeout``, ``parameter
+    no_frame_timeout_s``), or the setting's name.
 
     Example:
         >>> flag = {"no_frame_timeout_s": "--no-frame-timeout"}
@@ -360,31 +310,37 @@ def with_settings(cfg: C, values: Mapping[str, Any], labels: Mapping[str, str] |
         trailnav.errors.ConfigError: --no-frame-timeout: expected a finite number in [0.05, 5] ...
 
     Raises:
-        ConfigError: a value out of range or of the wrong type, a bad navigation YAML.
+        ConfigError: a value out of range or of the wrong type, a setting the node does not
+            have, a bad navigation YAML.
         CameraError: a camera mounting that sees no ground.
     """
     labels = labels or {}
-
-    def named(err: ConfigError, key: str) -> ConfigError:
-        return ConfigError(err.reason, path=labels.get(key, key), file=err.file)
-
-    nav = cfg.navigation
+    unknown = sorted(k for k in values if k not in NODE_PARAMETERS)
+    if unknown:
+        raise ConfigError(
+            f"not a setting of the node; its settings are {list(NODE_PARAMETERS)}",
+            path=labels.get(unknown[0], unknown[0]),
+        )
     if values.get("config"):
         nav = load_yaml(NavigationConfig, values["config"])  # its errors name the file
-    for key, (section, name) in _NAVIGATION_SETTINGS.items():
-        if key in values:
-            try:
-                part = replace(getattr(nav, section), **{name: values[key]})
-                nav = replace(nav, **{section: part})
-            except ConfigError as err:
-                raise named(err, key) from err
-    own = {k: v for k, v in values.items() if k != "config" and k not in _NAVIGATION_SETTINGS}
-    try:
-        out = replace(cfg, navigation=nav, **own)
-    except ConfigError as err:
-        raise named(err, err.path) from err
+        cfg = replace(cfg, navigation=nav)
+    settings = {NODE_PARAMETERS[k].path: v for k, v in values.items() if k != "config"}
+    named = {NODE_PARAMETERS[k].path: labels.get(k, k) for k in values if k != "config"}
+    out: C = with_values(cfg, settings, named)
     Camera.from_config(out.navigation.camera)  # a bad camera fails at start, not per frame
     return out
+
+
+def parameter_in_force(cfg: NodeConfig, name: str, values: Mapping[str, Any]) -> Any:
+    """The value of parameter ``name`` that ``cfg`` runs with (``values``: those given)."""
+    if name == "config":
+        return values.get("config", "")
+    if name == "compressed":
+        return cfg.subscribes_compressed
+    value: Any = cfg
+    for part in NODE_PARAMETERS[name].path.split("."):
+        value = getattr(value, part)
+    return value
 
 
 def use_large_frame_profile(env: MutableMapping[str, str] | None = None) -> str | None:

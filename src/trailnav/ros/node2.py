@@ -14,8 +14,8 @@ pip wheels have none: the mounting then comes from the ``camera_height_m`` /
 ``camera_pitch_deg`` parameters).
 
 Parameters (:data:`PARAMETERS`) are declared read-only (they are read at the start) with
-descriptions and, where numeric, the ranges the configuration checks (those of
-:data:`~trailnav.config.limits.LIMITS` for what bounds motion or timing), so ``ros2 param
+descriptions and, where numeric, the ranges the configuration checks (each made from the field
+it sets: its help, unit and declared range), so ``ros2 param
 list / describe / get`` show them and the values in force; they override ``--config`` and are
 overridden by the command-line flags. A parameter given for this node that it does not have
 (``-p watchdog:=0.3``; a renamed one, ``watchdog_s``, is refused naming its new name), of the
@@ -88,6 +88,7 @@ from trailnav.navigation.pipeline import NavigationPipeline  # noqa: E402
 from trailnav.ros.config import (  # noqa: E402
     NODE_PARAMETERS,
     Node2Config,
+    parameter_in_force,
     parameter_value,
     renamed_note,
     unknown_parameters,
@@ -235,29 +236,12 @@ def declare_parameters(
             desc.floating_point_range = [
                 FloatingPointRange(from_value=bounds[0], to_value=bounds[1], step=0.0)
             ]
-        value = param.type(_in_force(cfg, name, values))
+        value = param.type(parameter_in_force(cfg, name, values))
         try:
             node.declare_parameter(name, value, desc, ignore_override=True)
         except ParameterException as err:  # the config's checks passed: not expected
             raise ConfigError(f"{err}", path=labels.get(name, f"parameter {name}")) from err
     return cfg
-
-
-def _in_force(cfg: Node2Config, name: str, values: Mapping[str, Any]) -> Any:
-    """The value of parameter ``name`` that ``cfg`` runs with."""
-    if name == "speed_m_s":
-        return cfg.navigation.controller.speed_m_s
-    if name == "filter":
-        return cfg.navigation.filter.kind
-    if name == "config":
-        return values.get("config", "")
-    if name == "compressed":
-        return cfg.subscribes_compressed
-    if name == "camera_height_m":
-        return cfg.navigation.camera.height_m
-    if name == "camera_pitch_deg":
-        return cfg.navigation.camera.pitch_deg
-    return getattr(cfg, name)
 
 
 def check_topic_names(node: Node, cfg: Node2Config) -> None:

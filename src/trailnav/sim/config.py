@@ -7,19 +7,19 @@ YAML value fails where it is read, not three calls later.
 
 from __future__ import annotations
 
-import typing
 from dataclasses import dataclass
 from typing import Literal
 
 from trailnav.config import (
     check_bool,
-    check_choice,
     check_fields,
     check_int,
     check_nonnegative,
     check_number,
+    check_params,
     check_positive,
     check_probability,
+    param,
 )
 from trailnav.errors import ConfigError
 
@@ -172,7 +172,10 @@ class SceneConfig:
     """
 
     domain: Domain = "garden"
-    look: Look = "procedural"
+    look: Look = param(
+        "procedural",
+        help="garden look: procedural textures, or real ground photographs and panorama skies",
+    )
     resolution_m_px: float = 0.025
     margin_m: float = 10.0
     max_raster_px: int = 16_000_000
@@ -191,8 +194,18 @@ class SceneConfig:
     road_width_m: float = 7.0
     sidewalk_width_m: float = 2.5
     car_density_per_m: float = 0.08
-    assets: Assets = "all"
-    site: int | None = None
+    assets: Assets = param(
+        "all",
+        help="photo look: the split of the shipped panoramas and ground photographs, fixed by "
+        "name (see docs/simulator.md)",
+    )
+    site: int | None = param(
+        None,
+        "",
+        (0, None),
+        help="photo look: every trail at one place, site N (the same panorama and ground "
+        "photographs; the same N as trailnav generate --site; unset: each trail its own)",
+    )
     no_trail: bool = False
     edge_overgrowth_m: float = 0.0
     two_track: bool = False
@@ -202,11 +215,7 @@ class SceneConfig:
     natural_surfaces: bool = False
 
     def __post_init__(self) -> None:
-        check_choice("domain", self.domain, typing.get_args(Domain))
-        check_choice("look", self.look, typing.get_args(Look))
-        check_choice("assets", self.assets, typing.get_args(Assets))
-        if self.site is not None:
-            check_int("site", self.site, lo=0)
+        check_params(self)
         check_number("edge_overgrowth_m", self.edge_overgrowth_m, 0.0, 0.5)
         check_number("centre_strip_fraction", self.centre_strip_fraction, 0.05, 0.8)
         check_probability("trail_grass_blend", self.trail_grass_blend)

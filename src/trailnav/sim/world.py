@@ -37,10 +37,13 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import (
     NavigationConfig,
+    PixelGeometryConfig,
     check_fields,
     check_int,
     check_nonnegative,
+    check_params,
     check_positive,
+    param,
 )
 from trailnav.errors import SimError
 from trailnav.navigation.driver import Driver
@@ -87,9 +90,15 @@ class ClosedLoopConfig:
         timeout_factor: a run may take this many times ``run_length_m / speed`` (+ 10 s).
     """
 
-    run_length_m: float = 40.0
-    perception_hz: float = 4.0
-    latency_s: float = 0.1
+    run_length_m: float = param(
+        40.0, "m", (0.0, None), lo_open=True, help="distance along the trail to reach"
+    )
+    perception_hz: float = param(
+        4.0, "Hz", (0.0, None), lo_open=True, help="frames through perception per second"
+    )
+    latency_s: float = param(
+        0.1, "s", (0.0, None), help="from frame capture to the command taking effect"
+    )
     dt_s: float = 0.02
     render_width_px: int = 160
     render_height_px: int = 120
@@ -102,11 +111,10 @@ class ClosedLoopConfig:
     RENAMED_KEYS: ClassVar[dict[str, str]] = {"watchdog_s": "no_frame_timeout_s"}
 
     def __post_init__(self) -> None:
+        check_params(self)
         check_fields(
             self,
             check_positive,
-            "run_length_m",
-            "perception_hz",
             "dt_s",
             "stuck_window_s",
             "timeout_factor",
@@ -114,7 +122,6 @@ class ClosedLoopConfig:
         check_fields(
             self,
             check_nonnegative,
-            "latency_s",
             "on_trail_tolerance_m",
             "no_frame_timeout_s",
             "stuck_min_progress_m",
@@ -275,6 +282,7 @@ def run_closed_loop(
     record: Callable[[FrameRecord], None] | None = None,
     keep_trajectory: bool = False,
     on_step: Callable[[float, RobotState], None] | None = None,
+    pixel: PixelGeometryConfig | None = None,
 ) -> RunResult:
     """Run one closed-loop trail-following episode in the garden made from ``seed``.
 
@@ -289,6 +297,8 @@ def run_closed_loop(
         keep_trajectory: keep the body's positions, one per frame, in the result.
         on_step: called with the simulated time and the body's state (world pose, body-frame
             velocity as its odometry reports it) before every step of ``dt_s``.
+        pixel: the paper's filters fit in its pixel space (an experiment's setting; None: on
+            the ground plane, as on the robot).
 
     The pipeline measures with the nominal camera of ``nav.camera`` (scaled to the render size);
     the renderer moves it with the trot disturbance, as the real body does.
@@ -328,7 +338,7 @@ def run_closed_loop(
     # The ground-truth perception sees no camera image: the scene check judges its class
     # maps only.
     pipeline = NavigationPipeline(
-        segmenter, nav, clock=lambda: t, camera=camera, image_checks=not truth
+        segmenter, nav, clock=lambda: t, camera=camera, image_checks=not truth, pixel=pixel
     )
     x0, y0, yaw0 = trail.start_pose()
     robot = Robot(robot_cfg, RobotState(x0, y0, yaw0), rng)

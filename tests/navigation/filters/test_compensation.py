@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from trailnav.camera import Camera
-from trailnav.config import CompensationConfig, FilterConfig, GeometryConfig
+from trailnav.config import CompensationConfig, FilterConfig, GeometryConfig, PixelGeometryConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.filters import PaperCompensation, PerFramePath
 from trailnav.navigation.filters.compensation import attenuation, paper_measurement
@@ -31,8 +31,10 @@ def grass_taken_for_trail(camera: Camera) -> TrailObservation:
 
 @pytest.mark.parametrize("space", ["metric", "pixel"])
 def test_single_outlier_moves_paper_estimate_much_less(camera: Camera, space: str) -> None:
-    cfg = FilterConfig(kind="paper", geometry_space=space)  # type: ignore[arg-type]
-    paper, learn = PaperCompensation(cfg), PerFramePath(cfg)
+    cfg = FilterConfig(kind="paper")
+    pixel = PixelGeometryConfig() if space == "pixel" else None
+    paper = PaperCompensation(cfg, pixel=pixel)
+    learn = PerFramePath(cfg, pixel=pixel)
     good = observe(camera, 0.0)
     for i in range(6):
         a, b = paper.update(good, 0.25 * i), learn.update(good, 0.25 * i)
@@ -63,7 +65,7 @@ def test_the_estimate_blends_the_new_frame_with_the_last_estimate(camera: Camera
     e2 = f.update(o2, 0.25)
     w1, w2, w_hat, w = f.last_weights
     assert 0.05 <= w1 <= 0.6 and 0.05 <= w_hat <= 0.7
-    m2 = paper_measurement(o2, "metric", 2, 0.5)
+    m2 = paper_measurement(o2, 2)
     assert m2 is not None
     np.testing.assert_allclose(e2.coeffs, w1 * m2.coeffs + w2 * np.array(e1.coeffs))
     assert e2.heading_error_rad == pytest.approx(w_hat * m2.alpha + w * e1.heading_error_rad)
@@ -75,7 +77,7 @@ def test_learning_only_is_the_per_frame_value(camera: Camera) -> None:
     for off in (0.0, 0.2, -0.1):
         obs = observe(camera, off)
         est = f.update(obs, 0.0)
-        m = paper_measurement(obs, "metric", cfg.paper.poly_order, cfg.pixel_offset_scale_m)
+        m = paper_measurement(obs, cfg.paper.poly_order)
         assert m is not None
         g = GeometryConfig()
         want, _, _ = path_at_body(m.coeffs, g.near_m, g.far_m, *m.x_range)
@@ -85,8 +87,7 @@ def test_learning_only_is_the_per_frame_value(camera: Camera) -> None:
 
 
 def test_pixel_space_signs_and_scale(camera: Camera) -> None:
-    cfg = FilterConfig(kind="none", geometry_space="pixel", pixel_offset_scale_m=0.5)
-    f = PerFramePath(cfg)
+    f = PerFramePath(FilterConfig(kind="none"), pixel=PixelGeometryConfig(pixel_offset_scale_m=0.5))
     centred = f.update(observe(camera, 0.0), 0.0)
     assert abs(centred.lateral_offset_m) < 0.01 and abs(centred.heading_error_rad) < 0.01
     assert centred.curvature_1_m == 0.0
@@ -115,11 +116,12 @@ def test_hold_then_invalid_without_observations(camera: Camera) -> None:
 
 
 def test_mirror_pixel_space(camera: Camera) -> None:
-    cfg = FilterConfig(kind="paper", geometry_space="pixel")
+    cfg, pixel = FilterConfig(kind="paper"), PixelGeometryConfig()
     m = draw_ground_trail(camera, 320, 240, 0.15, 0.1, trail_width_m=0.8)
     geo = TrailGeometry(GeometryConfig(), camera)
-    a = PaperCompensation(cfg).update(geo.observe(m), 0.0)
-    b = PaperCompensation(cfg).update(geo.observe(np.ascontiguousarray(np.fliplr(m))), 0.0)
+    a = PaperCompensation(cfg, pixel=pixel).update(geo.observe(m), 0.0)
+    flipped = geo.observe(np.ascontiguousarray(np.fliplr(m)))
+    b = PaperCompensation(cfg, pixel=pixel).update(flipped, 0.0)
     assert b.lateral_offset_m == pytest.approx(-a.lateral_offset_m, abs=1e-12)
     assert b.heading_error_rad == pytest.approx(-a.heading_error_rad, abs=1e-12)
 

@@ -32,7 +32,9 @@ Readings of the paper where its text is ambiguous (documented choices):
   ``lateral_offset_m`` is the blended polynomial at the body origin ``y(0)`` and
   ``curvature_1_m`` its curvature there. Pixel space: the blended polynomial at the bottom row
   ``p = 0`` in pixels, times ``pixel_offset_scale_m / (W / 2)`` (metres at half the image width);
-  curvature 0 (a pixel polynomial has no metric curvature).
+  curvature 0 (a pixel polynomial has no metric curvature). Pixel space is the paper
+  experiment's (:class:`~trailnav.config.PixelGeometryConfig`, given to the filter as
+  ``pixel``); without it the filters fit on the ground plane, as on the robot.
 - **Missing frames.** The paper does not say; the last blended estimate is held for
   ``max_hold_s`` (the robot keeps its last command), then the estimate becomes invalid and the
   next observation restarts the blend. "Learning only" has no memory: no trail, no estimate.
@@ -50,7 +52,7 @@ from collections import deque
 import numpy as np
 import numpy.typing as npt
 
-from trailnav.config import FilterConfig, GeometryConfig
+from trailnav.config import FilterConfig, GeometryConfig, PixelGeometryConfig
 from trailnav.navigation.filters.registry import register_filter
 from trailnav.navigation.fits import chord_span, fit_path, path_at_body
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
@@ -114,18 +116,18 @@ def _lstsq_poly(
 
 
 def paper_measurement(
-    obs: TrailObservation, space: str, order: int, pixel_offset_scale_m: float
+    obs: TrailObservation, order: int, pixel: PixelGeometryConfig | None = None
 ) -> PaperMeasurement | None:
     """The paper's per-frame polynomial fit and yaw, or None if the observation is unusable.
 
-    Unweighted least squares, as in the paper. Metric space uses the midpoints that are on the
-    ground within range and carry weight (rows cut by both image borders carry no centre
-    information); pixel space uses every tracked midpoint.
+    Unweighted least squares, as in the paper. Metric space (``pixel`` None) uses the midpoints
+    that are on the ground within range and carry weight (rows cut by both image borders carry
+    no centre information); pixel space uses every tracked midpoint.
     """
     if not obs.found:
         return None
     p_order = order
-    if space == "metric":
+    if pixel is None:
         sel = obs.ground_valid & (obs.weights > 0)
         if np.count_nonzero(sel) < 2:
             sel = obs.ground_valid
@@ -148,7 +150,7 @@ def paper_measurement(
     q = (obs.image_width - 1) / 2.0 - obs.mid_u  # lateral pixels, left +
     coeffs = _lstsq_poly(p, q, order)
     return PaperMeasurement(
-        coeffs, -obs.yaw_pixel_rad, pixel_offset_scale_m / (obs.image_width / 2)
+        coeffs, -obs.yaw_pixel_rad, pixel.pixel_offset_scale_m / (obs.image_width / 2)
     )
 
 
@@ -164,20 +166,29 @@ class PaperCompensation:
     """The paper's trajectory compensation with deviation attenuation.
 
     Args:
-        cfg: filter settings; ``cfg.paper`` holds the weights, ``cfg.geometry_space`` the space.
+        cfg: filter settings; ``cfg.paper`` holds the weights.
         geometry: the geometry settings; their ``near_m, far_m`` are the reference distances
             of the metric fit (default: :class:`~trailnav.config.GeometryConfig`'s).
         blend: False gives "learning only": the same per-frame computation without memory.
+        pixel: fit in the paper's pixel space with these settings (None: on the ground plane).
 
     Attributes:
         last_weights: ``(w1, w2, w_hat, w)`` used in the latest update (for logging and tests).
     """
 
+    PIXEL_SPACE = True  # make_filter passes it an experiment's pixel geometry
+
     def __init__(
-        self, cfg: FilterConfig, geometry: GeometryConfig | None = None, *, blend: bool = True
+        self,
+        cfg: FilterConfig,
+        geometry: GeometryConfig | None = None,
+        *,
+        blend: bool = True,
+        pixel: PixelGeometryConfig | None = None,
     ) -> None:
         self.cfg = cfg
         self.geometry = geometry or GeometryConfig()
+        self.pixel = pixel
         self.blend = blend
         self.reset()
 
@@ -208,7 +219,7 @@ class PaperCompensation:
             accepted=accepted,
             coeffs=tuple(float(v) for v in c),
             chord_m=chord_span(g.near_m, g.far_m, *self._x_range)
-            if self.cfg.geometry_space == "metric"
+            if self.pixel is None
             else (g.near_m, g.far_m),
         )
 
@@ -220,7 +231,7 @@ class PaperCompensation:
         :func:`~trailnav.navigation.fits.path_at_body`; the fit's own value at ``x = 0``
         is an extrapolation beyond what the camera sees).
         """
-        if self.cfg.geometry_space != "metric":
+        if self.pixel is not None:
             return float(c[0]) * self._scale_m, 0.0
         lo, hi = self._x_range
         g = self.geometry
@@ -235,12 +246,8 @@ class PaperCompensation:
         ``motion`` is accepted for interface compatibility and not used (the paper does not).
         """
         del motion
-        cfg, p = self.cfg, self.cfg.paper
-        meas = (
-            paper_measurement(obs, cfg.geometry_space, p.poly_order, cfg.pixel_offset_scale_m)
-            if obs is not None
-            else None
-        )
+        p = self.cfg.paper
+        meas = paper_measurement(obs, p.poly_order, self.pixel) if obs is not None else None
         if meas is not None and not all(
             math.isfinite(v) for v in (*meas.coeffs.tolist(), meas.alpha)
         ):
@@ -269,8 +276,8 @@ class PaperCompensation:
         else:
             sigma_off = (
                 p.sigma_offset_m
-                if cfg.geometry_space == "metric"
-                else p.sigma_offset_px * obs.image_width / _REFERENCE_WIDTH_PX
+                if self.pixel is None
+                else self.pixel.sigma_offset_px * obs.image_width / _REFERENCE_WIDTH_PX
             )
             # The reference: the median of the last N per-frame estimates (robust to the very
             # outliers it is there to catch; blended values would lock out a real change).

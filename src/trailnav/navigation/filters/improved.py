@@ -72,8 +72,8 @@ class MotionKalmanFilter:
     """Motion-predicted, gated Kalman filter of (offset, heading, curvature).
 
     Args:
-        cfg: filter settings; ``cfg.improved`` holds this filter's. It always works in metric
-            space (``cfg.geometry_space`` only affects the paper's filter).
+        cfg: filter settings; ``cfg.improved`` holds this filter's. It always works on the
+            ground plane (the pixel space of the paper experiment is for the paper's filters).
         geometry: the geometry settings; their ``near_m, far_m`` chord is the look-ahead line
             the output reports (default: :class:`~trailnav.config.GeometryConfig`'s).
 

@@ -8,7 +8,7 @@ frame, no estimate.
 
 from __future__ import annotations
 
-from trailnav.config import FilterConfig, GeometryConfig
+from trailnav.config import FilterConfig, GeometryConfig, PixelGeometryConfig
 from trailnav.navigation.filters.compensation import PaperCompensation
 from trailnav.navigation.filters.registry import register_filter
 
@@ -22,5 +22,11 @@ class PerFramePath(PaperCompensation):
     The outputs are defined exactly as in :class:`PaperCompensation`, so the two compare fairly.
     """
 
-    def __init__(self, cfg: FilterConfig, geometry: GeometryConfig | None = None) -> None:
-        super().__init__(cfg, geometry, blend=False)
+    def __init__(
+        self,
+        cfg: FilterConfig,
+        geometry: GeometryConfig | None = None,
+        *,
+        pixel: PixelGeometryConfig | None = None,
+    ) -> None:
+        super().__init__(cfg, geometry, blend=False, pixel=pixel)

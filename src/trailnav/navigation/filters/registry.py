@@ -13,10 +13,11 @@ so a test parametrized over it covers a new filter without being told.
 
 from __future__ import annotations
 
+import typing
 from collections.abc import Callable
 from typing import Protocol, TypeVar
 
-from trailnav.config import FilterConfig, GeometryConfig
+from trailnav.config import FilterConfig, GeometryConfig, PixelGeometryConfig
 from trailnav.errors import ConfigError
 from trailnav.types import BodyMotion, PathEstimate, TrailObservation
 
@@ -77,11 +78,17 @@ def list_filters() -> list[str]:
     return sorted(_REGISTRY)
 
 
-def make_filter(cfg: FilterConfig, geometry: GeometryConfig | None = None) -> PathFilter:
+def make_filter(
+    cfg: FilterConfig,
+    geometry: GeometryConfig | None = None,
+    pixel: PixelGeometryConfig | None = None,
+) -> PathFilter:
     """The path filter named by ``cfg.kind``: "none" (learning only), "paper" or "improved".
 
     ``geometry`` gives the filters the look-ahead chord they report (and the paper's the
-    reference distances of its metric fit).
+    reference distances of its metric fit). ``pixel`` (an experiment's: the paper's pixel-space
+    geometry) goes to the filters that can fit in pixel space (``PIXEL_SPACE``, the paper's
+    two); the others work on the ground plane whatever it is.
 
     Raises:
         ConfigError: no filter is registered under ``cfg.kind``.
@@ -92,4 +99,7 @@ def make_filter(cfg: FilterConfig, geometry: GeometryConfig | None = None) -> Pa
             f"filter.kind: {cfg.kind!r} is not a registered filter; expected one of "
             f"{list_filters()}"
         )
+    if pixel is not None and getattr(factory, "PIXEL_SPACE", False):
+        in_pixels = typing.cast(Callable[..., PathFilter], factory)  # it takes pixel=
+        return in_pixels(cfg, geometry, pixel=pixel)
     return factory(cfg, geometry)
