@@ -55,7 +55,7 @@ __all__ = [
 ]
 
 _KEY = "trailnav.param"
-#: Units of the settings that bound motion or timing: these need a range closed at both ends.
+#: Units of the settings that bound motion or timing: the robot's need a range closed at both ends.
 TIMING_UNITS = frozenset({"s", "Hz", "m/s", "m/s^2", "rad/s", "rad/s^2"})
 
 
