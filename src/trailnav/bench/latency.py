@@ -9,6 +9,7 @@ import json
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -21,6 +22,7 @@ from trailnav.segmentation.backends import OnnxSegmenter
 from trailnav.types import Frame
 
 __all__ = [
+    "LatencyRun",
     "Replies",
     "baseline_ms",
     "baseline_rows",
@@ -33,6 +35,26 @@ __all__ = [
 DRAIN_S = 0.3  # between warm-up and window: the warm-up's last frames are answered or dropped
 WARM_UP_S = 2.0  # frames published at each rate before its window
 SETTLE_S = 0.5  # after a window: the last frame's command arrives before the counts are read
+
+
+@dataclass(frozen=True)
+class LatencyRun:
+    """What ``bench ros`` and ``bench ros2`` measure.
+
+    Attributes:
+        model: the ONNX model the node loads.
+        rates_hz: camera rates to measure, each for ``seconds`` after a 2 s warm-up.
+        seconds: measured window per rate.
+        size: (width, height) of the published frames.
+        threads: the node's ONNX Runtime threads (0: ONNX Runtime's default); the baseline
+            uses as many.
+    """
+
+    model: str
+    rates_hz: tuple[float, ...] = (15.0, 30.0)
+    seconds: float = 20.0
+    size: tuple[int, int] = (640, 480)
+    threads: int = 0
 
 
 def wait_until(

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from trailnav.bench.latency import Replies, baseline_rows, sweep_rates, wait_until
+from trailnav.bench.latency import LatencyRun, Replies, baseline_rows, sweep_rates, wait_until
 from trailnav.errors import TrailnavError
 from trailnav.sim.frames import trail_images
 
@@ -126,22 +126,11 @@ def _image(img: np.ndarray, stamp_s: float) -> Any:
     return m
 
 
-def bench_ros(
-    model: str,
-    rates_hz: tuple[float, ...] = (15.0, 30.0),
-    seconds: float = 20.0,
-    size: tuple[int, int] = (640, 480),
-    threads: int = 0,
-) -> list[dict[str, Any]]:
+def bench_ros(run: LatencyRun) -> list[dict[str, Any]]:
     """Latency from image published to Twist received, per camera rate.
 
     Args:
-        model: the ONNX model the node loads.
-        rates_hz: camera rates to measure, each for ``seconds`` after a 2 s warm-up.
-        seconds: measured window per rate.
-        size: (width, height) of the published frames.
-        threads: the node's ONNX Runtime threads (0: ONNX Runtime's default); the baseline
-            uses as many.
+        run: the model, the camera rates, the window, the frame size and the threads.
 
     Returns:
         ``{"name", "value", "unit"}`` rows: ``baseline_pipeline_ms`` (this process, frames
@@ -162,7 +151,8 @@ def bench_ros(
     import rospy
     from sensor_msgs.msg import Image
 
-    w, h = size
+    model, rates_hz, seconds, threads = run.model, run.rates_hz, run.seconds, run.threads
+    w, h = run.size
     frames = trail_images(12, (w, h))
     out = baseline_rows(model, frames, threads, rates_hz)
     base_ms = float(out[0]["value"])

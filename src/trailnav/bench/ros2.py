@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from trailnav.bench.latency import Replies, baseline_rows, sweep_rates, wait_until
+from trailnav.bench.latency import LatencyRun, Replies, baseline_rows, sweep_rates, wait_until
 from trailnav.errors import TrailnavError
 from trailnav.ros.config import use_large_frame_profile
 from trailnav.sim.frames import trail_images
@@ -47,16 +47,11 @@ def require_ros() -> None:
     import trailnav.ros.node2  # noqa: F401
 
 
-def bench_ros2(
-    model: str,
-    rates_hz: tuple[float, ...] = (15.0, 30.0),
-    seconds: float = 20.0,
-    size: tuple[int, int] = (640, 480),
-    threads: int = 0,
-) -> list[dict[str, Any]]:
+def bench_ros2(run: LatencyRun) -> list[dict[str, Any]]:
     """Latency from image published to Twist received over DDS, per camera rate.
 
-    The arguments are :func:`~trailnav.bench.ros1.bench_ros`'s.
+    Args:
+        run: the model, the camera rates, the window, the frame size and the threads.
 
     Returns:
         ``{"name", "value", "unit"}`` rows: ``ros2_baseline_pipeline_ms`` (this process, frames
@@ -80,7 +75,8 @@ def bench_ros2(
 
     from trailnav.ros.node2 import SENSOR_QOS, rclpy  # the middleware is preloaded there
 
-    w, h = size
+    model, rates_hz, seconds, threads = run.model, run.rates_hz, run.seconds, run.threads
+    w, h = run.size
     frames = trail_images(12, (w, h))
     out = baseline_rows(model, frames, threads, rates_hz, prefix="ros2_")
     base = float(out[0]["value"])

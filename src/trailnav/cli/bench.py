@@ -144,13 +144,10 @@ def _bench_ros(
         require_ros()
     except ImportError as err:
         raise ConfigError(f"bench {target} needs " + _ROS_MISSING[target].format(err=err)) from err
-    return bench(
-        model=model,
-        rates_hz=tuple(args.rates or (15.0, 30.0)),
-        seconds=args.seconds or 20.0,
-        size=size,
-        threads=args.threads or 0,
-    )
+    from trailnav.bench.latency import LatencyRun
+
+    rates = tuple(args.rates or (15.0, 30.0))
+    return bench(LatencyRun(model, rates, args.seconds or 20.0, size, args.threads or 0))
 
 
 def _bench_ros2_with(
