@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
@@ -29,7 +29,7 @@ from trailnav.adapt.footprint import ground_grid, path_ahead
 from trailnav.adapt.labels import UNTRAVERSABLE, LabelConfig, label_frame
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig, check_nonnegative, check_positive
-from trailnav.data.io import read_rgb, write_label, write_rgb
+from trailnav.data.io import write_label, write_rgb
 from trailnav.errors import ConfigError
 from trailnav.io.overlay import colorize
 from trailnav.io.walk import WalkBag
@@ -149,6 +149,20 @@ def _preview(image: np.ndarray, labels: np.ndarray) -> np.ndarray:
     return np.concatenate([image, shown.astype(np.uint8)], axis=1)
 
 
+class _Kept(NamedTuple):
+    """A labelled frame between the two passes: the rest of its labels wait for the walk's end."""
+
+    name: str
+    stamp_s: float
+    small: np.ndarray  # (h, w, 3) the image at the labelling size
+    labels: np.ndarray  # (h, w) the frame's own labels
+    s0_m: float  # the walk's arc length at the frame
+    offset_m: np.ndarray  # (h, w) float16, signed offset from the path
+    along_m: np.ndarray  # (h, w) float16, arc length ahead of the frame
+    footprint_px: int  # footprint pixels, counted at the image's size
+    size: tuple[int, int]  # the image's (width, height)
+
+
 def label_walk(
     walk: WalkBag,
     camera: Camera,
@@ -194,7 +208,7 @@ def label_walk(
         dynamic_ncols=True,
     )
     profile = WidthProfile(cfg.beside, cfg.labels.max_lateral_m)
-    kept: list[tuple[str, float, np.ndarray, float, np.ndarray, np.ndarray, int]] = []
+    kept: list[_Kept] = []
     try:
         for frame in walk.images(1.0 / cfg.rate_hz):
             bar.update(1)
@@ -231,46 +245,43 @@ def label_walk(
             name = f"{n_done:05d}"
             write_rgb(out / "images" / f"{name}.png", img)
             kept.append(
-                (name, t, fl.labels, s0, fl.offset_m.astype(np.float16),
-                 fl.along_m.astype(np.float16),
-                 int(np.count_nonzero(fl.footprint)) * (w0 * h0) // (w * h))
+                _Kept(
+                    name, t, small, fl.labels, s0, fl.offset_m.astype(np.float16),
+                    fl.along_m.astype(np.float16),
+                    int(np.count_nonzero(fl.footprint)) * (w0 * h0) // (w * h), (w0, h0),
+                )
             )  # fmt: skip
             timing["segment_s"] += t1 - t0
             timing["label_s"] += t2 - t1
             timing["write_s"] += time.perf_counter() - t2
             n_done += 1
         edges = profile.edges()
-        for i, (name, stamp, small_labels, s0, offset, along, fp_px) in enumerate(kept):
+        for i, k in enumerate(kept):
             t2 = time.perf_counter()
-            labels = small_labels
+            labels = k.labels
             if cfg.beside.enabled:
-                along32 = along.astype(np.float32)
+                along32 = k.along_m.astype(np.float32)
                 beside = beside_mask(
-                    s0 + along32, offset.astype(np.float32), along32, labels == 0, edges,
-                    cfg.beside,
+                    k.s0_m + along32, k.offset_m.astype(np.float32), along32, labels == 0,
+                    edges, cfg.beside,
                 )  # fmt: skip
                 labels = labels.copy()
                 labels[beside & (labels == IGNORE)] = UNTRAVERSABLE
             t3 = time.perf_counter()
-            img = read_rgb(out / "images" / f"{name}.png")
-            h, w = labels.shape
-            small = img
-            if img.shape[:2] != (h, w):
-                small = np.asarray(cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA), np.uint8)
-            write_rgb(out / "labels_preview" / f"{name}.jpg", _preview(small, labels))
-            if img.shape[:2] != (h, w):
+            write_rgb(out / "labels_preview" / f"{k.name}.jpg", _preview(k.small, labels))
+            if labels.shape[::-1] != k.size:
                 labels = np.asarray(
-                    cv2.resize(labels, img.shape[1::-1], interpolation=cv2.INTER_NEAREST), np.uint8
+                    cv2.resize(labels, k.size, interpolation=cv2.INTER_NEAREST), np.uint8
                 )
-            write_label(out / "labels" / f"{name}.png", labels)
+            write_label(out / "labels" / f"{k.name}.png", labels)
             timing["label_s"] += t3 - t2
             timing["write_s"] += time.perf_counter() - t3
             for c in range(3):
                 counts[c] += int(np.count_nonzero(labels == c))
             counts[3] += int(np.count_nonzero(labels == IGNORE))
-            footprint_px += fp_px
+            footprint_px += k.footprint_px
             if on_frame is not None:
-                on_frame(i, stamp, labels)
+                on_frame(i, k.stamp_s, labels)
     finally:
         bar.close()
     if n_done == 0:
