@@ -108,22 +108,21 @@ def exact_labels_model(site: int, d: Path, args: argparse.Namespace) -> Path:
     from adapt_labels_quality import truth
 
     from trailnav.adapt.finetune import FinetuneConfig, finetune_and_export
-    from trailnav.adapt.walk import MAPPING_YAML, WalkConfig
+    from trailnav.adapt.walk import MAPPING_YAML, WalkConfig, skip_reason
     from trailnav.data.io import write_label, write_rgb
     from trailnav.io.walk import read_walk
 
     ref = truth(500 + site, d, site)  # cached beside the walk
     bag = read_walk(d / "walk.mcap")
-    odo, cfg = bag.odometry, WalkConfig()
-    arc = odo.arc_length_m()
+    cfg = WalkConfig()
+    arc = bag.odometry.arc_length_m()
     for sub in ("images", "labels"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     (out / "mapping.yaml").write_text(MAPPING_YAML)
     n = 0
     for frame in bag.images(1.0 / cfg.rate_hz):  # the frames trailnav adapt keeps
         t = frame.stamp_s
-        inside = odo.t_s[0] <= t <= odo.t_s[-1]
-        if not inside or float(arc[-1] - np.interp(t, odo.t_s, arc)) < cfg.min_ahead_m:
+        if skip_reason(bag, arc, t, cfg) is not None:
             continue
         k = int(np.argmin(np.abs(ref["stamps_s"] - t)))
         write_rgb(out / "images" / f"{n:05d}.png", frame.image)

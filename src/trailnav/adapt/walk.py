@@ -41,6 +41,7 @@ __all__ = [
     "WalkConfig",
     "WalkSummary",
     "label_walk",
+    "skip_reason",
     "walk_camera",
     "write_summary",
 ]
@@ -149,6 +150,20 @@ def _preview(image: np.ndarray, labels: np.ndarray) -> np.ndarray:
     return np.concatenate([image, shown.astype(np.uint8)], axis=1)
 
 
+def skip_reason(walk: WalkBag, arc_m: np.ndarray, stamp_s: float, cfg: WalkConfig) -> str | None:
+    """Why the frame at ``stamp_s`` is not labelled, or None when it is.
+
+    ``"outside_odometry"``: its stamp is outside the odometry's time span; ``"near_end"``: less
+    than ``cfg.min_ahead_m`` is walked after it. ``arc_m``: the odometry's arc length.
+    """
+    odo = walk.odometry
+    if not odo.t_s[0] <= stamp_s <= odo.t_s[-1]:
+        return "outside_odometry"
+    if float(arc_m[-1] - np.interp(stamp_s, odo.t_s, arc_m)) < cfg.min_ahead_m:
+        return "near_end"
+    return None
+
+
 class _Kept(NamedTuple):
     """A labelled frame between the two passes: the rest of its labels wait for the walk's end."""
 
@@ -213,11 +228,9 @@ def label_walk(
         for frame in walk.images(1.0 / cfg.rate_hz):
             bar.update(1)
             t = frame.stamp_s
-            if not odo.t_s[0] <= t <= odo.t_s[-1]:
-                skipped["outside_odometry"] += 1
-                continue
-            if float(arc[-1] - np.interp(t, odo.t_s, arc)) < cfg.min_ahead_m:
-                skipped["near_end"] += 1
+            why = skip_reason(walk, arc, t, cfg)
+            if why is not None:
+                skipped[why] += 1
                 continue
             img = frame.image
             h0, w0 = img.shape[:2]
