@@ -39,11 +39,13 @@ class Recording(Driver):
     def __init__(self, *args, **kw) -> None:  # type: ignore[no-untyped-def]
         super().__init__(*args, **kw)
         self.steps: list[tuple[Frame, BodyMotion | None, VelocityCommand]] = []
+        self.stepped = threading.Event()  # set once a step is recorded (its command may be out)
         Recording.made.append(self)
 
     def step(self, frame, motion=None):  # type: ignore[no-untyped-def]
         out = super().step(frame, motion)
         self.steps.append((frame, motion, out.command))
+        self.stepped.set()
         return out
 
 
@@ -169,6 +171,7 @@ def test_the_ros_core_steps_the_driver_and_publishes_its_command(tmp_path, recor
         msg = SimpleNamespace(encoding="rgb8", height=120, width=160, step=480, data=img.tobytes())
         core.offer(msg, time.time())
         assert rec.new.wait(timeout=10), "nothing published"
+        assert core.driver.stepped.wait(timeout=10), "the step was not recorded"
         ((frame, motion, cmd),) = core.driver.steps
         assert rec.published == [cmd] and motion is None  # no odometry topic: the last command
         assert frame.image.shape == (120, 160, 3) and cmd.vx > 0.0

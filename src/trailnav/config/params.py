@@ -210,6 +210,7 @@ class FieldInfo:
 
 
 _HINTS: dict[type, dict[str, Any]] = {}
+_TABLES: dict[type, dict[str, FieldInfo]] = {}  # parameters(cls), for field_info
 
 
 def _hints(cls: type) -> dict[str, Any]:
@@ -258,7 +259,10 @@ def field_info(cls: type, path: str) -> FieldInfo:
     Raises:
         ConfigError: no such field.
     """
-    info = parameters(cls).get(path)
+    table = _TABLES.get(cls)
+    if table is None:  # one table a class: flags and ROS parameters look fields up one by one
+        table = _TABLES[cls] = parameters(cls)
+    info = table.get(path)
     if info is None:
         raise ConfigError(f"{cls.__name__} has no field {path!r}", path=path)
     return info
