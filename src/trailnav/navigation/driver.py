@@ -2,8 +2,9 @@
 
 The ROS 1 and ROS 2 nodes (:class:`~trailnav.ros.core.NodeCore`), ``trailnav run``
 (:mod:`trailnav.runner`) and the closed-loop simulator (:mod:`trailnav.sim.world`) each give a
-:class:`Driver` a frame source, a command sink and a clock; the driver does the rest, the same
-way for all of them, so what the simulator measures is what the robot runs:
+:class:`Driver` a frame source (:class:`LiveSource`), a command sink and a clock; the driver
+does the rest, the same way for all of them, so what the simulator measures is what the robot
+runs:
 
 - **the pipeline**: every frame goes through :meth:`NavigationPipeline.step
   <trailnav.navigation.pipeline.NavigationPipeline.step>` with the body motion the source
@@ -57,7 +58,7 @@ from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
 from trailnav.navigation.watchdog import Watchdog
 from trailnav.types import BodyMotion, CommandStatus, Frame, VelocityCommand
 
-__all__ = ["Clock", "CommandSink", "Driver", "FrameSource"]
+__all__ = ["Clock", "CommandSink", "Driver", "LiveSource"]
 
 _EPS_S = 1e-9  # a command due within this of now takes effect now
 
@@ -70,7 +71,7 @@ class Clock(Protocol):
         ...
 
 
-class FrameSource(Protocol):
+class LiveSource(Protocol):
     """Where a live driver's frames come from (a camera topic, the simulator's camera)."""
 
     def poll(self) -> Frame | None:
@@ -127,7 +128,7 @@ class Driver:
         pipeline: NavigationPipeline,
         sink: CommandSink,
         *,
-        source: FrameSource | None = None,
+        source: LiveSource | None = None,
         clock: Clock | None = None,
         stamp_clock: Clock | None = None,
         no_frame_timeout_s: float = 0.0,

@@ -38,7 +38,7 @@ class Capture:
 
 
 class SimCamera:
-    """The robot's camera in the closed loop: a :class:`~trailnav.navigation.driver.FrameSource`.
+    """The robot's camera in the closed loop: a :class:`~trailnav.navigation.driver.LiveSource`.
 
     Every ``period_s`` of ``clock`` time, :meth:`poll` renders what the camera sees from the
     robot's pose (the renderer adds the trot disturbance) and delivers it as a frame stamped
