@@ -40,6 +40,7 @@ from trailnav.config.filters import (
     ImprovedFilterConfig,
     PixelGeometryConfig,
 )
+from trailnav.config.forks import BranchIntent, ForkConfig, parse_intent
 from trailnav.config.geometry import GeometryConfig
 from trailnav.config.loading import from_dict, load_yaml, to_dict
 from trailnav.config.navigation import NavigationConfig
@@ -49,11 +50,13 @@ from trailnav.config.segmenter import SegmenterConfig
 
 __all__ = [
     "FILTERS",
+    "BranchIntent",
     "CameraConfig",
     "CompensationConfig",
     "ControllerConfig",
     "FilterConfig",
     "FilterKind",
+    "ForkConfig",
     "GeometryConfig",
     "ImprovedFilterConfig",
     "NavigationConfig",
@@ -76,5 +79,6 @@ __all__ = [
     "from_dict",
     "load_yaml",
     "param",
+    "parse_intent",
     "to_dict",
 ]
