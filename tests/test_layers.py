@@ -175,11 +175,12 @@ def violations(src: Path) -> list[str]:
 # counts as one: ``filters`` is every module in ``navigation/filters/``); "" is the package's
 # ``__init__``.
 NAVIGATION_STAGES = (
-    ("linalg3", "runs", "fits", "rows"),  # the class map's runs and rows, fitted on the ground
+    ("linalg3", "runs", "fits", "rows", "branches"),  # runs, rows and forks; fitted on the ground
     ("plausibility",),  # whether what was tracked looks like a trail, and what follows from it
     ("observation", "geometry"),  # one class map -> one TrailObservation
     ("filters",),  # the path filters, their parts and their registry
-    ("control", "scene", "watchdog"),  # the controller, the scene check, the no-frame watchdog
+    # the controller, the scene check, the no-frame watchdog, the intent at forks
+    ("control", "scene", "watchdog", "forks"),
     ("planner",),
     ("pipeline",),
     ("driver",),  # the loop every front end runs

@@ -20,6 +20,7 @@ __all__ = [
     "TRAVERSABLE",
     "UNTRAVERSABLE",
     "BodyMotion",
+    "Branch",
     "CommandStatus",
     "Frame",
     "PathEstimate",
@@ -59,6 +60,28 @@ class SegmentationResult:
     class_map: npt.NDArray[np.uint8]  # (H, W) class ids
     confidence: npt.NDArray[np.float32] | None = None  # (H, W)
     stamp_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One branch of a fork in view, measured as a trail of its own (body frame, metres).
+
+    Attributes:
+        lateral_offset_m, heading_error_rad, curvature_1_m, width_m, confidence: the
+            branch's trail (the trunk and the branch) measured like a
+            :class:`TrailObservation`'s.
+        direction_rad: from the fork to the farthest midpoint seen of the branch (left +):
+            where the branch leads.
+        fork_m: how far ahead the fork is (the first row of the branch on the ground).
+    """
+
+    lateral_offset_m: float
+    heading_error_rad: float
+    curvature_1_m: float
+    width_m: float
+    confidence: float
+    direction_rad: float
+    fork_m: float
 
 
 @dataclass(frozen=True)
@@ -106,6 +129,9 @@ class TrailObservation:
             (which weighs the measurement in the filters); the planner multiplies the command's
             confidence by it.
         implausible: what lowered ``plausibility`` (empty when it is 1), for logs and commands.
+        branches: at a fork, each branch (left to right in the image); empty without one. The
+            observation's own fields are then those of the branch taken.
+        branch_index: the branch taken (index into ``branches``; -1: no fork in view).
     """
 
     found: bool
@@ -135,6 +161,8 @@ class TrailObservation:
     edge_valid: npt.NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 2), dtype=bool))
     plausibility: float = 1.0
     implausible: str = ""
+    branches: tuple[Branch, ...] = ()
+    branch_index: int = -1
 
 
 @dataclass(frozen=True)

@@ -314,3 +314,28 @@ def test_the_nodes_pipeline_takes_the_segmentation_time_limit_not_the_timeout(tm
     cfg = NodeConfig(model=str(model), no_frame_timeout_s=2.0, segment_time_limit_s=0.3)
     pipe, _ = node_pipeline(cfg)
     assert pipe.segment_time_limit_s == 0.3
+
+
+def test_an_intent_on_the_branch_topic_applies_from_the_next_frame_and_a_bad_one_is_logged(
+    tmp_path,
+) -> None:
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
+    rec = Recorder()
+    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
+    c = NodeCore(
+        pipe, rec, image_topic="/cam/image_raw", compressed=False, no_frame_timeout_s=5.0,
+        max_frame_age_s=5.0, branch_topic="/trailnav/branch",
+    )  # fmt: skip
+    try:
+        send(c, rec)
+        c.branch_message(SimpleNamespace(data="route:left,right"))
+        assert pipe.planner.forks.intent.text == ""  # not between two frames' steps
+        send(c, rec)
+        assert pipe.planner.forks.intent.route == ("left", "right")
+        c.branch_message(SimpleNamespace(data="lft"))
+        send(c, rec)
+        warned = [m for lvl, m in rec.logs if lvl == "warn" and "/trailnav/branch" in m]
+        assert len(warned) == 1 and "'lft'" in warned[0] and "'route:left,right'" in warned[0]
+        assert pipe.planner.forks.intent.text == "route:left,right"
+    finally:
+        c.stopping = True

@@ -33,6 +33,7 @@ NODE_FLAGS = FieldFlags(
     FieldFlag("--max-frame-age", "max_frame_age_s"),
     FieldFlag("--camera-info-topic", "camera_info_topic"),
     FieldFlag("--odom-topic", "odom_topic"),
+    FieldFlag("--branch", "navigation.fork.branch", metavar="INTENT"),
 )
 # The ROS 2 node's: those and its own.
 NODE2_FLAGS = FieldFlags(
@@ -47,11 +48,14 @@ examples:
   trailnav ros --image-topic /camera/color/image_raw/compressed --cmd-topic /robot/cmd_vel
   trailnav ros --config node.yaml                      # NodeConfig from YAML
   trailnav ros --odom-topic /odom                      # the filter moves with the odometry
+  trailnav ros --branch route:left,right               # the intent at forks; changed on the
+  rostopic pub -1 /trailnav/branch std_msgs/String right   # ~branch topic during a walk
   rosrun-style parameters also work: trailnav ros _no_frame_timeout_s:=0.3 _image_topic:=/cam/image
 private parameters (~name; each checked against the range its config field declares):
-  image_topic compressed cmd_topic model providers threads speed_m_s filter no_frame_timeout_s
-  segment_time_limit_s watchdog_rate_hz max_frame_age_s max_clock_skew_s camera_info_topic
-  odom_topic odom_timeout_s use_tf base_frame base_height_m camera_height_m camera_pitch_deg
+  image_topic compressed cmd_topic model providers threads speed_m_s filter branch
+  no_frame_timeout_s segment_time_limit_s watchdog_rate_hz max_frame_age_s max_clock_skew_s
+  camera_info_topic odom_topic odom_timeout_s use_tf base_frame base_height_m camera_height_m
+  camera_pitch_deg
 A parameter in the node's namespace that is not one of these, of the wrong type or out of
 range, a bad flag or an invalid topic name refuses the start (exit status 1) with a one-line
 error naming it; a refused start removes the private parameters its own command line set

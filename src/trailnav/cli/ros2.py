@@ -16,17 +16,20 @@ examples:
   trailnav ros2 --ros-args -p speed_m_s:=0.4 -p filter:=improved -p twist_stamped:=true
   trailnav ros2 --config node.yaml                     # Node2Config from YAML
   trailnav ros2 --odom-topic /odom                     # the filter moves with the odometry
+  trailnav ros2 --branch left                          # the intent at forks; changed on the
+  ros2 topic pub -1 /trailnav/branch std_msgs/String "{data: right}"   # ~/branch topic
 parameters (ros2 param list /trailnav; read-only, each with its config field's description
 and, where numeric, the range the field declares, which the configuration checks):
   image_topic compressed cmd_topic twist_stamped model providers threads config speed_m_s filter
-  no_frame_timeout_s segment_time_limit_s watchdog_rate_hz max_frame_age_s max_clock_skew_s
+  branch no_frame_timeout_s segment_time_limit_s watchdog_rate_hz max_frame_age_s max_clock_skew_s
   camera_info_topic odom_topic odom_timeout_s use_tf base_frame base_height_m camera_height_m
   camera_pitch_deg
 A parameter given for the node that it does not have, of the wrong type or out of range, a bad
 flag or an invalid topic name refuses the start (exit status 1) with a one-line error naming it.
 Exit status 4: the watchdog or another callback failed (after a zero command).
 QoS: image best effort, keep last 5 (ROS 2's sensor-data profile); camera_info and odometry
-best effort, keep last 1; command and status reliable, keep last 1.
+best effort, keep last 1; command and status reliable, keep last 1; branch reliable, keep last
+10.
 """
 
 

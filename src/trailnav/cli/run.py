@@ -27,6 +27,7 @@ examples:
   trailnav run --source rosbag2_folder --bag mcap --out runs/mcap   # ROS 2 bag in, MCAP out
   trailnav run --source walk.mp4 --model my_site_int8.onnx --config nav.yaml
   trailnav run --source sim:3 --fps 4 --out runs/sim3          # the simulator's camera, trail 3
+  trailnav run --source fork_photos/ --branch left --out runs/left   # the left branch at forks
   trailnav run --source realsense --out runs/live              # needs trailnav[realsense]
 """
 
@@ -35,6 +36,8 @@ examples:
 RUN_FLAGS = FieldFlags(
     SegmenterConfig, FieldFlag("--model", "model"), FieldFlag("--providers", "providers")
 )
+# The navigation settings a flag sets (over --config's).
+NAV_FLAGS = FieldFlags(NavigationConfig, FieldFlag("--branch", "fork.branch", metavar="INTENT"))
 
 
 def add_parser(sub: Any) -> None:
@@ -67,6 +70,7 @@ def add_parser(sub: Any) -> None:
     )
     RUN_FLAGS.add_to(p)
     p.add_argument("--config", type=Path, help="YAML filling NavigationConfig")
+    NAV_FLAGS.add_to(p)
     p.add_argument(
         "--out",
         type=Path,
@@ -120,7 +124,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """
     # Everything that can be wrong with the inputs fails here, before any command is sent.
     check_fps(args.fps, "--fps")
-    nav = load_navigation_config(args.config)
+    nav = NAV_FLAGS.apply(load_navigation_config(args.config), args)
     seg = RUN_FLAGS.apply(SegmenterConfig(), args)
     source = open_run_source(args.source, topic=args.topic, fps=args.fps)
     check_out(args.out, source)

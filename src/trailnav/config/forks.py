@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, cast
+from typing import Literal
 
 from trailnav.config.params import check_params, param
 from trailnav.errors import ConfigError
@@ -74,7 +74,7 @@ def _choice(word: str, where: str, text: str) -> Choice:
         raise ConfigError(
             f"{where}: {word.strip()!r} in {text!r} is not a branch; expected {_GRAMMAR}"
         )
-    return cast(Choice, w)
+    return w
 
 
 def parse_intent(text: object, where: str = "branch") -> BranchIntent:

@@ -43,11 +43,13 @@ column gets the image border (``0`` or ``W - 1``) and is flagged ``*_at_border``
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
-from trailnav.config import GeometryConfig
+from trailnav.config import ForkConfig, GeometryConfig
 from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
 from trailnav.navigation.observation import empty_observation, observe_trail, validate_class_map
 from trailnav.navigation.rows import _size_tables, _SizeTables
@@ -59,7 +61,7 @@ from trailnav.navigation.runs import (
     subsample,
     track_trail,
 )
-from trailnav.types import TrailObservation
+from trailnav.types import Branch, TrailObservation
 
 __all__ = [
     "Runs",
@@ -88,13 +90,16 @@ class TrailGeometry:
     Args:
         cfg: geometry settings.
         camera: the camera at its native resolution; scaled to every class map's size.
+        fork: how forks are seen (None: not looked for; the run overlapping the trail most
+            is followed through a split).
     """
 
     _MAX_CACHED_SIZES = 8
 
-    def __init__(self, cfg: GeometryConfig, camera: Camera) -> None:
+    def __init__(self, cfg: GeometryConfig, camera: Camera, fork: ForkConfig | None = None) -> None:
         self.cfg = cfg
         self.camera = camera
+        self.fork = fork
         self._tables: dict[tuple[int, int], _SizeTables] = {}
         self.width_m: float | None = None  # trail width remembered across frames
 
@@ -113,8 +118,9 @@ class TrailGeometry:
         class_map: npt.NDArray[np.integer],
         stamp_s: float = 0.0,
         confidence: npt.NDArray[np.floating] | None = None,
+        choose: Callable[[tuple[Branch, ...]], int] | None = None,
     ) -> TrailObservation:
-        """Measure the trail in ``class_map``; see :func:`observe_trail`.
+        """Measure the trail in ``class_map``; see :func:`observe_trail` (``choose``: its).
 
         Raises:
             GeometryError: bad class map or confidence map.
@@ -136,6 +142,8 @@ class TrailGeometry:
             stamp_s,
             confidence,
             prior_width_m=self.width_m,
+            fork=self.fork,
+            choose=choose,
             _tables=tab,
         )
         if obs.found and obs.width_m > 0:

@@ -13,20 +13,29 @@ observation.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
-from trailnav.config import GeometryConfig
+from trailnav.config import ForkConfig, GeometryConfig
 from trailnav.errors import GeometryError
+from trailnav.navigation.branches import find_fork
 from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
 from trailnav.navigation.plausibility import trail_plausibility
 from trailnav.navigation.rows import _measure_rows, _size_tables, _SizeTables
-from trailnav.navigation.runs import _sample_columns, _trail_runs, track_trail
-from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE, TrailObservation
+from trailnav.navigation.runs import (
+    Runs,
+    TrackedTrail,
+    _sample_columns,
+    _trail_runs,
+    track_trail,
+)
+from trailnav.types import IGNORE, SKY, TRAVERSABLE, UNTRAVERSABLE, Branch, TrailObservation
 
-__all__ = ["empty_observation", "observe_trail", "validate_class_map"]
+__all__ = ["empty_observation", "observe_trail", "straightest", "validate_class_map"]
 
 _VALID_CLASSES = (TRAVERSABLE, UNTRAVERSABLE, SKY, IGNORE)
 
@@ -118,6 +127,8 @@ def observe_trail(
     confidence: npt.NDArray[np.floating] | None = None,
     *,
     prior_width_m: float | None = None,
+    fork: ForkConfig | None = None,
+    choose: Callable[[tuple[Branch, ...]], int] | None = None,
     _tables: _SizeTables | None = None,
 ) -> TrailObservation:
     """Find the trail in a class map of any resolution and measure it.
@@ -131,9 +142,14 @@ def observe_trail(
         prior_width_m: the trail width remembered from earlier frames; used instead of
             ``cfg.fallback_width_m`` to rebuild rows cut by one border when this frame shows
             no row with both edges (a wide trail, or one curving out of view).
+        fork: how a fork is seen (:mod:`~trailnav.navigation.branches`); None: forks are not
+            looked for (the run overlapping the trail most is followed).
+        choose: at a fork, the index of the branch to take among the measured branches
+            (left to right); None: :func:`straightest`.
 
     Returns:
-        The observation; ``found`` is False (with zeros, never NaN) when there is no trail.
+        The observation; ``found`` is False (with zeros, never NaN) when there is no trail. At
+        a fork it is the taken branch's, with every branch in ``branches``.
 
     Raises:
         GeometryError: bad class map or confidence map.
@@ -157,10 +173,89 @@ def observe_trail(
     tr = track_trail(
         runs, tab.left_px, tab.right_px, centre, cfg.join_tolerance_px, tab.max_start_row
     )
-    n = len(tr.row_index)
-    if n == 0:
+    if not tr.row_index:
         return empty_observation(w, h, stamp_s)
+    split = None
+    if fork is not None:
+        split = find_fork(
+            runs,
+            tr,
+            tab.left_px,
+            tab.right_px,
+            tab.ground_left,
+            tab.ground_right,
+            cfg.join_tolerance_px,
+            fork.min_branch_rows,
+            fork.min_gap_m,
+        )
+    if split is None:
+        return _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m)
+    seen = [
+        _measure(cm, b, runs, tab, cfg, stamp_s, confidence, prior_width_m) for b in split.branches
+    ]
+    branches = tuple(
+        _branch(o, b, split.trunk_rows, tab) for o, b in zip(seen, split.branches, strict=True)
+    )
+    taken = (choose or straightest)(branches)
+    if not 0 <= taken < len(branches):
+        raise GeometryError(f"fork: branch {taken} chosen of {len(branches)}")
+    return replace(seen[taken], branches=branches, branch_index=taken)
 
+
+def straightest(branches: Sequence[Branch]) -> int:
+    """The branch whose direction is nearest straight ahead (the choice without an intent)."""
+    return min(range(len(branches)), key=lambda i: abs(branches[i].direction_rad))
+
+
+def _ground_mids(tr: TrackedTrail, tab: _SizeTables) -> list[tuple[float, float] | None]:
+    """Each tracked row's midpoint on the ground, whatever its range (None: above the horizon)."""
+    out: list[tuple[float, float] | None] = []
+    for k, st, en in zip(tr.row_index, tr.start, tr.end, strict=True):
+        xl, yl, okl = tab.ground_left[k][st]
+        xr, yr, okr = tab.ground_right[k][en]
+        out.append((0.5 * (xl + xr), 0.5 * (yl + yr)) if okl and okr else None)
+    return out
+
+
+def _branch(obs: TrailObservation, tr: TrackedTrail, first: int, tab: _SizeTables) -> Branch:
+    """A fork's branch from its measured trail, whose own rows start at index ``first``.
+
+    Its direction is from the trunk's last midpoint to the branch's farthest one on the
+    ground, beyond the fits' range too: a fork is often seen before its branches are in it.
+    """
+    mids = _ground_mids(tr, tab)
+    own = [m for m in mids[first:] if m is not None]
+    trunk = [m for m in mids[:first] if m is not None]
+    origin = trunk[-1] if trunk else (own[0] if own else (0.0, 0.0))
+    far = own[-1] if own else origin
+    if far == origin:
+        direction = obs.heading_error_rad
+    else:
+        direction = math.atan2(far[1] - origin[1], far[0] - origin[0])
+    return Branch(
+        lateral_offset_m=obs.lateral_offset_m,
+        heading_error_rad=obs.heading_error_rad,
+        curvature_1_m=obs.curvature_1_m,
+        width_m=obs.width_m,
+        confidence=obs.confidence,
+        direction_rad=direction,
+        fork_m=own[0][0] if own else origin[0],
+    )
+
+
+def _measure(
+    cm: npt.NDArray[np.uint8],
+    tr: TrackedTrail,
+    runs: Runs,
+    tab: _SizeTables,
+    cfg: GeometryConfig,
+    stamp_s: float,
+    confidence: npt.NDArray[np.floating] | None,
+    prior_width_m: float | None,
+) -> TrailObservation:
+    """The observation of the tracked rows ``tr`` (at least one)."""
+    h, w = cm.shape
+    n = len(tr.row_index)
     rows = _measure_rows(tr, tab, cfg, prior_width_m)
     valid = rows.valid
     n_valid = rows.n_valid

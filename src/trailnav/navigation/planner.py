@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -28,6 +28,7 @@ from trailnav.config import NavigationConfig, PixelGeometryConfig
 from trailnav.errors import TrailnavError
 from trailnav.navigation.control import Controller
 from trailnav.navigation.filters import PathFilter, make_filter
+from trailnav.navigation.forks import ForkStage, ForkStatus
 from trailnav.navigation.geometry import TrailGeometry
 from trailnav.navigation.plausibility import PlausibilityStage
 from trailnav.types import (
@@ -51,11 +52,13 @@ class PlannerOutput:
         estimate: the filtered path the command follows; its confidence is the filter's
             times the plausibility of the last frame that showed a trail, the command's.
         observation: the raw trail geometry of this frame (None when the class map was bad).
+        fork: the fork in view or just passed, and the branch taken (``branches`` 0: none).
     """
 
     command: VelocityCommand
     estimate: PathEstimate
     observation: TrailObservation | None
+    fork: ForkStatus = field(default_factory=ForkStatus)
 
 
 class Planner:
@@ -78,7 +81,8 @@ class Planner:
     ) -> None:
         self.cfg = cfg
         self.camera = camera if camera is not None else Camera.from_config(cfg.camera)
-        self.geometry = TrailGeometry(cfg.geometry, self.camera)
+        self.geometry = TrailGeometry(cfg.geometry, self.camera, cfg.fork)
+        self.forks = ForkStage(cfg.fork, cfg.controller.speed_m_s)
         self.filter: PathFilter = make_filter(cfg.filter, cfg.geometry, pixel)
         self.plausibility = PlausibilityStage(
             cfg.controller.implausible_plausibility, cfg.scene.stop_after_s
@@ -90,6 +94,7 @@ class Planner:
     def reset(self) -> None:
         """Forget the filter state and the last command (standstill)."""
         self.filter.reset()
+        self.forks.reset()
         self.plausibility.reset()
         self.controller.reset()
         self._last_command = None
@@ -107,6 +112,14 @@ class Planner:
         """
         self.camera = camera
         self.geometry.set_camera(camera)
+
+    def set_branch(self, text: str, where: str = "branch") -> None:
+        """Take the intent ``text`` at forks from the next frame on (a route starts again).
+
+        Raises:
+            ConfigError: at ``where``, naming what was expected; the intent is unchanged.
+        """
+        self.forks.set_intent(text, where)
 
     def observe_strict(
         self,
@@ -168,18 +181,19 @@ class Planner:
             return self._no_scene(stamp_s, motion, not_a_scene)
         self._no_scene_since = None
         try:
-            obs = self.geometry.observe(class_map, stamp_s, confidence)
+            obs = self.geometry.observe(class_map, stamp_s, confidence, self.forks.choose)
         except TrailnavError as err:
             self.filter.update(None, stamp_s, motion)  # keep the filter's clock running
             return self._fault(stamp_s, f"bad class map: {err}")
         try:
+            self.forks.update(obs, stamp_s, motion)
             est = self.filter.update(obs, stamp_s, motion)
             verdict = self.plausibility.judge(obs, stamp_s)
             # What was seen last does not look like a trail: the command's confidence falls
             # (the controller slows) and its yaw rate is bounded, but not the filter's weight
             # of the frame. Held through frames without a trail (the filter coasts).
-            est = verdict.weigh(est)
-            cmd = verdict.explain(self.controller.update(est, stamp_s))
+            est = self.forks.weigh(verdict.weigh(est))
+            cmd = self.forks.explain(verdict.explain(self.controller.update(est, stamp_s)))
         except Exception as err:  # fail safe on the robot: never leave the last command running
             log.exception("planner: internal error")
             return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
@@ -187,7 +201,7 @@ class Planner:
             # A view that keeps not looking like a trail: stop, as for a lost trail.
             cmd = self.controller.stop(stamp_s, verdict.stop)
         self._last_command = cmd
-        return PlannerOutput(cmd, est, obs)
+        return PlannerOutput(cmd, est, obs, self.forks.status)
 
     def _no_scene(self, stamp_s: float, motion: BodyMotion, why: str) -> PlannerOutput:
         """The command for a frame that is not a trail scene: a crawl, then a stop."""
@@ -195,6 +209,7 @@ class Planner:
             self._no_scene_since = stamp_s
         lasted = stamp_s - self._no_scene_since
         try:
+            self.forks.update(None, stamp_s, motion)
             est = self.filter.update(None, stamp_s, motion)  # coast; the frame is not measured
             if lasted >= self.cfg.scene.stop_after_s:
                 cmd = self.controller.stop(stamp_s, f"not a trail scene for {lasted:.2f} s: {why}")
@@ -207,4 +222,4 @@ class Planner:
             log.exception("planner: internal error")
             return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
         self._last_command = cmd
-        return PlannerOutput(cmd, est, None)
+        return PlannerOutput(cmd, est, None, self.forks.status)

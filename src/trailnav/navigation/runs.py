@@ -20,6 +20,7 @@ from trailnav.types import TRAVERSABLE
 __all__ = [
     "Runs",
     "TrackedTrail",
+    "continue_run",
     "find_runs",
     "sample_grid",
     "subsample",
@@ -231,8 +232,30 @@ def track_trail(
         k += 1
     if not out_k:
         return TrackedTrail([], [], [])
-    ps, pe = out_s[0], out_e[0]
-    for k in range(out_k[0] + 1, n_rows):
+    continue_run(runs, out_k, out_s, out_e, left_px, right_px, join_tolerance)
+    return TrackedTrail(out_k, out_s, out_e)
+
+
+def continue_run(
+    runs: Runs,
+    out_k: list[int],
+    out_s: list[int],
+    out_e: list[int],
+    left_px: list[float],
+    right_px: list[float],
+    join_tolerance: int,
+) -> None:
+    """Extend a tracked run upwards, row by row, appending to ``out_k``, ``out_s``, ``out_e``.
+
+    The lists hold at least the first row. In each next row the run that overlaps the previous
+    one (widened by ``join_tolerance`` samples) most is kept, the nearer midpoint breaking a
+    tie; the trail ends at a row with no such run or with an exact tie (a mirror-symmetric
+    split: no side is picked here; :mod:`~trailnav.navigation.branches` sees the fork).
+    """
+    rs, st, en = runs.row_start, runs.start, runs.end
+    n_rows = len(rs) - 1
+    ps, pe = out_s[-1], out_e[-1]
+    for k in range(out_k[-1] + 1, n_rows):
         j0, j1 = rs[k], rs[k + 1]
         lo_w, hi_w = ps - join_tolerance, pe + join_tolerance
         if j1 == j0 + 1:  # the common case: one run in the row
@@ -262,4 +285,3 @@ def track_trail(
         out_k.append(k)
         out_s.append(ps)
         out_e.append(pe)
-    return TrackedTrail(out_k, out_s, out_e)

@@ -77,6 +77,9 @@ class NodeConfig(SegmenterConfig):
         "~overlay", help="sensor_msgs/Image rgb8 overlay (published only while subscribed)"
     )
     status_topic: str = param("~status", help="std_msgs/String with a JSON status per frame")
+    branch_topic: str = param(
+        "~branch", help="std_msgs/String: the intent at forks, changed during a walk (empty: off)"
+    )
     no_frame_timeout_s: float = param(
         0.5, "s", (0.05, 5.0), help="no frame processed for this long: zero command"
     )
@@ -168,6 +171,9 @@ class Node2Config(NodeConfig):
         "~/overlay", help="sensor_msgs/Image rgb8 overlay (published only while subscribed)"
     )
     status_topic: str = param("~/status", help="std_msgs/String with a JSON status per frame")
+    branch_topic: str = param(
+        "~/branch", help="std_msgs/String: the intent at forks, changed during a walk (empty: off)"
+    )
     twist_stamped: bool = param(
         False, help="publish geometry_msgs/TwistStamped (header: now, base_frame) instead of Twist"
     )
@@ -228,6 +234,7 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     ),
     "speed_m_s": _from_field("navigation.controller.speed_m_s"),
     "filter": _from_field("navigation.filter.kind"),
+    "branch": _from_field("navigation.fork.branch"),
     "no_frame_timeout_s": _from_field("no_frame_timeout_s"),
     "segment_time_limit_s": _from_field("segment_time_limit_s"),
     "watchdog_rate_hz": _from_field("watchdog_rate_hz"),

@@ -30,7 +30,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from trailnav.errors import TrailnavError
+from trailnav.config import parse_intent
+from trailnav.errors import ConfigError, TrailnavError
 from trailnav.io.images import decode_compressed, decode_ros_image
 from trailnav.navigation.driver import Driver
 from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput
@@ -80,6 +81,7 @@ def node_topics(cfg: NodeConfig) -> dict[str, str]:
         "cmd_topic": cfg.cmd_topic,
         "overlay_topic": cfg.overlay_topic,
         "status_topic": cfg.status_topic,
+        "branch_topic": cfg.branch_topic,
         "camera_info_topic": cfg.resolved_camera_info_topic or "",
         "odom_topic": cfg.odom_topic,
     }
@@ -114,6 +116,7 @@ def node_core(
         odom_topic=cfg.odom_topic or None,
         odom_timeout_s=cfg.odom_timeout_s,
         base_height_m=cfg.base_height_m,
+        branch_topic=cfg.branch_topic,
         on_fail=on_fail,
     )
 
@@ -133,6 +136,7 @@ class NodeCore(NodeInputs):
         odom_topic: where odometry comes from (None: the last command is the motion).
         odom_timeout_s: odometry older than this is not used.
         base_height_m: height of the TF base frame's origin above the ground.
+        branch_topic: where the intent at forks comes from (for messages and logs).
         on_fail: called with the reason when the node cannot go on (:meth:`fail`); it stops
             the node (a zero command, then a non-zero exit). None: :meth:`fail` publishes the
             final zero itself.
@@ -152,6 +156,7 @@ class NodeCore(NodeInputs):
         odom_topic: str | None = None,
         odom_timeout_s: float = 0.5,
         base_height_m: float = 0.0,
+        branch_topic: str = "",
         on_fail: Callable[[str], None] | None = None,
     ) -> None:
         super().__init__(
@@ -163,6 +168,8 @@ class NodeCore(NodeInputs):
             base_height_m=base_height_m,
         )
         self.pipeline = pipeline
+        self.branch_topic = branch_topic
+        self._branch: str | None = None  # an intent received, applied before the next frame
         self.image_topic = image_topic
         self.compressed = compressed
         self.no_frame_timeout_s = no_frame_timeout_s
@@ -222,6 +229,23 @@ class NodeCore(NodeInputs):
             self._newest = (msg, stamp_s, time.monotonic())
         self._wake.set()
 
+    def branch_message(self, msg: Any) -> None:
+        """A ``std_msgs/String`` on the branch topic: the intent at forks from the next frame.
+
+        An intent that does not parse is logged (naming the topic and what was expected) and
+        the one in force is kept.
+        """
+        text = str(getattr(msg, "data", msg))
+        try:
+            parse_intent(text, self.branch_topic or "branch")
+        except ConfigError as err:
+            kept = self.pipeline.planner.forks.intent.text
+            self.transport.log("warn", f"trailnav: {err}; the intent stays {kept!r}")
+            return
+        with self._lock:
+            self._branch = text
+        self.transport.log("info", f"trailnav: intent at forks {text!r} from the next frame")
+
     # ------------------------------------------------------------------------ frame source
     def poll(self) -> Frame | None:
         """The newest message as a frame (waits up to 0.1 s); None when none came or refused."""
@@ -229,7 +253,10 @@ class NodeCore(NodeInputs):
             return None
         with self._lock:
             item, self._newest = self._newest, None
+            branch, self._branch = self._branch, None
             self._wake.clear()
+        if branch is not None:  # set here, in the worker, between two frames
+            self.pipeline.planner.set_branch(branch, self.branch_topic or "branch")
         if item is None:
             return None
         msg, stamp, received_mono = item

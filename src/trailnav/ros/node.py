@@ -155,6 +155,10 @@ class TrailnavNode:
             self._extra_subs.append(
                 rospy.Subscriber(cfg.odom_topic, Odometry, self.core.odometry_message, queue_size=1)
             )
+        if cfg.branch_topic:
+            self._extra_subs.append(
+                rospy.Subscriber(cfg.branch_topic, String, self.core.branch_message, queue_size=10)
+            )
         self._tf: Any = None
         self._tf_listener: Any = None
         self._tf_timer: Any = None

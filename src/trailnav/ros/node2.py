@@ -307,6 +307,10 @@ class TrailnavNode2:
                     Odometry, cfg.odom_topic, self.core.odometry_message, SENSOR_QOS
                 )
             )
+        if cfg.branch_topic:  # reliable, volatile: as ``ros2 topic pub`` publishes
+            self.extra_subs.append(
+                node.create_subscription(String, cfg.branch_topic, self.core.branch_message, 10)
+            )
         self.timer = node.create_timer(1.0 / cfg.watchdog_rate_hz, self.core.watchdog)
         self._tf: Any = None
         self._tf_listener: Any = None

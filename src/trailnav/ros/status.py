@@ -79,6 +79,15 @@ def status_dict(
             est = out.planner.estimate
             status["offset_m"] = round(est.lateral_offset_m, 4)
             status["heading_rad"] = round(est.heading_error_rad, 4)
+        if out.planner is not None:
+            fork = out.planner.fork
+            if fork.branches:
+                status["fork"] = {
+                    "branches": fork.branches,
+                    "taken": fork.taken,
+                    "asked": fork.choice,
+                    "forks_passed": fork.fork_index,
+                }
     if sources:
         status.update(sources)
     return status

@@ -1,0 +1,174 @@
+"""The fork stage of the planner: which branch to take, the route's progress, what the status says.
+
+The trail geometry sees a fork (:mod:`~trailnav.navigation.branches`) and measures every
+branch; :meth:`ForkStage.choose` says which one it reports, from the user's intent
+(:mod:`trailnav.config.forks`):
+
+- ``left`` / ``right``: the leftmost / rightmost branch in view; ``straight``: the branch whose
+  direction is nearest the robot's heading;
+- a route: its choices in order, the next one once a fork is passed (not seen for
+  ``passed_after_m`` walked);
+- ``heading:DEG``: the branch leading nearest that heading in the odometry frame, the robot's
+  own heading being its yaw integrated from the odometry (or the commands) since the start or
+  the last reset;
+- none: the straightest branch, at ``no_intent_speed_fraction`` of the speed, with status
+  ``degraded`` and the reason "fork".
+
+The geometry reports the chosen branch as the trail, so every filter follows it; the stage
+marks each command made while a fork is in view, or was seen within ``passed_after_m``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from trailnav.config import BranchIntent, ForkConfig, parse_intent
+from trailnav.navigation.observation import straightest
+from trailnav.types import (
+    BodyMotion,
+    Branch,
+    CommandStatus,
+    PathEstimate,
+    TrailObservation,
+    VelocityCommand,
+)
+
+__all__ = ["ForkStage", "ForkStatus"]
+
+
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def branch_name(index: int, count: int) -> str:
+    """``left``, ``right`` or, between them, ``middle K`` (K from the left, 1-based)."""
+    if index == 0:
+        return "left"
+    if index == count - 1:
+        return "right"
+    return f"middle {index}"
+
+
+@dataclass(frozen=True)
+class ForkStatus:
+    """What the stage knows of the fork in view (or just passed).
+
+    Attributes:
+        branches: branches in view at the latest fork (0: no fork in view or near).
+        taken: the branch taken there (``left``, ``right``, ``middle K``).
+        choice: what the intent asked for there (``left``, ``right``, ``straight``,
+            ``heading``; ``""``: no intent, the straightest).
+        fork_index: forks passed so far (the route's next choice is ``route[fork_index]``).
+    """
+
+    branches: int = 0
+    taken: str = ""
+    choice: str = ""
+    fork_index: int = 0
+
+    def describe(self) -> str:
+        """``fork: 2 branches, took left (asked left)``; empty without a fork."""
+        if not self.branches:
+            return ""
+        asked = f"asked {self.choice}" if self.choice else "no intent: the straightest, slowly"
+        return f"fork: {self.branches} branches, took {self.taken} ({asked})"
+
+
+class ForkStage:
+    """The intent at forks, between the geometry and the controller (one per planner).
+
+    Args:
+        cfg: the fork settings (``cfg.branch`` is the intent at the start).
+        speed_m_s: the controller's speed (the slow speed at a fork without an intent is a
+            fraction of it).
+    """
+
+    def __init__(self, cfg: ForkConfig, speed_m_s: float) -> None:
+        self.cfg = cfg
+        self.speed_m_s = speed_m_s
+        self.intent: BranchIntent = cfg.intent
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the route's first choice; forget the heading and any fork in view."""
+        self.fork_index = 0
+        self.yaw_rad = 0.0
+        self._stamp: float | None = None
+        self._since_fork_m: float | None = None  # walked since a fork was last seen
+        self._status = ForkStatus()
+
+    def set_intent(self, text: str, where: str = "branch") -> None:
+        """Take ``text`` as the intent from now on; a route starts again at its first choice.
+
+        Raises:
+            ConfigError: at ``where`` (the topic or parameter), naming what was expected.
+        """
+        self.intent = parse_intent(text, where)
+        self.fork_index = 0
+        self._status = replace(self._status, fork_index=0)
+
+    @property
+    def choice(self) -> str:
+        """What the intent asks for at the next fork (``""``: nothing)."""
+        if self.intent.goal_heading_rad is not None:
+            return "heading"
+        return self.intent.choice(self.fork_index) or ""
+
+    def choose(self, branches: tuple[Branch, ...]) -> int:
+        """The branch to take among ``branches`` (left to right), by the intent."""
+        goal = self.intent.goal_heading_rad
+        if goal is not None:
+            want = _wrap(goal - self.yaw_rad)
+            return min(
+                range(len(branches)),
+                key=lambda i: abs(_wrap(branches[i].direction_rad - want)),
+            )
+        c = self.choice
+        if c == "left":
+            return 0
+        if c == "right":
+            return len(branches) - 1
+        return straightest(branches)
+
+    def update(self, obs: TrailObservation | None, stamp_s: float, motion: BodyMotion) -> None:
+        """Advance the heading and the walked distance to ``stamp_s``; note a fork in ``obs``."""
+        if self._stamp is not None and stamp_s > self._stamp:
+            dt = stamp_s - self._stamp
+            self.yaw_rad = _wrap(self.yaw_rad + motion.yaw_rate_rad_s * dt)
+            if self._since_fork_m is not None:
+                self._since_fork_m += math.hypot(motion.vx_m_s, motion.vy_m_s) * dt
+        self._stamp = stamp_s
+        if obs is not None and obs.branches:
+            n = len(obs.branches)
+            self._since_fork_m = 0.0
+            self._status = ForkStatus(
+                n, branch_name(obs.branch_index, n), self.choice, self.fork_index
+            )
+        elif self._since_fork_m is not None and self._since_fork_m >= self.cfg.passed_after_m:
+            self._since_fork_m = None
+            self.fork_index += 1
+            self._status = ForkStatus(fork_index=self.fork_index)
+
+    @property
+    def status(self) -> ForkStatus:
+        """The fork in view or just passed (``branches`` 0: none)."""
+        return self._status
+
+    def weigh(self, est: PathEstimate) -> PathEstimate:
+        """At a fork without an intent: no faster than the slow speed."""
+        if self._status.branches and not self._status.choice:
+            slow = self.cfg.no_intent_speed_fraction * self.speed_m_s
+            return replace(est, max_speed_m_s=min(est.max_speed_m_s, slow))
+        return est
+
+    def explain(self, cmd: VelocityCommand) -> VelocityCommand:
+        """The command with the fork in its reason; ``degraded`` at a fork without an intent."""
+        text = self._status.describe()
+        if not text:
+            return cmd
+        reason = f"{cmd.reason}; {text}" if cmd.reason else text
+        status = cmd.status
+        if status is CommandStatus.TRACKING and not self._status.choice:
+            status = CommandStatus.DEGRADED
+        return replace(cmd, status=status, reason=reason)

@@ -1,0 +1,171 @@
+"""Forks: the geometry sees the branches of a Y-fork drawn on the ground, the intent picks one,
+the planner's command says so, and a route advances fork by fork."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from trailnav.camera import Camera
+from trailnav.config import ForkConfig, GeometryConfig, NavigationConfig
+from trailnav.errors import ConfigError
+from trailnav.navigation.geometry import TrailGeometry
+from trailnav.navigation.planner import Planner
+from trailnav.types import TRAVERSABLE, UNTRAVERSABLE, BodyMotion, CommandStatus
+
+from .conftest import draw_ground_trail
+
+W, H = 640, 480
+
+
+def fork_map(
+    camera: Camera,
+    fork_m: float = 1.5,
+    left_deg: float = 25.0,
+    right_deg: float = 20.0,
+    end_m: float = 15.0,
+) -> np.ndarray:
+    """A 1 m wide trail straight ahead that forks ``fork_m`` ahead into two branches."""
+    m = draw_ground_trail(camera, W, H, 0.0, 0.0, x_end_m=fork_m + 0.3)
+    for deg in (left_deg, -right_deg):
+        t = math.tan(math.radians(deg))
+        b = draw_ground_trail(
+            camera, W, H, -t * fork_m, math.radians(deg), x_start_m=fork_m, x_end_m=end_m
+        )
+        m[b == TRAVERSABLE] = TRAVERSABLE
+    return m
+
+
+def geometry(camera: Camera, fork: ForkConfig | None = None) -> TrailGeometry:
+    return TrailGeometry(GeometryConfig(), camera, fork or ForkConfig())
+
+
+def test_a_y_fork_is_seen_as_two_branches_leading_left_and_right(camera: Camera) -> None:
+    obs = geometry(camera).observe(fork_map(camera))
+    assert len(obs.branches) == 2
+    left, right = obs.branches
+    # each branch leads where it was drawn (25 deg left, 20 deg right), within 6 deg
+    assert left.direction_rad == pytest.approx(math.radians(25.0), abs=math.radians(6.0))
+    assert right.direction_rad == pytest.approx(math.radians(-20.0), abs=math.radians(6.0))
+    assert 1.5 < left.fork_m < 4.0 and left.fork_m == right.fork_m
+    assert 0.7 < left.width_m < 1.3 and 0.7 < right.width_m < 1.3
+    # no intent: the straightest branch is reported as the trail
+    assert obs.branch_index == 1
+    assert obs.heading_error_rad == right.heading_error_rad
+
+
+def test_the_chosen_branch_is_the_trail_the_observation_measures(camera: Camera) -> None:
+    g = geometry(camera)
+    m = fork_map(camera)
+    to_left = g.observe(m, choose=lambda b: 0)
+    to_right = g.observe(m, choose=lambda b: len(b) - 1)
+    assert (to_left.branch_index, to_right.branch_index) == (0, 1)
+    assert to_left.heading_error_rad > 0.05 > -0.02 > to_right.heading_error_rad
+    assert to_left.lateral_offset_m < to_right.lateral_offset_m  # the chord leans left: y < 0
+    assert to_left.mid_u[-1] < W / 2 < to_right.mid_u[-1]  # the far midpoints part ways
+
+
+def test_a_trail_without_a_fork_is_measured_as_without_the_fork_stage(camera: Camera) -> None:
+    m = draw_ground_trail(camera, W, H, 0.2, 0.1, curvature_1_m=0.1)
+    with_forks = geometry(camera).observe(m)
+    without = TrailGeometry(GeometryConfig(), camera).observe(m)
+    assert with_forks.branches == () and with_forks.branch_index == -1
+    for name, value in vars(without).items():  # every field equal
+        np.testing.assert_array_equal(getattr(with_forks, name), value, err_msg=name)
+
+
+def test_an_island_in_the_trail_is_not_a_fork_nor_are_branches_too_close(camera: Camera) -> None:
+    cam = camera.scaled_to(W, H)
+    island = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=1.2)
+    # a grass tuft 0.3 m wide, 1 m long, 2 m ahead in the middle of the trail: it joins again
+    uv, ok = cam.ground_to_pixel(np.array([2.0, 3.0]), np.array([0.15, -0.15]))
+    assert ok.all()
+    (u0, v0), (u1, v1) = uv.astype(int)
+    island[v1:v0, u0:u1] = UNTRAVERSABLE
+    obs = geometry(camera).observe(island)
+    assert obs.branches == () and obs.found
+    # branches ending 5 m ahead are at most 1.9 m apart on the ground there
+    short = fork_map(camera, end_m=5.0)
+    assert len(geometry(camera, ForkConfig(min_gap_m=1.5)).observe(short).branches) == 2
+    assert geometry(camera, ForkConfig(min_gap_m=2.5)).observe(short).branches == ()
+    assert geometry(camera, ForkConfig(min_branch_rows=50)).observe(fork_map(camera)).branches == ()
+
+
+def planner(camera: Camera, branch: str = "") -> Planner:
+    return Planner(replace(NavigationConfig(), fork=ForkConfig(branch=branch)), camera)
+
+
+def walk(p: Planner, maps: list[np.ndarray], t0: float = 0.0, speed: float = 0.5):  # type: ignore[no-untyped-def]
+    out = None
+    for i, m in enumerate(maps):
+        out = p.step(m, t0 + 0.1 * i, BodyMotion(speed, 0.0, 0.0))
+    return out
+
+
+def test_the_command_says_which_branch_was_taken_and_why(camera: Camera) -> None:
+    fork = fork_map(camera)
+    out = walk(planner(camera, "left"), [fork] * 10)
+    assert out.fork.branches == 2 and out.fork.taken == "left" and out.fork.choice == "left"
+    assert out.observation.branch_index == 0
+    assert "fork: 2 branches, took left (asked left)" in out.command.reason
+    right = walk(planner(camera, "right"), [fork] * 10)
+    assert right.fork.taken == "right"
+    # the path followed leans into the branch taken, and the robot steps towards it
+    assert out.estimate.heading_error_rad > 0.05 > -0.02 > right.estimate.heading_error_rad
+    assert out.command.vy > 0.05 and right.command.vy < -0.05
+
+
+def test_without_an_intent_the_straightest_branch_slowly_and_degraded(camera: Camera) -> None:
+    p = planner(camera)
+    speed = p.cfg.controller.speed_m_s
+    outs = [p.step(fork_map(camera), 0.1 * i, BodyMotion(0.3, 0.0, 0.0)) for i in range(60)]
+    last = outs[-1]
+    assert last.fork.taken == "right" and last.fork.choice == ""
+    assert last.command.status is CommandStatus.DEGRADED
+    assert "fork" in last.command.reason and "no intent" in last.command.reason
+    assert max(o.command.vx for o in outs) <= 0.5 * speed + 1e-9
+    plain = walk(planner(camera), [draw_ground_trail(camera, W, H, 0.0, 0.0)] * 60)
+    assert plain.command.status is CommandStatus.TRACKING and plain.command.vx > 0.5 * speed
+
+
+def test_a_route_takes_its_choices_fork_by_fork(camera: Camera) -> None:
+    p = planner(camera, "route:left,right")
+    fork, plain = fork_map(camera), draw_ground_trail(camera, W, H, 0.0, 0.0)
+    first = walk(p, [fork] * 5)
+    assert first.fork.taken == "left" and p.forks.fork_index == 0
+    # 2 s at 0.5 m/s without the fork in view: 1 m walked, not yet passed (1.5 m)
+    walk(p, [plain] * 20, t0=0.5)
+    assert p.forks.fork_index == 0
+    walk(p, [plain] * 20, t0=2.5)
+    assert p.forks.fork_index == 1
+    second = walk(p, [fork] * 5, t0=4.5)
+    assert second.fork.taken == "right" and second.fork.choice == "right"
+    walk(p, [plain] * 40, t0=5.0)
+    beyond = walk(p, [fork] * 5, t0=9.0)  # after the route's last choice: no intent
+    assert beyond.fork.choice == "" and beyond.command.status is CommandStatus.DEGRADED
+
+
+def test_a_goal_heading_picks_the_branch_leading_nearest_it(camera: Camera) -> None:
+    fork = fork_map(camera)
+    assert walk(planner(camera, "heading:30"), [fork] * 3).fork.taken == "left"
+    assert walk(planner(camera, "heading:-40"), [fork] * 3).fork.taken == "right"
+    # the robot turned 90 deg left since the start: heading 90 is now straight ahead, and
+    # heading 0 is to its right
+    p = planner(camera, "heading:0")
+    p.step(draw_ground_trail(camera, W, H, 0.0, 0.0), 0.0, BodyMotion(0.0, 0.0, 0.0))
+    p.step(draw_ground_trail(camera, W, H, 0.0, 0.0), 1.0, BodyMotion(0.0, 0.0, math.pi / 2))
+    assert walk(p, [fork] * 3, t0=1.1).fork.taken == "right"
+
+
+def test_a_bad_intent_is_refused_naming_where_and_the_old_one_kept(camera: Camera) -> None:
+    p = planner(camera, "left")
+    with pytest.raises(ConfigError, match=r"/trailnav/branch: 'lft' .* is not a branch"):
+        p.set_branch("lft", "/trailnav/branch")
+    assert p.forks.intent.text == "left"
+    with pytest.raises(ConfigError, match="heading:DEG"):
+        ForkConfig(branch="heading:north")
+    with pytest.raises(ConfigError, match="route:"):
+        NavigationConfig(fork=ForkConfig(branch="route:"))
