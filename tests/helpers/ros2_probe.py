@@ -2,10 +2,11 @@
 
     python ros2_probe.py PLAN_JSON
 
-PLAN: {"image_topic", "cmd_topic", "status_topic", "phases": [{"scene": "left" | "right" |
-"bad" | "gradient" | "none", "seconds": S, "hz": H, "width": W, "height": H, "until_processed": N,
-"camera_info": {"topic", "k": [9 floats], "width", "height"}, "stamp_ahead_s": S,
-"odom": {"topic", "vx", "vy", "wz"}}]}.
+PLAN: {"image_topic", "cmd_topic", "status_topic", "branch_topic", "phases": [{"scene": "left" |
+"right" | "bad" | "gradient" | "none" | "npy", "npy": PATH (the frame of "npy"), "branch": TEXT
+(published once on branch_topic as the phase starts), "seconds": S, "hz": H, "width": W,
+"height": H, "until_processed": N, "camera_info": {"topic", "k": [9 floats], "width",
+"height"}, "stamp_ahead_s": S, "odom": {"topic", "vx", "vy", "wz"}}]}.
 Publishes synthetic frames whose colours a 1x1-convolution test model reads as classes (red:
 trail, green: grass, blue: sky), with a CameraInfo (image size, ``k``) and an Odometry beside
 each frame where the phase names them (frames stamped ``stamp_ahead_s`` ahead of the clock
@@ -44,6 +45,9 @@ def main() -> int:
         for key, typ in (("camera_info", CameraInfo), ("odom", Odometry)):
             if key in phase and phase[key]["topic"] not in extra:
                 extra[phase[key]["topic"]] = node.create_publisher(typ, phase[key]["topic"], sensor)
+    branch = None
+    if plan.get("branch_topic"):
+        branch = node.create_publisher(String, plan["branch_topic"], 10)
     record: dict = {"twists": [], "status": [], "sent": []}
     node.create_subscription(
         Twist,
@@ -73,6 +77,14 @@ def main() -> int:
         img = scene(kind, w, h) if kind in ("left", "right", "bad") else None
         if kind == "gradient":
             img = gradient(w, h)
+        if kind == "npy":
+            img = np.load(phase["npy"])
+            h, w = img.shape[:2]
+        if "branch" in phase and branch is not None:
+            deadline = time.monotonic() + 10.0
+            while branch.get_subscription_count() == 0 and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            branch.publish(String(data=phase["branch"]))
         start = time.monotonic()
         target = processed() + int(phase.get("until_processed", 0))
         record.setdefault("phases", []).append([kind, start])

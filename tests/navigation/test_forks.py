@@ -5,38 +5,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 import pytest
+from tests.helpers.forks import fork_map as _fork_map
 
 from trailnav.camera import Camera
 from trailnav.config import ForkConfig, GeometryConfig, NavigationConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.geometry import TrailGeometry
 from trailnav.navigation.planner import Planner
-from trailnav.types import TRAVERSABLE, UNTRAVERSABLE, BodyMotion, CommandStatus
+from trailnav.types import UNTRAVERSABLE, BodyMotion, CommandStatus
 
 from .conftest import draw_ground_trail
 
 W, H = 640, 480
-
-
-def fork_map(
-    camera: Camera,
-    fork_m: float = 1.5,
-    left_deg: float = 25.0,
-    right_deg: float = 20.0,
-    end_m: float = 15.0,
-) -> np.ndarray:
-    """A 1 m wide trail straight ahead that forks ``fork_m`` ahead into two branches."""
-    m = draw_ground_trail(camera, W, H, 0.0, 0.0, x_end_m=fork_m + 0.3)
-    for deg in (left_deg, -right_deg):
-        t = math.tan(math.radians(deg))
-        b = draw_ground_trail(
-            camera, W, H, -t * fork_m, math.radians(deg), x_start_m=fork_m, x_end_m=end_m
-        )
-        m[b == TRAVERSABLE] = TRAVERSABLE
-    return m
+fork_map = partial(_fork_map, width=W, height=H)
 
 
 def geometry(camera: Camera, fork: ForkConfig | None = None) -> TrailGeometry:

@@ -781,3 +781,53 @@ def test_a_view_that_is_not_a_trail_never_tracks_on_cmd_vel_and_stops(ros_env) -
     assert stops and "not a trail scene for" in stops[0]["reason"], done[-3:]
     assert "no texture" in stops[0]["reason"]
     assert stops[0]["stamp"] - done[0]["stamp"] >= cfg.scene.stop_after_s - 1e-6
+
+
+def test_the_branch_parameter_and_topic_pick_the_branch_at_a_fork(ros_env, tmp_path) -> None:
+    """A Y-fork streamed at 10 Hz: ``_branch:=left`` takes the left branch; ``right`` published
+    on ~branch during the walk takes the right one from then on; text that is no intent is
+    logged and the node goes on with the intent in force."""
+    from helpers.forks import fork_image
+    from helpers.onnxtools import conv_model
+
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(240, 320))
+    name = "trailnav_fork"
+    args = ["--name", name, "--model", str(model), "--image-topic", "/fork/image_raw"]
+    proc = start_node(ros_env, [*args, "_branch:=left"])
+    pub = rospy.Publisher("/fork/image_raw", Image, queue_size=1)
+    branch = rospy.Publisher(f"/{name}/branch", String, queue_size=1, latch=True)
+    try:
+        wait_for(lambda: pub.get_num_connections() > 0 or proc.poll() is not None, 60.0, "node")
+        assert proc.poll() is None, proc.stdout.read().decode() if proc.stdout else ""
+        lis = Listener(name)
+        streamer = Streamer(pub, fork_image(320, 240), noise=1.0)  # a live camera
+
+        def taken(side: str, asked: str) -> Callable[[], bool]:
+            def cond() -> bool:
+                with lis.lock:
+                    fork = lis.status[-1].get("fork", {}) if lis.status else {}
+                return fork.get("taken") == side and fork.get("asked") == asked
+
+            return cond
+
+        try:
+            wait_for(taken("left", "left"), 30.0, "the left branch taken")
+            wait_for(lambda: branch.get_num_connections() > 0, 10.0, "the ~branch subscriber")
+            branch.publish(String(data="right"))
+            wait_for(taken("right", "right"), 30.0, "the right branch taken")
+            with lis.lock:
+                n = len(lis.status)
+            branch.publish(String(data="lft"))
+            wait_for(lambda: len(lis.status) > n + 10, 30.0, "frames after a bad intent")
+            assert taken("right", "right")()
+            assert proc.poll() is None
+        finally:
+            streamer.close()
+        with lis.lock:
+            last = dict(lis.status[-1])
+        lis.close()
+    finally:
+        stop_node(proc)
+    out = proc.stdout.read().decode() if proc.stdout else ""
+    assert "fork: 2 branches, took right (asked right)" in last["reason"]
+    assert f"/{name}/branch: 'lft' in 'lft' is not a branch" in out, out[-2000:]

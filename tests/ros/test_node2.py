@@ -113,6 +113,7 @@ def probe(env: dict[str, str], name: str, phases: list[dict], linger_s: float = 
         "image_topic": f"/{name}/image",
         "cmd_topic": f"/{name}/cmd_vel",
         "status_topic": f"/{name}/status",
+        "branch_topic": f"/{name}/branch",
         "phases": phases,
         "linger_s": linger_s,
     }
@@ -478,3 +479,39 @@ def test_a_view_that_is_not_a_trail_never_tracks_on_cmd_vel_and_stops(ros2) -> N
     stops = [s for s in done if s["status"] == "stopped"]
     assert stops and "not a trail scene for" in stops[0]["reason"], done[-3:]
     assert stops[0]["stamp"] - done[0]["stamp"] >= cfg.scene.stop_after_s - 1e-6
+
+
+def test_the_branch_parameter_and_topic_pick_the_branch_at_a_fork(ros2, tmp_path) -> None:
+    """A Y-fork: ``-p branch:=left`` takes the left branch; ``right`` on ~/branch during the
+    walk the right one; text that is no intent is logged and the intent in force kept."""
+    from tests.helpers.forks import fork_image
+
+    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(240, 320))
+    frame = tmp_path / "fork.npy"
+    np.save(frame, fork_image(320, 240))
+    name = "trailnav_fork2"
+    proc = start_node(ros2, model, name, "--ros-args", "-p", "branch:=left")
+    try:
+        phase = {"scene": "npy", "npy": str(frame), "seconds": 20, "hz": 10}
+        rec = probe(
+            ros2,
+            name,
+            [
+                {**phase, "until_processed": 15},
+                {**phase, "until_processed": 15, "branch": "right"},
+                {**phase, "until_processed": 10, "branch": "lft"},
+            ],
+        )
+    finally:
+        code, out = stop_node(proc)
+    assert code == 0, out[-2000:]
+    done = processed(rec)
+    forks = [s.get("fork", {}) for s in done]
+    first_right = next(i for i, f in enumerate(forks) if f.get("taken") == "right")
+    assert forks[5:first_right] and all(
+        f == {"branches": 2, "taken": "left", "asked": "left", "forks_passed": 0}
+        for f in forks[5:first_right]
+    ), forks[:first_right]
+    assert all(f.get("taken") == "right" for f in forks[first_right:]), forks[first_right:]
+    assert len(forks) - first_right >= 20  # right through the bad intent's phase
+    assert f"/{name}/branch: 'lft' in 'lft' is not a branch" in out, out[-2000:]

@@ -156,9 +156,10 @@ class TrailnavNode:
                 rospy.Subscriber(cfg.odom_topic, Odometry, self.core.odometry_message, queue_size=1)
             )
         if cfg.branch_topic:
-            self._extra_subs.append(
-                rospy.Subscriber(cfg.branch_topic, String, self.core.branch_message, queue_size=10)
-            )
+            on_branch = self.core.branch_message
+            sub = rospy.Subscriber(cfg.branch_topic, String, on_branch, queue_size=10)
+            self.core.branch_topic = sub.resolved_name  # in messages: the topic's full name
+            self._extra_subs.append(sub)
         self._tf: Any = None
         self._tf_listener: Any = None
         self._tf_timer: Any = None

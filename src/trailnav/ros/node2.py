@@ -308,9 +308,9 @@ class TrailnavNode2:
                 )
             )
         if cfg.branch_topic:  # reliable, volatile: as ``ros2 topic pub`` publishes
-            self.extra_subs.append(
-                node.create_subscription(String, cfg.branch_topic, self.core.branch_message, 10)
-            )
+            sub = node.create_subscription(String, cfg.branch_topic, self.core.branch_message, 10)
+            self.core.branch_topic = sub.topic_name  # in messages: the topic's full name
+            self.extra_subs.append(sub)
         self.timer = node.create_timer(1.0 / cfg.watchdog_rate_hz, self.core.watchdog)
         self._tf: Any = None
         self._tf_listener: Any = None
