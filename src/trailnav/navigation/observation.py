@@ -173,6 +173,7 @@ def observe_trail(
     tr = track_trail(
         runs, tab.left_px, tab.right_px, centre, cfg.join_tolerance_px, tab.max_start_row
     )
+
     if not tr.row_index:
         return empty_observation(w, h, stamp_s)
     split = None
@@ -188,10 +189,24 @@ def observe_trail(
             fork.min_branch_rows,
             fork.min_gap_m,
         )
-    if split is None:
+    if split is None or fork is None:
         return _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m)
+    n = len(split.branches)
     seen = [
-        _measure(cm, b, runs, tab, cfg, stamp_s, confidence, prior_width_m) for b in split.branches
+        _measure(
+            cm,
+            _own_edges(b, split.trunk_rows, i, n, tab.cols.size),
+            runs,
+            tab,
+            cfg,
+            stamp_s,
+            confidence,
+            prior_width_m,
+            n,
+            split.trunk_rows,
+            b,
+        )
+        for i, b in enumerate(split.branches)
     ]
     branches = tuple(
         _branch(o, b, split.trunk_rows, tab) for o, b in zip(seen, split.branches, strict=True)
@@ -200,6 +215,24 @@ def observe_trail(
     if not 0 <= taken < len(branches):
         raise GeometryError(f"fork: branch {taken} chosen of {len(branches)}")
     return replace(seen[taken], branches=branches, branch_index=taken)
+
+
+def _own_edges(tr: TrackedTrail, trunk_rows: int, i: int, n: int, n_cols: int) -> TrackedTrail:
+    """Branch ``i`` of ``n`` with the trunk's edges on the other branches' sides unknown.
+
+    Below the fork the trunk widens into every branch: its left edge is the leftmost
+    branch's, its right edge the rightmost's. For the leftmost branch the trunk's right edge
+    is taken as unknown (as if at the image border), so its midpoints are rebuilt from the
+    left edge and the trail's width, and likewise for the others; the fork's branches do not
+    pull the chosen one's midline to their side.
+    """
+    starts, ends = list(tr.start), list(tr.end)
+    for j in range(trunk_rows):
+        if i > 0:
+            starts[j] = 0
+        if i < n - 1:
+            ends[j] = n_cols
+    return TrackedTrail(tr.row_index, starts, ends)
 
 
 def straightest(branches: Sequence[Branch]) -> int:
@@ -252,8 +285,16 @@ def _measure(
     stamp_s: float,
     confidence: npt.NDArray[np.floating] | None,
     prior_width_m: float | None,
+    branches: int = 0,
+    first_own: int = 0,
+    spans: TrackedTrail | None = None,
 ) -> TrailObservation:
-    """The observation of the tracked rows ``tr`` (at least one)."""
+    """The observation of the tracked rows ``tr`` (at least one).
+
+    At a fork of ``branches`` branches, ``tr`` is one of them (with the trunk's edges on the
+    others' sides unknown) and its own rows start at index ``first_own`` (the trunk's are
+    before); ``spans`` is the branch as tracked, whose runs judge the fill of the ground.
+    """
     h, w = cm.shape
     n = len(tr.row_index)
     rows = _measure_rows(tr, tab, cfg, prior_width_m)
@@ -295,9 +336,20 @@ def _measure(
             n_inside = sum(tr.end) - sum(tr.start)
             pix_term = float(np.sum(cg) / max(1, n_inside))
         fill = 0.0
-        rs, st, en = runs.row_start, runs.start, runs.end
-        for k, a in tab.ground_area:
-            fill += a * sum(en[j] - st[j] for j in range(rs[k], rs[k + 1]))
+        if branches:
+            # The other branches are trails too: the fill of this branch's own runs, and of
+            # the trunk's (below the fork, shared by the branches) a share each.
+            sp = spans or tr
+            own = {
+                k: (e - s) / (1 if i >= first_own else branches)
+                for i, (k, s, e) in enumerate(zip(sp.row_index, sp.start, sp.end, strict=True))
+            }
+            for k, a in tab.ground_area:
+                fill += a * own.get(k, 0)
+        else:
+            rs, st, en = runs.row_start, runs.start, runs.end
+            for k, a in tab.ground_area:
+                fill += a * sum(en[j] - st[j] for j in range(rs[k], rs[k + 1]))
         fill_fraction = fill / tab.cols.size
         # Edges at the image border count against the confidence, except, where the ground
         # is not mostly traversable, in rows where the trail (as wide as this frame measures
