@@ -7,6 +7,7 @@ YAML value fails where it is read, not three calls later.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -35,6 +36,20 @@ Look = Literal["procedural", "photo"]
 Assets = Literal["all", "train", "heldout"]  # the split of trailnav.sim.photo's assets
 
 
+def _check_turns(name: str, turns: object, length_m: object) -> None:
+    """``turns`` is a tuple of ``(s_m, turn_rad)`` pairs, s_m on the trail, |turn| <= 90 deg."""
+    if not isinstance(turns, tuple):
+        raise ConfigError(f"expected a tuple of (s_m, turn_rad) pairs, got {turns!r}", path=name)
+    for i, pair in enumerate(turns):
+        if not (isinstance(pair, tuple) and len(pair) == 2):
+            raise ConfigError(
+                f"expected an (s_m, turn_rad) pair, got {pair!r}", path=f"{name}[{i}]"
+            )
+        hi = float(length_m) if isinstance(length_m, int | float) else None
+        check_number(f"{name}[{i}][0]", pair[0], 0.0, hi, unit="m")
+        check_number(f"{name}[{i}][1]", pair[1], -math.pi / 2, math.pi / 2, unit="rad")
+
+
 @dataclass(frozen=True)
 class TrailConfig:
     """Shape of the procedural trail.
@@ -58,6 +73,15 @@ class TrailConfig:
         min_self_distance_m: parts of the trail farther apart along it than a few widths are kept
             at least this far apart plus both half-widths (no self-crossing); the generator
             retries with derived seeds until this holds.
+        kinks: turns added to the random curvature, each ``(s_m, turn_rad)``: from arc length
+            ``s_m`` the trail turns by ``turn_rad`` (left positive) along a smooth curvature
+            bump (:func:`~trailnav.sim.trail.kink_length_m` long, at most 0.25 1/m), the random
+            curvature faded out from 1 m before the bump to 1 m after it. A fork's route has
+            one at each fork (:func:`~trailnav.sim.forks.route_network`).
+        branches: dead-end branch trails leaving this trail, each ``(s_m, turn_rad)``: a branch
+            leaves the centreline at ``s_m`` along the heading there and turns by ``turn_rad``
+            (left positive) with a kink of its own (:func:`~trailnav.sim.forks.branch_trails`
+            draws it; the garden labels it traversable).
     """
 
     length_m: float = 50.0
@@ -72,8 +96,12 @@ class TrailConfig:
     ragged_wavelength_m: float = 0.35
     sample_step_m: float = 0.05
     min_self_distance_m: float = 2.0
+    kinks: tuple[tuple[float, float], ...] = ()
+    branches: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
+        for name in ("kinks", "branches"):
+            _check_turns(name, getattr(self, name), self.length_m)
         check_fields(
             self,
             check_positive,
@@ -169,6 +197,10 @@ class SceneConfig:
             several trails in view), labelled traversable like the trail.
         natural_surfaces: garden: only unpaved trail surfaces (procedural: dirt; photo: the
             dirt, sand, gravel and rock photographs), as on meadow and forest trails.
+        forks: garden, closed loop: Y-forks along the route (0-4, at least 10 m apart, 8 m
+            from the start and the finish; fewer where they do not fit). The route takes the
+            branch the run's intent asks for (``navigation.fork.branch``), the other branch is
+            a dead end labelled traversable (:mod:`~trailnav.sim.forks`).
     """
 
     domain: Domain = "garden"
@@ -213,9 +245,21 @@ class SceneConfig:
     trail_grass_blend: float = 0.0
     side_trails: int = 0
     natural_surfaces: bool = False
+    forks: int = param(
+        0,
+        "",
+        (0, 4),
+        help="Y-forks along the route, at least 10 m apart (fewer on a short route); the route "
+        "takes the branch --branch asks for, the other is a dead end",
+    )
 
     def __post_init__(self) -> None:
         check_params(self)
+        if self.forks and (self.domain != "garden" or self.no_trail):
+            raise ConfigError(
+                "forks are branches of a garden trail; use domain garden without no_trail",
+                path="forks",
+            )
         check_number("edge_overgrowth_m", self.edge_overgrowth_m, 0.0, 0.5)
         check_number("centre_strip_fraction", self.centre_strip_fraction, 0.05, 0.8)
         check_probability("trail_grass_blend", self.trail_grass_blend)

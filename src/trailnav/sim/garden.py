@@ -8,8 +8,8 @@ of the trail, and :func:`_sections` splits the trail into stretches of one surfa
 (procedural, or real photographs in the ``photo`` look), pebbles, grass creeping in along the
 edges, object shadows and shadow bands, light varying along the trail. :class:`Backdrop` is
 the distant tree line around the garden (:func:`_backdrop`). The meadow and forest features
-(branch trails, grass over the edges, two tracks) come from :mod:`~trailnav.sim.meadow`; a
-``no_trail`` scene draws no trail at all.
+(branch trails, grass over the edges, two tracks) come from :mod:`~trailnav.sim.meadow`, a
+fork's dead-end branches from :mod:`~trailnav.sim.forks`; a ``no_trail`` scene draws no trail.
 """
 
 from __future__ import annotations
@@ -211,10 +211,11 @@ def _garden_geometry(
     seed: int,
     geo: tuple[float, float, float],
     shape: tuple[int, int],
+    branches: tuple[SideTrail, ...] = (),
 ) -> GardenGeometry:
-    """The trail mask, its branches, patches and the grass over its edges."""
+    """The trail mask, its branches (``side_trails`` and ``branches``), patches, overgrowth."""
     trav: U8 = np.zeros(shape, np.uint8)
-    sides = side_trails(trail, cfg, seed)
+    sides = side_trails(trail, cfg, seed) + branches
     if not cfg.no_trail:
         for poly in (trail.polygon(), *(st.polygon for st in sides)):  # one by one: a union
             cv2.fillPoly(trav, [_poly_px(geo, poly)], 255, cv2.LINE_AA, shift=3)

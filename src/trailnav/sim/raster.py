@@ -83,8 +83,19 @@ def _blob(
     return np.stack([cx + ca * x - sa * y, cy + sa * x + ca * y], 1)
 
 
-def _raster_geometry(trail: Trail, cfg: SceneConfig) -> tuple[float, float, float, int, int]:
+def _raster_geometry(
+    trail: Trail, cfg: SceneConfig, extra: tuple[F64, ...] = ()
+) -> tuple[float, float, float, int, int]:
+    """The ground raster around ``trail`` and the ``extra`` polygons (a fork's branches).
+
+    Returns ``(x0, y1, res, h, w)``; the extra polygons get up to 3 m of margin.
+    """
     xmin, ymin, xmax, ymax = trail.bounds(cfg.margin_m)
+    pad = min(cfg.margin_m, 3.0)
+    for poly in extra:
+        lo, hi = poly.min(0) - pad, poly.max(0) + pad
+        xmin, ymin = min(xmin, float(lo[0])), min(ymin, float(lo[1]))
+        xmax, ymax = max(xmax, float(hi[0])), max(ymax, float(hi[1]))
     res = cfg.resolution_m_px
     area = (xmax - xmin) * (ymax - ymin)
     if area / res**2 > cfg.max_raster_px:

@@ -32,6 +32,7 @@ from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
 from trailnav.sim.city import CITY_TRAIL, _city
 from trailnav.sim.config import SceneConfig
+from trailnav.sim.forks import branch_trails
 from trailnav.sim.garden import (
     _SURFACE_DETAIL,
     SURFACES,
@@ -195,7 +196,8 @@ def build_scene(
     if not isinstance(seed, int | np.integer) or seed < 0:
         raise SimError(f"build_scene.seed: expected a non-negative integer, got {seed!r}")
     seed = int(seed)
-    x0, y1, res, h, w = _raster_geometry(trail, cfg)
+    branches = branch_trails(trail) if cfg.domain == "garden" and not cfg.no_trail else ()
+    x0, y1, res, h, w = _raster_geometry(trail, cfg, tuple(b.polygon for b in branches))
     geo = (x0, y1, res)
     bounds = (x0, y1 - h * res, x0 + w * res, y1)
     look_rng = _rng(seed, 70)
@@ -210,7 +212,7 @@ def build_scene(
             sky["hor"] = tuple(float(v) for v in band)
 
     if cfg.domain == "garden":
-        gg = _garden_geometry(trail, cfg, seed, geo, (h, w))
+        gg = _garden_geometry(trail, cfg, seed, geo, (h, w), branches)
         trav = gg.trav
         occ = _place_garden_occluders(trail, cfg, seed, rgb, bounds, gg.sides)
         sections, ends = _sections(trail, _rng(seed, 20))

@@ -3,6 +3,10 @@
 World frame: x east, y north, z up, yaw counter-clockwise from east. The centreline is sampled
 every ``TrailConfig.sample_step_m``; between samples everything is linearly interpolated.
 Lateral offsets are signed, left of the direction of travel positive (REP 103).
+
+``TrailConfig.kinks`` add turns to the random curvature: smooth bumps of at most
+:data:`KINK_CURVATURE_1_M` (:func:`kink_length_m`), the random curvature faded out around them,
+so a kinked trail is as followable as any other; a fork's route turns with them.
 """
 
 from __future__ import annotations
@@ -17,10 +21,40 @@ from scipy.spatial import cKDTree
 from trailnav.errors import SimError
 from trailnav.sim.config import TrailConfig
 
-__all__ = ["Trail", "TrailProjection", "smooth_noise"]
+__all__ = ["KINK_CURVATURE_1_M", "Trail", "TrailProjection", "kink_length_m", "smooth_noise"]
 
 FloatArray = npt.NDArray[np.float64]
 _MAX_ATTEMPTS = 60
+KINK_CURVATURE_1_M = 0.25  # the largest curvature of a kink's bump (radius >= 4 m)
+_KINK_QUIET_M = 1.0  # the random curvature fades out over this distance around a kink
+
+
+def kink_length_m(turn_rad: float, max_curvature_1_m: float = KINK_CURVATURE_1_M) -> float:
+    """Length of the curvature bump that turns a trail by ``turn_rad``: at least 3 m.
+
+    The bump is ``2 turn / L * sin^2(pi (s - s0) / L)`` over ``[s0, s0 + L]``, whose largest
+    curvature ``2 |turn| / L`` stays within ``max_curvature_1_m``.
+
+    >>> round(kink_length_m(math.radians(45.0)), 2)
+    6.28
+    """
+    return max(3.0, 2.0 * abs(turn_rad) / max_curvature_1_m)
+
+
+def _with_kinks(
+    s: FloatArray, kappa: FloatArray, kinks: tuple[tuple[float, float], ...], peak: float
+) -> FloatArray:
+    """``kappa`` with each kink's bump added and the random curvature faded out around it."""
+    quiet = np.zeros_like(s)
+    bump = np.zeros_like(s)
+    for s0, turn in kinks:
+        length = kink_length_m(turn, peak)
+        u = (s - s0) / length
+        bump += np.where((u >= 0) & (u <= 1), 2.0 * turn / length * np.sin(np.pi * u) ** 2, 0.0)
+        outside = np.maximum(s0 - s, s - s0 - length)  # <= 0 on the bump
+        r = np.clip(1.0 - outside / _KINK_QUIET_M, 0.0, 1.0)
+        quiet = np.maximum(quiet, r * r * (3.0 - 2.0 * r))
+    return kappa * (1.0 - quiet) + bump
 
 
 def smooth_noise(
@@ -112,6 +146,8 @@ class Trail:
         if c.straight_start_m > 0:
             ramp = np.clip(s / c.straight_start_m, 0.0, 1.0)
             kappa *= ramp * ramp * (3.0 - 2.0 * ramp)
+        if c.kinks:
+            kappa = _with_kinks(s, kappa, c.kinks, min(KINK_CURVATURE_1_M, c.max_curvature_1_m))
         heading = np.concatenate([[0.0], np.cumsum(0.5 * (kappa[1:] + kappa[:-1]) * ds)])
         mid = 0.5 * (heading[1:] + heading[:-1])
         steps = np.stack([np.cos(mid), np.sin(mid)], 1) * ds
