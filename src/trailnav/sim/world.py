@@ -19,9 +19,9 @@ the filter's latency compensation is what the configuration says (the grid in
 A run succeeds when the body centre reaches ``run_length_m`` along the trail and stayed on the
 trail the whole way: ``|lateral offset from the centreline| <= local half-width +
 on_trail_tolerance_m`` (the smooth half-width, so a ragged edge's bumps neither help nor hurt).
-It fails when the body leaves the trail (``left_trail``), makes less than ``stuck_min_progress_m``
-of progress in ``stuck_window_s`` (``stuck``, e.g. stopped after losing the trail), or exceeds
-``timeout_factor`` times the nominal time (``timeout``).
+It fails when the body leaves the trail (``left_trail``; ``wrong_branch`` onto a fork's decoy),
+makes less than ``stuck_min_progress_m`` of progress in ``stuck_window_s`` (``stuck``, e.g.
+stopped after losing the trail), or exceeds ``timeout_factor`` times the nominal time (``timeout``).
 """
 
 from __future__ import annotations
@@ -51,6 +51,7 @@ from trailnav.navigation.pipeline import NavigationPipeline, PipelineOutput, Seg
 from trailnav.navigation.planner import PlannerOutput
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.faults import FaultConfig, FaultInjector
+from trailnav.sim.forks import TrailNetwork, route_network
 from trailnav.sim.perception import FaultySegmenter, OracleSegmenter
 from trailnav.sim.renderer import Rendered, Renderer
 from trailnav.sim.robot import Robot, RobotConfig, RobotState
@@ -64,6 +65,7 @@ __all__ = [
     "FrameRecord",
     "RunResult",
     "run_closed_loop",
+    "run_network",
 ]
 
 # Trail kept beyond the finish line, so the camera still sees trail when the run ends.
@@ -150,7 +152,7 @@ class RunResult:
 
     seed: int
     success: bool
-    outcome: str  # success | left_trail | stuck | timeout
+    outcome: str  # success | left_trail | wrong_branch | stuck | timeout
     distance_m: float
     time_s: float
     mean_abs_lateral_m: float
@@ -269,6 +271,19 @@ def _frame_record(
     return FrameRecord(cap.t_s, cap.pose, trail, camera, cap.rendered, class_map, faults, planner)
 
 
+def run_network(
+    seed: int,
+    loop: ClosedLoopConfig,
+    nav: NavigationConfig,
+    trail_cfg: TrailConfig | None = None,
+    scene_cfg: SceneConfig | None = None,
+) -> TrailNetwork:
+    """The route and forks that :func:`run_closed_loop` with these arguments runs on."""
+    trail_cfg = replace(trail_cfg or TrailConfig(), length_m=loop.run_length_m + _TRAIL_MARGIN_M)
+    scene = scene_cfg or SceneConfig()
+    return route_network(seed, trail_cfg, scene, nav.fork.intent, loop.run_length_m)
+
+
 def run_closed_loop(
     seed: int,
     loop: ClosedLoopConfig,
@@ -312,13 +327,12 @@ def run_closed_loop(
             "closed loop: faults are drawn on the rendered labels (oracle perception); "
             "give either faults or a segmenter"
         )
-    trail_cfg = trail_cfg or TrailConfig()
-    trail_cfg = replace(trail_cfg, length_m=loop.run_length_m + _TRAIL_MARGIN_M)
     scene_cfg = scene_cfg or SceneConfig()
     robot_cfg = robot_cfg or RobotConfig()
     rng = np.random.default_rng([seed, 1])
 
-    trail = Trail(trail_cfg, seed)
+    network = run_network(seed, loop, nav, trail_cfg, scene_cfg)
+    trail = network.route
     want_rgb = segmenter is not None or record is not None
     scene = build_scene(trail, scene_cfg, seed, rgb=want_rgb)
     camera = Camera.from_config(nav.camera).scaled_to(loop.render_width_px, loop.render_height_px)
@@ -334,9 +348,7 @@ def run_closed_loop(
         oracle = OracleSegmenter()
         segmenter = oracle if injector is None else FaultySegmenter(oracle, injector)
     t = 0.0
-    # Simulated time stands still while a frame is processed: ``latency_s`` is the delay.
-    # The ground-truth perception sees no camera image: the scene check judges its class
-    # maps only.
+    # The oracle sees no camera image: the scene check judges its class maps only.
     pipeline = NavigationPipeline(
         segmenter, nav, clock=lambda: t, camera=camera, image_checks=not truth, pixel=pixel
     )
@@ -371,6 +383,7 @@ def run_closed_loop(
     s_now = 0.0
     steps = round(period / loop.dt_s)
     check_every = max(1, steps // 5)  # on-trail check 5x per perception frame
+    tol = loop.on_trail_tolerance_m
 
     step_i = 0
     while t < t_max:
@@ -403,9 +416,8 @@ def run_closed_loop(
         s_now, lat, heading, half_width = tracker.query(st.x, st.y)
         lat_abs.append(abs(lat))
         head_abs.append(abs(_wrap(st.yaw - heading)))
-        limit = half_width + loop.on_trail_tolerance_m
-        if abs(lat) > limit:
-            outcome = "left_trail"
+        if abs(lat) > half_width + tol:
+            outcome = network.off_route_outcome(st.x, st.y, tol)
             break
         if s_now >= loop.run_length_m:
             outcome = "success"
