@@ -12,6 +12,31 @@ def test_wilson_interval_matches_reference_values(k, n, lo, hi):
     assert a == pytest.approx(lo, abs=1e-3) and b == pytest.approx(hi, abs=1e-3)
 
 
+def test_every_summary_group_has_its_wrong_branch_rate():
+    from trailnav.experiments.grid import Cell, markdown_table, summarise
+    from trailnav.sim.world import RunResult
+
+    def run(seed, outcome):
+        return RunResult(
+            seed, outcome == "success", outcome, 5.0, 9.0, 0.1, 0.3, 0.05, 1.0, 0, 36, 0
+        )
+
+    outcomes = {"improved": ["success", "wrong_branch", "left_trail", "wrong_branch"]}
+    outcomes["paper"] = ["success", "stuck", "left_trail", "timeout"]
+    results = [
+        (Cell("oracle", f, 0.6, i), run(i, o))
+        for f, os in outcomes.items()
+        for i, o in enumerate(os)
+    ]
+    rows = {r["filter"]: r for r in summarise(results)}
+    assert rows["improved"]["wrong_branch_rate"] == 0.5
+    assert rows["paper"]["wrong_branch_rate"] == 0.0
+    assert rows["improved"]["outcomes"]["wrong_branch"] == 2
+    lines = markdown_table(list(rows.values())).splitlines()
+    assert lines[0].split("|")[-3].strip() == "wrong branch"
+    assert [line.split("|")[-3].strip() for line in lines[2:]] == ["50.0 %", "0.0 %"]
+
+
 def test_run_grid_cache_resumes_an_interrupted_grid(tmp_path):
     """Finished runs are read back, a torn last line is ignored, only the rest is run."""
     from dataclasses import replace

@@ -24,7 +24,11 @@ def wilson_interval(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
 
 
 def summarise(results: Iterable[tuple[Any, RunResult]]) -> list[dict[str, Any]]:
-    """One row per (perception, filter, speed) group."""
+    """One row per (perception, filter, speed) group.
+
+    ``wrong_branch_rate`` is the fraction of the group's trails whose run ended on a fork's
+    decoy (``wrong_branch``; 0 on trails without forks).
+    """
     groups: dict[tuple[str, str, float], list[RunResult]] = {}
     for cell, res in results:
         groups.setdefault((cell.perception, cell.filter, cell.speed_m_s), []).append(res)
@@ -47,6 +51,7 @@ def summarise(results: Iterable[tuple[Any, RunResult]]) -> list[dict[str, Any]]:
                 "mean_abs_heading_rad": sum(r.mean_abs_heading_rad for r in rs) / len(rs),
                 "yaw_jerk_rms_rad_s2": sum(r.yaw_jerk_rms_rad_s2 for r in rs) / len(rs),
                 "time_lost_s": sum(r.time_lost_s for r in rs) / len(rs),
+                "wrong_branch_rate": sum(r.outcome == "wrong_branch" for r in rs) / len(rs),
                 "outcomes": {
                     o: sum(r.outcome == o for r in rs) for o in sorted({r.outcome for r in rs})
                 },
@@ -60,8 +65,8 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     head = (
         "| perception | filter | speed (m/s) | trails | success | 95 % CI | distance (m) "
         "| mean abs lat (m) | max abs lat (m) | mean abs heading (deg) | yaw jerk (rad/s²) "
-        "| time lost (s) | failures |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "| time lost (s) | wrong branch | failures |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in rows:
@@ -72,7 +77,8 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
             f"| {100 * r['ci95'][0]:.1f}-{100 * r['ci95'][1]:.1f} % "
             f"| {r['mean_distance_m']:.1f} | {r['mean_abs_lateral_m']:.3f} "
             f"| {r['max_abs_lateral_m']:.3f} | {math.degrees(r['mean_abs_heading_rad']):.1f} "
-            f"| {r['yaw_jerk_rms_rad_s2']:.2f} | {r['time_lost_s']:.2f} | {fails} |"
+            f"| {r['yaw_jerk_rms_rad_s2']:.2f} | {r['time_lost_s']:.2f} "
+            f"| {100 * r['wrong_branch_rate']:.1f} % | {fails} |"
         )
     return head + "\n".join(lines) + "\n"
 
