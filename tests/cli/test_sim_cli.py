@@ -226,3 +226,40 @@ def test_a_flag_value_of_the_wrong_type_is_a_usage_error(tmp_path, capsys):
 def test_negative_workers_flag_is_refused(tmp_path, capsys):
     assert main(["sim", "--workers", "-1", "--trails", "1", "--out", str(tmp_path / "o")]) == 1
     assert "workers: expected an integer >= 0" in capsys.readouterr().err
+
+
+def test_sim_forks_and_branch_reach_every_run_and_the_summary_counts_wrong_branches(tmp_path):
+    import yaml
+
+    out = tmp_path / "forks"
+    rc = main(
+        [
+            "sim", "--forks", "2", "--branch", "route:left,right", "--length", "20",
+            "--trails", "3", "--speeds", "0.6", "--filters", "improved", "--out", str(out),
+            "--quiet", "--workers", "1",
+        ]
+    )  # fmt: skip
+    assert rc == 0
+    saved = yaml.safe_load((out / "config.yaml").read_text())
+    assert saved["scene"]["forks"] == 2
+    assert saved["navigation"]["fork"]["branch"] == "route:left,right"
+    (group,) = json.loads((out / "summary.json").read_text())["groups"]
+    with (out / "runs.csv").open() as fh:
+        runs = list(csv.DictReader(fh))
+    wrong = sum(r["outcome"] == "wrong_branch" for r in runs)
+    assert group["wrong_branch_rate"] == wrong / len(runs) == wrong / group["trails"]
+    head, _, row = (out / "summary.md").read_text().splitlines()[:3]
+    assert "| wrong branch |" in head
+    assert f"| {100 * group['wrong_branch_rate']:.1f} % |" in row
+
+
+def test_sim_refuses_a_heading_intent_and_too_many_forks(tmp_path, capsys):
+    args = ["sim", "--trails", "1", "--out", str(tmp_path / "o")]
+    assert main([*args, "--branch", "heading:30"]) == 1
+    err = capsys.readouterr().err
+    assert "--branch 'heading:30'" in err and "left, right, straight or route" in err
+    assert main([*args, "--forks", "5"]) == 1
+    assert "--forks: expected an integer in [0, 4]" in capsys.readouterr().err
+    assert main([*args, "--branch", "up"]) == 1
+    assert "branch: 'up' in 'up' is not a branch" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

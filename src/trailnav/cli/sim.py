@@ -21,6 +21,9 @@ examples:
   trailnav sim --speeds 0.6 --filters paper improved --trails 50 --out runs/filters
   trailnav sim --video run.mp4 --seed 3 --speeds 0.6 --filters improved --perception oracle+faults
   trailnav sim --look photo --assets heldout --trails 20 --out runs/heldout   # real photographs
+  # trails that fork: the route takes the left branch at every fork, the right one a dead end
+  trailnav sim --forks 2 --branch left --trails 20 --out runs/forks
+  trailnav sim --forks 3 --branch route:left,straight,right --trails 20 --out runs/route
   # one walk recorded as a robot records it (ROS 2 MCAP: camera, CameraInfo, odometry, TF)
   trailnav sim --perception oracle --look photo --assets heldout --seed 7 --trails 1 \\
       --speeds 0.6 --record walk.mcap
@@ -46,6 +49,13 @@ SIM_FLAGS = FieldFlags(
     FieldFlag("--look", "scene.look"),
     FieldFlag("--assets", "scene.assets"),
     FieldFlag("--site", "scene.site", metavar="N"),
+    FieldFlag("--forks", "scene.forks", metavar="N"),
+    FieldFlag(
+        "--branch",
+        "navigation.fork.branch",
+        metavar="SPEC",
+        note="the simulator: not heading:DEG; ",
+    ),
     FieldFlag("--length", "loop.run_length_m"),
     FieldFlag("--hz", "loop.perception_hz"),
     FieldFlag("--latency", "loop.latency_s"),
@@ -94,9 +104,11 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
     """ExperimentConfig from --config and the flags (flags win), checked by its fields."""
     from trailnav.config import PixelGeometryConfig
     from trailnav.experiments.grid import ExperimentConfig, load_experiment
+    from trailnav.sim.forks import check_sim_intent
 
     cfg = load_experiment(args.config) if args.config else ExperimentConfig()
     cfg = SIM_FLAGS.apply(cfg, args)
+    check_sim_intent(cfg.navigation.fork.intent, "--branch")
     if args.geometry == "pixel":
         cfg = replace(cfg, pixel_geometry=cfg.pixel_geometry or PixelGeometryConfig())
     elif args.geometry == "metric":
