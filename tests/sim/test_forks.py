@@ -20,6 +20,7 @@ from trailnav.sim.forks import (
     fork_places,
     route_network,
 )
+from trailnav.sim.preview import FORK_CASES, render_meadow_preview
 from trailnav.sim.scene import build_scene
 from trailnav.sim.trail import Trail, kink_length_m
 from trailnav.sim.world import ClosedLoopConfig, run_closed_loop, run_network
@@ -246,3 +247,12 @@ def test_heading_intents_and_bad_fork_settings_are_refused():
     with pytest.raises(SimError, match="TrailConfig.kinks"):
         _network(0, "left", 1, replace(TRAIL, kinks=((5.0, 0.2),)))
     assert _network(0, "heading:30", 0).forks == ()  # no forks: nothing to place
+
+
+def test_smoke_fork_preview(tmp_path):
+    out = tmp_path / "forks.png"
+    sheet = render_meadow_preview(str(out), FORK_CASES, width_px=64, height_px=48)
+    assert sheet.shape == (48, 256, 3) and out.is_file()
+    for case in FORK_CASES:  # the camera stands before the fork, the route the case's branch
+        (fork,) = route_network(case.seed, case.trail, case.scene, parse_intent(case.branch)).forks
+        assert fork.route_side == case.branch and fork.s_m + case.s_m > 0

@@ -4,7 +4,8 @@
 :func:`render_meadow_preview` writes ``docs/images/sim_meadow.png``: a worn narrow trail with
 grass over its edges, a trail the colour of the dry grass beside it, a two-track trail, a
 trail seen from beside it at an angle, a fork, and ground with no trail, each beside its
-labels in the paper's colours (:func:`colorize_labels`).
+labels in the paper's colours (:func:`colorize_labels`). It draws :data:`FORK_CASES` too:
+routes with Y-forks (:mod:`~trailnav.sim.forks`), seen from before the fork.
 """
 
 from __future__ import annotations
@@ -17,8 +18,10 @@ import numpy as np
 
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig
+from trailnav.config.forks import parse_intent
 from trailnav.sim.city import CITY_TRAIL
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig
+from trailnav.sim.forks import route_network
 from trailnav.sim.meadow import side_trails
 from trailnav.sim.raster import U8
 from trailnav.sim.renderer import Renderer
@@ -27,6 +30,7 @@ from trailnav.sim.trail import Trail
 from trailnav.types import CLASS_COLORS_RGB
 
 __all__ = [
+    "FORK_CASES",
     "MEADOW_CASES",
     "PreviewCase",
     "colorize_labels",
@@ -47,10 +51,12 @@ class PreviewCase:
         trail: the trail's configuration.
         scene: the scene's configuration.
         seed: trail and scene seed.
-        s_m: arc length of the camera (a fork's cell stands 3 m before the branch).
+        s_m: arc length of the camera; negative: this far before the first fork (``forks``)
+            or branch trail (``side_trails``).
         lateral_m: offset from the centreline, left positive.
         yaw_deg: the camera's turn away from the trail's direction.
         height_m, pitch_deg: the camera's mount.
+        branch: the intent that picks the route at the forks of ``scene.forks``.
     """
 
     name: str
@@ -62,6 +68,7 @@ class PreviewCase:
     yaw_deg: float = 0.0
     height_m: float = 0.5
     pitch_deg: float = 15.0
+    branch: str = ""
 
 
 MEADOW_CASES = (
@@ -92,6 +99,29 @@ MEADOW_CASES = (
     PreviewCase("a fork", _NARROW, replace(_MEADOW, side_trails=1), seed=6, s_m=-3.0),
     PreviewCase("no trail", _NARROW, replace(_MEADOW, no_trail=True), seed=9, height_m=0.9),
 )
+_FORKED = replace(_NARROW, length_m=40.0)
+FORK_CASES = (
+    PreviewCase(
+        "a Y-fork: the route goes left",
+        _FORKED,
+        replace(_MEADOW, forks=1),
+        6,
+        -2.5,
+        branch="left",
+        height_m=0.6,
+        pitch_deg=20.0,
+    ),
+    PreviewCase(
+        "a Y-fork: the route goes right",
+        _FORKED,
+        replace(_MEADOW, forks=1),
+        6,
+        -2.5,
+        branch="right",
+        height_m=0.6,
+        pitch_deg=20.0,
+    ),
+)
 
 
 def render_meadow_preview(
@@ -103,11 +133,15 @@ def render_meadow_preview(
     """Write the sheet (two cells a row, each frame beside its labels) and return it as RGB."""
     cells = []
     for c in cases:
-        trail = Trail(c.trail, c.seed)
+        network = route_network(c.seed, c.trail, c.scene, parse_intent(c.branch))
+        trail = network.route
         scene = build_scene(trail, c.scene, c.seed)
         s = c.s_m
-        if s < 0:  # before the first branch
-            s = side_trails(trail, c.scene, c.seed)[0].s_branch_m + s
+        if s < 0:  # before the first fork or branch
+            if network.forks:
+                s += network.forks[0].s_m
+            else:
+                s += side_trails(trail, c.scene, c.seed)[0].s_branch_m
         cam = Camera.from_config(CameraConfig(height_m=c.height_m, pitch_deg=c.pitch_deg))
         r = Renderer(scene, cam, RenderConfig(width_px=width_px, height_px=height_px))
         x, y, yaw = trail.pose_at(s, c.lateral_m)
