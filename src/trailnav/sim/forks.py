@@ -38,7 +38,7 @@ from scipy.spatial import cKDTree
 from trailnav.config.forks import BranchIntent, Choice
 from trailnav.errors import SimError
 from trailnav.sim.config import SceneConfig, TrailConfig
-from trailnav.sim.meadow import SideTrail
+from trailnav.sim.meadow import SideTrail, branch_config
 from trailnav.sim.raster import _rng
 from trailnav.sim.trail import Trail
 
@@ -57,7 +57,6 @@ FORK_MARGIN_M = 8.0  # forks lie at least this far from the start and from the f
 FORK_SPACING_M = 10.0  # and at least this far apart
 _ANGLE_DEG = (20.0, 70.0)  # total angle between the two branches
 _STRAIGHT_DEG = 5.0  # a straight route turns by at most this
-_DECOY_LENGTH_M = (8.0, 20.0)
 _GAP_M = 0.3  # ground kept between a decoy and the route beyond where they part
 _PARTED_BEFORE_END_M = 4.0  # a decoy parts from the route at least this far before its end
 _DECOY_ATTEMPTS = 20
@@ -182,7 +181,6 @@ def _turns(rng: np.random.Generator, choice: Choice | None) -> tuple[float, floa
 
 def _decoy(trail: Trail, i: int, s_m: float, turn: float, avoid: list[SideTrail]) -> SideTrail:
     """The dead-end branch ``i`` of ``trail``: clear of the trail beyond where they part."""
-    main = trail.cfg
     x, y, yaw = trail.pose_at(s_m)
     c, s = math.cos(yaw), math.sin(yaw)
     rot = np.array([[c, -s], [s, c]])
@@ -191,17 +189,7 @@ def _decoy(trail: Trail, i: int, s_m: float, turn: float, avoid: list[SideTrail]
     route_tree = cKDTree(trail.xy)
     for attempt in range(_DECOY_ATTEMPTS):
         rng = _rng(trail.seed, 99, 1, i, attempt)
-        w_max = max(main.max_width_m * rng.uniform(0.6, 1.0), main.min_width_m)
-        tc = TrailConfig(
-            length_m=rng.uniform(*_DECOY_LENGTH_M),
-            min_width_m=min(main.min_width_m, w_max),
-            max_width_m=w_max,
-            raggedness_m=main.raggedness_m,
-            curvature_std_1_m=main.curvature_std_1_m,
-            max_curvature_1_m=main.max_curvature_1_m,
-            straight_start_m=1.0,
-            kinks=((0.0, turn),),
-        )
+        tc = branch_config(trail.cfg, rng, kinks=((0.0, turn),))
         st = Trail(tc, seed=int(rng.integers(0, 2**31 - 1)))
         xy = st.xy @ rot.T + shift
         half = np.maximum(st.half_width_left_m, st.half_width_right_m)

@@ -31,7 +31,7 @@ from trailnav.sim.config import SceneConfig, TrailConfig
 from trailnav.sim.raster import F64, U8, _rng
 from trailnav.sim.trail import Trail, smooth_noise
 
-__all__ = ["SideTrail", "centre_strip", "overgrowth", "side_trails"]
+__all__ = ["SideTrail", "branch_config", "centre_strip", "overgrowth", "side_trails"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +51,23 @@ class SideTrail:
     s_branch_m: float
 
 
+def branch_config(
+    main: TrailConfig, rng: np.random.Generator, kinks: tuple[tuple[float, float], ...] = ()
+) -> TrailConfig:
+    """A branch trail of ``main``: 8-20 m, at most its width, its raggedness and curvature."""
+    w_max = max(main.max_width_m * rng.uniform(0.6, 1.0), main.min_width_m)
+    return TrailConfig(
+        length_m=rng.uniform(8.0, 20.0),
+        min_width_m=min(main.min_width_m, w_max),
+        max_width_m=w_max,
+        raggedness_m=main.raggedness_m,
+        curvature_std_1_m=main.curvature_std_1_m,
+        max_curvature_1_m=main.max_curvature_1_m,
+        straight_start_m=1.0,
+        kinks=kinks,
+    )
+
+
 def side_trails(trail: Trail, cfg: SceneConfig, seed: int) -> tuple[SideTrail, ...]:
     """The branch trails of a scene (none without ``cfg.side_trails`` or with ``no_trail``)."""
     if cfg.no_trail or cfg.side_trails == 0 or cfg.domain != "garden":
@@ -61,17 +78,7 @@ def side_trails(trail: Trail, cfg: SceneConfig, seed: int) -> tuple[SideTrail, .
     for _ in range(cfg.side_trails):
         s_b = rng.uniform(min(3.0, 0.2 * trail.length_m), 0.85 * trail.length_m)
         turn = (1.0 if rng.random() < 0.5 else -1.0) * math.radians(rng.uniform(25.0, 80.0))
-        w_max = max(main.max_width_m * rng.uniform(0.6, 1.0), main.min_width_m)
-        tc = TrailConfig(
-            length_m=rng.uniform(8.0, 20.0),
-            min_width_m=min(main.min_width_m, w_max),
-            max_width_m=w_max,
-            raggedness_m=main.raggedness_m,
-            curvature_std_1_m=main.curvature_std_1_m,
-            max_curvature_1_m=main.max_curvature_1_m,
-            straight_start_m=1.0,
-        )
-        st = Trail(tc, seed=int(rng.integers(0, 2**31 - 1)))
+        st = Trail(branch_config(main, rng), seed=int(rng.integers(0, 2**31 - 1)))
         x, y, yaw = trail.pose_at(s_b)
         c, s = math.cos(yaw + turn), math.sin(yaw + turn)
         rot = np.array([[c, -s], [s, c]])

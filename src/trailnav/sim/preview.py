@@ -100,27 +100,18 @@ MEADOW_CASES = (
     PreviewCase("no trail", _NARROW, replace(_MEADOW, no_trail=True), seed=9, height_m=0.9),
 )
 _FORKED = replace(_NARROW, length_m=40.0)
-FORK_CASES = (
+FORK_CASES = tuple(
     PreviewCase(
-        "a Y-fork: the route goes left",
+        f"a Y-fork: the route goes {branch}",
         _FORKED,
         replace(_MEADOW, forks=1),
-        6,
-        -2.5,
-        branch="left",
+        seed=6,
+        s_m=-2.5,
         height_m=0.6,
         pitch_deg=20.0,
-    ),
-    PreviewCase(
-        "a Y-fork: the route goes right",
-        _FORKED,
-        replace(_MEADOW, forks=1),
-        6,
-        -2.5,
-        branch="right",
-        height_m=0.6,
-        pitch_deg=20.0,
-    ),
+        branch=branch,
+    )
+    for branch in ("left", "right")
 )
 
 
