@@ -257,7 +257,10 @@ def test_sim_refuses_a_heading_intent_and_too_many_forks(tmp_path, capsys):
     args = ["sim", "--trails", "1", "--out", str(tmp_path / "o")]
     assert main([*args, "--branch", "heading:30"]) == 1
     err = capsys.readouterr().err
-    assert "--branch 'heading:30'" in err and "left, right, straight or route" in err
+    assert (
+        "--branch (navigation.fork.branch) 'heading:30'" in err
+        and "left, right, straight or route" in err
+    )
     assert main([*args, "--forks", "5"]) == 1
     assert "--forks: expected an integer in [0, 4]" in capsys.readouterr().err
     assert main([*args, "--branch", "up"]) == 1

@@ -108,7 +108,7 @@ def experiment_from_args(args: argparse.Namespace) -> Any:
 
     cfg = load_experiment(args.config) if args.config else ExperimentConfig()
     cfg = SIM_FLAGS.apply(cfg, args)
-    check_sim_intent(cfg.navigation.fork.intent, "--branch")
+    check_sim_intent(cfg.navigation.fork.intent, "--branch (navigation.fork.branch)")
     if args.geometry == "pixel":
         cfg = replace(cfg, pixel_geometry=cfg.pixel_geometry or PixelGeometryConfig())
     elif args.geometry == "metric":
