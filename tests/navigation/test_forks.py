@@ -98,9 +98,9 @@ def test_the_command_says_which_branch_was_taken_and_why(camera: Camera) -> None
     assert "fork: 2 branches, took left (asked left)" in out.command.reason
     right = walk(planner(camera, "right"), [fork] * 10)
     assert right.fork.taken == "right"
-    # the path followed leans into the branch taken, and the robot steps towards it
+    # the path followed leans into the branch taken, and the robot turns into it
     assert out.estimate.heading_error_rad > 0.05 > -0.02 > right.estimate.heading_error_rad
-    assert out.command.vy > 0.05 and right.command.vy < -0.05
+    assert out.command.yaw_rate > 0.1 and right.command.yaw_rate < -0.1
 
 
 def test_without_an_intent_the_straightest_branch_slowly_and_degraded(camera: Camera) -> None:
