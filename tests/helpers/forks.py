@@ -24,14 +24,23 @@ def fork_map(
     left_deg: float = 25.0,
     right_deg: float = 20.0,
     end_m: float = 15.0,
+    trail_width_m: float = 1.0,
 ) -> np.ndarray:
-    """A 1 m wide trail straight ahead that forks ``fork_m`` ahead into two branches, leading
+    """A trail straight ahead that forks ``fork_m`` ahead into two branches as wide, leading
     ``left_deg`` to the left and ``right_deg`` to the right up to ``end_m`` ahead."""
-    m = draw_ground_trail(camera, width, height, 0.0, 0.0, x_end_m=fork_m + 0.3)
+    w = trail_width_m
+    m = draw_ground_trail(camera, width, height, 0.0, 0.0, trail_width_m=w, x_end_m=fork_m + 0.3)
     for deg in (left_deg, -right_deg):
         t = math.tan(math.radians(deg))
         b = draw_ground_trail(
-            camera, width, height, -t * fork_m, math.radians(deg), x_start_m=fork_m, x_end_m=end_m
+            camera,
+            width,
+            height,
+            -t * fork_m,
+            math.radians(deg),
+            trail_width_m=w,
+            x_start_m=fork_m,
+            x_end_m=end_m,
         )
         m[b == TRAVERSABLE] = TRAVERSABLE
     return m

@@ -154,3 +154,24 @@ def test_a_bad_intent_is_refused_naming_where_and_the_old_one_kept(camera: Camer
         ForkConfig(branch="heading:north")
     with pytest.raises(ConfigError, match="route:"):
         NavigationConfig(fork=ForkConfig(branch="route:"))
+
+
+def test_a_wide_junction_met_on_a_trail_is_a_fork_not_a_field(camera: Camera) -> None:
+    """Two 1.6 m wide branches leaving 0.8 m ahead fill 78 % of the ground: met on the
+    trail, the fill counts the branch taken and its share of the trunk; seen cold (no trail
+    before it, as a meadow called traversable and split by a bush) it is doubted as before."""
+    junction = fork_map(camera, fork_m=0.8, left_deg=30.0, right_deg=30.0, trail_width_m=1.6)
+    cold = planner(camera, "left").step(junction, 0.0, BodyMotion(0.5, 0.0, 0.0))
+    assert len(cold.observation.branches) == 2
+    assert cold.observation.plausibility < 0.6
+    assert "traversable 78 % of the ground" in cold.observation.implausible
+    p = planner(camera, "left")
+    walk(p, [draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=1.6)] * 5)
+    warm = p.step(junction, 0.5, BodyMotion(0.5, 0.0, 0.0))
+    assert len(warm.observation.branches) == 2 and warm.observation.plausibility == 1.0
+    # the trail seen last 3.5 m walked ago (trail_memory_m: 3 m): doubted again
+    p = planner(camera, "left")
+    walk(p, [draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=1.6)] * 5)
+    walk(p, [np.full((H, W), UNTRAVERSABLE, np.uint8)] * 70, t0=0.5)  # 7 s at 0.5 m/s
+    late = p.step(junction, 7.5, BodyMotion(0.5, 0.0, 0.0))
+    assert late.observation.plausibility < 0.6

@@ -120,6 +120,10 @@ class ForkConfig:
             view, is at least this wide (less: ruts or a trail's ragged middle).
         no_intent_speed_fraction: with no intent, the straightest branch at this fraction of
             the speed (status ``degraded``, reason "fork").
+        trail_memory_m: a fork is met on a trail when, within this distance walked before it
+            was first seen, a frame showed a trail with nothing implausible; near such a fork
+            the fill of the ground counts the branch taken and its share of the trunk (where
+            a trail widens into two, its junction fills much of the ground).
         passed_after_m: a fork is passed when it has not been seen for this distance walked;
             the route's next choice applies from then on.
     """
@@ -133,6 +137,9 @@ class ForkConfig:
     )
     no_intent_speed_fraction: float = param(
         0.5, "", (0.0, 1.0), lo_open=True, help="speed at a fork without an intent"
+    )
+    trail_memory_m: float = param(
+        3.0, "m", (0.0, 20.0), help="a fork seen this soon after a plausible trail is met on it"
     )
     passed_after_m: float = param(
         1.5, "m", (0.1, 20.0), help="distance walked without seeing the fork: passed"

@@ -97,6 +97,8 @@ class ForkStage:
         self._stamp: float | None = None
         self._since_fork_m: float | None = None  # walked since a fork was last seen
         self._status = ForkStatus()
+        self._since_trail_m: float | None = None  # walked since a frame showed a trail, plausibly
+        self._fork_on_trail = False  # the fork near was met on such a trail
 
     def set_intent(self, text: str, where: str = "branch") -> None:
         """Take ``text`` as the intent from now on; a route starts again at its first choice.
@@ -136,11 +138,16 @@ class ForkStage:
         if self._stamp is not None and stamp_s > self._stamp:
             dt = stamp_s - self._stamp
             self.yaw_rad = _wrap(self.yaw_rad + motion.yaw_rate_rad_s * dt)
+            walked = math.hypot(motion.vx_m_s, motion.vy_m_s) * dt
             if self._since_fork_m is not None:
-                self._since_fork_m += math.hypot(motion.vx_m_s, motion.vy_m_s) * dt
+                self._since_fork_m += walked
+            if self._since_trail_m is not None:
+                self._since_trail_m += walked
         self._stamp = stamp_s
         if obs is not None and obs.branches:
             n = len(obs.branches)
+            if self._since_fork_m is None:
+                self._fork_on_trail = self._on_trail
             self._since_fork_m = 0.0
             self._status = ForkStatus(
                 n, branch_name(obs.branch_index, n), self.choice, self.fork_index
@@ -149,6 +156,29 @@ class ForkStage:
             self._since_fork_m = None
             self.fork_index += 1
             self._status = ForkStatus(fork_index=self.fork_index)
+        if obs is not None and not obs.branches and obs.found and obs.plausibility >= 1.0:
+            self._since_trail_m = 0.0
+
+    @property
+    def _on_trail(self) -> bool:
+        """A frame without a fork showed a trail, plausibly, within ``trail_memory_m``."""
+        return self._since_trail_m is not None and self._since_trail_m <= self.cfg.trail_memory_m
+
+    @property
+    def shares_trunk(self) -> bool:
+        """Whether the next frame is judged as near a fork met on a trail.
+
+        Where the trail widens into a fork's branches, its trunk fills much of the ground,
+        and past the fork the other branch runs beside: while a fork is near (or would be
+        one in the next frame), the geometry counts only the tracked runs, and a share of the
+        trunk to each branch, in the fill of the ground, as long as the fork was first seen
+        on a trail that looked like one (nothing implausible) within ``trail_memory_m``
+        walked. A meadow called traversable that a bush splits into two "branches" is not met
+        that way, and is doubted as before.
+        """
+        if self._since_fork_m is not None:
+            return self._fork_on_trail
+        return self._on_trail
 
     @property
     def status(self) -> ForkStatus:

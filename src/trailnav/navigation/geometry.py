@@ -119,8 +119,9 @@ class TrailGeometry:
         stamp_s: float = 0.0,
         confidence: npt.NDArray[np.floating] | None = None,
         choose: Callable[[tuple[Branch, ...]], int] | None = None,
+        shares_trunk: bool = False,
     ) -> TrailObservation:
-        """Measure the trail in ``class_map``; see :func:`observe_trail` (``choose``: its).
+        """Measure the trail in ``class_map``; see :func:`observe_trail` (its arguments).
 
         Raises:
             GeometryError: bad class map or confidence map.
@@ -144,6 +145,7 @@ class TrailGeometry:
             prior_width_m=self.width_m,
             fork=self.fork,
             choose=choose,
+            shares_trunk=shares_trunk,
             _tables=tab,
         )
         if obs.found and obs.width_m > 0:

@@ -129,6 +129,7 @@ def observe_trail(
     prior_width_m: float | None = None,
     fork: ForkConfig | None = None,
     choose: Callable[[tuple[Branch, ...]], int] | None = None,
+    shares_trunk: bool = False,
     _tables: _SizeTables | None = None,
 ) -> TrailObservation:
     """Find the trail in a class map of any resolution and measure it.
@@ -146,6 +147,10 @@ def observe_trail(
             looked for (the run overlapping the trail most is followed).
         choose: at a fork, the index of the branch to take among the measured branches
             (left to right); None: :func:`straightest`.
+        shares_trunk: a fork is near, met on a trail: the fill of the ground counts the
+            tracked runs only (a branch beside is a trail too) and, at the fork, each branch's
+            own runs and a share of the trunk's (the trunk widens into the branches); False:
+            every traversable run, as without a fork.
 
     Returns:
         The observation; ``found`` is False (with zeros, never NaN) when there is no trail. At
@@ -190,7 +195,9 @@ def observe_trail(
             fork.min_gap_m,
         )
     if split is None or fork is None:
-        return _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m)
+        # near a fork met on a trail, the other branch beside this one is not in its fill
+        own = 1 if shares_trunk else 0
+        return _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m, own)
     n = len(split.branches)
     seen = [
         _measure(
@@ -202,7 +209,7 @@ def observe_trail(
             stamp_s,
             confidence,
             prior_width_m,
-            n,
+            n if shares_trunk else 0,
             split.trunk_rows,
             b,
         )

@@ -181,7 +181,9 @@ class Planner:
             return self._no_scene(stamp_s, motion, not_a_scene)
         self._no_scene_since = None
         try:
-            obs = self.geometry.observe(class_map, stamp_s, confidence, self.forks.choose)
+            obs = self.geometry.observe(
+                class_map, stamp_s, confidence, self.forks.choose, self.forks.shares_trunk
+            )
         except TrailnavError as err:
             self.filter.update(None, stamp_s, motion)  # keep the filter's clock running
             return self._fault(stamp_s, f"bad class map: {err}")
