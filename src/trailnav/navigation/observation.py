@@ -199,6 +199,10 @@ def observe_trail(
         own = 1 if shares_trunk else 0
         return _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m, own)
     n = len(split.branches)
+    if prior_width_m is None:
+        # No width remembered yet: the trail's, as this frame shows it before the fork.
+        plain = _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, None)
+        prior_width_m = plain.width_m or None
     seen = [
         _measure(
             cm,
@@ -230,8 +234,9 @@ def _own_edges(tr: TrackedTrail, trunk_rows: int, i: int, n: int, n_cols: int) -
     Below the fork the trunk widens into every branch: its left edge is the leftmost
     branch's, its right edge the rightmost's. For the leftmost branch the trunk's right edge
     is taken as unknown (as if at the image border), so its midpoints are rebuilt from the
-    left edge and the trail's width, and likewise for the others; the fork's branches do not
-    pull the chosen one's midline to their side.
+    left edge and the trail's width (not bounded by the run's midpoint, as a run cut by the
+    border is), and likewise for the others; the fork's branches do not pull the chosen one's
+    midline to their side.
     """
     starts, ends = list(tr.start), list(tr.end)
     for j in range(trunk_rows):
@@ -304,7 +309,7 @@ def _measure(
     """
     h, w = cm.shape
     n = len(tr.row_index)
-    rows = _measure_rows(tr, tab, cfg, prior_width_m)
+    rows = _measure_rows(tr, tab, cfg, prior_width_m, first_own if branches or spans else 0)
     valid = rows.valid
     n_valid = rows.n_valid
     found = n >= cfg.min_rows and n_valid >= 2

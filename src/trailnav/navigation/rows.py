@@ -179,9 +179,18 @@ class _Rows:
 
 
 def _measure_rows(
-    tr: TrackedTrail, tab: _SizeTables, cfg: GeometryConfig, prior_width_m: float | None
+    tr: TrackedTrail,
+    tab: _SizeTables,
+    cfg: GeometryConfig,
+    prior_width_m: float | None,
+    foreign_rows: int = 0,
 ) -> _Rows:
     """Edges, midpoints on the ground, flags and weights of the tracked rows.
+
+    ``foreign_rows``: in the first (bottom) rows, a run ending at the image border ends at
+    another branch of a fork instead (:func:`~trailnav.navigation.observation.observe_trail`
+    sets the trunk's edges on the other branches' sides so): the centre is half a width from
+    the visible edge, not bounded by the run's midpoint.
 
     A loop over the few dozen tracked rows in pure Python: numpy's fixed cost per call, paid
     some sixty times a frame, would be most of the geometry's time.
@@ -275,7 +284,7 @@ def _measure_rows(
                         # narrow (far rows, another camera than the configured one) would put
                         # it on the other side: then the row only bounds the centre, and the
                         # fit does without it (below).
-                        if side * (y - gy[i]) >= 0.0:
+                        if side * (y - gy[i]) >= 0.0 or i < foreign_rows:
                             gx[i], gy[i] = x, y
                         else:
                             unbounded.add(i)
