@@ -72,7 +72,7 @@ def _choice(word: str, where: str, text: str) -> Choice:
     w = word.strip().lower()
     if w not in CHOICES:
         raise ConfigError(
-            f"{where}: {word.strip()!r} in {text!r} is not a branch; expected {_GRAMMAR}"
+            f"{word.strip()!r} in {text!r} is not a branch; expected {_GRAMMAR}", path=where
         )
     return w
 
@@ -84,7 +84,7 @@ def parse_intent(text: object, where: str = "branch") -> BranchIntent:
         ConfigError: at ``where`` (the field, flag or topic), naming what was expected.
     """
     if not isinstance(text, str):
-        raise ConfigError(f"{where}: expected a string ({_GRAMMAR}), got {type(text).__name__}")
+        raise ConfigError(f"expected a string ({_GRAMMAR}), got {type(text).__name__}", path=where)
     t = text.strip()
     low = t.lower()
     if not t:
@@ -92,7 +92,7 @@ def parse_intent(text: object, where: str = "branch") -> BranchIntent:
     if low.startswith("route:"):
         words = [w for w in t[len("route:") :].split(",")]
         if not any(w.strip() for w in words):
-            raise ConfigError(f"{where}: {t!r} names no choice; expected {_GRAMMAR}")
+            raise ConfigError(f"{t!r} names no choice; expected {_GRAMMAR}", path=where)
         return BranchIntent(t, tuple(_choice(w, where, t) for w in words))
     if low.startswith("heading:"):
         try:
