@@ -38,15 +38,20 @@ class Recorder:
             self.new.notify_all()
 
 
-@pytest.fixture
-def core(tmp_path):  # type: ignore[no-untyped-def]
+def make_core(tmp_path, **kw):  # type: ignore[no-untyped-def]
     model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
     rec = Recorder()
     pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
     c = NodeCore(
         pipe, rec, image_topic="/cam/image_raw", compressed=False, no_frame_timeout_s=5.0,
-        max_frame_age_s=5.0, camera_info_topic="/cam/camera_info",
+        max_frame_age_s=5.0, **kw,
     )  # fmt: skip
+    return c, rec
+
+
+@pytest.fixture
+def core(tmp_path):  # type: ignore[no-untyped-def]
+    c, rec = make_core(tmp_path, camera_info_topic="/cam/camera_info")
     yield c, rec
     c.stopping = True
 
@@ -319,13 +324,8 @@ def test_the_nodes_pipeline_takes_the_segmentation_time_limit_not_the_timeout(tm
 def test_an_intent_on_the_branch_topic_applies_from_the_next_frame_and_a_bad_one_is_logged(
     tmp_path,
 ) -> None:
-    model = conv_model(tmp_path / "colours.onnx", 10 * np.eye(3), input_size=(60, 80))
-    rec = Recorder()
-    pipe = NavigationPipeline(load_segmenter(str(model), "cpu"))
-    c = NodeCore(
-        pipe, rec, image_topic="/cam/image_raw", compressed=False, no_frame_timeout_s=5.0,
-        max_frame_age_s=5.0, branch_topic="/trailnav/branch",
-    )  # fmt: skip
+    c, rec = make_core(tmp_path, branch_topic="/trailnav/branch")
+    pipe = c.pipeline
     try:
         send(c, rec)
         c.branch_message(SimpleNamespace(data="route:left,right"))
