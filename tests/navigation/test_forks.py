@@ -175,3 +175,18 @@ def test_a_wide_junction_met_on_a_trail_is_a_fork_not_a_field(camera: Camera) ->
     walk(p, [np.full((H, W), UNTRAVERSABLE, np.uint8)] * 70, t0=0.5)  # 7 s at 0.5 m/s
     late = p.step(junction, 7.5, BodyMotion(0.5, 0.0, 0.0))
     assert late.observation.plausibility < 0.6
+
+
+def test_a_fork_in_a_single_frame_neither_slows_the_robot_nor_uses_a_choice(
+    camera: Camera,
+) -> None:
+    p = planner(camera, "route:left,right")
+    fork, plain = fork_map(camera), draw_ground_trail(camera, W, H, 0.0, 0.0)
+    walk(p, [plain] * 5)
+    one = p.step(fork, 0.5, BodyMotion(0.5, 0.0, 0.0))
+    assert one.observation.branch_index == 0  # the branch is chosen from the first frame
+    assert one.fork.branches == 0 and "fork" not in one.command.reason
+    walk(p, [plain] * 40, t0=0.6)  # 2 m on
+    assert p.forks.fork_index == 0  # the route's first choice is still to come
+    two = walk(p, [fork] * 2, t0=4.6)
+    assert two.fork.branches == 2 and two.fork.taken == "left"

@@ -118,6 +118,9 @@ class ForkConfig:
             sampled rows each without joining again (a grass tuft in the trail joins again).
         min_gap_m: and the ground between the two branches, where they are farthest apart in
             view, is at least this wide (less: ruts or a trail's ragged middle).
+        min_frames: a fork counts as seen (in the status, for the slow speed without an
+            intent and for a route's progress) once this many frames in a row show it; the
+            branch is chosen from the first.
         no_intent_speed_fraction: with no intent, the straightest branch at this fraction of
             the speed (status ``degraded``, reason "fork").
         trail_memory_m: a fork is met on a trail when, within this distance walked before it
@@ -134,6 +137,9 @@ class ForkConfig:
     )
     min_gap_m: float = param(
         0.2, "m", (0.0, 5.0), help="ground between two branches, at its widest in view"
+    )
+    min_frames: int = param(
+        2, "frames", (1, 20), help="frames in a row that show a fork before it counts as seen"
     )
     no_intent_speed_fraction: float = param(
         0.5, "", (0.0, 1.0), lo_open=True, help="speed at a fork without an intent"

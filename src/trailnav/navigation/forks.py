@@ -15,7 +15,10 @@ branch; :meth:`ForkStage.choose` says which one it reports, from the user's inte
   ``degraded`` and the reason "fork".
 
 The geometry reports the chosen branch as the trail, so every filter follows it; the stage
-marks each command made while a fork is in view, or was seen within ``passed_after_m``.
+marks each command made while a fork is in view, or was seen within ``passed_after_m``. A fork
+counts as seen (for the status, the slow speed without an intent, and the route's progress)
+once ``min_frames`` frames in a row show it: a segmentation that splits the trail in a single
+frame neither slows the robot nor uses up a choice of the route.
 """
 
 from __future__ import annotations
@@ -96,6 +99,7 @@ class ForkStage:
         self.yaw_rad = 0.0
         self._stamp: float | None = None
         self._since_fork_m: float | None = None  # walked since a fork was last seen
+        self._streak = 0  # frames in a row that showed a fork
         self._status = ForkStatus()
         self._since_trail_m: float | None = None  # walked since a frame showed a trail, plausibly
         self._fork_on_trail = False  # the fork near was met on such a trail
@@ -144,7 +148,12 @@ class ForkStage:
             if self._since_trail_m is not None:
                 self._since_trail_m += walked
         self._stamp = stamp_s
-        if obs is not None and obs.branches:
+        self._streak = self._streak + 1 if obs is not None and obs.branches else 0
+        if (
+            obs is not None
+            and obs.branches
+            and (self._since_fork_m is not None or self._streak >= self.cfg.min_frames)
+        ):
             n = len(obs.branches)
             if self._since_fork_m is None:
                 self._fork_on_trail = self._on_trail
