@@ -54,11 +54,6 @@ class BranchIntent:
     every_fork: bool = False
     goal_heading_rad: float | None = None
 
-    @property
-    def given(self) -> bool:
-        """Whether the user said anything (False: the straightest branch, slowly)."""
-        return bool(self.route) or self.goal_heading_rad is not None
-
     def choice(self, fork_index: int) -> Choice | None:
         """The choice at the ``fork_index``-th fork (0: the first); None when there is none."""
         if self.every_fork:
@@ -90,7 +85,7 @@ def parse_intent(text: object, where: str = "branch") -> BranchIntent:
     if not t:
         return BranchIntent()
     if low.startswith("route:"):
-        words = [w for w in t[len("route:") :].split(",")]
+        words = t[len("route:") :].split(",")
         if not any(w.strip() for w in words):
             raise ConfigError(f"{t!r} names no choice; expected {_GRAMMAR}", path=where)
         return BranchIntent(t, tuple(_choice(w, where, t) for w in words))
@@ -101,7 +96,8 @@ def parse_intent(text: object, where: str = "branch") -> BranchIntent:
             deg = math.nan
         if not math.isfinite(deg) or abs(deg) > 360.0:
             raise ConfigError(
-                f"{where}: {t!r}: expected heading:DEG with DEG a number of degrees in [-360, 360]"
+                f"{t!r}: expected heading:DEG with DEG a number of degrees in [-360, 360]",
+                path=where,
             )
         rad = math.atan2(math.sin(math.radians(deg)), math.cos(math.radians(deg)))
         return BranchIntent(t, goal_heading_rad=rad)

@@ -194,7 +194,7 @@ def observe_trail(
             fork.min_branch_rows,
             fork.min_gap_m,
         )
-    if split is None or fork is None:
+    if split is None:
         # near a fork met on a trail, the other branch beside this one is not in its fill
         own = 1 if shares_trunk else 0
         return _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m, own)
@@ -309,7 +309,7 @@ def _measure(
     """
     h, w = cm.shape
     n = len(tr.row_index)
-    rows = _measure_rows(tr, tab, cfg, prior_width_m, first_own if branches or spans else 0)
+    rows = _measure_rows(tr, tab, cfg, prior_width_m, first_own)
     valid = rows.valid
     n_valid = rows.n_valid
     found = n >= cfg.min_rows and n_valid >= 2
