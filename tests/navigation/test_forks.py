@@ -16,7 +16,7 @@ from trailnav.config import ForkConfig, GeometryConfig, NavigationConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.geometry import TrailGeometry
 from trailnav.navigation.planner import Planner
-from trailnav.types import UNTRAVERSABLE, BodyMotion, CommandStatus
+from trailnav.types import TRAVERSABLE, UNTRAVERSABLE, BodyMotion, Branch, CommandStatus
 
 from .conftest import draw_ground_trail
 
@@ -160,20 +160,23 @@ def test_a_wide_junction_met_on_a_trail_is_a_fork_not_a_field(camera: Camera) ->
     """Two 1.6 m wide branches leaving 0.8 m ahead fill 78 % of the ground: met on the
     trail, the fill counts the branch taken and its share of the trunk; seen cold (no trail
     before it, as a meadow called traversable and split by a bush) it is doubted as before."""
-    junction = fork_map(camera, fork_m=0.8, left_deg=30.0, right_deg=30.0, trail_width_m=1.6)
-    cold = planner(camera, "left").step(junction, 0.0, BodyMotion(0.5, 0.0, 0.0))
+    junction = partial(fork_map, camera, left_deg=30.0, right_deg=30.0, trail_width_m=1.6)
+    near = junction(fork_m=0.8)
+    approach = [junction(fork_m=f) for f in (2.0, 1.6, 1.2)]
+    trail = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=1.6)
+    cold = walk(planner(camera, "left"), [*approach, near])
     assert len(cold.observation.branches) == 2
     assert cold.observation.plausibility < 0.6
     assert "traversable 78 % of the ground" in cold.observation.implausible
     p = planner(camera, "left")
-    walk(p, [draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=1.6)] * 5)
-    warm = p.step(junction, 0.5, BodyMotion(0.5, 0.0, 0.0))
-    assert len(warm.observation.branches) == 2 and warm.observation.plausibility == 1.0
+    walk(p, [trail] * 5)
+    warm = walk(p, [*approach, near], t0=0.5)
+    assert warm.observation.branch_index == 0 and warm.observation.plausibility == 1.0
     # the trail seen last 3.5 m walked ago (trail_memory_m: 3 m): doubted again
     p = planner(camera, "left")
-    walk(p, [draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=1.6)] * 5)
+    walk(p, [trail] * 5)
     walk(p, [np.full((H, W), UNTRAVERSABLE, np.uint8)] * 70, t0=0.5)  # 7 s at 0.5 m/s
-    late = p.step(junction, 7.5, BodyMotion(0.5, 0.0, 0.0))
+    late = walk(p, [*approach, near], t0=7.5)
     assert late.observation.plausibility < 0.6
 
 
@@ -184,9 +187,50 @@ def test_a_fork_in_a_single_frame_neither_slows_the_robot_nor_uses_a_choice(
     fork, plain = fork_map(camera), draw_ground_trail(camera, W, H, 0.0, 0.0)
     walk(p, [plain] * 5)
     one = p.step(fork, 0.5, BodyMotion(0.5, 0.0, 0.0))
-    assert one.observation.branch_index == 0  # the branch is chosen from the first frame
+    # the branches are seen, but the trail is followed as without a fork: no branch taken
+    assert len(one.observation.branches) == 2 and one.observation.branch_index == -1
+    without = TrailGeometry(GeometryConfig(), camera).observe(fork)
+    assert one.observation.heading_error_rad == pytest.approx(without.heading_error_rad, abs=0.02)
     assert one.fork.branches == 0 and "fork" not in one.command.reason
     walk(p, [plain] * 40, t0=0.6)  # 2 m on
     assert p.forks.fork_index == 0  # the route's first choice is still to come
     two = walk(p, [fork] * 2, t0=4.6)
     assert two.fork.branches == 2 and two.fork.taken == "left"
+    assert two.observation.branch_index == 0  # the second frame in a row takes it
+
+
+def side_split(camera: Camera) -> np.ndarray:
+    """A trail whose ground beside it, on the right, splits off and runs out of the view."""
+    m = draw_ground_trail(camera, W, H, 0.0, 0.0)
+    rows = [v for v in range(H) if (m[v] == TRAVERSABLE).sum() > 0 and m[v, -200] != TRAVERSABLE]
+    v0, v1 = rows[-1], rows[-1] - 60
+    for v in range(v1, v0 + 1):
+        right = int(np.flatnonzero(m[v] == TRAVERSABLE)[-1])
+        gap = 80 * (v0 - v) // (v0 - v1)  # widening from the trail's edge up to 80 px
+        m[v, right + 1 + gap :] = TRAVERSABLE
+    return m
+
+
+def test_ground_splitting_off_out_of_view_is_never_the_straightest_branch(
+    camera: Camera,
+) -> None:
+    """A segmentation that splits the grass beside the trail off as traversable, running off
+    the side of the view, shows a second "branch" with no width seen and a guessed midline:
+    ``straight`` and no intent take the trail, however straight the guess; the robot walks on
+    along the trail."""
+    m = side_split(camera)
+    obs = geometry(camera).observe(m)
+    assert len(obs.branches) == 2 and obs.branches[1].width_m == 0.0
+    p = planner(camera)
+    outs = [p.step(m, 0.1 * i, BodyMotion(0.5, 0.0, 0.0)) for i in range(20)]
+    assert outs[0].observation.branch_index == -1  # one frame: no branch taken yet
+    assert all(o.observation.branch_index == 0 for o in outs[1:])
+    assert abs(outs[-1].estimate.lateral_offset_m) < 0.05
+    trail = Branch(0.0, 0.6, 0.0, 0.5, 0.8, direction_rad=0.6, fork_m=2.0)
+    guess = replace(trail, width_m=0.0, direction_rad=-0.1)
+    for intent in ("", "straight"):
+        stage = planner(camera, intent).forks
+        stage.choose((trail, guess))  # the first frame of the fork: none taken
+        stage.update(replace(obs, branches=(trail, guess)), 0.0, BodyMotion())
+        assert stage.choose((trail, guess)) == 0
+        assert stage.choose((trail, replace(guess, width_m=0.4))) == 1  # a branch: straighter

@@ -14,11 +14,11 @@ branch; :meth:`ForkStage.choose` says which one it reports, from the user's inte
 - none: the straightest branch, at ``no_intent_speed_fraction`` of the speed, with status
   ``degraded`` and the reason "fork".
 
-The geometry reports the chosen branch as the trail, so every filter follows it; the stage
-marks each command made while a fork is in view, or was seen within ``passed_after_m``. A fork
-counts as seen (for the status, the slow speed without an intent, and the route's progress)
-once ``min_frames`` frames in a row show it: a segmentation that splits the trail in a single
-frame neither slows the robot nor uses up a choice of the route.
+A fork counts as seen once ``min_frames`` frames in a row show it. From then on the geometry
+reports the chosen branch as the trail, so every filter follows it, and the stage marks each
+command made while the fork is in view, or was seen within ``passed_after_m``. Before then the
+trail is followed as if there were no fork: a segmentation that splits the trail in a single
+frame neither steers the robot, nor slows it, nor uses up a choice of the route.
 """
 
 from __future__ import annotations
@@ -51,6 +51,17 @@ def branch_name(index: int, count: int) -> str:
     if index == count - 1:
         return "right"
     return f"middle {index}"
+
+
+def measured(branches: tuple[Branch, ...]) -> list[int]:
+    """The branches whose width is seen (both edges, in two of their rows), or all if none is.
+
+    Ground beside the trail that runs off the side of the view, which a segmentation splits
+    off now and then, has no width to see, and its midline is a guess: ``straight`` and no
+    intent never take it for the straightest branch where one with a width is in view.
+    """
+    seen = [i for i, b in enumerate(branches) if b.width_m > 0.0]
+    return seen or list(range(len(branches)))
 
 
 @dataclass(frozen=True)
@@ -121,21 +132,25 @@ class ForkStage:
             return "heading"
         return self.intent.choice(self.fork_index) or ""
 
-    def choose(self, branches: tuple[Branch, ...]) -> int:
-        """The branch to take among ``branches`` (left to right), by the intent."""
+    def choose(self, branches: tuple[Branch, ...]) -> int | None:
+        """The branch to take among ``branches`` (left to right), by the intent.
+
+        None until the fork is confirmed (this frame makes ``min_frames`` in a row that show
+        one, or a fork is near): the trail is followed as without a fork till then.
+        """
+        if self._since_fork_m is None and self._streak + 1 < self.cfg.min_frames:
+            return None
         goal = self.intent.goal_heading_rad
-        if goal is not None:
-            want = _wrap(goal - self.yaw_rad)
-            return min(
-                range(len(branches)),
-                key=lambda i: abs(_wrap(branches[i].direction_rad - want)),
-            )
         c = self.choice
         if c == "left":
             return 0
         if c == "right":
             return len(branches) - 1
-        return straightest(branches)
+        pick = measured(branches)
+        if goal is not None:
+            want = _wrap(goal - self.yaw_rad)
+            return min(pick, key=lambda i: abs(_wrap(branches[i].direction_rad - want)))
+        return pick[straightest([branches[i] for i in pick])]
 
     def update(self, obs: TrailObservation | None, stamp_s: float, motion: BodyMotion) -> None:
         """Advance the heading and the walked distance to ``stamp_s``; note a fork in ``obs``."""
@@ -149,11 +164,7 @@ class ForkStage:
                 self._since_trail_m += walked
         self._stamp = stamp_s
         self._streak = self._streak + 1 if obs is not None and obs.branches else 0
-        if (
-            obs is not None
-            and obs.branches
-            and (self._since_fork_m is not None or self._streak >= self.cfg.min_frames)
-        ):
+        if obs is not None and obs.branch_index >= 0:
             n = len(obs.branches)
             if self._since_fork_m is None:
                 self._fork_on_trail = self._on_trail
@@ -165,7 +176,8 @@ class ForkStage:
             self._since_fork_m = None
             self.fork_index += 1
             self._status = ForkStatus(fork_index=self.fork_index)
-        if obs is not None and not obs.branches and obs.found and obs.plausibility >= 1.0:
+        if obs is not None and obs.branch_index < 0 and obs.found and obs.plausibility >= 1.0:
+            # a trail, measured as without a fork, looked like one
             self._since_trail_m = 0.0
 
     @property

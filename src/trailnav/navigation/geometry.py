@@ -118,7 +118,7 @@ class TrailGeometry:
         class_map: npt.NDArray[np.integer],
         stamp_s: float = 0.0,
         confidence: npt.NDArray[np.floating] | None = None,
-        choose: Callable[[tuple[Branch, ...]], int] | None = None,
+        choose: Callable[[tuple[Branch, ...]], int | None] | None = None,
         shares_trunk: bool = False,
     ) -> TrailObservation:
         """Measure the trail in ``class_map``; see :func:`observe_trail` (its arguments).

@@ -22,7 +22,7 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import ForkConfig, GeometryConfig
 from trailnav.errors import GeometryError
-from trailnav.navigation.branches import find_fork
+from trailnav.navigation.branches import Split, find_fork
 from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
 from trailnav.navigation.plausibility import trail_plausibility
 from trailnav.navigation.rows import _measure_rows, _size_tables, _SizeTables
@@ -128,7 +128,7 @@ def observe_trail(
     *,
     prior_width_m: float | None = None,
     fork: ForkConfig | None = None,
-    choose: Callable[[tuple[Branch, ...]], int] | None = None,
+    choose: Callable[[tuple[Branch, ...]], int | None] | None = None,
     shares_trunk: bool = False,
     _tables: _SizeTables | None = None,
 ) -> TrailObservation:
@@ -146,7 +146,8 @@ def observe_trail(
         fork: how a fork is seen (:mod:`~trailnav.navigation.branches`); None: forks are not
             looked for (the run overlapping the trail most is followed).
         choose: at a fork, the index of the branch to take among the measured branches
-            (left to right); None: :func:`straightest`.
+            (left to right), or None to take none yet (the observation is then the trail's as
+            without a fork, with the branches in ``branches``); None: :func:`straightest`.
         shares_trunk: a fork is near, met on a trail: the fill of the ground counts the
             tracked runs only (a branch beside is a trail too) and, at the fork, each branch's
             own runs and a share of the trunk's (the trunk widens into the branches); False:
@@ -194,15 +195,40 @@ def observe_trail(
             fork.min_branch_rows,
             fork.min_gap_m,
         )
+    # near a fork met on a trail, the other branch beside this one is not in its fill
+    own = 1 if shares_trunk else 0
     if split is None:
-        # near a fork met on a trail, the other branch beside this one is not in its fill
-        own = 1 if shares_trunk else 0
         return _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m, own)
-    n = len(split.branches)
     if prior_width_m is None:
         # No width remembered yet: the trail's, as this frame shows it before the fork.
         plain = _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, None)
         prior_width_m = plain.width_m or None
+    seen, branches = _measure_branches(
+        cm, split, runs, tab, cfg, stamp_s, confidence, prior_width_m, shares_trunk
+    )
+    taken = (choose or straightest)(branches)
+    if taken is None:
+        # The fork is not taken yet: the trail as without one, the branches beside it.
+        obs = _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m, own)
+        return replace(obs, branches=branches)
+    if not 0 <= taken < len(branches):
+        raise GeometryError(f"fork: branch {taken} chosen of {len(branches)}")
+    return replace(seen[taken], branches=branches, branch_index=taken)
+
+
+def _measure_branches(
+    cm: npt.NDArray[np.uint8],
+    split: Split,
+    runs: Runs,
+    tab: _SizeTables,
+    cfg: GeometryConfig,
+    stamp_s: float,
+    confidence: npt.NDArray[np.floating] | None,
+    prior_width_m: float | None,
+    shares_trunk: bool,
+) -> tuple[list[TrailObservation], tuple[Branch, ...]]:
+    """Each branch of ``split`` measured as a trail, and its :class:`Branch`."""
+    n = len(split.branches)
     seen = [
         _measure(
             cm,
@@ -222,10 +248,7 @@ def observe_trail(
     branches = tuple(
         _branch(o, b, split.trunk_rows, tab) for o, b in zip(seen, split.branches, strict=True)
     )
-    taken = (choose or straightest)(branches)
-    if not 0 <= taken < len(branches):
-        raise GeometryError(f"fork: branch {taken} chosen of {len(branches)}")
-    return replace(seen[taken], branches=branches, branch_index=taken)
+    return seen, branches
 
 
 def _own_edges(tr: TrackedTrail, trunk_rows: int, i: int, n: int, n_cols: int) -> TrackedTrail:
