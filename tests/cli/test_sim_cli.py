@@ -266,3 +266,37 @@ def test_sim_refuses_a_heading_intent_and_too_many_forks(tmp_path, capsys):
     assert main([*args, "--branch", "up"]) == 1
     assert "branch: 'up' in 'up' is not a branch" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_sim_fork_kinds_reach_the_scene_and_the_default_keeps_the_y_forks():
+    from trailnav.cli.main import build_parser
+    from trailnav.cli.sim import experiment_from_args
+    from trailnav.sim.world import run_network
+
+    def grid(*flags: str):
+        return experiment_from_args(build_parser().parse_args(["sim", "--forks", "2", *flags]))
+
+    default, y = grid(), grid("--fork-kinds", "y")
+    mixed = grid("--fork-kinds", "t", "cross", "--branch", "left")
+    assert default.scene == y.scene and default.scene.fork_kinds == ("y",)
+    assert mixed.scene.fork_kinds == ("t", "cross")
+    kinds = set()
+    for seed in (0, 1):
+        a, b = (run_network(seed, c.loop, c.navigation, c.trail, c.scene) for c in (default, y))
+        assert (a.route.xy == b.route.xy).all() and a.route.cfg == b.route.cfg
+        assert [f.kind for f in a.forks] == ["y", "y"]
+        net = run_network(seed, mixed.loop, mixed.navigation, mixed.trail, mixed.scene)
+        kinds |= {f.kind for f in net.forks}
+    assert kinds == {"t", "cross"}
+
+
+def test_sim_refuses_an_unknown_or_repeated_fork_kind(tmp_path, capsys):
+    args = ["sim", "--trails", "1", "--out", str(tmp_path / "o"), "--forks", "1"]
+    with pytest.raises(SystemExit) as exc:
+        main([*args, "--fork-kinds", "x"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --fork-kinds: invalid choice: 'x' (choose from y, t, cross, spur)" in err
+    assert main([*args, "--fork-kinds", "t", "t"]) == 1
+    assert "--fork-kinds: ['t', 't'] names a kind twice" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -241,7 +241,7 @@ def test_heading_intents_and_bad_fork_settings_are_refused():
     with pytest.raises(ConfigError, match="forks"):
         SceneConfig(forks=1, no_trail=True)
     with pytest.raises(ConfigError, match=r"kinks\[0\]\[1\]"):
-        TrailConfig(kinks=((3.0, 2.0),))
+        TrailConfig(kinks=((3.0, 2.2),))  # a turn beyond 120 deg
     with pytest.raises(ConfigError, match=r"branches\[0\]\[0\]"):
         TrailConfig(length_m=10.0, branches=((12.0, 0.5),))
     with pytest.raises(SimError, match="TrailConfig.kinks"):

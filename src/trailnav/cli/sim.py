@@ -24,6 +24,8 @@ examples:
   # trails that fork: the route takes the left branch at every fork, the right one a dead end
   trailnav sim --forks 2 --branch left --trails 20 --out runs/forks
   trailnav sim --forks 3 --branch route:left,straight,right --trails 20 --out runs/route
+  # T-junctions, crossings and dead-end spurs as well as Y-forks, each junction's kind drawn
+  trailnav sim --forks 2 --fork-kinds y t cross spur --branch left --trails 20 --out runs/junctions
   # one walk recorded as a robot records it (ROS 2 MCAP: camera, CameraInfo, odometry, TF)
   trailnav sim --perception oracle --look photo --assets heldout --seed 7 --trails 1 \\
       --speeds 0.6 --record walk.mcap
@@ -50,6 +52,7 @@ SIM_FLAGS = FieldFlags(
     FieldFlag("--assets", "scene.assets"),
     FieldFlag("--site", "scene.site", metavar="N"),
     FieldFlag("--forks", "scene.forks", metavar="N"),
+    FieldFlag("--fork-kinds", "scene.fork_kinds", nargs="+", metavar="KIND"),
     FieldFlag(
         "--branch",
         "navigation.fork.branch",

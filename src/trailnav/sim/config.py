@@ -25,6 +25,9 @@ from trailnav.config import (
 from trailnav.errors import ConfigError
 
 __all__ = [
+    "FORK_KINDS",
+    "MAX_TURN_RAD",
+    "ForkKind",
     "RenderConfig",
     "SceneConfig",
     "TrailConfig",
@@ -34,20 +37,32 @@ __all__ = [
 Domain = Literal["garden", "city"]
 Look = Literal["procedural", "photo"]
 Assets = Literal["all", "train", "heldout"]  # the split of trailnav.sim.photo's assets
+#: The junctions of a trail network (:mod:`trailnav.sim.junctions`): a Y-fork, a T-junction,
+#: a crossing, a dead-end spur.
+ForkKind = Literal["y", "t", "cross", "spur"]
+FORK_KINDS: tuple[ForkKind, ...] = ("y", "t", "cross", "spur")
+MAX_TURN_RAD = 2.0 * math.pi / 3.0  # a kink or branch turns by at most 120 deg
 
 
-def _check_turns(name: str, turns: object, length_m: object) -> None:
-    """``turns`` is a tuple of ``(s_m, turn_rad)`` pairs, s_m on the trail, |turn| <= 90 deg."""
+def _check_turns(
+    name: str, turns: object, length_m: object, extra: tuple[tuple[str, bool], ...]
+) -> None:
+    """``turns`` is a tuple of ``(s_m, turn_rad, *extra)``, s_m on the trail, |turn| <= 120 deg.
+
+    Each entry may stop after ``turn_rad`` or after any of the ``extra`` lengths, each given
+    as ``(name, zero allowed)``.
+    """
+    form = ", ".join(("s_m", "turn_rad", *(f"[{e}]" for e, _ in extra)))
     if not isinstance(turns, tuple):
-        raise ConfigError(f"expected a tuple of (s_m, turn_rad) pairs, got {turns!r}", path=name)
-    for i, pair in enumerate(turns):
-        if not (isinstance(pair, tuple) and len(pair) == 2):
-            raise ConfigError(
-                f"expected an (s_m, turn_rad) pair, got {pair!r}", path=f"{name}[{i}]"
-            )
+        raise ConfigError(f"expected a tuple of ({form}) entries, got {turns!r}", path=name)
+    for i, entry in enumerate(turns):
+        if not (isinstance(entry, tuple) and 2 <= len(entry) <= 2 + len(extra)):
+            raise ConfigError(f"expected an ({form}) entry, got {entry!r}", path=f"{name}[{i}]")
         hi = float(length_m) if isinstance(length_m, int | float) else None
-        check_number(f"{name}[{i}][0]", pair[0], 0.0, hi, unit="m")
-        check_number(f"{name}[{i}][1]", pair[1], -math.pi / 2, math.pi / 2, unit="rad")
+        check_number(f"{name}[{i}][0]", entry[0], 0.0, hi, unit="m")
+        check_number(f"{name}[{i}][1]", entry[1], -MAX_TURN_RAD, MAX_TURN_RAD, unit="rad")
+        for k, (_, zero) in enumerate(extra[: len(entry) - 2], start=2):
+            check_number(f"{name}[{i}][{k}]", entry[k], 0.0, 100.0, lo_open=not zero, unit="m")
 
 
 @dataclass(frozen=True)
@@ -73,15 +88,21 @@ class TrailConfig:
         min_self_distance_m: parts of the trail farther apart along it than a few widths are kept
             at least this far apart plus both half-widths (no self-crossing); the generator
             retries with derived seeds until this holds.
-        kinks: turns added to the random curvature, each ``(s_m, turn_rad)``: from arc length
-            ``s_m`` the trail turns by ``turn_rad`` (left positive) along a smooth curvature
-            bump (:func:`~trailnav.sim.trail.kink_length_m` long, at most 0.25 1/m), the random
-            curvature faded out from 1 m before the bump to 1 m after it. A fork's route has
-            one at each fork (:func:`~trailnav.sim.forks.route_network`).
-        branches: dead-end branch trails leaving this trail, each ``(s_m, turn_rad)``: a branch
+        kinks: turns added to the random curvature, each ``(s_m, turn_rad)`` or
+            ``(s_m, turn_rad, radius_m)``: from arc length ``s_m`` the trail turns by
+            ``turn_rad`` (left positive, at most 120 deg) along a smooth curvature bump
+            (:func:`~trailnav.sim.trail.kink_length_m` long) whose tightest radius is
+            ``radius_m`` (more than the trail's half width; default 4 m, or the radius of
+            ``max_curvature_1_m`` where that is larger), the random curvature faded out from
+            1 m before the bump to 1 m after it. A route has one at each junction
+            (:func:`~trailnav.sim.forks.route_network`).
+        branches: dead-end branch trails leaving this trail, each ``(s_m, turn_rad)``,
+            ``(s_m, turn_rad, radius_m)`` or ``(s_m, turn_rad, radius_m, length_m)``: a branch
             leaves the centreline at ``s_m`` along the heading there and turns by ``turn_rad``
-            (left positive) with a kink of its own (:func:`~trailnav.sim.forks.branch_trails`
-            draws it; the garden labels it traversable).
+            (left positive) with a kink of its own of that radius (default as a kink's), or,
+            with ``radius_m`` 0, leaves already turned by ``turn_rad``; it is ``length_m``
+            long (default 8-20 m, drawn). :func:`~trailnav.sim.junctions.branch_trails` draws
+            them; the garden labels them traversable.
     """
 
     length_m: float = 50.0
@@ -96,12 +117,14 @@ class TrailConfig:
     ragged_wavelength_m: float = 0.35
     sample_step_m: float = 0.05
     min_self_distance_m: float = 2.0
-    kinks: tuple[tuple[float, float], ...] = ()
-    branches: tuple[tuple[float, float], ...] = ()
+    kinks: tuple[tuple[float, ...], ...] = ()
+    branches: tuple[tuple[float, ...], ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("kinks", "branches"):
-            _check_turns(name, getattr(self, name), self.length_m)
+        _check_turns("kinks", self.kinks, self.length_m, (("radius_m", False),))
+        _check_turns(
+            "branches", self.branches, self.length_m, (("radius_m", True), ("length_m", False))
+        )
         check_fields(
             self,
             check_positive,
@@ -133,6 +156,14 @@ class TrailConfig:
                 "the half-width; lower max_curvature_1_m or max_width_m",
                 path="max_curvature_1_m",
             )
+        half = self.max_width_m / 2 + self.raggedness_m
+        for i, kink in enumerate(self.kinks):
+            if len(kink) > 2 and kink[2] <= half:
+                raise ConfigError(
+                    f"a kink's radius {kink[2]!r} m is not more than the trail's half width "
+                    f"{half:.2f} m (its inner edge would fold); widen it or narrow the trail",
+                    path=f"kinks[{i}][2]",
+                )
         if self.sample_step_m > self.length_m / 4:
             raise ConfigError(
                 f"{self.sample_step_m!r} is too coarse for a trail of {self.length_m!r} m "
@@ -197,10 +228,13 @@ class SceneConfig:
             several trails in view), labelled traversable like the trail.
         natural_surfaces: garden: only unpaved trail surfaces (procedural: dirt; photo: the
             dirt, sand, gravel and rock photographs), as on meadow and forest trails.
-        forks: garden, closed loop: Y-forks along the route (0-4, at least 10 m apart, 8 m
+        forks: garden, closed loop: junctions along the route (0-4, at least 10 m apart, 8 m
             from the start and the finish; fewer where they do not fit). The route takes the
-            branch the run's intent asks for (``navigation.fork.branch``), the other branch is
-            a dead end labelled traversable (:mod:`~trailnav.sim.forks`).
+            branch the run's intent asks for (``navigation.fork.branch``), the other branches
+            are dead ends labelled traversable (:mod:`~trailnav.sim.forks`).
+        fork_kinds: the kinds the junctions are drawn from, each junction's uniformly:
+            ``y`` (a Y-fork), ``t`` (a T-junction), ``cross`` (a crossing), ``spur`` (a
+            dead-end spur beside the route) (:mod:`~trailnav.sim.junctions`).
     """
 
     domain: Domain = "garden"
@@ -249,8 +283,14 @@ class SceneConfig:
         0,
         "",
         (0, 4),
-        help="Y-forks along the route, at least 10 m apart (fewer on a short route); the route "
-        "takes the branch --branch asks for, the other is a dead end",
+        help="junctions along the route, at least 10 m apart (fewer on a short route); the "
+        "route takes the branch --branch asks for, the others are dead ends",
+    )
+    fork_kinds: tuple[ForkKind, ...] = param(
+        ("y",),
+        nonempty=True,
+        help="the junctions' kinds, each junction's drawn from these: y (a Y-fork), t (a "
+        "T-junction), cross (a crossing), spur (a dead-end spur beside the route)",
     )
 
     def __post_init__(self) -> None:
@@ -259,6 +299,12 @@ class SceneConfig:
             raise ConfigError(
                 "forks are branches of a garden trail; use domain garden without no_trail",
                 path="forks",
+            )
+        if len(set(self.fork_kinds)) < len(self.fork_kinds):
+            raise ConfigError(
+                f"{list(self.fork_kinds)} names a kind twice; give each of "
+                f"{list(FORK_KINDS)} at most once",
+                path="fork_kinds",
             )
         check_number("edge_overgrowth_m", self.edge_overgrowth_m, 0.0, 0.5)
         check_number("centre_strip_fraction", self.centre_strip_fraction, 0.05, 0.8)

@@ -1,44 +1,53 @@
-"""Trail networks: a route with Y-forks, each with a dead-end decoy branch.
+"""Trail networks: a route with junctions, each with dead-end decoy branches.
 
-``SceneConfig.forks`` = N puts N forks on the trail of a closed-loop run. At each fork the trail
-splits into two branches 20-70 deg apart (the total angle, uniform). The route (the
+``SceneConfig.forks`` = N puts N junctions on the trail of a closed-loop run, each of a kind
+drawn uniformly from ``SceneConfig.fork_kinds``: Y-forks (the default), T-junctions, crossings
+and dead-end spurs (:mod:`~trailnav.sim.junctions` has their geometry). The route (the
 :class:`~trailnav.sim.trail.Trail` the run is scored against) takes the branch the run's
-intent asks for there (``NavigationConfig.fork.intent.choice(i)`` at the i-th fork, ``trailnav
-sim --branch``); the other branch is a dead end 8-20 m long, at most the trail's width:
+intent asks for at each (``NavigationConfig.fork.intent.choice(i)`` at the i-th junction,
+``trailnav sim --branch``); the others are dead ends, at most the trail's width. At a Y-fork
+the two branches are 20-70 deg apart (the total angle, uniform):
 
 - ``left``: the route turns left by ``a`` (uniform in [0.3, 0.7] of the angle), the decoy right
   by the rest; ``right`` mirrored;
 - ``straight``: the route turns by at most 5 deg, the decoy 20-70 deg from it to a random side;
-- no choice (no intent, or a ``route:`` with fewer choices than forks): the route is the
+- no choice (no intent, or a ``route:`` with fewer choices than junctions): the route is the
   straighter branch (``a`` in [0.3, 0.5] of the angle, to a random side), the decoy the other.
 
-The fork's places and angles are drawn from their own random stream of the seed, the same
-whatever the intent, so two intents on one seed differ only in which branch is the route.
+The junctions' places and angles are drawn from their own random streams of the seed, the same
+whatever the intent, and their kinds from another, so two intents on one seed differ only in
+which branch is the route (and a T-junction asked for ``straight`` or nothing is the Y-fork of
+its place); with ``fork_kinds`` ``("y",)`` the network is that of Y-forks alone.
 
-The route's turn is a kink of its curvature (``TrailConfig.kinks``), the decoy a branch
-(``TrailConfig.branches``) that leaves from the same point along the heading there with a kink
-of its own: the whole network is the route's :class:`Trail`, and the garden draws and labels
-its branches as traversable in both looks (:func:`branch_trails`). A decoy that comes within a
-few widths of the route (or of another decoy) beyond the point where they part is redrawn, and
-when none fits, the forks are redrawn, all deterministically.
+The route's turn is a kink of its curvature (``TrailConfig.kinks``), each decoy a branch
+(``TrailConfig.branches``) that leaves from the same point: the whole network is the route's
+:class:`Trail`, and the garden draws and labels its branches as traversable in both looks
+(:func:`~trailnav.sim.junctions.branch_trails`). A decoy that comes within a few widths of the
+route (or of another decoy) beyond the point where they part is redrawn, and when none fits,
+the junctions are redrawn, all deterministically.
 
 A ``heading:`` intent is refused: the simulated world has no goal heading to place branches by.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import Literal
 
 import cv2
 import numpy as np
-from scipy.spatial import cKDTree
 
 from trailnav.config.forks import BranchIntent, Choice
 from trailnav.errors import SimError
-from trailnav.sim.config import SceneConfig, TrailConfig
-from trailnav.sim.meadow import SideTrail, branch_config
+from trailnav.sim.config import ForkKind, SceneConfig, TrailConfig
+from trailnav.sim.junctions import (
+    JUNCTION_DRAWS,
+    branch_trails,
+    junction_plan,
+    sharp_radius_m,
+    y_turns,
+)
+from trailnav.sim.meadow import SideTrail
 from trailnav.sim.raster import _rng
 from trailnav.sim.trail import Trail
 
@@ -47,7 +56,6 @@ __all__ = [
     "FORK_SPACING_M",
     "Fork",
     "TrailNetwork",
-    "branch_trails",
     "check_sim_intent",
     "fork_places",
     "route_network",
@@ -55,11 +63,6 @@ __all__ = [
 
 FORK_MARGIN_M = 8.0  # forks lie at least this far from the start and from the finish
 FORK_SPACING_M = 10.0  # and at least this far apart
-_ANGLE_DEG = (20.0, 70.0)  # total angle between the two branches
-_STRAIGHT_DEG = 5.0  # a straight route turns by at most this
-_GAP_M = 0.3  # ground kept between a decoy and the route beyond where they part
-_PARTED_BEFORE_END_M = 4.0  # a decoy parts from the route at least this far before its end
-_DECOY_ATTEMPTS = 20
 _PLAN_ATTEMPTS = 20
 
 
@@ -79,17 +82,19 @@ def check_sim_intent(intent: BranchIntent, where: str = "--branch") -> None:
 
 @dataclass(frozen=True, eq=False)
 class Fork:
-    """One fork of a route, in world coordinates.
+    """One junction of a route, in world coordinates.
 
     Attributes:
-        index: 0 for the first fork along the route.
+        index: 0 for the first junction along the route.
         s_m: arc length on the route where the branches part.
-        x_m, y_m: the fork's world position (on the centreline).
-        heading_rad: the trail's heading before the fork (world yaw).
-        choice: what the intent asked for here (None: nothing; the straighter branch).
-        route_turn_rad: the route's turn after the fork (left positive).
-        decoy_turn_rad: the decoy's turn from the same heading.
-        decoy: the dead-end branch.
+        x_m, y_m: the junction's world position (on the centreline).
+        heading_rad: the trail's heading before the junction (world yaw).
+        choice: what the intent asked for here (None: nothing).
+        route_turn_rad: the route's turn after the junction (left positive).
+        decoy_turns_rad: each decoy's turn from the same heading, in order from the left.
+        decoys: the dead-end branches, in the same order.
+        kind: ``y``, ``t``, ``cross`` or ``spur`` (a T-junction whose choice cannot be
+            honoured is the Y-fork of its place, ``y``).
     """
 
     index: int
@@ -99,42 +104,58 @@ class Fork:
     heading_rad: float
     choice: Choice | None
     route_turn_rad: float
-    decoy_turn_rad: float
-    decoy: SideTrail
+    decoy_turns_rad: tuple[float, ...]
+    decoys: tuple[SideTrail, ...]
+    kind: ForkKind = "y"
 
     @property
-    def route_side(self) -> Literal["left", "right"]:
-        """The side of the decoy the route took (as the robot sees the two branches)."""
-        return "left" if self.route_turn_rad > self.decoy_turn_rad else "right"
+    def decoy(self) -> SideTrail:
+        """The first decoy from the left (a Y-fork's, a T-junction's or a spur's only one)."""
+        return self.decoys[0]
+
+    @property
+    def decoy_turn_rad(self) -> float:
+        """The turn of :attr:`decoy`."""
+        return self.decoy_turns_rad[0]
+
+    @property
+    def route_side(self) -> Literal["left", "right", "middle"]:
+        """Where the route lies among the branches as the robot sees them, left to right."""
+        if all(self.route_turn_rad > d for d in self.decoy_turns_rad):
+            return "left"
+        if all(self.route_turn_rad < d for d in self.decoy_turns_rad):
+            return "right"
+        return "middle"
 
     @property
     def angle_rad(self) -> float:
-        """The angle between the two branches."""
-        return abs(self.route_turn_rad - self.decoy_turn_rad)
+        """The angle between the route and the decoy nearest it."""
+        return min(abs(self.route_turn_rad - d) for d in self.decoy_turns_rad)
 
 
 @dataclass(frozen=True, eq=False)
 class TrailNetwork:
-    """A route and its forks (none: a plain trail).
+    """A route and its junctions (none: a plain trail).
 
     Attributes:
         route: the trail a run follows and is scored against; its ``cfg.kinks`` and
-            ``cfg.branches`` hold the forks.
-        forks: the forks, in order along the route.
+            ``cfg.branches`` hold the junctions.
+        forks: the junctions, in order along the route.
     """
 
     route: Trail
     forks: tuple[Fork, ...] = ()
 
     def on_decoy(self, x: float, y: float, tolerance_m: float = 0.0) -> int | None:
-        """The index of the fork whose decoy the point ``(x, y)`` is on, or None.
+        """The index of the junction on one of whose decoys the point ``(x, y)`` is, or None.
 
         On a decoy: inside its ragged outline or within ``tolerance_m`` of it.
         """
         for f in self.forks:
-            poly = f.decoy.polygon.astype(np.float32).reshape(-1, 1, 2)
-            if cv2.pointPolygonTest(poly, (float(x), float(y)), True) >= -tolerance_m:
-                return f.index
+            for decoy in f.decoys:
+                poly = decoy.polygon.astype(np.float32).reshape(-1, 1, 2)
+                if cv2.pointPolygonTest(poly, (float(x), float(y)), True) >= -tolerance_m:
+                    return f.index
         return None
 
     def off_route_outcome(self, x: float, y: float, tolerance_m: float = 0.0) -> str:
@@ -163,70 +184,6 @@ def fork_places(n: int, finish_m: float, rng: np.random.Generator) -> list[float
     return [float(FORK_MARGIN_M + v + FORK_SPACING_M * i) for i, v in enumerate(u)]
 
 
-def _turns(rng: np.random.Generator, choice: Choice | None) -> tuple[float, float]:
-    """(route turn, decoy turn) at a fork; every draw is made whatever the choice."""
-    angle = math.radians(rng.uniform(*_ANGLE_DEG))
-    frac = rng.uniform(0.3, 0.7)
-    side = 1.0 if rng.random() < 0.5 else -1.0
-    straight = math.radians(rng.uniform(-_STRAIGHT_DEG, _STRAIGHT_DEG))
-    if choice == "left":
-        return frac * angle, frac * angle - angle
-    if choice == "right":
-        return -frac * angle, angle - frac * angle
-    if choice == "straight":
-        return straight, straight + side * angle
-    a = side * min(frac, 1.0 - frac) * angle
-    return a, a - side * angle
-
-
-def _decoy(trail: Trail, i: int, s_m: float, turn: float, avoid: list[SideTrail]) -> SideTrail:
-    """The dead-end branch ``i`` of ``trail``: clear of the trail beyond where they part."""
-    x, y, yaw = trail.pose_at(s_m)
-    c, s = math.cos(yaw), math.sin(yaw)
-    rot = np.array([[c, -s], [s, c]])
-    shift = np.array([x, y])
-    route_half = np.maximum(trail.half_width_left_m, trail.half_width_right_m)
-    route_tree = cKDTree(trail.xy)
-    for attempt in range(_DECOY_ATTEMPTS):
-        rng = _rng(trail.seed, 99, 1, i, attempt)
-        tc = branch_config(trail.cfg, rng, kinks=((0.0, turn),))
-        st = Trail(tc, seed=int(rng.integers(0, 2**31 - 1)))
-        xy = st.xy @ rot.T + shift
-        half = np.maximum(st.half_width_left_m, st.half_width_right_m)
-        d, j = route_tree.query(xy)
-        clear = d - route_half[j] - half - _GAP_M > 0
-        for other in avoid:  # earlier decoys: never within reach
-            d_o, _ = cKDTree(other.xy).query(xy)
-            clear &= d_o - other.max_half_width_m - half - _GAP_M > 0
-        parted = int(np.argmax(clear)) if clear.any() else len(clear)
-        parts_early = parted < len(clear) and st.s_m[parted] <= st.length_m - _PARTED_BEFORE_END_M
-        if parts_early and clear[parted:].all():
-            poly = st.polygon() @ rot.T + shift
-            return SideTrail(xy, poly, float(half.max()), float(s_m))
-    raise SimError(
-        f"trail seed {trail.seed}: no branch at s = {s_m:.1f} m clear of the trail in "
-        f"{_DECOY_ATTEMPTS} tries"
-    )
-
-
-def branch_trails(trail: Trail) -> tuple[SideTrail, ...]:
-    """The dead-end branches of ``trail`` (its ``cfg.branches``), in world coordinates.
-
-    Each is a trail of its own (8-20 m, at most the trail's width, the same raggedness and
-    curvature), drawn from the trail's seed: it leaves the centreline at its ``s_m`` along the
-    heading there and turns by its ``turn_rad`` with a kink of its own. One that comes within
-    0.3 m of the trail or of an earlier branch beyond where it parts from the trail, or parts
-    less than 4 m before its end, is redrawn.
-
-    Raises:
-        SimError: no branch fits in 20 tries.
-    """
-    out: list[SideTrail] = []
-    for i, (s_m, turn) in enumerate(trail.cfg.branches):
-        out.append(_decoy(trail, i, s_m, turn, out))
-    return tuple(out)
-
-
 def route_network(
     seed: int,
     trail_cfg: TrailConfig,
@@ -234,21 +191,22 @@ def route_network(
     intent: BranchIntent,
     finish_m: float | None = None,
 ) -> TrailNetwork:
-    """The route of seed ``seed`` with ``scene_cfg.forks`` forks, and where they are.
+    """The route of seed ``seed`` with ``scene_cfg.forks`` junctions, and where they are.
 
     Args:
         seed: the trail's seed (the route is ``Trail(cfg, seed)``; its branches come from it).
         trail_cfg: the trail's configuration (``length_m``: the built trail's length).
-        scene_cfg: ``forks`` (0: the plain ``Trail(trail_cfg, seed)``, no forks).
-        intent: which branch the route takes at each fork.
-        finish_m: forks lie in [8 m, finish_m - 8 m] (None: the trail's length).
+        scene_cfg: ``forks`` (0: the plain ``Trail(trail_cfg, seed)``, no junctions) and
+            ``fork_kinds``.
+        intent: which branch the route takes at each junction.
+        finish_m: junctions lie in [8 m, finish_m - 8 m] (None: the trail's length).
 
     Returns:
-        The network; fewer forks than asked where they do not fit (:func:`fork_places`).
+        The network; fewer junctions than asked where they do not fit (:func:`fork_places`).
 
     Raises:
         SimError: a ``heading:`` intent, a trail configuration with kinks or branches of its
-            own, or no forks that fit in 20 tries.
+            own, or no junctions that fit in 20 tries.
     """
     if scene_cfg.forks == 0:
         return TrailNetwork(Trail(trail_cfg, seed))
@@ -259,26 +217,39 @@ def route_network(
             "and TrailConfig.branches empty"
         )
     finish = trail_cfg.length_m if finish_m is None else finish_m
+    kinds = scene_cfg.fork_kinds
+    radius = sharp_radius_m(trail_cfg)
     for attempt in range(_PLAN_ATTEMPTS):
-        rng = _rng(seed, 99, 0, attempt)
+        rng = _rng(seed, 99, 0, attempt)  # places and the Y-forks' angles
         places = fork_places(scene_cfg.forks, finish, rng)
-        turns = [_turns(rng, intent.choice(i)) for i in range(len(places))]
-        cfg = replace(
-            trail_cfg,
-            kinks=tuple((s, r) for s, (r, _) in zip(places, turns, strict=True)),
-            branches=tuple((s, d) for s, (_, d) in zip(places, turns, strict=True)),
+        ys = [y_turns(rng, intent.choice(i)) for i in range(len(places))]
+        kind_rng = _rng(seed, 99, 2, attempt)
+        drawn = [kinds[int(kind_rng.integers(len(kinds)))] for _ in places]
+        draws = _rng(seed, 99, 3, attempt).random((len(places), JUNCTION_DRAWS))
+        plans = [
+            junction_plan(k, intent.choice(i), y, u, radius)
+            for i, (k, y, u) in enumerate(zip(drawn, ys, draws, strict=True))
+        ]
+        kinked = replace(
+            trail_cfg, kinks=tuple((s, *p.route) for s, p in zip(places, plans, strict=True))
         )
-        route = Trail(cfg, seed)
         try:
-            decoys = branch_trails(route)
+            route = Trail(kinked, seed)
+            entries = [p.branches(route, s) for s, p in zip(places, plans, strict=True)]
+            route = Trail(replace(kinked, branches=sum(entries, ())), seed)
+            decoys = iter(branch_trails(route))
         except SimError:
             continue
         forks = []
-        for i, (s, (r, d), decoy) in enumerate(zip(places, turns, decoys, strict=True)):
+        for i, (s, p, own) in enumerate(zip(places, plans, entries, strict=True)):
             x, y, yaw = route.pose_at(s)
-            forks.append(Fork(i, s, x, y, yaw, intent.choice(i), r, d, decoy))
+            turns = tuple(b[1] for b in own)
+            mine = tuple(next(decoys) for _ in own)
+            forks.append(
+                Fork(i, s, x, y, yaw, intent.choice(i), p.route_turn_rad, turns, mine, p.kind)
+            )
         return TrailNetwork(route, tuple(forks))
     raise SimError(
-        f"seed {seed}: no {scene_cfg.forks} forks whose decoys keep clear of the route in "
+        f"seed {seed}: no {scene_cfg.forks} junctions whose decoys keep clear of the route in "
         f"{_PLAN_ATTEMPTS} tries; ask for fewer forks or narrower trails"
     )

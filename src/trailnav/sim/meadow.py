@@ -52,12 +52,19 @@ class SideTrail:
 
 
 def branch_config(
-    main: TrailConfig, rng: np.random.Generator, kinks: tuple[tuple[float, float], ...] = ()
+    main: TrailConfig,
+    rng: np.random.Generator,
+    kinks: tuple[tuple[float, ...], ...] = (),
+    length_m: float | None = None,
 ) -> TrailConfig:
-    """A branch trail of ``main``: 8-20 m, at most its width, its raggedness and curvature."""
+    """A branch trail of ``main``: 8-20 m or ``length_m``, its raggedness, at most its width.
+
+    It has ``main``'s curvature; ``rng`` gives the same draws whatever ``length_m``.
+    """
     w_max = max(main.max_width_m * rng.uniform(0.6, 1.0), main.min_width_m)
+    drawn_m = rng.uniform(8.0, 20.0)
     return TrailConfig(
-        length_m=rng.uniform(8.0, 20.0),
+        length_m=drawn_m if length_m is None else length_m,
         min_width_m=min(main.min_width_m, w_max),
         max_width_m=w_max,
         raggedness_m=main.raggedness_m,

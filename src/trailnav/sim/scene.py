@@ -32,7 +32,6 @@ from trailnav.sim import photo as ph
 from trailnav.sim import textures as tx
 from trailnav.sim.city import CITY_TRAIL, _city
 from trailnav.sim.config import SceneConfig
-from trailnav.sim.forks import branch_trails
 from trailnav.sim.garden import (
     _SURFACE_DETAIL,
     SURFACES,
@@ -43,6 +42,7 @@ from trailnav.sim.garden import (
     _place_garden_occluders,
     _sections,
 )
+from trailnav.sim.junctions import branch_trails
 from trailnav.sim.lighting import SceneLook, _apply_light, _lighting, _lit, _make_look, _sky_look
 from trailnav.sim.meadow import centre_strip
 from trailnav.sim.raster import (

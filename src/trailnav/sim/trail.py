@@ -6,7 +6,8 @@ Lateral offsets are signed, left of the direction of travel positive (REP 103).
 
 ``TrailConfig.kinks`` add turns to the random curvature: smooth bumps of at most
 :data:`KINK_CURVATURE_1_M` (:func:`kink_length_m`), the random curvature faded out around them,
-so a kinked trail is as followable as any other; a fork's route turns with them.
+so a kinked trail is as followable as any other; a fork's route turns with them. A kink that
+gives its radius (a T-junction's or a crossing's sharp turn) peaks at that radius instead.
 """
 
 from __future__ import annotations
@@ -42,13 +43,17 @@ def kink_length_m(turn_rad: float, max_curvature_1_m: float = KINK_CURVATURE_1_M
 
 
 def _with_kinks(
-    s: FloatArray, kappa: FloatArray, kinks: tuple[tuple[float, float], ...], peak: float
+    s: FloatArray, kappa: FloatArray, kinks: tuple[tuple[float, ...], ...], peak: float
 ) -> FloatArray:
-    """``kappa`` with each kink's bump added and the random curvature faded out around it."""
+    """``kappa`` with each kink's bump added and the random curvature faded out around it.
+
+    A kink's bump peaks at ``peak``, or at ``1 / radius_m`` where the kink gives its radius.
+    """
     quiet = np.zeros_like(s)
     bump = np.zeros_like(s)
-    for s0, turn in kinks:
-        length = kink_length_m(turn, peak)
+    for kink in kinks:
+        s0, turn = kink[0], kink[1]
+        length = kink_length_m(turn, 1.0 / kink[2] if len(kink) > 2 else peak)
         u = (s - s0) / length
         bump += np.where((u >= 0) & (u <= 1), 2.0 * turn / length * np.sin(np.pi * u) ** 2, 0.0)
         outside = np.maximum(s0 - s, s - s0 - length)  # <= 0 on the bump
