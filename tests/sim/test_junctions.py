@@ -184,8 +184,8 @@ def test_two_intents_on_one_seed_see_the_same_junctions():
     assert compared >= 6 and kinds == set(ALL)
 
 
-def test_the_default_kinds_are_y_forks_as_they_always_were():
-    # the Y-fork networks these seeds gave before junction kinds existed
+def test_the_default_kinds_are_the_pinned_y_forks_and_other_kinds_leave_them_be():
+    # pinned: the Y-fork network of seed 0 (every grid with Y-forks runs on such networks)
     net = _network(0, "left", ("y",), 1)
     (f,) = net.forks
     assert (f.kind, f.s_m) == ("y", pytest.approx(16.285050638168883, rel=1e-12))
