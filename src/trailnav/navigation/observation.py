@@ -22,7 +22,7 @@ import numpy.typing as npt
 from trailnav.camera import Camera
 from trailnav.config import ForkConfig, GeometryConfig
 from trailnav.errors import GeometryError
-from trailnav.navigation.branches import Split, find_fork
+from trailnav.navigation.branches import find_fork
 from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
 from trailnav.navigation.plausibility import trail_plausibility
 from trailnav.navigation.rows import _measure_rows, _size_tables, _SizeTables
@@ -203,31 +203,6 @@ def observe_trail(
         # No width remembered yet: the trail's, as this frame shows it before the fork.
         plain = _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, None)
         prior_width_m = plain.width_m or None
-    seen, branches = _measure_branches(
-        cm, split, runs, tab, cfg, stamp_s, confidence, prior_width_m, shares_trunk
-    )
-    taken = (choose or straightest)(branches)
-    if taken is None:
-        # The fork is not taken yet: the trail as without one, the branches beside it.
-        obs = _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m, own)
-        return replace(obs, branches=branches)
-    if not 0 <= taken < len(branches):
-        raise GeometryError(f"fork: branch {taken} chosen of {len(branches)}")
-    return replace(seen[taken], branches=branches, branch_index=taken)
-
-
-def _measure_branches(
-    cm: npt.NDArray[np.uint8],
-    split: Split,
-    runs: Runs,
-    tab: _SizeTables,
-    cfg: GeometryConfig,
-    stamp_s: float,
-    confidence: npt.NDArray[np.floating] | None,
-    prior_width_m: float | None,
-    shares_trunk: bool,
-) -> tuple[list[TrailObservation], tuple[Branch, ...]]:
-    """Each branch of ``split`` measured as a trail, and its :class:`Branch`."""
     n = len(split.branches)
     seen = [
         _measure(
@@ -248,7 +223,14 @@ def _measure_branches(
     branches = tuple(
         _branch(o, b, split.trunk_rows, tab) for o, b in zip(seen, split.branches, strict=True)
     )
-    return seen, branches
+    taken = (choose or straightest)(branches)
+    if taken is None:
+        # The fork is not taken yet: the trail as without one, the branches beside it.
+        obs = _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m, own)
+        return replace(obs, branches=branches)
+    if not 0 <= taken < len(branches):
+        raise GeometryError(f"fork: branch {taken} chosen of {len(branches)}")
+    return replace(seen[taken], branches=branches, branch_index=taken)
 
 
 def _own_edges(tr: TrackedTrail, trunk_rows: int, i: int, n: int, n_cols: int) -> TrackedTrail:
