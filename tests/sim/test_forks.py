@@ -42,9 +42,9 @@ def _route_heading_after(net: TrailNetwork, f: Fork) -> float:
 
 def _decoy_heading_after(f: Fork) -> float:
     """The decoy's heading once its turn is done, from its world centreline."""
-    xy = f.decoy.xy
+    xy = f.decoys[0].xy
     arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
-    k = int(np.searchsorted(arc, kink_length_m(f.decoy_turn_rad)))
+    k = int(np.searchsorted(arc, kink_length_m(f.decoy_turns_rad[0])))
     d = xy[k + 1] - xy[k - 1]
     return math.atan2(d[1], d[0])
 
@@ -64,7 +64,7 @@ def test_forks_are_placed_where_and_how_many_asked():
             assert np.all(np.diff(s) >= FORK_SPACING_M - 1e-9)
             for f in net.forks:  # the fork is on the route's centreline
                 assert net.route.pose_at(f.s_m)[:2] == pytest.approx((f.x_m, f.y_m))
-                assert np.allclose(f.decoy.xy[0], (f.x_m, f.y_m))
+                assert np.allclose(f.decoys[0].xy[0], (f.x_m, f.y_m))
     # a short route takes fewer (never more), none under 16 m
     rng = np.random.default_rng(1)
     assert len(fork_places(4, 30.0, rng)) == 2
@@ -143,8 +143,8 @@ def test_the_route_stays_followable_and_decoys_keep_clear_of_it():
         assert np.abs(net.route.curvature_1_m).max() <= TRAIL.max_curvature_1_m
         outline = cKDTree(net.route.polygon())
         for f in net.forks:
-            xy, n = f.decoy.xy, len(f.decoy.xy)
-            left, right = f.decoy.polygon[:n], f.decoy.polygon[n:][::-1]
+            xy, n = f.decoys[0].xy, len(f.decoys[0].xy)
+            left, right = f.decoys[0].polygon[:n], f.decoys[0].polygon[n:][::-1]
             off = np.ones(n, bool)  # the decoy's whole cross-section is off the route
             gap = np.full(n, np.inf)  # and this far from the route's outline
             for pts in (xy, left, right):
@@ -168,11 +168,11 @@ def test_decoys_are_labelled_traversable_in_both_looks(look):
     assert scene.ground_rgb is not None
     np.testing.assert_array_equal(scene.ground_rgb[..., 3], labels.ground_trav)
     for f in net.forks:
-        xy = f.decoy.xy
+        xy = f.decoys[0].xy
         assert np.all(labels.ground_class(xy[:, 0], xy[:, 1]) == TRAVERSABLE)
         for o in scene.occluders:
             d = np.hypot(xy[:, 0] - o.x_m, xy[:, 1] - o.y_m).min()
-            assert d >= f.decoy.max_half_width_m + 0.5 * o.width_m
+            assert d >= f.decoys[0].max_half_width_m + 0.5 * o.width_m
     plain = build_scene(Trail(trail, 4), replace(cfg, forks=0), seed=4, rgb=False)
     assert (labels.ground_trav >= 128).sum() > (plain.ground_trav >= 128).sum()
 
@@ -180,14 +180,15 @@ def test_decoys_are_labelled_traversable_in_both_looks(look):
 def test_on_a_decoy_is_wrong_branch_and_off_into_the_grass_is_left_trail():
     net = _network(2, "left", 2)
     for f in net.forks:
-        tip = f.decoy.xy[-len(f.decoy.xy) // 3 :]  # its last third: well away from the route
+        xy = f.decoys[0].xy
+        tip = xy[-len(xy) // 3 :]  # its last third: well away from the route
         for x, y in tip[::10]:
             assert net.on_decoy(x, y) == f.index
             assert net.off_route_outcome(x, y) == "wrong_branch"
         # just beyond the decoy's edge: on it within the tolerance, else not
-        k = 3 * len(f.decoy.xy) // 4
-        edge = f.decoy.polygon[k]  # its left edge at sample k
-        out = (edge - f.decoy.xy[k]) / np.hypot(*(edge - f.decoy.xy[k]))
+        k = 3 * len(f.decoys[0].xy) // 4
+        edge = f.decoys[0].polygon[k]  # its left edge at sample k
+        out = (edge - f.decoys[0].xy[k]) / np.hypot(*(edge - f.decoys[0].xy[k]))
         x, y = edge + 0.03 * out
         assert net.on_decoy(x, y, tolerance_m=0.05) == f.index
         assert net.on_decoy(x, y) is None and net.off_route_outcome(x, y) == "left_trail"
@@ -221,12 +222,12 @@ def _scripted_run(monkeypatch, seed: int, seen_turn) -> tuple[str, Fork]:
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_a_robot_that_follows_the_decoy_ends_wrong_branch(monkeypatch, seed):
-    outcome, fork = _scripted_run(monkeypatch, seed, lambda f: f.decoy_turn_rad)
+    outcome, fork = _scripted_run(monkeypatch, seed, lambda f: f.decoy_turns_rad[0])
     assert outcome == "wrong_branch"
 
     # the same robot turning the other way, away from both branches, leaves into the grass
     def away(f: Fork) -> float:
-        turn = f.route_turn_rad + 0.5 * (f.route_turn_rad - f.decoy_turn_rad)
+        turn = f.route_turn_rad + 0.5 * (f.route_turn_rad - f.decoy_turns_rad[0])
         return float(np.clip(turn, -1.4, 1.4))
 
     outcome, _ = _scripted_run(monkeypatch, seed, away)

@@ -95,7 +95,7 @@ def test_a_t_junction_that_cannot_honour_the_intent_is_the_y_fork_of_its_place(b
         assert t.route.cfg == y.route.cfg
         assert [f.kind for f in t.forks] == ["y"] * 3
         for ft, fy in zip(t.forks, y.forks, strict=True):
-            np.testing.assert_array_equal(ft.decoy.polygon, fy.decoy.polygon)
+            np.testing.assert_array_equal(ft.decoys[0].polygon, fy.decoys[0].polygon)
 
 
 ARMS = {"left": (60.0, 120.0), "straight": (-10.0, 10.0), "right": (-120.0, -60.0)}
@@ -190,17 +190,18 @@ def test_the_default_kinds_are_the_pinned_y_forks_and_other_kinds_leave_them_be(
     (f,) = net.forks
     assert (f.kind, f.s_m) == ("y", pytest.approx(16.285050638168883, rel=1e-12))
     assert f.route_turn_rad == pytest.approx(0.2872608270972769, rel=1e-12)
-    assert f.decoy_turn_rad == pytest.approx(-0.12371203870139297, rel=1e-12)
-    assert len(f.decoy.xy) == 213 and f.decoy.polygon.sum() == pytest.approx(10.7299474561, 1e-8)
+    assert f.decoy_turns_rad[0] == pytest.approx(-0.12371203870139297, rel=1e-12)
+    (decoy,) = f.decoys
+    assert len(decoy.xy) == 213 and decoy.polygon.sum() == pytest.approx(10.7299474561, 1e-8)
     assert SceneConfig().fork_kinds == ("y",)
     for seed in SEEDS:  # other kinds leave the places, and the Y-forks' angles, as they were
         y, mixed = _network(seed, "right", ("y",)), _network(seed, "right", ALL)
         assert [f.s_m for f in mixed.forks] == [f.s_m for f in y.forks]
         for fy, fm in zip(y.forks, mixed.forks, strict=True):
             if fm.kind == "y":
-                assert (fm.route_turn_rad, fm.decoy_turn_rad) == (
+                assert (fm.route_turn_rad, fm.decoy_turns_rad[0]) == (
                     fy.route_turn_rad,
-                    fy.decoy_turn_rad,
+                    fy.decoy_turns_rad[0],
                 )
 
 

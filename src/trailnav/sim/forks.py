@@ -109,16 +109,6 @@ class Fork:
     kind: ForkKind = "y"
 
     @property
-    def decoy(self) -> SideTrail:
-        """The first decoy from the left (a Y-fork's, a T-junction's or a spur's only one)."""
-        return self.decoys[0]
-
-    @property
-    def decoy_turn_rad(self) -> float:
-        """The turn of :attr:`decoy`."""
-        return self.decoy_turns_rad[0]
-
-    @property
     def route_side(self) -> Literal["left", "right", "middle"]:
         """Where the route lies among the branches as the robot sees them, left to right."""
         if all(self.route_turn_rad > d for d in self.decoy_turns_rad):
