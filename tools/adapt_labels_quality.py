@@ -34,13 +34,14 @@ import tempfile
 import zlib
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera
 from trailnav.config import CameraConfig
 from trailnav.experiments.grid import ExperimentConfig, cell_setup
-from trailnav.experiments.walkbag import MIN_RECORD_SIZE_PX, record_walk
+from trailnav.experiments.walkbag import MIN_RECORD_SIZE_PX, WEAVE, record_walk
 from trailnav.io.walk import read_walk
 from trailnav.segmentation.backends import load_segmenter
 from trailnav.sim.world import FrameRecord, run_closed_loop
@@ -101,6 +102,7 @@ def truth(seed: int, data: Path, site: int | None = None) -> dict[str, np.ndarra
         robot_cfg=cfg.robot,
         faults=setup.faults,
         record=keep,
+        operator=WEAVE,  # driven as record_walk drives it
     )
     out = {
         "stamps_s": np.array(stamps),
@@ -110,6 +112,14 @@ def truth(seed: int, data: Path, site: int | None = None) -> dict[str, np.ndarra
     }
     np.savez_compressed(cache, allow_pickle=False, **out)
     return out
+
+
+def check_frame(bag_path: Path, i: int, frame: Any, ref: dict[str, np.ndarray]) -> int:
+    """The index in :func:`truth` of the bag's frame ``i``; stop unless it is the same image."""
+    k = int(np.argmin(np.abs(ref["stamps_s"] - frame.stamp_s)))
+    if zlib.crc32(np.ascontiguousarray(frame.image).tobytes()) != ref["crc"][k]:
+        raise SystemExit(f"{bag_path}: frame {i} is not the simulated one; delete the cache")
+    return k
 
 
 def measure(seed: int, data: Path, rate_hz: float) -> dict[str, float]:
@@ -123,9 +133,7 @@ def measure(seed: int, data: Path, rate_hz: float) -> dict[str, float]:
     for i, frame in enumerate(bag.images()):
         if i >= 3:
             break
-        k = int(np.argmin(np.abs(stamps - frame.stamp_s)))
-        if zlib.crc32(np.ascontiguousarray(frame.image).tobytes()) != ref["crc"][k]:
-            raise SystemExit(f"{bag_path}: frame {i} is not the simulated one; delete the cache")
+        check_frame(bag_path, i, frame, ref)
     camera, _ = walk_camera(bag, CameraConfig(), 0.0)
     c = np.zeros(12)
     # trav, untrav, sky, labelled, trav&trail, trail, untrav ok, near untrav, near ok,

@@ -105,7 +105,7 @@ def exact_labels_model(site: int, d: Path, args: argparse.Namespace) -> Path:
     if model.exists():
         return model
     sys.path.insert(0, str(REPO / "tools"))
-    from adapt_labels_quality import truth
+    from adapt_labels_quality import check_frame, truth
 
     from trailnav.adapt.finetune import FinetuneConfig, finetune_and_export
     from trailnav.adapt.walk import MAPPING_YAML, WalkConfig, skip_reason
@@ -120,11 +120,11 @@ def exact_labels_model(site: int, d: Path, args: argparse.Namespace) -> Path:
         (out / sub).mkdir(parents=True, exist_ok=True)
     (out / "mapping.yaml").write_text(MAPPING_YAML)
     n = 0
-    for frame in bag.images(1.0 / cfg.rate_hz):  # the frames trailnav adapt keeps
+    for i, frame in enumerate(bag.images(1.0 / cfg.rate_hz)):  # the frames adapt keeps
         t = frame.stamp_s
         if skip_reason(bag, arc, t, cfg) is not None:
             continue
-        k = int(np.argmin(np.abs(ref["stamps_s"] - t)))
+        k = check_frame(d / "walk.mcap", i, frame, ref)
         write_rgb(out / "images" / f"{n:05d}.png", frame.image)
         write_label(out / "labels" / f"{n:05d}.png", ref["labels"][k].astype(np.uint8))
         n += 1

@@ -128,6 +128,31 @@ def test_odometry_advances_along_the_trail_at_the_commanded_speed(walk):
     assert np.median(np.abs(left - vy[:-1])) < 0.05
 
 
+def world_offsets(path, length_m):
+    """The recorded body's offsets from the trail's centreline, over its half width there."""
+    msgs, _ = messages(path)
+    odom = [m for _, m in msgs["/odom"]]
+    x = np.array([m.pose.pose.position.x for m in odom])
+    y = np.array([m.pose.pose.position.y for m in odom])
+    trail = Trail(replace(TrailConfig(), length_m=length_m + _TRAIL_MARGIN_M), SEED)
+    x0, y0, yaw0 = trail.start_pose()
+    wx = x0 + math.cos(yaw0) * x - math.sin(yaw0) * y
+    wy = y0 + math.sin(yaw0) * x + math.cos(yaw0) * y
+    pr = trail.project(wx, wy)
+    return pr.lateral_m / (0.5 * np.interp(pr.s_m, trail.s_m, trail.width_m))
+
+
+def test_the_walk_weaves_across_the_trail_as_a_user_drives_it(tmp_path):
+    woven, centred = tmp_path / "woven.mcap", tmp_path / "centred.mcap"
+    assert record(woven, "--length", "8") == 0
+    assert record(centred, "--length", "8", "--weave", "0") == 0  # the robot drives itself
+    a, b = world_offsets(woven, 8.0), world_offsets(centred, 8.0)
+    assert a.max() > 0.35 and a.min() < -0.35 and np.abs(a).max() < 0.8
+    assert np.abs(b).max() < 0.3 and np.abs(a).mean() > 2 * np.abs(b).mean()
+    assert record(tmp_path / "wide.mcap", "--length", "8", "--weave", "0.8") == 0
+    assert np.abs(world_offsets(tmp_path / "wide.mcap", 8.0)).max() > 0.6
+
+
 def test_tf_static_gives_the_configured_camera_mounting(tmp_path):
     cfg = tmp_path / "cam.yaml"
     cfg.write_text(
@@ -196,3 +221,8 @@ def test_record_refusals_say_what_to_do(tmp_path, capsys):
     assert existing.read_bytes() == b"a walk recorded before"
     assert record(tmp_path / "w.mcap", "--video", str(tmp_path / "w.mp4")) == 1
     assert "give one of them" in capsys.readouterr().err
+    assert record(tmp_path / "w.mcap", "--weave", "1.5") == 1
+    assert "--weave: expected a finite number in [0, 0.9]" in capsys.readouterr().err
+    assert not (tmp_path / "w.mcap").exists()
+    assert main(["sim", "--trails", "1", "--weave", "0.5"]) == 1
+    assert "give it with --record" in capsys.readouterr().err

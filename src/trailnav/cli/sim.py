@@ -26,7 +26,8 @@ examples:
   trailnav sim --forks 3 --branch route:left,straight,right --trails 20 --out runs/route
   # T-junctions, crossings and dead-end spurs as well as Y-forks, each junction's kind drawn
   trailnav sim --forks 2 --fork-kinds y t cross spur --branch left --trails 20 --out runs/junctions
-  # one walk recorded as a robot records it (ROS 2 MCAP: camera, CameraInfo, odometry, TF)
+  # one walk recorded as a robot records it (ROS 2 MCAP: camera, CameraInfo, odometry, TF),
+  # driven weaving across the trail as a user drives the walk trailnav adapt learns from
   trailnav sim --perception oracle --look photo --assets heldout --seed 7 --trails 1 \\
       --speeds 0.6 --record walk.mcap
   trailnav sim --perception model --speeds 0.6 1.0 --trails 200 --out runs/model   # bundled model
@@ -99,6 +100,14 @@ def add_parser(sub: Any) -> None:
         "(MCAP) or walk.db3 (sqlite3), with /camera/image_raw, /camera/camera_info, /odom "
         "and /tf_static",
     )
+    p.add_argument(
+        "--weave",
+        type=float,
+        metavar="FRACTION",
+        help="a --record walk is driven as a person drives one for trailnav adapt, weaving "
+        "FRACTION of the trail's half width either side of its centreline, one swing each 6 m "
+        "(0-0.9, default 0.5); 0: the robot follows the trail itself (--perception, --filters)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sim)
 
@@ -126,10 +135,17 @@ def cmd_sim(args: argparse.Namespace) -> int:
     cfg = experiment_from_args(args)
     if args.video and args.record:
         raise ConfigError("--video and --record each record one run: give one of them")
+    if args.weave is not None and not args.record:
+        raise ConfigError("--weave: how a recorded walk is driven; give it with --record")
     if args.record:
         from trailnav.experiments.walkbag import record_walk
+        from trailnav.sim.operator import WeaveConfig
 
-        res = record_walk(cfg, args.record)
+        try:
+            weave = WeaveConfig() if args.weave is None else WeaveConfig(amplitude=args.weave)
+        except ConfigError as exc:
+            raise ConfigError(exc.reason, path="--weave") from None
+        res = record_walk(cfg, args.record, weave if weave.amplitude > 0 else None)
         size_mb = args.record.stat().st_size / 1e6
         print(
             f"wrote {args.record} ({size_mb:.1f} MB, {res.frames} frames, {res.time_s:.1f} s): "

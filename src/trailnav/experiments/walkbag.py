@@ -31,6 +31,7 @@ from trailnav.camera import Camera
 from trailnav.experiments.grid import ExperimentConfig, cell_setup, model_segmenter
 from trailnav.io.bags import BagWriter, bag_format_of
 from trailnav.io.images import SinkError
+from trailnav.sim.operator import WeaveConfig
 from trailnav.sim.robot import RobotState
 from trailnav.sim.world import FrameRecord, RunResult
 
@@ -50,6 +51,7 @@ TF_STATIC_TOPIC = "/tf_static"
 OPTICAL_FRAME = "camera_optical_frame"
 ODOM_FRAME, BASE_FRAME = "odom", "base_link"
 RECORD_SUFFIXES = (".mcap", ".db3")
+WEAVE = WeaveConfig()  # how a person drives a walk to learn from
 MIN_RECORD_SIZE_PX = (320, 240)  # the closed loop's frames for a person or a learner to use
 
 
@@ -61,7 +63,7 @@ def _relative(origin: RobotState, state: RobotState) -> tuple[float, float, floa
     return c * dx + s * dy, -s * dx + c * dy, yaw
 
 
-def record_walk(cfg: ExperimentConfig, path: Path) -> RunResult:
+def record_walk(cfg: ExperimentConfig, path: Path, weave: WeaveConfig | None = WEAVE) -> RunResult:
     """Run the first cell of experiment ``cfg`` and record it as a ROS 2 bag at ``path``.
 
     The first seed, speed, filter and perception mode of the grid run with the grid's scene
@@ -71,6 +73,8 @@ def record_walk(cfg: ExperimentConfig, path: Path) -> RunResult:
     Args:
         cfg: the grid.
         path: ``walk.mcap`` (one MCAP file) or ``walk.db3`` (one sqlite3 file); a new path.
+        weave: the body is driven as a person drives a walk for ``trailnav adapt``, weaving
+            across the trail (:mod:`trailnav.sim.operator`); None: the pipeline drives it.
 
     Returns:
         The run's :class:`~trailnav.sim.world.RunResult`.
@@ -125,7 +129,9 @@ def record_walk(cfg: ExperimentConfig, path: Path) -> RunResult:
         # about it; the transform is the nominal one the planner measures with).
         mount = Camera.from_config(setup.navigation.camera)
         bag.write(tf_static, 0.0, bag.camera_mount(0.0, BASE_FRAME, OPTICAL_FRAME, mount))
-        res = replace(setup, loop=loop).run(cfg.seed0, segmenter, record=frame, on_step=step)
+        res = replace(setup, loop=loop).run(
+            cfg.seed0, segmenter, record=frame, on_step=step, operator=weave
+        )
         bag.close()
     except BaseException:
         bag.discard()

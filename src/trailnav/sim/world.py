@@ -52,6 +52,7 @@ from trailnav.navigation.planner import PlannerOutput
 from trailnav.sim.config import RenderConfig, SceneConfig, TrailConfig, TrotConfig
 from trailnav.sim.faults import FaultConfig, FaultInjector
 from trailnav.sim.forks import TrailNetwork, route_network
+from trailnav.sim.operator import Operator, WeaveConfig
 from trailnav.sim.perception import FaultySegmenter, OracleSegmenter
 from trailnav.sim.renderer import Rendered, Renderer
 from trailnav.sim.robot import Robot, RobotConfig, RobotState
@@ -298,6 +299,7 @@ def run_closed_loop(
     keep_trajectory: bool = False,
     on_step: Callable[[float, RobotState], None] | None = None,
     pixel: PixelGeometryConfig | None = None,
+    operator: WeaveConfig | None = None,
 ) -> RunResult:
     """Run one closed-loop trail-following episode in the garden made from ``seed``.
 
@@ -314,6 +316,9 @@ def run_closed_loop(
             velocity as its odometry reports it) before every step of ``dt_s``.
         pixel: the paper's filters fit in its pixel space (an experiment's setting; None: on
             the ground plane, as on the robot).
+        operator: a person drives the body instead, weaving along the route as this says
+            (:mod:`trailnav.sim.operator`, a recorded walk); the pipeline still sees every
+            frame and its commands are reported, but not sent to the legs.
 
     The pipeline measures with the nominal camera of ``nav.camera`` (scaled to the render size);
     the renderer moves it with the trot disturbance, as the real body does.
@@ -359,6 +364,7 @@ def run_closed_loop(
         renderer, robot, lambda: t, period, rgb=want_rgb, truth=truth, injector=injector
     )
     legs = _Actuator()
+    pilot = Operator(trail, operator, speed) if operator is not None else None
     driver = Driver(
         pipeline,
         legs,
@@ -405,7 +411,7 @@ def run_closed_loop(
                 trajectory.append((cap.pose[0], cap.pose[1]))
         if on_step is not None:
             on_step(t, robot.state)
-        robot.step(legs.velocity, loop.dt_s)
+        robot.step(legs.velocity if pilot is None else pilot.command(robot.state), loop.dt_s)
         t += loop.dt_s
         step_i += 1
         if lost:
