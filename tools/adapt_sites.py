@@ -7,7 +7,9 @@ runs, as commands:
 1. one walk recorded along trail seed ``500 + N`` with perfect perception::
 
        trailnav sim --perception oracle --look photo --assets heldout --site N --seed 500+N \
-           --trails 1 --speeds 0.6 --record DIR/siteN/walk.mcap
+           --trails 1 --speeds 0.6 --length L --record DIR/siteN/walk.mcap
+
+   (``--length L``, default 40 m; the issue allows a walk of up to 200 m);
 
 2. ``trailnav adapt --bag DIR/siteN/walk.mcap --out DIR/siteN/adapt`` (plus ``--camvid`` where
    given);
@@ -108,7 +110,7 @@ def exact_labels_model(site: int, d: Path, args: argparse.Namespace) -> Path:
     from adapt_labels_quality import check_frame, truth
 
     from trailnav.adapt.finetune import FinetuneConfig, finetune_and_export
-    from trailnav.adapt.walk import MAPPING_YAML, WalkConfig, skip_reason
+    from trailnav.adapt.walk import MAPPING_YAML, WalkConfig, frame_period_s, skip_reason
     from trailnav.data.io import write_label, write_rgb
     from trailnav.io.walk import read_walk
 
@@ -120,7 +122,7 @@ def exact_labels_model(site: int, d: Path, args: argparse.Namespace) -> Path:
         (out / sub).mkdir(parents=True, exist_ok=True)
     (out / "mapping.yaml").write_text(MAPPING_YAML)
     n = 0
-    for i, frame in enumerate(bag.images(1.0 / cfg.rate_hz)):  # the frames adapt keeps
+    for i, frame in enumerate(bag.images(frame_period_s(bag, cfg))):  # the frames adapt keeps
         t = frame.stamp_s
         if skip_reason(bag, arc, t, cfg) is not None:
             continue
@@ -144,7 +146,8 @@ def run_site(site: int, root: Path, args: argparse.Namespace) -> dict[str, Any]:
         trailnav(
             "sim", "--perception", "oracle", "--look", "photo", "--assets", "heldout",
             "--site", site, "--seed", 500 + site, "--trails", 1, "--speeds", 0.6,
-            "--quiet", "--out", d / "walk_run", "--record", walk, log=log,
+            "--length", args.length, "--quiet", "--out", d / "walk_run", "--record", walk,
+            log=log,
         )  # fmt: skip
     adapted = d / "adapt" / "model_int8.onnx"
     t1 = time.perf_counter()
@@ -193,6 +196,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--sites", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     p.add_argument("--out", type=Path, default=Path("runs/adapt_sites"))
+    p.add_argument("--length", type=float, default=40.0, help="the walk's length, m")
     p.add_argument("--closed-loop", type=int, default=0, metavar="T", help="trails a model")
     p.add_argument("--camvid", type=Path, help="CamVid root mixed into the fine-tune")
     p.add_argument("--exact-labels", action="store_true", help="also fine-tune on the exact labels")

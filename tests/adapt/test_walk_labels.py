@@ -99,6 +99,28 @@ def test_cli_writes_adapt_json(walk, tmp_path, capsys):
     assert "mounting from /tf_static" in info["camera_source"]
 
 
+def test_a_long_walk_is_labelled_at_most_max_frames_spread_over_it(walk, tmp_path):
+    bag = read_walk(walk.bag)
+    camera, _ = walk_camera(bag, CameraConfig(), 0.0)
+    stamps: list[float] = []
+    cfg = WalkConfig(max_frames=5)
+    summary = label_walk(
+        bag, camera, load_segmenter(""), tmp_path / "five", cfg, progress=False,
+        on_frame=lambda _i, t, _labels: stamps.append(t),
+    )  # fmt: skip
+    span = bag.odometry.t_s[-1] - bag.odometry.t_s[0]
+    assert 3 <= summary.frames_labelled == len(stamps) <= 5
+    assert np.diff(stamps).min() >= 0.9 * span / 5  # spread evenly, not the first five
+    assert summary.settings["max_frames"] == 5
+
+
+def test_cli_refuses_max_frames_zero(walk, tmp_path, capsys):
+    argv = ["adapt", "--bag", str(walk.bag), "--out", str(tmp_path / "o"), "--labels-only"]
+    with pytest.raises(SystemExit):
+        main([*argv, "--max-frames", "0"])
+    assert "--max-frames" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("missing", ["odom", "image"])
 def test_exception_missing_topic(tmp_path, missing):
     topics = tuple(t for t in ("image", "info", "odom", "tf") if t != missing)

@@ -28,7 +28,7 @@ from trailnav.adapt.beside import BesideConfig, WidthProfile, beside_mask
 from trailnav.adapt.footprint import ground_grid, path_ahead
 from trailnav.adapt.labels import UNTRAVERSABLE, LabelConfig, label_frame
 from trailnav.camera import Camera
-from trailnav.config import CameraConfig, check_nonnegative, check_positive
+from trailnav.config import CameraConfig, check_int, check_nonnegative, check_positive
 from trailnav.data.io import write_label, write_rgb
 from trailnav.errors import ConfigError
 from trailnav.io.overlay import colorize
@@ -40,6 +40,7 @@ __all__ = [
     "MAPPING_YAML",
     "WalkConfig",
     "WalkSummary",
+    "frame_period_s",
     "label_walk",
     "skip_reason",
     "walk_camera",
@@ -61,6 +62,9 @@ class WalkConfig:
 
     Attributes:
         rate_hz: frames kept per second of the recording (at most).
+        max_frames: at most this many frames are labelled: a longer walk is labelled at a
+            lower rate, its frames spread evenly over it (labelling is most of ``trailnav
+            adapt``'s time: about 0.8 s a frame on 2 cores).
         label_width_px: frames are labelled at this width (the height keeps the aspect) and
             the labels resized (nearest) to the image's own size.
         min_ahead_m: frames with less walked path after them than this are skipped.
@@ -71,6 +75,7 @@ class WalkConfig:
     """
 
     rate_hz: float = 2.0
+    max_frames: int = 400
     label_width_px: int = 320
     min_ahead_m: float = 2.0
     base_height_m: float = 0.0
@@ -79,6 +84,7 @@ class WalkConfig:
 
     def __post_init__(self) -> None:
         check_positive("rate_hz", self.rate_hz)
+        check_int("max_frames", self.max_frames, lo=1)
         check_positive("min_ahead_m", self.min_ahead_m)
         check_nonnegative("base_height_m", self.base_height_m)
         if not isinstance(self.label_width_px, int) or self.label_width_px < 32:
@@ -148,6 +154,16 @@ def _preview(image: np.ndarray, labels: np.ndarray) -> np.ndarray:
     color = colorize(labels)
     shown = np.where((labels == IGNORE)[..., None], image // 3, image // 2 + color // 2)
     return np.concatenate([image, shown.astype(np.uint8)], axis=1)
+
+
+def frame_period_s(walk: WalkBag, cfg: WalkConfig) -> float:
+    """Stamp time between the frames labelled.
+
+    ``1 / rate_hz``, longer where the walk would give more than ``max_frames`` at that rate.
+    """
+    t = walk.odometry.t_s
+    span = float(t[-1] - t[0]) if len(t) else 0.0
+    return max(1.0 / cfg.rate_hz, span / cfg.max_frames)
 
 
 def skip_reason(walk: WalkBag, arc_m: np.ndarray, stamp_s: float, cfg: WalkConfig) -> str | None:
@@ -225,7 +241,7 @@ def label_walk(
     profile = WidthProfile(cfg.beside, cfg.labels.max_lateral_m)
     kept: list[_Kept] = []
     try:
-        for frame in walk.images(1.0 / cfg.rate_hz):
+        for frame in walk.images(frame_period_s(walk, cfg)):
             bar.update(1)
             t = frame.stamp_s
             why = skip_reason(walk, arc, t, cfg)

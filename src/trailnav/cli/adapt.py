@@ -29,11 +29,11 @@ The bag (ROS 2 MCAP or sqlite3, or ROS 1) needs images (sensor_msgs/Image or Com
 and odometry (nav_msgs/Odometry); CameraInfo and /tf_static (base frame -> the images' frame)
 give the calibration and mounting, else --config's camera is used (with a warning).
 
-Each kept frame (--rate per second) is labelled with the ground the robot walked over in the
-next metres (its footprint), grown to the trail's edges over SLIC superpixels that look more
-like it than like the ground 1.5-3 m beside the walked path, the ground that looks like that
-beside ground (and far ground the bundled model calls untraversable), and sky where the model
-is sure; the rest is ignore (see docs/models.md).
+Each kept frame (--rate per second, at most --max-frames) is labelled with the ground the
+robot walked over in the next metres (its footprint), grown to the trail's edges over SLIC
+superpixels that look more like it than like the ground 1.5-3 m beside the walked path, the
+ground that looks like that beside ground (and far ground the bundled model calls
+untraversable), and sky where the model is sure; the rest is ignore (see docs/models.md).
 
 Then (without --labels-only) the bundled model is fine-tuned on those labels, with the
 photographic simulator's frames mixed in (made in OUT/sim, or --sim-photo: meadow and forest
@@ -110,6 +110,14 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--config", type=Path, help="navigation YAML (its camera is the fallback)")
     p.add_argument("--rate", type=float, default=2.0, help="frames labelled per second")
+    p.add_argument(
+        "--max-frames",
+        type=positive_int,
+        default=400,
+        metavar="N",
+        help="label at most N frames, spread evenly over a longer walk (default 400: about "
+        "6 minutes of labelling on 2 cores)",
+    )
     p.add_argument("--label-width", type=positive_int, default=320, help="labelling width, px")
     p.add_argument("--footprint-width", type=_metres, default=0.3, help="robot's width, m")
     p.add_argument("--near", type=float, default=0.5, help="footprint starts this far ahead, m")
@@ -146,6 +154,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
     )
     cfg = WalkConfig(
         rate_hz=args.rate,
+        max_frames=args.max_frames,
         label_width_px=args.label_width,
         base_height_m=args.base_height,
         labels=labels,

@@ -138,11 +138,12 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.weave is not None and not args.record:
         raise ConfigError("--weave: how a recorded walk is driven; give it with --record")
     if args.record:
-        from trailnav.experiments.walkbag import record_walk
-        from trailnav.sim.operator import WeaveConfig
+        from dataclasses import replace
+
+        from trailnav.experiments.walkbag import WEAVE, record_walk
 
         try:
-            weave = WeaveConfig() if args.weave is None else WeaveConfig(amplitude=args.weave)
+            weave = WEAVE if args.weave is None else replace(WEAVE, amplitude=args.weave)
         except ConfigError as exc:
             raise ConfigError(exc.reason, path="--weave") from None
         res = record_walk(cfg, args.record, weave if weave.amplitude > 0 else None)

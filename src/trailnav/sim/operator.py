@@ -25,7 +25,7 @@ import numpy as np
 
 from trailnav.config.checks import check_number
 from trailnav.sim.robot import RobotState
-from trailnav.sim.trail import Trail
+from trailnav.sim.trail import Trail, TrailTracker
 
 __all__ = ["Operator", "WeaveConfig"]
 
@@ -61,14 +61,13 @@ class Operator:
         self.trail = trail
         self.cfg = cfg
         self.speed_m_s = speed_m_s
-        self._s: float | None = None
+        self._tracker = TrailTracker(trail)
 
     def command(self, state: RobotState) -> tuple[float, float, float]:
         """(vx, vy, yaw rate) for the body in ``state``."""
         tr, cfg = self.trail, self.cfg
-        pr = tr.project(state.x, state.y, s_hint=self._s)
-        self._s = float(pr.s_m)
-        s = min(self._s + cfg.lookahead_m, float(tr.s_m[-1]))
+        s_body, *_ = self._tracker.query(state.x, state.y)
+        s = min(s_body + cfg.lookahead_m, float(tr.s_m[-1]))
         half = 0.5 * float(np.interp(s, tr.s_m, tr.width_m))
         lateral = cfg.amplitude * half * math.sin(2.0 * math.pi * s / cfg.wavelength_m)
         tx, ty, _ = tr.pose_at(s, lateral)

@@ -58,7 +58,7 @@ from trailnav.sim.renderer import Rendered, Renderer
 from trailnav.sim.robot import Robot, RobotConfig, RobotState
 from trailnav.sim.scene import build_scene
 from trailnav.sim.source import Capture, SimCamera
-from trailnav.sim.trail import Trail
+from trailnav.sim.trail import Trail, TrailTracker
 from trailnav.types import CommandStatus, Frame, VelocityCommand
 
 __all__ = [
@@ -185,60 +185,6 @@ class RunResult:
 
 def _wrap(a: float) -> float:
     return math.atan2(math.sin(a), math.cos(a))
-
-
-class _TrailTracker:
-    """Where the robot is along the trail, by a local search around the last answer.
-
-    The robot moves a few centimetres between checks, so searching +-1 m of centreline
-    samples around the previous nearest sample is exact and ~20x cheaper than a global query;
-    :meth:`Trail.project` is the fallback when the nearest sample is on the window's border.
-    """
-
-    def __init__(self, trail: Trail) -> None:
-        self.trail = trail
-        self.k = 0
-        self.w = max(int(1.0 / trail.step_m), 4)
-        self.half_width = 0.5 * trail.width_m
-
-    def query(self, x: float, y: float) -> tuple[float, float, float, float]:
-        """(s, lateral offset (left +), centreline heading, smooth half-width) at (x, y)."""
-        tr = self.trail
-        n = len(tr.s_m)
-        lo, hi = max(self.k - self.w, 0), min(self.k + self.w + 1, n)
-        seg = tr.xy[lo:hi]
-        d2 = (seg[:, 0] - x) ** 2 + (seg[:, 1] - y) ** 2
-        j = int(np.argmin(d2))
-        if (j == 0 and lo > 0) or (j == hi - lo - 1 and hi < n):
-            pr = tr.project(x, y)
-            s = float(pr.s_m)
-            self.k = min(round(s / tr.step_m), n - 1)
-            return (
-                s,
-                float(pr.lateral_m),
-                float(pr.heading_rad),
-                float(np.interp(s, tr.s_m, self.half_width)),
-            )
-        k = lo + j
-        self.k = k
-        # refine on the segment towards the nearer neighbour
-        a = max(min(k if k == 0 else k - 1, n - 2), 0)
-        best = (math.inf, 0.0, 0)
-        for i in (a, min(a + 1, n - 2)):
-            p0, p1 = tr.xy[i], tr.xy[i + 1]
-            sx, sy = p1[0] - p0[0], p1[1] - p0[1]
-            t = min(max(((x - p0[0]) * sx + (y - p0[1]) * sy) / (sx * sx + sy * sy), 0.0), 1.0)
-            dd = (p0[0] + t * sx - x) ** 2 + (p0[1] + t * sy - y) ** 2
-            if dd < best[0]:
-                best = (dd, t, i)
-        _, t, i = best
-        s = float(tr.s_m[i] + t * (tr.s_m[i + 1] - tr.s_m[i]))
-        hd = float(tr.heading_rad[i] + t * (tr.heading_rad[i + 1] - tr.heading_rad[i]))
-        cx = tr.xy[i, 0] + t * (tr.xy[i + 1, 0] - tr.xy[i, 0])
-        cy = tr.xy[i, 1] + t * (tr.xy[i + 1, 1] - tr.xy[i, 1])
-        lat = -math.sin(hd) * (x - cx) + math.cos(hd) * (y - cy)
-        hw = float(self.half_width[i] + t * (self.half_width[i + 1] - self.half_width[i]))
-        return s, lat, hd, hw
 
 
 class _Actuator:
@@ -381,7 +327,7 @@ def run_closed_loop(
     time_lost = 0.0
     lost = False
     n_faults = 0
-    tracker = _TrailTracker(trail)
+    tracker = TrailTracker(trail)
     progress_log: list[tuple[float, float]] = [(0.0, 0.0)]
     trajectory: list[tuple[float, float]] = []
     t_max = loop.timeout_factor * loop.run_length_m / speed + 10.0
