@@ -3,7 +3,8 @@ r"""How right ``trailnav adapt``'s labels are on simulated walks, against the si
 For each seed, the walk ``DATA/walk<seed>.mcap`` (recorded with ``trailnav sim --perception
 oracle --look photo --assets heldout --seed <seed> --trails 1 --speeds 0.6 --record ...``; the
 tool records it the same way when it is missing) is labelled as ``trailnav adapt --labels-only``
-labels it (default settings, the bundled int8 model). The same closed-loop run is simulated
+labels it (default settings, the bundled int8 model and its features; ``--feature-ratio 0``:
+growth by colour alone). The same closed-loop run is simulated
 again (it is deterministic; the tool checks that its frames are the bag's) for the exact labels
 of every frame and, for each ground pixel, its distance outside the trail's ragged edge; both
 are cached in ``DATA/walk<seed>.truth.npz``.
@@ -38,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from trailnav.adapt.features import ModelFeatures
+from trailnav.adapt.labels import LabelConfig
 from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera
 from trailnav.config import CameraConfig
 from trailnav.experiments.grid import ExperimentConfig, cell_setup
@@ -122,7 +125,7 @@ def check_frame(bag_path: Path, i: int, frame: Any, ref: dict[str, np.ndarray]) 
     return k
 
 
-def measure(seed: int, data: Path, rate_hz: float) -> dict[str, float]:
+def measure(seed: int, data: Path, rate_hz: float, feature_ratio: float = 1.0) -> dict[str, float]:
     """Label the walk and score it against :func:`truth`."""
     bag_path = data / f"walk{seed}.mcap"
     if not bag_path.exists():
@@ -156,13 +159,13 @@ def measure(seed: int, data: Path, rate_hz: float) -> dict[str, float]:
         c[10] += (band & untrav).sum()
 
     with tempfile.TemporaryDirectory() as tmp:
-        model = load_segmenter("")
+        model = ModelFeatures() if feature_ratio > 0 else load_segmenter("")
         label_walk(
             bag,
             camera,
             model,
             Path(tmp),
-            WalkConfig(rate_hz=rate_hz),
+            WalkConfig(rate_hz=rate_hz, labels=LabelConfig(feature_ratio=feature_ratio)),
             progress=False,
             on_frame=keep,
         )
@@ -185,12 +188,13 @@ def main() -> None:
     p.add_argument("--data", type=Path, required=True, help="folder of walk<seed>.mcap")
     p.add_argument("--seeds", type=int, nargs="+", default=[500, 501, 502])
     p.add_argument("--rate", type=float, default=2.0, help="frames labelled per second")
+    p.add_argument("--feature-ratio", type=float, default=1.0, help="0: growth by colour alone")
     args = p.parse_args()
     args.data.mkdir(parents=True, exist_ok=True)
     keys = ["trav", "untrav", "sky", "trav P", "trav R", "untrav P", "near P", "near R"]
     print("walk     " + " ".join(f"{k:>8s}" for k in keys))
     for seed in args.seeds:
-        m = measure(seed, args.data, args.rate)
+        m = measure(seed, args.data, args.rate, args.feature_ratio)
         print(f"walk{seed:<4d} " + " ".join(f"{m[k]:8.3f}" for k in keys), flush=True)
 
 

@@ -79,6 +79,9 @@ class LabelConfig:
         seed_cover: fraction of a superpixel the footprint must cover to make it a seed.
         model_confidence: the bundled model's softmax confidence its labels need.
         edge_gap_px: untraversable labels keep this far from the trail (at the labelling size).
+        feature_ratio: growth, given the segmenter's features, also needs the seeds' features
+            this many times closer (cosine distance) than the beside reference's; 0 turns
+            the feature test off.
     """
 
     footprint_width_m: float = 0.3
@@ -102,6 +105,7 @@ class LabelConfig:
     seed_cover: float = 0.5
     model_confidence: float = 0.9
     edge_gap_px: int = 2
+    feature_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         check_fields(
@@ -126,6 +130,8 @@ class LabelConfig:
         check_int("min_beside", self.min_beside, lo=1)
         check_int("beside_min_px", self.beside_min_px, lo=1)
         check_int("edge_gap_px", self.edge_gap_px, lo=0)
+        if not 0.0 <= self.feature_ratio <= 10.0:
+            raise ConfigError(f"feature_ratio: {self.feature_ratio!r} must be in [0, 10]")
         if not 0.0 <= self.near_m < self.far_m:
             raise ConfigError(f"near_m: {self.near_m!r} must be >= 0 and below far_m {self.far_m}")
 
@@ -187,6 +193,36 @@ def _pixel_features(image: U8, size_px: int = 5) -> F64:
     return np.concatenate([mean, spread[..., None]], axis=2)
 
 
+def _mean_features(
+    features: npt.NDArray[np.float32],
+    segments: npt.NDArray[np.intp],
+    n: int,
+    mask: npt.NDArray[np.bool_] | None = None,
+) -> F64:
+    """(n, C) each superpixel's mean of the (h, w, C) features (any size), scaled to unit length.
+
+    With ``mask``, the mean of its pixels within the mask (zero where it has none).
+    """
+    h, w = segments.shape
+    f = features
+    if f.shape[:2] != (h, w):
+        f = np.stack(
+            [
+                cv2.resize(f[..., c], (w, h), interpolation=cv2.INTER_LINEAR)
+                for c in range(f.shape[2])
+            ],
+            axis=2,
+        )
+    seg = segments.ravel()
+    flat = f.reshape(-1, f.shape[2]).astype(np.float64)
+    if mask is not None:
+        keep = mask.ravel()
+        seg, flat = seg[keep], flat[keep]
+    out = np.stack([np.bincount(seg, flat[:, c], minlength=n) for c in range(flat.shape[1])], 1)
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    return np.asarray(out / np.maximum(norm, 1e-9), np.float64)
+
+
 def appearance_distance(a: F64, b: F64) -> F64:
     """(A, B) distances between superpixel features (A, 4) and (B, 4).
 
@@ -222,6 +258,7 @@ def label_frame(
     model_classes: U8,
     model_confidence: npt.NDArray[np.float32],
     cfg: LabelConfig,
+    features: npt.NDArray[np.float32] | None = None,
 ) -> FrameLabels:
     """Labels of one frame (see the module docs).
 
@@ -231,6 +268,9 @@ def label_frame(
         path_xy, path_arc_m: the path after the frame in its body frame (:func:`path_ahead`).
         model_classes, model_confidence: (H, W) the bundled model's class map and confidence.
         cfg: the rules' parameters.
+        features: (h, w, C) the segmenter's features of the frame, at any size
+            (:meth:`ModelFeatures.run <trailnav.adapt.features.ModelFeatures.run>`); None:
+            growth by colour alone.
     """
     h, w = image.shape[:2]
     if grid.ground.shape != (h, w) or model_classes.shape != (h, w):
@@ -294,6 +334,16 @@ def label_frame(
         & (d_pos <= cfg.grow_distance)
         & (d_pos <= cfg.trail_ratio * d_neg)
     )
+    if features is not None and cfg.feature_ratio > 0 and len(seeds):
+        keep = beside_n >= cfg.beside_min_px
+        if keep.sum() >= cfg.min_beside:
+            mean = _mean_features(features, segments, n)
+            f_neg = _mean_features(features, segments, n, beside_px)[keep]
+            fd_pos = 1.0 - (mean @ mean[seeds].T).max(axis=1)
+            cos_neg = mean @ f_neg.T  # (n, negatives)
+            k = min(cfg.beside_neighbours, len(f_neg)) - 1
+            fd_neg = 1.0 - -np.partition(-cos_neg, k, axis=1)[:, k]
+            can_join &= fd_pos <= cfg.feature_ratio * fd_neg
     frontier = [int(s) for s in seeds]
     while frontier:
         nxt: list[int] = []

@@ -25,6 +25,7 @@ import numpy as np
 from tqdm import tqdm
 
 from trailnav.adapt.beside import BesideConfig, WidthProfile, beside_mask
+from trailnav.adapt.features import ModelFeatures
 from trailnav.adapt.footprint import ground_grid, path_ahead
 from trailnav.adapt.labels import UNTRAVERSABLE, LabelConfig, label_frame
 from trailnav.camera import Camera
@@ -197,7 +198,7 @@ class _Kept(NamedTuple):
 def label_walk(
     walk: WalkBag,
     camera: Camera,
-    model: Segmenter,
+    model: Segmenter | ModelFeatures,
     out: Path,
     cfg: WalkConfig,
     *,
@@ -210,7 +211,8 @@ def label_walk(
     Args:
         walk: the bag's contents (:func:`trailnav.io.walk.read_walk`).
         camera: the camera that took the images (:func:`walk_camera`).
-        model: the segmenter whose confident output gives sky and far untraversable ground.
+        model: the segmenter whose confident output gives sky and far untraversable ground;
+            a :class:`ModelFeatures` also gives its features to the growth's feature test.
         out: the output folder.
         cfg: frame selection and labelling rules.
         camera_source: where the camera's parts came from (for ``adapt.json``).
@@ -258,11 +260,17 @@ def label_walk(
             if (w, h) not in grids:
                 grids[(w, h)] = ground_grid(camera.scaled_to(w0, h0).scaled_to(w, h))
             t0 = time.perf_counter()
-            seg = model.segment(small, t)
+            feats = None
+            if isinstance(model, ModelFeatures):
+                seg, feats = model.run(small, t)
+            else:
+                seg = model.segment(small, t)
             t1 = time.perf_counter()
             path_xy, path_s = path_ahead(odo.t_s, odo.x_m, odo.y_m, odo.yaw_rad, t, context_m)
             conf = seg.confidence if seg.confidence is not None else np.zeros((h, w), np.float32)
-            fl = label_frame(small, grids[(w, h)], path_xy, path_s, seg.class_map, conf, cfg.labels)
+            fl = label_frame(
+                small, grids[(w, h)], path_xy, path_s, seg.class_map, conf, cfg.labels, feats
+            )
             s0 = float(np.interp(t, odo.t_s, arc))
             if cfg.beside.enabled:
                 bc = cfg.beside

@@ -31,8 +31,9 @@ give the calibration and mounting, else --config's camera is used (with a warnin
 
 Each kept frame (--rate per second, at most --max-frames) is labelled with the ground the
 robot walked over in the next metres (its footprint), grown to the trail's edges over SLIC
-superpixels that look more like it than like the ground 1.5-3 m beside the walked path, the
-ground that looks like that beside ground (and far ground the bundled model calls
+superpixels that look more like it than like the ground 1.5-3 m beside the walked path (in
+colour and in the segmenter's own features, --feature-ratio), the ground that looks like
+that beside ground (and far ground the bundled model calls
 untraversable), and sky where the model is sure; the rest is ignore (see docs/models.md).
 
 Then (without --labels-only) the bundled model is fine-tuned on those labels, with the
@@ -57,6 +58,16 @@ def _metres(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected metres, got {text!r}") from None
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive distance, got {text!r}")
+    return v
+
+
+def _ratio(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0.0 <= v <= 10.0:
+        raise argparse.ArgumentTypeError(f"expected a ratio in [0, 10], got {text!r}")
     return v
 
 
@@ -125,7 +136,16 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--max-lateral", type=_metres, default=1.2, help="trail never grows beyond this, m"
     )
-    p.add_argument("--model", default="", help="ONNX model for sky and far ground (bundled)")
+    p.add_argument(
+        "--feature-ratio",
+        type=_ratio,
+        default=1.0,
+        help="growth also needs the segmenter's features this many times closer to the "
+        "footprint's than to the beside ground's (default 1.0; 0: colour alone)",
+    )
+    p.add_argument(
+        "--model", default="", help="ONNX model for sky, far ground and features (bundled)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print adapt.json to stdout")
     p.set_defaults(func=cmd_adapt)
@@ -133,6 +153,7 @@ def add_parser(sub: Any) -> None:
 
 def cmd_adapt(args: argparse.Namespace) -> int:
     """Label the walk, print a summary."""
+    from trailnav.adapt.features import ModelFeatures
     from trailnav.adapt.labels import LabelConfig
     from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera, write_summary
     from trailnav.cli.run import load_navigation_config
@@ -151,6 +172,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         near_m=args.near,
         far_m=args.far,
         max_lateral_m=args.max_lateral,
+        feature_ratio=args.feature_ratio,
     )
     cfg = WalkConfig(
         rate_hz=args.rate,
@@ -168,7 +190,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         base_frame=args.base_frame,
     )
     camera, source = walk_camera(walk, nav.camera, args.base_height)
-    model = load_segmenter(args.model)
+    model = ModelFeatures(args.model) if labels.feature_ratio > 0 else load_segmenter(args.model)
     summary = label_walk(
         walk, camera, model, args.out, cfg, camera_source=source, progress=not args.quiet
     )
