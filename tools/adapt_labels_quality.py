@@ -52,11 +52,17 @@ from trailnav.sim.world import FrameRecord, run_closed_loop
 NEAR_M = 1.0
 
 
-def experiment(seed: int, site: int | None = None) -> ExperimentConfig:
-    """The walk ``trailnav sim --perception oracle --look photo --assets heldout`` records."""
+def experiment(seed: int, site: int | None = None, length_m: float = 0.0) -> ExperimentConfig:
+    """The walk ``trailnav sim --perception oracle --look photo --assets heldout`` records.
+
+    ``length_m``: its ``--length`` (0: sim's default).
+    """
     cfg = ExperimentConfig(trails=1, seed0=seed, speeds_m_s=(0.6,), perceptions=("oracle",))
     scene = replace(cfg.scene, look="photo", assets="heldout", site=site)
-    return replace(cfg, scene=scene, workers=1)
+    cfg = replace(cfg, scene=scene, workers=1)
+    if length_m > 0:
+        cfg = replace(cfg, loop=replace(cfg.loop, run_length_m=length_m))
+    return cfg
 
 
 def _outside_m(fr: FrameRecord) -> np.ndarray:
@@ -77,13 +83,15 @@ def _outside_m(fr: FrameRecord) -> np.ndarray:
     return out.reshape(h, w)
 
 
-def truth(seed: int, data: Path, site: int | None = None) -> dict[str, np.ndarray]:
+def truth(
+    seed: int, data: Path, site: int | None = None, length_m: float = 0.0
+) -> dict[str, np.ndarray]:
     """The exact labels and edge distances of every frame of the walk (cached)."""
     cache = data / f"walk{seed}.truth.npz"
     if cache.exists():
         with np.load(cache) as z:
             return dict(z)
-    cfg = experiment(seed, site)
+    cfg = experiment(seed, site, length_m)
     setup = cell_setup(cfg, "oracle", cfg.filters[0], cfg.speeds_m_s[0])
     loop = replace(
         setup.loop, render_width_px=MIN_RECORD_SIZE_PX[0], render_height_px=MIN_RECORD_SIZE_PX[1]

@@ -114,7 +114,7 @@ def exact_labels_model(site: int, d: Path, args: argparse.Namespace) -> Path:
     from trailnav.data.io import write_label, write_rgb
     from trailnav.io.walk import read_walk
 
-    ref = truth(500 + site, d, site)  # cached beside the walk
+    ref = truth(500 + site, d, site, args.length)  # cached beside the walk
     bag = read_walk(d / "walk.mcap")
     cfg = WalkConfig()
     arc = bag.odometry.arc_length_m()
@@ -133,6 +133,18 @@ def exact_labels_model(site: int, d: Path, args: argparse.Namespace) -> Path:
     ft = FinetuneConfig(camvid=args.camvid, sim_photo=d / "adapt" / "sim")
     finetune_and_export(out, ft, progress=False)
     return model
+
+
+def adapt_seconds(summary: Path) -> float:
+    """The seconds ``trailnav adapt`` took, from its ``adapt.json``.
+
+    Labels, simulator frames, fine-tune and exports: a rerun that finds the model made
+    reports them too.
+    """
+    d = json.loads(summary.read_text())
+    ft = d.get("finetune") or {}
+    parts = [d["seconds"]["total_s"], *(ft.get(k, 0.0) for k in ("sim_s", "train_s", "export_s"))]
+    return round(float(sum(parts)), 1)
 
 
 def run_site(site: int, root: Path, args: argparse.Namespace) -> dict[str, Any]:
@@ -169,7 +181,9 @@ def run_site(site: int, root: Path, args: argparse.Namespace) -> dict[str, Any]:
             "--site", site, "--n", 100, "--seed", 9000 + site, "--no-randomize",
             "--frames-per-scene", 10, "--out", robot, "--quiet", log=log,
         )  # fmt: skip
-    row: dict[str, Any] = {"site": site, "adapt_s": round(t2 - t1, 1)}
+    row: dict[str, Any] = {"site": site, "adapt_s": adapt_seconds(d / "adapt" / "adapt.json")}
+    if t2 - t1 > 1.0:
+        row["adapt_wall_s"] = round(t2 - t1, 1)
     models = [("bundled", BUNDLED), ("adapted", adapted)]
     if args.exact_labels:
         models.append(("exact", exact_labels_model(site, d, args)))
