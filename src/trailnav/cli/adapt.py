@@ -8,7 +8,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from trailnav.cli.arguments import check_output_dir, nonnegative_int, positive_int
+from trailnav.cli.arguments import check_output_dir, float_in, nonnegative_int, positive_int
 
 __all__ = ["add_parser", "cmd_adapt"]
 
@@ -58,16 +58,6 @@ def _metres(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected metres, got {text!r}") from None
     if not v > 0:
         raise argparse.ArgumentTypeError(f"expected a positive distance, got {text!r}")
-    return v
-
-
-def _ratio(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not 0.0 <= v <= 10.0:
-        raise argparse.ArgumentTypeError(f"expected a ratio in [0, 10], got {text!r}")
     return v
 
 
@@ -138,7 +128,7 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--feature-ratio",
-        type=_ratio,
+        type=float_in(0.0, 10.0, "a ratio"),
         default=1.0,
         help="growth also needs the segmenter's features this many times closer to the "
         "footprint's than to the beside ground's (default 1.0; 0: colour alone)",

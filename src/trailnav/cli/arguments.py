@@ -40,6 +40,7 @@ __all__ = [
     "check_output_dir",
     "check_output_file",
     "field_flags_of",
+    "float_in",
     "input_side_px",
     "nonnegative_int",
     "positive_int",
@@ -67,6 +68,21 @@ def positive_int(text: str) -> int:
 def nonnegative_int(text: str) -> int:
     """An ``argparse`` type: an integer >= 0."""
     return _int_at_least(text, 0)
+
+
+def float_in(lo: float, hi: float, what: str) -> typing.Callable[[str], float]:
+    """An ``argparse`` type: a number in ``[lo, hi]``, named ``what`` in its error."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected {what} in [{lo:g}, {hi:g}], got {text!r}")
+        return value
+
+    return parse
 
 
 def input_side_px(text: str) -> int:

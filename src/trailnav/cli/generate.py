@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from trailnav.cli.arguments import float_in
+
 __all__ = ["add_parser", "cmd_generate"]
 
 EPILOG = """\
@@ -39,14 +41,7 @@ layout (views):   OUT/images/*.png, OUT/labels/*.png (class ids), OUT/mapping.ya
 """
 
 
-def _fraction(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text!r}") from None
-    if not 0.0 <= v <= 1.0:
-        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1], got {text!r}")
-    return v
+_fraction = float_in(0.0, 1.0, "a fraction")
 
 
 def _speed(text: str) -> float:
