@@ -39,14 +39,13 @@ from typing import Any
 
 import numpy as np
 
-from trailnav.adapt.features import ModelFeatures
+from trailnav.adapt.features import labelling_model
 from trailnav.adapt.labels import LabelConfig
 from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera
 from trailnav.config import CameraConfig
 from trailnav.experiments.grid import ExperimentConfig, cell_setup
 from trailnav.experiments.walkbag import MIN_RECORD_SIZE_PX, WEAVE, record_walk
 from trailnav.io.walk import read_walk
-from trailnav.segmentation.backends import load_segmenter
 from trailnav.sim.world import FrameRecord, run_closed_loop
 
 NEAR_M = 1.0
@@ -167,7 +166,7 @@ def measure(seed: int, data: Path, rate_hz: float, feature_ratio: float = 1.0) -
         c[10] += (band & untrav).sum()
 
     with tempfile.TemporaryDirectory() as tmp:
-        model = ModelFeatures() if feature_ratio > 0 else load_segmenter("")
+        model = labelling_model("", feature_ratio)
         label_walk(
             bag,
             camera,

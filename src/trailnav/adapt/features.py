@@ -24,13 +24,15 @@ import numpy.typing as npt
 from trailnav.segmentation.backends import (
     ModelInfo,
     SegmentationResult,
+    Segmenter,
     bundled_model_path,
+    load_segmenter,
     postprocess,
     preprocess,
 )
 from trailnav.segmentation.errors import ModelError
 
-__all__ = ["ModelFeatures", "feature_tensor"]
+__all__ = ["ModelFeatures", "feature_tensor", "labelling_model"]
 
 F32 = npt.NDArray[np.float32]
 # Operators between the classifier's convolution and the logits that keep its meaning.
@@ -115,3 +117,14 @@ class ModelFeatures:
         f = np.asarray(feats[0], np.float32).transpose(1, 2, 0)  # (h, w, C)
         norm = np.linalg.norm(f, axis=2, keepdims=True)
         return seg, np.ascontiguousarray(f / np.maximum(norm, 1e-6))
+
+
+def labelling_model(path: str | Path, feature_ratio: float) -> Segmenter | ModelFeatures:
+    """The model a walk is labelled with: with its features when the feature test is on.
+
+    Args:
+        path: an ONNX model exported by trailnav; "" is the bundled int8 model.
+        feature_ratio: :attr:`LabelConfig.feature_ratio <trailnav.adapt.labels.LabelConfig>`
+            (0: the feature test is off, a plain segmenter serves).
+    """
+    return ModelFeatures(path) if feature_ratio > 0 else load_segmenter(path)

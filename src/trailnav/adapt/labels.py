@@ -193,17 +193,9 @@ def _pixel_features(image: U8, size_px: int = 5) -> F64:
     return np.concatenate([mean, spread[..., None]], axis=2)
 
 
-def _mean_features(
-    features: npt.NDArray[np.float32],
-    segments: npt.NDArray[np.intp],
-    n: int,
-    mask: npt.NDArray[np.bool_] | None = None,
-) -> F64:
-    """(n, C) each superpixel's mean of the (h, w, C) features (any size), scaled to unit length.
-
-    With ``mask``, the mean of its pixels within the mask (zero where it has none).
-    """
-    h, w = segments.shape
+def _at_size(features: npt.NDArray[np.float32], shape: tuple[int, int]) -> F64:
+    """(h, w, C) features of any size resized (bilinear) to ``shape``, as float64."""
+    h, w = shape
     f = features
     if f.shape[:2] != (h, w):
         f = np.stack(
@@ -213,14 +205,34 @@ def _mean_features(
             ],
             axis=2,
         )
+    return np.asarray(f, np.float64)
+
+
+def _mean_features(
+    features: F64,
+    segments: npt.NDArray[np.intp],
+    n: int,
+    mask: npt.NDArray[np.bool_] | None = None,
+) -> F64:
+    """(n, C) each superpixel's mean of the features, scaled to unit length.
+
+    ``features`` are at the segments' size (:func:`_at_size`). With ``mask``, the mean of
+    its pixels within the mask (zero where it has none).
+    """
     seg = segments.ravel()
-    flat = f.reshape(-1, f.shape[2]).astype(np.float64)
+    flat = features.reshape(-1, features.shape[2])
     if mask is not None:
         keep = mask.ravel()
         seg, flat = seg[keep], flat[keep]
     out = np.stack([np.bincount(seg, flat[:, c], minlength=n) for c in range(flat.shape[1])], 1)
     norm = np.linalg.norm(out, axis=1, keepdims=True)
     return np.asarray(out / np.maximum(norm, 1e-9), np.float64)
+
+
+def _kth_nearest(distances: F64, k: int) -> F64:
+    """Each row's ``k``-th smallest distance (1-based), ``k`` capped at the row's length."""
+    j = min(k, distances.shape[1]) - 1
+    return np.asarray(np.partition(distances, j, axis=1)[:, j], np.float64)
 
 
 def appearance_distance(a: F64, b: F64) -> F64:
@@ -316,7 +328,8 @@ def label_frame(
     )
     # The ground beside the walked path, each superpixel's part of it a sample.
     beside_feats, beside_n = _features(image, segments, n, beside_px)
-    negatives = beside_feats[beside_n >= cfg.beside_min_px]
+    sampled = beside_n >= cfg.beside_min_px  # superpixels holding a beside sample
+    negatives = beside_feats[sampled]
     adj = _adjacency(segments, n)
     trail = np.zeros(n, bool)
     trail[seeds] = True
@@ -325,25 +338,25 @@ def label_frame(
     if len(seeds):
         d_pos = appearance_distance(feats, feats[seeds]).min(axis=1)
     if len(negatives) >= cfg.min_beside:
-        d_all = appearance_distance(feats, negatives)  # (n, negatives)
-        k = min(cfg.beside_neighbours, len(negatives)) - 1
-        d_neg = np.partition(d_all, k, axis=1)[:, k]
+        d_neg = _kth_nearest(appearance_distance(feats, negatives), cfg.beside_neighbours)
     can_join = (
         all_ground
         & (max_lat <= cfg.max_lateral_m)
         & (d_pos <= cfg.grow_distance)
         & (d_pos <= cfg.trail_ratio * d_neg)
     )
-    if features is not None and cfg.feature_ratio > 0 and len(seeds):
-        keep = beside_n >= cfg.beside_min_px
-        if keep.sum() >= cfg.min_beside:
-            mean = _mean_features(features, segments, n)
-            f_neg = _mean_features(features, segments, n, beside_px)[keep]
-            fd_pos = 1.0 - (mean @ mean[seeds].T).max(axis=1)
-            cos_neg = mean @ f_neg.T  # (n, negatives)
-            k = min(cfg.beside_neighbours, len(f_neg)) - 1
-            fd_neg = 1.0 - -np.partition(-cos_neg, k, axis=1)[:, k]
-            can_join &= fd_pos <= cfg.feature_ratio * fd_neg
+    if (
+        features is not None
+        and cfg.feature_ratio > 0
+        and len(seeds)
+        and len(negatives) >= cfg.min_beside
+    ):
+        f = _at_size(features, (h, w))
+        mean = _mean_features(f, segments, n)
+        f_neg = _mean_features(f, segments, n, beside_px)[sampled]
+        fd_pos = 1.0 - (mean @ mean[seeds].T).max(axis=1)  # cosine distances
+        fd_neg = _kth_nearest(1.0 - mean @ f_neg.T, cfg.beside_neighbours)
+        can_join &= fd_pos <= cfg.feature_ratio * fd_neg
     frontier = [int(s) for s in seeds]
     while frontier:
         nxt: list[int] = []

@@ -65,7 +65,7 @@ class WalkConfig:
         rate_hz: frames kept per second of the recording (at most).
         max_frames: at most this many frames are labelled: a longer walk is labelled at a
             lower rate, its frames spread evenly over it (labelling is most of ``trailnav
-            adapt``'s time: about 0.8 s a frame on 2 cores).
+            adapt``'s time: 0.7-1 s a frame on 2 cores).
         label_width_px: frames are labelled at this width (the height keeps the aspect) and
             the labels resized (nearest) to the image's own size.
         min_ahead_m: frames with less walked path after them than this are skipped.

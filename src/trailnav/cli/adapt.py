@@ -143,13 +143,12 @@ def add_parser(sub: Any) -> None:
 
 def cmd_adapt(args: argparse.Namespace) -> int:
     """Label the walk, print a summary."""
-    from trailnav.adapt.features import ModelFeatures
+    from trailnav.adapt.features import labelling_model
     from trailnav.adapt.labels import LabelConfig
     from trailnav.adapt.walk import WalkConfig, label_walk, walk_camera, write_summary
     from trailnav.cli.run import load_navigation_config
     from trailnav.errors import ConfigError
     from trailnav.io.walk import read_walk
-    from trailnav.segmentation.backends import load_segmenter
 
     check_output_dir(args.out, "--out")
     if args.labels_only and (args.sim_photo or args.camvid):
@@ -180,7 +179,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         base_frame=args.base_frame,
     )
     camera, source = walk_camera(walk, nav.camera, args.base_height)
-    model = ModelFeatures(args.model) if labels.feature_ratio > 0 else load_segmenter(args.model)
+    model = labelling_model(args.model, labels.feature_ratio)
     summary = label_walk(
         walk, camera, model, args.out, cfg, camera_source=source, progress=not args.quiet
     )
