@@ -132,6 +132,11 @@ class TrailObservation:
         branches: at a fork, each branch (left to right in the image); empty without one. The
             observation's own fields are then those of the branch taken.
         branch_index: the branch taken (index into ``branches``; -1: no fork in view).
+        kept_side: where no row splits but the trail widens, as where a T-junction's or a
+            crossing's arms leave sideways, the side whose edge the wide rows were measured
+            from (``left``, ``right``, or ``straight`` about the trunk's line; empty: none).
+        kept_open: kept so, the ground measured plainly is mostly traversable (more than
+            ``max_ground_fill_fraction``): the frame looks like a trail only kept to a side.
     """
 
     found: bool
@@ -163,6 +168,8 @@ class TrailObservation:
     implausible: str = ""
     branches: tuple[Branch, ...] = ()
     branch_index: int = -1
+    kept_side: str = ""
+    kept_open: bool = False
 
 
 @dataclass(frozen=True)

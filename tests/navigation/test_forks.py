@@ -7,6 +7,7 @@ import math
 from dataclasses import replace
 from functools import partial
 
+import cv2
 import numpy as np
 import pytest
 from tests.helpers.forks import fork_map as _fork_map
@@ -16,7 +17,14 @@ from trailnav.config import ForkConfig, GeometryConfig, NavigationConfig
 from trailnav.errors import ConfigError
 from trailnav.navigation.geometry import TrailGeometry
 from trailnav.navigation.planner import Planner
-from trailnav.types import TRAVERSABLE, UNTRAVERSABLE, BodyMotion, Branch, CommandStatus
+from trailnav.types import (
+    TRAVERSABLE,
+    UNTRAVERSABLE,
+    BodyMotion,
+    Branch,
+    CommandStatus,
+    TrailObservation,
+)
 
 from .conftest import draw_ground_trail
 
@@ -234,3 +242,64 @@ def test_ground_splitting_off_out_of_view_is_never_the_straightest_branch(
         stage.update(replace(obs, branches=(trail, guess)), 0.0, BodyMotion())
         assert stage.choose((trail, guess)) == 0
         assert stage.choose((trail, replace(guess, width_m=0.4))) == 1  # a branch: straighter
+
+
+def _side_opening(camera: Camera) -> np.ndarray:
+    """A straight trail 0.8 m wide and, 2.0-2.8 m ahead, an arm leaving it to the right."""
+    cam = camera.scaled_to(W, H)
+    m = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)
+    xs, ys = np.array([2.0, 2.0, 2.8, 2.8]), np.array([0.4, -4.0, -4.0, 0.4])
+    uv, ok = cam.ground_to_pixel(xs, ys)
+    assert ok.all()
+    cv2.fillPoly(m, [np.round(uv).astype(np.int32)], TRAVERSABLE)
+    return m
+
+
+def test_keeping_to_the_asked_side_where_an_arm_leaves_sideways(camera: Camera) -> None:
+    g = geometry(camera)
+    g.observe(draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8))  # remembers 0.8 m
+    m = _side_opening(camera)
+    plain = g.observe(m)
+    kept = g.observe(m, keep_side="left")
+    assert plain.branches == () and kept.branches == ()  # no row splits: not a fork
+
+    def opening(obs: TrailObservation) -> np.ndarray:
+        x, y = obs.mid_body_m[:, 0], obs.mid_body_m[:, 1]
+        return y[obs.ground_valid & (x > 2.1) & (x < 2.7)]
+
+    # measured plainly, the arm's opening pulls the midpoints there to the right
+    assert opening(plain).size and opening(plain).min() < -0.5
+    # kept to the left edge, they stay on the trail's centreline, half its width from it
+    assert opening(kept).size and np.abs(opening(kept)).max() < 0.1
+    assert kept.heading_error_rad == pytest.approx(0.0, abs=math.radians(3.0))
+    assert g.observe(m, keep_side="right").mid_body_m[:, 1].min() < -0.5
+
+
+def test_the_stage_keeps_to_the_asked_side_only_after_a_trail(camera: Camera) -> None:
+    for branch, side in (
+        ("left", "left"),
+        ("right", "right"),
+        ("straight", "straight"),
+        ("heading:10", None),
+        ("route:left,right", None),  # a route's choices are taken where its forks are seen
+        ("", None),
+    ):
+        p = Planner(replace(NavigationConfig(), fork=ForkConfig(branch=branch)), camera)
+        assert p.forks.keep_side is None  # nothing seen yet: no trail to keep to
+        p.step(draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8), 0.0)
+        assert p.forks.keep_side == side, branch
+
+
+def test_open_ground_is_not_walked_on_kept_to_the_asked_side(camera: Camera) -> None:
+    """Kept to one side, a field called traversable looks like a trail along its edge; a frame
+    that looks like one only kept so (the ground measured plainly mostly traversable) does not
+    count as a trail seen, so past ``trail_memory_m`` (3 m) it is measured as it is, doubted,
+    and the robot stops."""
+    p = planner(camera, "left")
+    walk(p, [draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)] * 5)
+    field = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)
+    field[field == UNTRAVERSABLE] = TRAVERSABLE  # every bit of the ground
+    outs = [p.step(field, 0.5 + 0.1 * i, BodyMotion(0.5, 0.0, 0.0)) for i in range(120)]
+    assert outs[0].observation.kept_side == "left" and outs[0].observation.kept_open
+    assert outs[-1].observation.kept_side == ""  # 6 m walked: no trail in memory
+    assert outs[-1].command.status is CommandStatus.STOPPED

@@ -125,6 +125,10 @@ class ForkConfig:
             a trail widens into two, its junction fills much of the ground).
         passed_after_m: a fork is passed when it has not been seen for this distance walked;
             the route's next choice applies from then on.
+        widening_factor: where no row splits but the trail's rows widen to this many times
+            its remembered width (and 0.5 m more), as where a T-junction's or a crossing's
+            arms leave sideways, an intent ``left`` or ``right`` keeps to that side's edge
+            (:func:`~trailnav.navigation.observation.observe_trail`, ``keep_side``).
     """
 
     branch: str = param("", help="which branch to take at a fork: " + _GRAMMAR)
@@ -145,6 +149,9 @@ class ForkConfig:
     )
     passed_after_m: float = param(
         1.5, "m", (0.1, 20.0), help="distance walked without seeing the fork: passed"
+    )
+    widening_factor: float = param(
+        1.8, "", (1.2, 10.0), help="rows this many times the trail's width: keep to the asked side"
     )
 
     def __post_init__(self) -> None:

@@ -19,12 +19,17 @@ reports the chosen branch as the trail, so every filter follows it, and the stag
 command made while the fork is in view, or was seen within ``passed_after_m``. Before then the
 trail is followed as if there were no fork: a segmentation that splits the trail in a single
 frame neither steers the robot, nor slows it, nor uses up a choice of the route.
+
+A T-junction's or a crossing's arms leave sideways, and no row splits: :attr:`ForkStage.
+keep_side` tells the geometry the side an intent for every junction asks for, whose edge it
+keeps to where the trail widens (``TrailObservation.kept_side``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Literal
 
 from trailnav.config import BranchIntent, ForkConfig, parse_intent
 from trailnav.navigation.observation import straightest
@@ -176,8 +181,15 @@ class ForkStage:
             self._since_fork_m = None
             self.fork_index += 1
             self._status = ForkStatus(fork_index=self.fork_index)
-        if obs is not None and obs.branch_index < 0 and obs.found and obs.plausibility >= 1.0:
-            # a trail, measured as without a fork, looked like one
+        if (
+            obs is not None
+            and obs.branch_index < 0
+            and not obs.kept_open
+            and obs.found
+            and obs.plausibility >= 1.0
+        ):
+            # a trail, measured as without a fork, looked like one (and not only kept to a
+            # side of open ground)
             self._since_trail_m = 0.0
 
     @property
@@ -200,6 +212,23 @@ class ForkStage:
         if self._since_fork_m is not None:
             return self._fork_on_trail
         return self._on_trail
+
+    @property
+    def keep_side(self) -> Literal["left", "right", "straight"] | None:
+        """The side the geometry keeps to where the trail widens without splitting.
+
+        A T-junction's or a crossing's arms leave sideways: no row splits, the trail widens.
+        ``left``, ``right`` or ``straight`` when the intent asks for it at every junction and a
+        trail that looked like one was seen within ``trail_memory_m`` walked (a frame that
+        looks like one only kept to a side of open ground does not count). None otherwise:
+        no intent, ``heading:``, a route (whose choices are taken fork by fork, where the
+        branches are seen, and would fall out of step with an arm taken unseen), or no trail
+        seen lately (open ground called traversable is measured as it is, and doubted).
+        """
+        c = self.choice
+        if self.intent.every_fork and self._on_trail and c in ("left", "right", "straight"):
+            return "left" if c == "left" else "right" if c == "right" else "straight"
+        return None
 
     @property
     def status(self) -> ForkStatus:

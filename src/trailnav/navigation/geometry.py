@@ -44,6 +44,7 @@ column gets the image border (``0`` or ``W - 1``) and is flagged ``*_at_border``
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -120,6 +121,7 @@ class TrailGeometry:
         confidence: npt.NDArray[np.floating] | None = None,
         choose: Callable[[tuple[Branch, ...]], int | None] | None = None,
         shares_trunk: bool = False,
+        keep_side: Literal["left", "right", "straight"] | None = None,
     ) -> TrailObservation:
         """Measure the trail in ``class_map``; see :func:`observe_trail` (its arguments).
 
@@ -146,6 +148,7 @@ class TrailGeometry:
             fork=self.fork,
             choose=choose,
             shares_trunk=shares_trunk,
+            keep_side=keep_side,
             _tables=tab,
         )
         if obs.found and obs.width_m > 0:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -130,6 +131,7 @@ def observe_trail(
     fork: ForkConfig | None = None,
     choose: Callable[[tuple[Branch, ...]], int | None] | None = None,
     shares_trunk: bool = False,
+    keep_side: Literal["left", "right", "straight"] | None = None,
     _tables: _SizeTables | None = None,
 ) -> TrailObservation:
     """Find the trail in a class map of any resolution and measure it.
@@ -152,6 +154,12 @@ def observe_trail(
             tracked runs only (a branch beside is a trail too) and, at the fork, each branch's
             own runs and a share of the trunk's (the trunk widens into the branches); False:
             every traversable run, as without a fork.
+        keep_side: the side the intent asks for at the next junction, met on a trail (None:
+            none). Where no row splits but the tracked run widens to ``fork.widening_factor``
+            times the remembered width, as where a T-junction's or a crossing's arms leave
+            sideways, those rows are measured as the trail's width from the edge on that side:
+            the opening on the other side neither pulls the midline nor fills the ground, and
+            the asked arm is followed as a bend.
 
     Returns:
         The observation; ``found`` is False (with zeros, never NaN) when there is no trail. At
@@ -198,6 +206,14 @@ def observe_trail(
     # near a fork met on a trail, the other branch beside this one is not in its fill
     own = 1 if shares_trunk else 0
     if split is None:
+        if fork is not None and keep_side is not None and prior_width_m:
+            kept = _keep_side(
+                tr, tab, prior_width_m, fork.widening_factor, keep_side, fork.min_branch_rows
+            )
+            if kept is not None:
+                obs = _measure(cm, kept, runs, tab, cfg, stamp_s, confidence, prior_width_m, 1)
+                open_ground = _ground_fill(runs, tab) > cfg.max_ground_fill_fraction
+                return replace(obs, kept_side=keep_side, kept_open=open_ground)
         return _measure(cm, tr, runs, tab, cfg, stamp_s, confidence, prior_width_m, own)
     if prior_width_m is None:
         # No width remembered yet: the trail's, as this frame shows it before the fork.
@@ -249,6 +265,68 @@ def _own_edges(tr: TrackedTrail, trunk_rows: int, i: int, n: int, n_cols: int) -
             starts[j] = 0
         if i < n - 1:
             ends[j] = n_cols
+    return TrackedTrail(tr.row_index, starts, ends)
+
+
+def _ground_fill(runs: Runs, tab: _SizeTables) -> float:
+    """The traversable fraction of the ground in view: every run, weighed by its area."""
+    rs, st, en = runs.row_start, runs.start, runs.end
+    fill = 0.0
+    for k, a in tab.ground_area:
+        fill += a * sum(en[j] - st[j] for j in range(rs[k], rs[k + 1]))
+    return fill / tab.cols.size
+
+
+def _keep_side(
+    tr: TrackedTrail,
+    tab: _SizeTables,
+    width_m: float,
+    factor: float,
+    side: Literal["left", "right", "straight"],
+    trunk_rows: int,
+) -> TrackedTrail | None:
+    """The tracked rows with those much wider than the trail cut to its width on ``side``.
+
+    A row above the first ``trunk_rows`` whose run on the ground is at least ``factor`` times
+    ``width_m`` and 0.5 m wider keeps ``width_m`` of it: from its left edge (``left``), from
+    its right edge (``right``), or about the trunk's line (``straight``: the line through the
+    midpoints of the rows below the first such row, straight ahead where fewer than two), if
+    the line crosses the run. On a flat ground a row's ground position is linear in its
+    column. None: no row is that wide.
+    """
+    wide_m = max(factor * width_m, width_m + 0.5)
+    rows = []
+    for k, st, en in zip(tr.row_index, tr.start, tr.end, strict=True):
+        xl, yl, ok_l = tab.ground_left[k][st]
+        xr, yr, ok_r = tab.ground_right[k][en]
+        ok = ok_l and ok_r
+        rows.append((0.5 * (xl + xr), yl, yr, ok and yl - yr >= wide_m, ok))
+    wide = [i for i in range(trunk_rows, len(rows)) if rows[i][3]]
+    if not wide:
+        return None
+    a = b = 0.0  # the trunk's line, y = a + b x
+    if side == "straight":
+        below = [(x, 0.5 * (yl + yr)) for x, yl, yr, _, ok in rows[: wide[0]] if ok]
+        if len(below) >= 2 and below[-1][0] > below[0][0]:
+            (x0, y0), (x1, y1) = below[0], below[-1]
+            b = (y1 - y0) / (x1 - x0)
+            a = y0 - b * x0
+    starts, ends = list(tr.start), list(tr.end)
+    for i in wide:
+        x, yl, yr, _, _ = rows[i]
+        st, en = tr.start[i], tr.end[i]
+        per_m = (en - st) / (yl - yr)  # columns per metre across the row
+        cols = max(1, round(width_m * per_m))
+        if side == "left":
+            ends[i] = min(en, st + cols)
+        elif side == "right":
+            starts[i] = max(st, en - cols)
+        else:
+            y = a + b * x
+            lo = st + round((yl - (y + 0.5 * width_m)) * per_m)
+            hi = st + round((yl - (y - 0.5 * width_m)) * per_m)
+            if max(lo, st) < min(hi, en):
+                starts[i], ends[i] = max(lo, st), min(hi, en)
     return TrackedTrail(tr.row_index, starts, ends)
 
 
@@ -352,10 +430,10 @@ def _measure(
             np.multiply(cg, inside, out=cg)
             n_inside = sum(tr.end) - sum(tr.start)
             pix_term = float(np.sum(cg) / max(1, n_inside))
-        fill = 0.0
         if branches:
             # The other branches are trails too: the fill of this branch's own runs, and of
             # the trunk's (below the fork, shared by the branches) a share each.
+            fill = 0.0
             sp = spans or tr
             own = {
                 k: (e - s) / (1 if i >= first_own else branches)
@@ -363,11 +441,9 @@ def _measure(
             }
             for k, a in tab.ground_area:
                 fill += a * own.get(k, 0)
+            fill_fraction = fill / tab.cols.size
         else:
-            rs, st, en = runs.row_start, runs.start, runs.end
-            for k, a in tab.ground_area:
-                fill += a * sum(en[j] - st[j] for j in range(rs[k], rs[k + 1]))
-        fill_fraction = fill / tab.cols.size
+            fill_fraction = _ground_fill(runs, tab)
         # Edges at the image border count against the confidence, except, where the ground
         # is not mostly traversable, in rows where the trail (as wide as this frame measures
         # it, or as remembered) is wider than the view: a wide trail runs off both borders

@@ -182,7 +182,12 @@ class Planner:
         self._no_scene_since = None
         try:
             obs = self.geometry.observe(
-                class_map, stamp_s, confidence, self.forks.choose, self.forks.shares_trunk
+                class_map,
+                stamp_s,
+                confidence,
+                self.forks.choose,
+                self.forks.shares_trunk,
+                self.forks.keep_side,
             )
         except TrailnavError as err:
             self.filter.update(None, stamp_s, motion)  # keep the filter's clock running
