@@ -291,15 +291,29 @@ def test_the_stage_keeps_to_the_asked_side_only_after_a_trail(camera: Camera) ->
 
 
 def test_open_ground_is_not_walked_on_kept_to_the_asked_side(camera: Camera) -> None:
-    """Kept to one side, a field called traversable looks like a trail along its edge; a frame
-    that looks like one only kept so (the ground measured plainly mostly traversable) does not
-    count as a trail seen, so past ``trail_memory_m`` (3 m) it is measured as it is, doubted,
-    and the robot stops."""
-    p = planner(camera, "left")
-    walk(p, [draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)] * 5)
+    """A field called traversable shows no trunk edge to keep to: asked left or right it is
+    measured as it is, doubted, and the robot stops. Asked straight it is kept about the
+    trunk's line, but a frame that looks like a trail only so (the ground measured plainly
+    mostly traversable) is no trail seen: past ``trail_memory_m`` (3 m) it is measured as it
+    is, and the robot stops too."""
     field = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)
     field[field == UNTRAVERSABLE] = TRAVERSABLE  # every bit of the ground
-    outs = [p.step(field, 0.5 + 0.1 * i, BodyMotion(0.5, 0.0, 0.0)) for i in range(120)]
-    assert outs[0].observation.kept_side == "left" and outs[0].observation.kept_open
-    assert outs[-1].observation.kept_side == ""  # 6 m walked: no trail in memory
-    assert outs[-1].command.status is CommandStatus.STOPPED
+    for branch in ("left", "right", "straight"):
+        p = planner(camera, branch)
+        walk(p, [draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)] * 5)
+        outs = [p.step(field, 0.5 + 0.1 * i, BodyMotion(0.5, 0.0, 0.0)) for i in range(120)]
+        kept = [o.observation.kept_side for o in outs]
+        assert set(kept) == ({"straight", ""} if branch == "straight" else {""}), branch
+        assert all(o.observation.kept_open for o in outs if o.observation.kept_side)
+        assert kept[-1] == "" and outs[-1].command.status is CommandStatus.STOPPED, branch
+
+
+def test_an_opening_on_the_asked_side_is_measured_as_it_is(camera: Camera) -> None:
+    """Asked right where the arm leaves to the right, the right edge leaves the trunk's: the
+    rows are not cut (the opening leads the way asked), and the path leans right."""
+    g = geometry(camera)
+    g.observe(draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8))
+    m = _side_opening(camera)
+    right = g.observe(m, keep_side="right")
+    plain = g.observe(m)
+    assert right.kept_side == "" and right.heading_error_rad == plain.heading_error_rad

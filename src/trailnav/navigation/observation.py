@@ -208,7 +208,13 @@ def observe_trail(
     if split is None:
         if fork is not None and keep_side is not None and prior_width_m:
             kept = _keep_side(
-                tr, tab, prior_width_m, fork.widening_factor, keep_side, fork.min_branch_rows
+                tr,
+                tab,
+                prior_width_m,
+                fork.widening_factor,
+                keep_side,
+                fork.min_branch_rows,
+                cfg.max_range_m,
             )
             if kept is not None:
                 obs = _measure(cm, kept, runs, tab, cfg, stamp_s, confidence, prior_width_m, 1)
@@ -284,50 +290,70 @@ def _keep_side(
     factor: float,
     side: Literal["left", "right", "straight"],
     trunk_rows: int,
+    max_range_m: float,
 ) -> TrackedTrail | None:
     """The tracked rows with those much wider than the trail cut to its width on ``side``.
 
-    A row above the first ``trunk_rows`` whose run on the ground is at least ``factor`` times
+    A row above the first ``trunk_rows`` and within ``max_range_m`` (farther, a column of the
+    image spans too much ground to tell) whose run on the ground is at least ``factor`` times
     ``width_m`` and 0.5 m wider keeps ``width_m`` of it: from its left edge (``left``), from
-    its right edge (``right``), or about the trunk's line (``straight``: the line through the
-    midpoints of the rows below the first such row, straight ahead where fewer than two), if
-    the line crosses the run. On a flat ground a row's ground position is linear in its
-    column. None: no row is that wide.
+    its right edge (``right``), or about the trunk's line (``straight``), where that edge goes
+    on from the trunk's: within half the trail's width and 0.2 m of the line through the
+    trunk's own edges on that side below the first such row (not the image border;
+    ``straight``: through its midpoints, crossing the run). An edge that leaves that line is an
+    opening on the side asked for, measured as it is (it leads that way); beside a trunk of
+    fewer than two such rows nothing is kept. On a flat ground a row's ground position is
+    linear in its column. None: no row is kept.
     """
     wide_m = max(factor * width_m, width_m + 0.5)
+    n_cols = tab.cols.size
     rows = []
     for k, st, en in zip(tr.row_index, tr.start, tr.end, strict=True):
         xl, yl, ok_l = tab.ground_left[k][st]
         xr, yr, ok_r = tab.ground_right[k][en]
         ok = ok_l and ok_r
-        rows.append((0.5 * (xl + xr), yl, yr, ok and yl - yr >= wide_m, ok))
+        x = 0.5 * (xl + xr)
+        rows.append((x, yl, yr, ok and x <= max_range_m and yl - yr >= wide_m, ok))
     wide = [i for i in range(trunk_rows, len(rows)) if rows[i][3]]
     if not wide:
         return None
-    a = b = 0.0  # the trunk's line, y = a + b x
-    if side == "straight":
-        below = [(x, 0.5 * (yl + yr)) for x, yl, yr, _, ok in rows[: wide[0]] if ok]
-        if len(below) >= 2 and below[-1][0] > below[0][0]:
-            (x0, y0), (x1, y1) = below[0], below[-1]
-            b = (y1 - y0) / (x1 - x0)
-            a = y0 - b * x0
+    # The trunk's line on the side kept to, y = a + b x, through its first and last rows
+    # below the first wide one that show it.
+    below = [
+        (x, yl if side == "left" else yr if side == "right" else 0.5 * (yl + yr))
+        for (x, yl, yr, _, ok), st, en in zip(
+            rows[: wide[0]], tr.start[: wide[0]], tr.end[: wide[0]], strict=True
+        )
+        if ok and (side != "left" or st > 0) and (side != "right" or en < n_cols)
+    ]
+    if len(below) < 2 or below[-1][0] <= below[0][0]:
+        return None
+    (x0, y0), (x1, y1) = below[0], below[-1]
+    b = (y1 - y0) / (x1 - x0)
+    a = y0 - b * x0
+    tolerance = 0.5 * width_m + 0.2
     starts, ends = list(tr.start), list(tr.end)
+    kept = False
     for i in wide:
         x, yl, yr, _, _ = rows[i]
         st, en = tr.start[i], tr.end[i]
         per_m = (en - st) / (yl - yr)  # columns per metre across the row
         cols = max(1, round(width_m * per_m))
-        if side == "left":
+        y = a + b * x
+        if side == "left" and abs(yl - y) <= tolerance:
             ends[i] = min(en, st + cols)
-        elif side == "right":
+        elif side == "right" and abs(yr - y) <= tolerance:
             starts[i] = max(st, en - cols)
-        else:
-            y = a + b * x
+        elif side == "straight":
             lo = st + round((yl - (y + 0.5 * width_m)) * per_m)
             hi = st + round((yl - (y - 0.5 * width_m)) * per_m)
-            if max(lo, st) < min(hi, en):
-                starts[i], ends[i] = max(lo, st), min(hi, en)
-    return TrackedTrail(tr.row_index, starts, ends)
+            if not max(lo, st) < min(hi, en):
+                continue
+            starts[i], ends[i] = max(lo, st), min(hi, en)
+        else:
+            continue
+        kept = True
+    return TrackedTrail(tr.row_index, starts, ends) if kept else None
 
 
 def straightest(branches: Sequence[Branch]) -> int:
