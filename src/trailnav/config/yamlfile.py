@@ -52,7 +52,7 @@ class _SafeLoader(yaml.SafeLoader):
         super().__init__(stream)
         self._depth = 0
 
-    def compose_node(self, parent: Node | None, index: Any) -> Node | None:
+    def compose_node(self, parent: Node | None, index: Any) -> Node:
         """Refuse an alias, and nesting deeper than MAX_DEPTH, before building the node."""
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
@@ -68,9 +68,12 @@ class _SafeLoader(yaml.SafeLoader):
                     self.peek_event().start_mark,
                     f"nested more than {MAX_DEPTH} levels deep",
                 )
-            return super().compose_node(parent, index)
+            node = super().compose_node(parent, index)
         finally:
             self._depth -= 1
+        if node is None:  # PyYAML always builds a node; some of its stubs allow None
+            raise _Refused(self.peek_event().start_mark, "an empty node")
+        return node
 
     def flatten_mapping(self, node: MappingNode) -> None:
         """Refuse merge keys (``<<``) instead of merging."""
