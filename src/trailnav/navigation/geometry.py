@@ -151,8 +151,9 @@ class TrailGeometry:
             keep_side=keep_side,
             _tables=tab,
         )
-        if obs.found and obs.width_m > 0:
-            # Remember the width where both edges are seen (it changes slowly along a trail).
+        if obs.found and obs.width_m > 0 and not obs.kept_side:
+            # Remember the width where both edges are seen (it changes slowly along a trail);
+            # not from a frame kept to a side, whose rows there were cut to the width.
             a = self.cfg.width_memory_weight
             self.width_m = (
                 obs.width_m
