@@ -29,9 +29,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Literal
 
 from trailnav.config import BranchIntent, ForkConfig, parse_intent
+from trailnav.config.forks import Choice
 from trailnav.navigation.observation import straightest
 from trailnav.types import (
     BodyMotion,
@@ -214,7 +214,7 @@ class ForkStage:
         return self._on_trail
 
     @property
-    def keep_side(self) -> Literal["left", "right", "straight"] | None:
+    def keep_side(self) -> Choice | None:
         """The side the geometry keeps to where the trail widens without splitting.
 
         A T-junction's or a crossing's arms leave sideways: no row splits, the trail widens.
@@ -225,9 +225,8 @@ class ForkStage:
         branches are seen, and would fall out of step with an arm taken unseen), or no trail
         seen lately (open ground called traversable is measured as it is, and doubted).
         """
-        c = self.choice
-        if self.intent.every_fork and self._on_trail and c in ("left", "right", "straight"):
-            return "left" if c == "left" else "right" if c == "right" else "straight"
+        if self.intent.every_fork and self._on_trail:
+            return self.intent.choice(self.fork_index)
         return None
 
     @property

@@ -44,13 +44,13 @@ column gets the image border (``0`` or ``W - 1``) and is flagged ``*_at_border``
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
 from trailnav.config import ForkConfig, GeometryConfig
+from trailnav.config.forks import Choice
 from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
 from trailnav.navigation.observation import empty_observation, observe_trail, validate_class_map
 from trailnav.navigation.rows import _size_tables, _SizeTables
@@ -121,7 +121,7 @@ class TrailGeometry:
         confidence: npt.NDArray[np.floating] | None = None,
         choose: Callable[[tuple[Branch, ...]], int | None] | None = None,
         shares_trunk: bool = False,
-        keep_side: Literal["left", "right", "straight"] | None = None,
+        keep_side: Choice | None = None,
     ) -> TrailObservation:
         """Measure the trail in ``class_map``; see :func:`observe_trail` (its arguments).
 

@@ -15,13 +15,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
 from trailnav.camera import Camera
 from trailnav.config import ForkConfig, GeometryConfig
+from trailnav.config.forks import Choice
 from trailnav.errors import GeometryError
 from trailnav.navigation.branches import find_fork
 from trailnav.navigation.fits import chord_span, fit_path, paper_yaw, path_at_body
@@ -131,7 +131,7 @@ def observe_trail(
     fork: ForkConfig | None = None,
     choose: Callable[[tuple[Branch, ...]], int | None] | None = None,
     shares_trunk: bool = False,
-    keep_side: Literal["left", "right", "straight"] | None = None,
+    keep_side: Choice | None = None,
     _tables: _SizeTables | None = None,
 ) -> TrailObservation:
     """Find the trail in a class map of any resolution and measure it.
@@ -157,9 +157,10 @@ def observe_trail(
         keep_side: the side the intent asks for at the next junction, met on a trail (None:
             none). Where no row splits but the tracked run widens to ``fork.widening_factor``
             times the remembered width, as where a T-junction's or a crossing's arms leave
-            sideways, those rows are measured as the trail's width from the edge on that side:
-            the opening on the other side neither pulls the midline nor fills the ground, and
-            the asked arm is followed as a bend.
+            sideways, those rows are measured as the trail's width from the edge on that side
+            (within ``cfg.max_range_m``, where that edge goes on from the trunk's; see
+            :func:`_keep_side`): the opening on the other side neither pulls the midline nor
+            fills the ground, and the asked arm is followed as a bend.
 
     Returns:
         The observation; ``found`` is False (with zeros, never NaN) when there is no trail. At
@@ -288,7 +289,7 @@ def _keep_side(
     tab: _SizeTables,
     width_m: float,
     factor: float,
-    side: Literal["left", "right", "straight"],
+    side: Choice,
     trunk_rows: int,
     max_range_m: float,
 ) -> TrackedTrail | None:
