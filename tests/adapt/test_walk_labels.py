@@ -7,6 +7,7 @@ import json
 import cv2
 import numpy as np
 import pytest
+import yaml
 
 from helpers.walkbag import write_walk
 from trailnav.adapt import ground_grid, path_ahead
@@ -16,6 +17,7 @@ from trailnav.camera import Camera
 from trailnav.cli.main import main
 from trailnav.config import CameraConfig
 from trailnav.data.masks import MaskDataset
+from trailnav.errors import ConfigError
 from trailnav.io.images import SourceError
 from trailnav.io.walk import read_walk
 from trailnav.segmentation.backends import load_segmenter
@@ -181,11 +183,21 @@ def test_cli_fine_tunes_on_the_walk_and_exports_fp32_and_int8(walk, tmp_path, ca
     sim = json.loads((out / "sim" / "manifest.json").read_text())
     assert tune["mixed_in"]["sim_frames"] == len(sim["frames"]) == 10
     assert sim["config"]["assets"] == "train" and any(f.get("negative") for f in sim["frames"])
-    assert (out / "train" / "config.yaml").read_text().count(str(out / "sim")) == 3
+    train_cfg = yaml.safe_load((out / "train" / "config.yaml").read_text())
+    assert train_cfg["data"][1]["root"] == str(out / "sim" / "images")
+    # the walk's frames are the robot's own camera's: trained at their scale, not zoomed
+    assert train_cfg["augment"]["scale_range"] == [1.0, 1.0]
     frame = MaskDataset(out / "images", out / "labels", out / "mapping.yaml").load(0).image
     for name in ("model_fp32.onnx", "model_int8.onnx"):
         seg = OnnxSegmenter(out / name)
         assert seg.segment(frame).class_map.shape == frame.shape[:2]
+
+
+def test_a_bad_fine_tune_setting_is_refused_naming_it() -> None:
+    from trailnav.adapt.finetune import FinetuneConfig
+
+    with pytest.raises(ConfigError, match="scale_range"):
+        FinetuneConfig(scale_range=(1.5, 1.0))
 
 
 def test_labels_only_refuses_what_only_a_fine_tune_uses(walk, tmp_path, capsys):

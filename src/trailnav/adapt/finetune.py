@@ -24,6 +24,7 @@ from trailnav.config import (
     check_fields,
     check_int,
     check_number,
+    check_pair,
     check_positive,
     check_probability,
     from_dict,
@@ -62,6 +63,10 @@ class FinetuneConfig:
         sim_weight: sampling weight of the simulator's frames.
         camvid: a CamVid root (``train/images``, ``train/labels``) mixed in with weight 0.5
             (None: none).
+        scale_range: the augmentation's rescale before the crop. The walk's frames come from
+            the camera the robot walks with, so the default keeps their scale (the ``site``
+            preset's 0.6-1.6 is for photos from any camera); the mixed-in sets are at the
+            model's input size already.
         seed: the training seed.
     """
 
@@ -75,6 +80,7 @@ class FinetuneConfig:
     sim_negative_fraction: float = 0.3
     sim_weight: float = 1.0
     camvid: Path | None = None
+    scale_range: tuple[float, float] = (1.0, 1.0)
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -85,6 +91,7 @@ class FinetuneConfig:
         check_number("lr", self.lr, 0.0, 1.0, lo_open=True)
         check_fields(self, check_positive, "walk_weight", "sim_weight")
         check_probability("sim_negative_fraction", self.sim_negative_fraction)
+        check_pair("scale_range", self.scale_range, lo=1e-3)
 
 
 def _sim_folder(out: Path, cfg: FinetuneConfig, progress: bool) -> Path | None:
@@ -158,6 +165,7 @@ def _train_config(out: Path, cfg: FinetuneConfig, sim: Path | None, progress: bo
         samples_per_epoch=cfg.samples_per_epoch,
         batch_size=cfg.batch_size,
         lr=cfg.lr,
+        augment=dataclasses.replace(site.augment, scale_range=cfg.scale_range),
         seed=cfg.seed,
         progress=progress,
     )
