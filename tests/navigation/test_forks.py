@@ -87,30 +87,6 @@ def test_an_island_in_the_trail_is_not_a_fork_nor_are_branches_too_close(camera:
     assert geometry(camera, ForkConfig(min_branch_rows=50)).observe(fork_map(camera)).branches == ()
 
 
-def test_a_notch_narrower_than_the_trail_in_its_far_edge_is_not_a_fork(camera: Camera) -> None:
-    cam = camera.scaled_to(W, H)
-    wide = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=2.0, x_end_m=3.5)
-    # grass cuts into the far edge of a 2 m trail from 2.2 m ahead, 0.8 m wide at the end
-    notched = wide.copy()
-    uv, ok = cam.ground_to_pixel(np.array([2.2, 3.6, 3.6]), np.array([0.0, 0.4, -0.4]))
-    assert ok.all()
-    cv2.fillPoly(notched, [np.round(uv).astype(np.int32)], UNTRAVERSABLE)
-    # seen cold, the two parts go on apart: a fork
-    assert len(geometry(camera).observe(notched).branches) == 2
-    # after a frame of the trail, the notch is narrower than the trail it cuts: no fork
-    g = geometry(camera)
-    assert g.observe(wide).width_m == pytest.approx(2.0, abs=0.1)
-    after = g.observe(notched)
-    assert after.branches == () and after.found
-    unbounded = geometry(camera, ForkConfig(min_gap_widths=0.0))
-    unbounded.observe(wide)
-    assert len(unbounded.observe(notched).branches) == 2
-    # a Y-fork of a 1 m trail, seen after a frame of the trail, is one still
-    y = geometry(camera)
-    y.observe(draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=1.0))
-    assert len(y.observe(fork_map(camera)).branches) == 2
-
-
 def planner(camera: Camera, branch: str = "") -> Planner:
     return Planner(replace(NavigationConfig(), fork=ForkConfig(branch=branch)), camera)
 

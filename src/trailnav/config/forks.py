@@ -114,9 +114,6 @@ class ForkConfig:
             sampled rows each without joining again (a grass tuft in the trail joins again).
         min_gap_m: and the ground between the two branches, where they are farthest apart in
             view, is at least this wide (less: ruts or a trail's ragged middle).
-        min_gap_widths: and at least this many times the trail's remembered width: a strip
-            of grass narrower than the trail, between two parts of it, is the notch of a
-            wide trail's ragged far edge or its bend, not a fork, whose branches go on apart.
         min_frames: a fork counts as seen (in the status, for the slow speed without an
             intent and for a route's progress) once this many frames in a row show it; the
             branch is chosen from the first.
@@ -140,9 +137,6 @@ class ForkConfig:
     )
     min_gap_m: float = param(
         0.2, "m", (0.0, 5.0), help="ground between two branches, at its widest in view"
-    )
-    min_gap_widths: float = param(
-        1.0, "", (0.0, 5.0), help="that ground in widths of the trail (the remembered width)"
     )
     min_frames: int = param(
         2, "frames", (1, 20), help="frames in a row that show a fork before it counts as seen"

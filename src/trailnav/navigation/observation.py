@@ -144,8 +144,7 @@ def observe_trail(
         confidence: optional (H, W) per-pixel confidence in [0, 1] of the segmenter.
         prior_width_m: the trail width remembered from earlier frames; used instead of
             ``cfg.fallback_width_m`` to rebuild rows cut by one border when this frame shows
-            no row with both edges (a wide trail, or one curving out of view); times
-            ``fork.min_gap_widths``, the narrowest ground between the branches of a fork.
+            no row with both edges (a wide trail, or one curving out of view).
         fork: how a fork is seen (:mod:`~trailnav.navigation.branches`); None: forks are not
             looked for (the run overlapping the trail most is followed).
         choose: at a fork, the index of the branch to take among the measured branches
@@ -203,7 +202,7 @@ def observe_trail(
             tab.ground_right,
             cfg.join_tolerance_px,
             fork.min_branch_rows,
-            max(fork.min_gap_m, fork.min_gap_widths * (prior_width_m or 0.0)),
+            fork.min_gap_m,
         )
     # near a fork met on a trail, the other branch beside this one is not in its fill
     own = 1 if shares_trunk else 0
