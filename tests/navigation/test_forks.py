@@ -317,3 +317,64 @@ def test_an_opening_on_the_asked_side_is_measured_as_it_is(camera: Camera) -> No
     right = g.observe(m, keep_side="right")
     plain = g.observe(m)
     assert right.kept_side == "" and right.heading_error_rad == plain.heading_error_rad
+
+
+def _turning(p: Planner, maps: list[np.ndarray], t0: float) -> list:  # type: ignore[type-arg]
+    """Step ``p`` through ``maps`` 0.1 s apart, the body turning as it was last told to."""
+    outs, yaw = [], 0.0
+    for i, m in enumerate(maps):
+        out = p.step(m, t0 + 0.1 * i, BodyMotion(0.0, 0.0, yaw))
+        yaw = out.command.yaw_rate
+        outs.append(out)
+    return outs
+
+
+def test_at_a_junction_kept_to_a_side_the_robot_turns_in_place_towards_it(
+    camera: Camera,
+) -> None:
+    """Kept to the asked side where an arm leaves sideways, then the junction's open ground
+    fills the view: the robot turns in place towards that side until a trail is in view
+    again, and follows it; a route or no intent never turns so."""
+    trail = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)
+    field = trail.copy()
+    field[field == UNTRAVERSABLE] = TRAVERSABLE
+    for branch, toward in (("left", 1.0), ("right", -1.0)):
+        p = planner(camera, branch)
+        walk(p, [trail] * 5)
+        arm = _side_opening(camera)  # the arm leaves to the right: kept to the left edge
+        kept = walk(p, [arm if branch == "left" else np.fliplr(arm)] * 3, t0=0.5)
+        assert kept.observation.kept_side == branch
+        lost = p.cfg.fork.junction_lost_frames  # frames in a row before it is the junction
+        turn = _turning(p, [field] * (lost + 5), t0=0.8)[lost - 1 :]
+        assert all(o.command.vx == 0.0 and o.command.vy == 0.0 for o in turn), branch
+        assert all(toward * o.command.yaw_rate >= p.cfg.fork.junction_turn_rate for o in turn)
+        assert turn[-1].command.status is CommandStatus.DEGRADED
+        assert f"junction: turning {branch} in place" in turn[-1].command.reason
+        # a trail in view again (the arm, now ahead): followed forward, the turn over
+        after = _turning(p, [trail] * 10, t0=2.0)[-1]
+        assert after.command.vx > 0.0 and "junction" not in after.command.reason, branch
+    for branch in ("", "route:left,right"):
+        p = planner(camera, branch)
+        walk(p, [trail] * 5)
+        walk(p, [_side_opening(camera)] * 3, t0=0.5)
+        assert all(abs(o.command.yaw_rate) < 0.05 for o in _turning(p, [field] * 9, 0.8))
+
+
+def test_the_turn_at_a_junction_is_bounded_and_then_the_robot_stops(camera: Camera) -> None:
+    p = planner(camera, "left")
+    trail = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)
+    field = trail.copy()
+    field[field == UNTRAVERSABLE] = TRAVERSABLE
+    walk(p, [trail] * 5)
+    walk(p, [_side_opening(camera)] * 3, t0=0.5)
+    outs = _turning(p, [field] * 80, t0=0.8)
+    turned = sum(0.1 * o.command.yaw_rate for o in outs[:-1])  # each held for 0.1 s
+    limit = p.cfg.fork.junction_turn_max_rad
+    assert limit - 0.1 <= turned <= limit + p.cfg.fork.junction_turn_rate * 0.1 + 1e-9
+    assert outs[-1].command.status is CommandStatus.STOPPED
+    assert outs[-1].command.vx == 0.0 and outs[-1].command.yaw_rate == 0.0
+
+
+def test_a_least_turn_above_the_most_is_refused_naming_both() -> None:
+    with pytest.raises(ConfigError, match="junction_min_turn_rad.*junction_turn_max_rad"):
+        ForkConfig(junction_min_turn_rad=1.0, junction_turn_max_rad=0.5)

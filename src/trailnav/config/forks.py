@@ -129,6 +129,16 @@ class ForkConfig:
             its remembered width (and 0.5 m more), as where a T-junction's or a crossing's
             arms leave sideways, an intent ``left`` or ``right`` keeps to that side's edge
             (:func:`~trailnav.navigation.observation.observe_trail`, ``keep_side``).
+        junction_memory_m, junction_lost_frames: kept so to ``left`` or ``right`` (two frames
+            or more), the robot turns in place towards that side where the trail it follows
+            is lost for ``junction_lost_frames`` frames in a row within ``junction_memory_m``
+            walked of the last frame kept so: at the junction, whose open ground fills the
+            view (a single frame lost on a wide trail is not it).
+        junction_turn_rate: the yaw rate of that turn.
+        junction_min_turn_rad, junction_done_rad, junction_turn_max_rad: the turn ends, once
+            it is ``junction_min_turn_rad``, where a trail is seen again that leads at most
+            ``junction_done_rad`` back to the other side, or at ``junction_turn_max_rad``,
+            after which the robot stops as for any lost trail.
     """
 
     branch: str = param("", help="which branch to take at a fork: " + _GRAMMAR)
@@ -153,10 +163,33 @@ class ForkConfig:
     widening_factor: float = param(
         1.8, "", (1.2, 10.0), help="rows this many times the trail's width: keep to the asked side"
     )
+    junction_memory_m: float = param(
+        1.0, "m", (0.0, 10.0), help="a trail lost this soon after keeping to a side: turn there"
+    )
+    junction_lost_frames: int = param(
+        3, "frames", (1, 20), help="frames in a row the trail is lost at a junction before it turns"
+    )
+    junction_turn_rate: float = param(
+        0.6, "rad/s", (0.05, 2.0), help="yaw rate of the turn at a junction"
+    )
+    junction_min_turn_rad: float = param(
+        0.2, "rad", (0.0, 3.2), help="the least the robot turns at a junction"
+    )
+    junction_turn_max_rad: float = param(
+        2.0, "rad", (0.1, 3.2), help="the most the robot turns at a junction"
+    )
+    junction_done_rad: float = param(
+        0.2, "rad", (0.0, 1.6), help="turned far enough: the trail leads at most this way back"
+    )
 
     def __post_init__(self) -> None:
         check_params(self)
         parse_intent(self.branch, "branch")
+        if self.junction_min_turn_rad > self.junction_turn_max_rad:
+            raise ConfigError(
+                f"junction_min_turn_rad: {self.junction_min_turn_rad!r} must not exceed "
+                f"junction_turn_max_rad {self.junction_turn_max_rad!r}"
+            )
 
     @property
     def intent(self) -> BranchIntent:

@@ -22,7 +22,9 @@ frame neither steers the robot, nor slows it, nor uses up a choice of the route.
 
 A T-junction's or a crossing's arms leave sideways, and no row splits: :attr:`ForkStage.
 keep_side` tells the geometry the side an intent for every junction asks for, whose edge it
-keeps to where the trail widens (``TrailObservation.kept_side``).
+keeps to where the trail widens (``TrailObservation.kept_side``). At the junction itself its
+open ground fills the view and the trail is lost: kept to ``left`` or ``right``, the robot then
+turns in place towards that side (:meth:`ForkStage.junction_turn`) until a trail is seen again.
 """
 
 from __future__ import annotations
@@ -119,6 +121,10 @@ class ForkStage:
         self._status = ForkStatus()
         self._since_trail_m: float | None = None  # walked since a frame showed a trail, plausibly
         self._fork_on_trail = False  # the fork near was met on such a trail
+        self._since_kept_m: float | None = None  # walked since a frame kept to left or right
+        self._kept_frames = 0  # frames kept so within junction_memory_m walked of each other
+        self._lost_frames = 0  # frames in a row whose estimate was lost, not turning
+        self._turned_rad: float | None = None  # turned in place at a junction (None: not turning)
 
     def set_intent(self, text: str, where: str = "branch") -> None:
         """Take ``text`` as the intent from now on; a route starts again at its first choice.
@@ -167,7 +173,17 @@ class ForkStage:
                 self._since_fork_m += walked
             if self._since_trail_m is not None:
                 self._since_trail_m += walked
+            if self._since_kept_m is not None:
+                self._since_kept_m += walked
+            if self._turned_rad is not None:
+                toward = 1.0 if self.keep_side == "left" else -1.0
+                self._turned_rad += toward * motion.yaw_rate_rad_s * dt
         self._stamp = stamp_s
+        if obs is not None and obs.kept_side in ("left", "right"):
+            self._since_kept_m = 0.0
+            self._kept_frames += 1
+        elif self._since_kept_m is not None and self._since_kept_m > self.cfg.junction_memory_m:
+            self._since_kept_m, self._kept_frames = None, 0
         self._streak = self._streak + 1 if obs is not None and obs.branches else 0
         if obs is not None and obs.branch_index >= 0:
             n = len(obs.branches)
@@ -228,6 +244,67 @@ class ForkStage:
         if self.intent.every_fork and self._on_trail:
             return self.intent.choice(self.fork_index)
         return None
+
+    def junction_turn(
+        self,
+        obs: TrailObservation | None,
+        est: PathEstimate,
+        min_confidence: float,
+        stamp_s: float,
+    ) -> VelocityCommand | None:
+        """The turn in place at a junction kept to a side, or None to follow the trail.
+
+        Kept to ``left`` or ``right`` (:attr:`keep_side`) in two frames or more, where the estimate
+        is then lost or below ``min_confidence`` (the controller's: it would slow for it) for
+        ``cfg.junction_lost_frames`` frames in a row within ``cfg.junction_memory_m`` walked of the
+        last frame kept to that side, the robot is at the junction, whose open ground fills the
+        view: it turns in place (no forward motion) towards that side at ``cfg.junction_turn_rate``,
+        status ``degraded``, until a frame (``obs``) shows a trail, plausibly and with that
+        confidence, that leads no more than ``cfg.junction_done_rad`` back to the other side, once
+        it has turned ``cfg.junction_min_turn_rad`` (a frame that flickers back is not the arm), or
+        it has turned ``cfg.junction_turn_max_rad``. Then the trail is followed as before, or, if
+        none is seen, the robot stops as for any lost trail; the junction is not turned at again
+        until a frame is kept to the side anew.
+        """
+        side = self.keep_side
+        lost = not est.valid or est.confidence < min_confidence
+        self._lost_frames = self._lost_frames + 1 if lost and self._turned_rad is None else 0
+        limit = self.cfg.junction_turn_max_rad
+        toward = 1.0 if side == "left" else -1.0
+        if self._turned_rad is not None:
+            # found: this frame shows a trail, plausibly and with confidence, that does not
+            # lead back to the other side
+            found = (
+                obs is not None
+                and obs.found
+                and obs.plausibility >= 1.0
+                and obs.confidence >= min_confidence
+                and toward * obs.heading_error_rad >= -self.cfg.junction_done_rad
+            )
+            if (
+                side not in ("left", "right")
+                or self._turned_rad >= limit
+                or (found and self._turned_rad >= self.cfg.junction_min_turn_rad)
+            ):
+                self._turned_rad = self._since_kept_m = None
+                self._kept_frames = 0
+                return None
+        elif (
+            side in ("left", "right")
+            and self._lost_frames >= self.cfg.junction_lost_frames
+            and self._kept_frames >= 2
+            and self._since_kept_m is not None
+            and self._since_kept_m <= self.cfg.junction_memory_m
+        ):
+            self._turned_rad = 0.0
+        else:
+            return None
+        rate = toward * self.cfg.junction_turn_rate
+        reason = (
+            f"junction: turning {side} in place to the asked arm "
+            f"({self._turned_rad:.1f} of at most {limit:.1f} rad)"
+        )
+        return VelocityCommand(0.0, 0.0, rate, stamp_s, CommandStatus.DEGRADED, reason)
 
     @property
     def status(self) -> ForkStatus:

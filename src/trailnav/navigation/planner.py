@@ -201,12 +201,16 @@ class Planner:
             # of the frame. Held through frames without a trail (the filter coasts).
             est = self.forks.weigh(verdict.weigh(est))
             cmd = self.forks.explain(verdict.explain(self.controller.update(est, stamp_s)))
+            turn = self.forks.junction_turn(obs, est, self.cfg.controller.min_confidence, stamp_s)
         except Exception as err:  # fail safe on the robot: never leave the last command running
             log.exception("planner: internal error")
             return self._fault(stamp_s, f"internal error: {type(err).__name__}: {err}")
         if verdict.stop:
             # A view that keeps not looking like a trail: stop, as for a lost trail.
             cmd = self.controller.stop(stamp_s, verdict.stop)
+        if turn is not None:
+            # At a junction kept to a side, its open ground in view: turn in place to the arm.
+            cmd = turn
         self._last_command = cmd
         return PlannerOutput(cmd, est, obs, self.forks.status)
 
