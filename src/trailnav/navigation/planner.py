@@ -12,6 +12,9 @@ filter and the controller runs the plausibility stage
 the filter's times the plausibility of the last frame that showed a trail, so a frame that
 does not look like a trail gives a DEGRADED command, slowed and with a bounded yaw rate, whose
 reason says what was implausible; a view doubted for ``scene.stop_after_s`` stops the robot.
+At a T-junction or crossing kept to the side asked for, where its open ground fills the view,
+the fork stage's turn in place towards that side (:meth:`~trailnav.navigation.forks.ForkStage.
+junction_turn`, bounded, no forward motion) takes the place of that command.
 """
 
 from __future__ import annotations
