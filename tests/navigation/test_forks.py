@@ -344,8 +344,11 @@ def test_at_a_junction_kept_to_a_side_the_robot_turns_in_place_towards_it(
         arm = _side_opening(camera)  # the arm leaves to the right: kept to the left edge
         kept = walk(p, [arm if branch == "left" else np.fliplr(arm)] * 3, t0=0.5)
         assert kept.observation.kept_side == branch
-        lost = p.cfg.fork.junction_lost_frames  # frames in a row before it is the junction
-        turn = _turning(p, [field] * (lost + 5), t0=0.8)[lost - 1 :]
+        # lost for junction_lost_s (0.45 s) before it is the junction: the sixth frame, 0.1 s
+        # apart, is the first to turn
+        outs = _turning(p, [field] * 11, t0=0.8)
+        assert all(abs(o.command.yaw_rate) < 0.05 for o in outs[:5]), branch
+        turn = outs[5:]
         assert all(o.command.vx == 0.0 and o.command.vy == 0.0 for o in turn), branch
         assert all(toward * o.command.yaw_rate >= p.cfg.fork.junction_turn_rate for o in turn)
         assert turn[-1].command.status is CommandStatus.DEGRADED
@@ -357,7 +360,7 @@ def test_at_a_junction_kept_to_a_side_the_robot_turns_in_place_towards_it(
         p = planner(camera, branch)
         walk(p, [trail] * 5)
         walk(p, [_side_opening(camera)] * 3, t0=0.5)
-        assert all(abs(o.command.yaw_rate) < 0.05 for o in _turning(p, [field] * 9, 0.8))
+        assert all(abs(o.command.yaw_rate) < 0.05 for o in _turning(p, [field] * 11, 0.8))
 
 
 def test_the_turn_at_a_junction_is_bounded_and_then_the_robot_stops(camera: Camera) -> None:

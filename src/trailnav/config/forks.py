@@ -129,11 +129,11 @@ class ForkConfig:
             its remembered width (and 0.5 m more), as where a T-junction's or a crossing's
             arms leave sideways, an intent ``left`` or ``right`` keeps to that side's edge
             (:func:`~trailnav.navigation.observation.observe_trail`, ``keep_side``).
-        junction_memory_m, junction_lost_frames: kept so to ``left`` or ``right`` (two frames
-            or more), the robot turns in place towards that side where the trail it follows
-            is lost for ``junction_lost_frames`` frames in a row within ``junction_memory_m``
-            walked of the last frame kept so: at the junction, whose open ground fills the
-            view (a single frame lost on a wide trail is not it).
+        junction_memory_m, junction_lost_s: kept so to ``left`` or ``right`` (two frames or
+            more), the robot turns in place towards that side where the trail it follows is
+            lost, in every frame for ``junction_lost_s`` (three frames at 4 Hz), within
+            ``junction_memory_m`` walked of the last frame kept so: at the junction, whose
+            open ground fills the view (a frame or two lost on a wide trail is not it).
         junction_turn_rate: the yaw rate of that turn.
         junction_min_turn_rad, junction_done_rad, junction_turn_max_rad: the turn ends, once
             it is ``junction_min_turn_rad``, where a trail is seen again that leads at most
@@ -166,8 +166,8 @@ class ForkConfig:
     junction_memory_m: float = param(
         1.0, "m", (0.0, 10.0), help="a trail lost this soon after keeping to a side: turn there"
     )
-    junction_lost_frames: int = param(
-        3, "frames", (1, 20), help="frames in a row the trail is lost at a junction before it turns"
+    junction_lost_s: float = param(
+        0.45, "s", (0.0, 5.0), help="time the trail is lost at a junction before it turns"
     )
     junction_turn_rate: float = param(
         0.6, "rad/s", (0.05, 2.0), help="yaw rate of the turn at a junction"

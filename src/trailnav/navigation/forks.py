@@ -123,7 +123,7 @@ class ForkStage:
         self._fork_on_trail = False  # the fork near was met on such a trail
         self._since_kept_m: float | None = None  # walked since a frame kept to left or right
         self._kept_frames = 0  # frames kept so within junction_memory_m walked of each other
-        self._lost_frames = 0  # frames in a row whose estimate was lost, not turning
+        self._lost_since: float | None = None  # stamp of the first frame lost in a row
         self._turned_rad: float | None = None  # turned in place at a junction (None: not turning)
 
     def set_intent(self, text: str, where: str = "branch") -> None:
@@ -255,8 +255,8 @@ class ForkStage:
         """The turn in place at a junction kept to a side, or None to follow the trail.
 
         Kept to ``left`` or ``right`` (:attr:`keep_side`) in two frames or more, where the estimate
-        is then lost or below ``min_confidence`` (the controller's: it would slow for it) for
-        ``cfg.junction_lost_frames`` frames in a row within ``cfg.junction_memory_m`` walked of the
+        is then lost or below ``min_confidence`` (the controller's: it would slow for it) in every
+        frame for ``cfg.junction_lost_s``, within ``cfg.junction_memory_m`` walked of the
         last frame kept to that side, the robot is at the junction, whose open ground fills the
         view: it turns in place (no forward motion) towards that side at ``cfg.junction_turn_rate``,
         status ``degraded``, until a frame (``obs``) shows a trail, plausibly and with that
@@ -268,7 +268,10 @@ class ForkStage:
         """
         side = self.keep_side
         lost = not est.valid or est.confidence < min_confidence
-        self._lost_frames = self._lost_frames + 1 if lost and self._turned_rad is None else 0
+        if not lost or self._turned_rad is not None:
+            self._lost_since = None
+        elif self._lost_since is None or stamp_s < self._lost_since:
+            self._lost_since = stamp_s
         limit = self.cfg.junction_turn_max_rad
         toward = 1.0 if side == "left" else -1.0
         if self._turned_rad is not None:
@@ -291,7 +294,8 @@ class ForkStage:
                 return None
         elif (
             side in ("left", "right")
-            and self._lost_frames >= self.cfg.junction_lost_frames
+            and self._lost_since is not None
+            and stamp_s - self._lost_since >= self.cfg.junction_lost_s
             and self._kept_frames >= 2
             and self._since_kept_m is not None
             and self._since_kept_m <= self.cfg.junction_memory_m
