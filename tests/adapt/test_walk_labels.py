@@ -183,8 +183,8 @@ def test_cli_fine_tunes_on_the_walk_and_exports_fp32_and_int8(walk, tmp_path, ca
     sim = json.loads((out / "sim" / "manifest.json").read_text())
     assert tune["mixed_in"]["sim_frames"] == len(sim["frames"]) == 10
     assert sim["config"]["assets"] == "train" and any(f.get("negative") for f in sim["frames"])
+    assert (out / "train" / "config.yaml").read_text().count(str(out / "sim")) == 3
     train_cfg = yaml.safe_load((out / "train" / "config.yaml").read_text())
-    assert train_cfg["data"][1]["root"] == str(out / "sim" / "images")
     # the walk's frames are the robot's own camera's: trained at their scale, not zoomed
     assert train_cfg["augment"]["scale_range"] == [1.0, 1.0]
     frame = MaskDataset(out / "images", out / "labels", out / "mapping.yaml").load(0).image

@@ -125,6 +125,7 @@ class ForkStage:
         self._kept_frames = 0  # frames kept so within junction_memory_m walked of each other
         self._lost_since: float | None = None  # stamp of the first frame lost in a row
         self._turned_rad: float | None = None  # turned in place at a junction (None: not turning)
+        self._toward = 1.0  # the turn's sense: +1 to the left, -1 to the right
 
     def set_intent(self, text: str, where: str = "branch") -> None:
         """Take ``text`` as the intent from now on; a route starts again at its first choice.
@@ -176,8 +177,7 @@ class ForkStage:
             if self._since_kept_m is not None:
                 self._since_kept_m += walked
             if self._turned_rad is not None:
-                toward = 1.0 if self.keep_side == "left" else -1.0
-                self._turned_rad += toward * motion.yaw_rate_rad_s * dt
+                self._turned_rad += self._toward * motion.yaw_rate_rad_s * dt
         self._stamp = stamp_s
         if obs is not None and obs.kept_side in ("left", "right"):
             self._since_kept_m = 0.0
@@ -273,7 +273,6 @@ class ForkStage:
         elif self._lost_since is None or stamp_s < self._lost_since:
             self._lost_since = stamp_s
         limit = self.cfg.junction_turn_max_rad
-        toward = 1.0 if side == "left" else -1.0
         if self._turned_rad is not None:
             # found: this frame shows a trail, plausibly and with confidence, that does not
             # lead back to the other side
@@ -282,7 +281,7 @@ class ForkStage:
                 and obs.found
                 and obs.plausibility >= 1.0
                 and obs.confidence >= min_confidence
-                and toward * obs.heading_error_rad >= -self.cfg.junction_done_rad
+                and self._toward * obs.heading_error_rad >= -self.cfg.junction_done_rad
             )
             if (
                 side not in ("left", "right")
@@ -301,9 +300,10 @@ class ForkStage:
             and self._since_kept_m <= self.cfg.junction_memory_m
         ):
             self._turned_rad = 0.0
+            self._toward = 1.0 if side == "left" else -1.0
         else:
             return None
-        rate = toward * self.cfg.junction_turn_rate
+        rate = self._toward * self.cfg.junction_turn_rate
         reason = (
             f"junction: turning {side} in place to the asked arm "
             f"({self._turned_rad:.1f} of at most {limit:.1f} rad)"
