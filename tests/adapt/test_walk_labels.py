@@ -187,6 +187,11 @@ def test_cli_fine_tunes_on_the_walk_and_exports_fp32_and_int8(walk, tmp_path, ca
     train_cfg = yaml.safe_load((out / "train" / "config.yaml").read_text())
     # the walk's frames are the robot's own camera's: trained at their scale, not zoomed
     assert train_cfg["augment"]["scale_range"] == [1.0, 1.0]
+    # the simulator's frames seen through the walk's camera (0.30 m up, 20 deg down, 69 deg)
+    assert [round(v, 1) for v in tune["mixed_in"]["sim_camera"]] == [0.3, 20.0, 69.0]
+    assert sim["config"]["camera"] == tune["mixed_in"]["sim_camera"]
+    # where the walk's labels say nothing, the bundled model's own output is kept
+    assert train_cfg["init"] == "bundled" and train_cfg["distill_weight"] == 3.0
     frame = MaskDataset(out / "images", out / "labels", out / "mapping.yaml").load(0).image
     for name in ("model_fp32.onnx", "model_int8.onnx"):
         seg = OnnxSegmenter(out / name)
@@ -198,6 +203,10 @@ def test_a_bad_fine_tune_setting_is_refused_naming_it() -> None:
 
     with pytest.raises(ConfigError, match="scale_range"):
         FinetuneConfig(scale_range=(1.5, 1.0))
+    with pytest.raises(ConfigError, match="distill_weight"):
+        FinetuneConfig(distill_weight=20.0)
+    with pytest.raises(ConfigError, match=r"sim_camera.*camera\[1\].*pitch"):
+        FinetuneConfig(sim_camera=(0.3, 75.0, 69.0))
 
 
 def test_labels_only_refuses_what_only_a_fine_tune_uses(walk, tmp_path, capsys):
@@ -251,3 +260,12 @@ def test_labels_stay_on_a_trail_that_looks_like_the_grass(tmp_path):
     assert scores[True][:2] == scores[False][:2]  # the traversable labels are the same
     assert untrav_precision >= scores[False][2] - 0.005  # as precise as without the profile
     assert band >= scores[False][4] + 0.04, (band, scores[False][4])  # within 40 px: more
+
+
+def test_a_loss_weight_out_of_range_is_refused_before_labelling(walk, tmp_path, capsys):
+    argv = ["adapt", "--bag", str(walk.bag), "--out", str(tmp_path / "o"), "--quiet"]
+    with pytest.raises(SystemExit) as e:
+        main([*argv, "--distill-weight", "20"])
+    assert e.value.code == 2
+    assert "--distill-weight: expected a loss weight in [0, 10]" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

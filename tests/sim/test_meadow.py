@@ -250,3 +250,29 @@ def test_smoke_meadow_preview(tmp_path):
     out = tmp_path / "sheet.png"
     sheet = render_meadow_preview(str(out), MEADOW_CASES[-2:], width_px=64, height_px=48)
     assert sheet.shape == (48, 256, 3) and out.is_file()
+
+
+def test_frames_through_one_camera_keep_the_scenes_and_poses(tmp_path):
+    """``camera``: every frame seen as a robot's camera sees it (a 0.30 m camera pitched 20 deg
+    down: the horizon 17 px above the middle of a 64x48 frame, 69 deg wide); the scenes, with
+    or without a trail, and the poses are those of random cameras."""
+    base = GenerateConfig(
+        look="photo", n=6, seed=3, width_px=64, height_px=48, frames_per_scene=3,
+        negative_fraction=0.5, off_trail_fraction=0.5,
+    )  # fmt: skip
+    robot = replace(base, camera=(0.30, 20.0, 69.0))
+    for k in range(2):
+        a, b = _scene_plan(base, k), _scene_plan(robot, k)
+        assert {**a, "cameras": None} == {**b, "cameras": None}
+        assert all(
+            c == {"hfov_deg": 69.0, "height_m": 0.30, "pitch_deg": 20.0, "roll_deg": 0.0}
+            for c in b["cameras"]
+        )
+    m = generate(robot, tmp_path, progress=False)
+    assert any(f.get("negative") for f in m["frames"])
+    for f in m["frames"]:
+        labels = cv2.imread(str(tmp_path / f["label"]), cv2.IMREAD_GRAYSCALE)
+        assert not (labels[12:] == SKY).any()  # below the horizon (row 6.5, the trot's tilt)
+        assert (labels[:4] == SKY).any() or (labels[:4] == UNTRAVERSABLE).all()
+    with pytest.raises(ConfigError, match=r"camera\[0\]"):
+        GenerateConfig(camera=(5.0, 20.0, 69.0))

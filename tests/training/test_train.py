@@ -1,10 +1,12 @@
 import json
 
+import numpy as np
 import pytest
 import torch
 import yaml
 
 from trailnav.config import from_dict, load_yaml
+from trailnav.data import write_label, write_rgb
 from trailnav.errors import ConfigError
 from trailnav.segmentation import ModelError
 from trailnav.training import (
@@ -18,6 +20,7 @@ from trailnav.training import (
 )
 from trailnav.training.datasets import build_datasets, open_source
 from trailnav.training.loop import _improved
+from trailnav.types import IGNORE
 
 torch.set_num_threads(1)
 
@@ -185,3 +188,65 @@ def test_without_validation_best_is_the_last_epoch(tiny_data, tmp_path, make_cfg
     assert summary["best_epoch"] == 3
     best = torch.load(tmp_path / "best.pt", weights_only=True)
     assert best["epoch"] == 2  # zero-based, the third epoch
+
+
+def _scene_set(root, trail_only):
+    """Six 64x48 scenes: sky, grass, a trail; dense labels, or the trail's alone."""
+    rng = np.random.default_rng(1)
+    for i in range(6):
+        img = np.empty((48, 64, 3), np.uint8)
+        lab = np.full((48, 64), 1, np.uint8)  # grass, untraversable
+        img[:] = (40, 150, 40)
+        img[:14], lab[:14] = (120, 170, 230), 2  # sky
+        x = 10 + 6 * i
+        img[20:, x : x + 20], lab[20:, x : x + 20] = (150, 130, 100), 0  # trail
+        if trail_only:
+            lab[lab != 0] = IGNORE
+        img = np.clip(img + rng.integers(-10, 10, img.shape), 0, 255).astype(np.uint8)
+        write_rgb(root / "images" / f"s{i}.png", img)
+        write_label(root / "labels" / f"s{i}.png", lab)
+    (root / "mapping.yaml").write_text(
+        "ids: {0: traversable, 1: untraversable, 2: sky, 255: ignore}\ndefault: error\n"
+    )
+    return DataSourceConfig(
+        kind="masks",
+        root=str(root / "images"),
+        annotations=str(root / "labels"),
+        mapping=str(root / "mapping.yaml"),
+    )
+
+
+def test_distillation_keeps_what_the_init_weights_knew(tiny_data, tmp_path, make_cfg):
+    """Fine-tuned on labels of the trail alone (everything else ignore), a model forgets
+    grass and sky; with ``distill_weight`` it keeps the init model's classes there."""
+    dense = _scene_set(tmp_path / "dense", trail_only=False)
+    trail = _scene_set(tmp_path / "trail", trail_only=True)
+    train(
+        make_cfg(tiny_data, data=(dense,), epochs=4, samples_per_epoch=40, lr=3e-3),
+        tmp_path / "init",
+    )
+    init = str(tmp_path / "init/last.pt")
+    miou = {}
+    for w in (0.0, 3.0):
+        cfg = make_cfg(
+            tiny_data,
+            data=(trail,),
+            init=init,
+            distill_weight=w,
+            epochs=3,
+            samples_per_epoch=40,
+            lr=3e-3,
+        )
+        train(cfg, tmp_path / f"w{w}")
+        miou[w] = evaluate_checkpoint(tmp_path / f"w{w}/last.pt", open_source(dense)).metrics.miou
+    before = evaluate_checkpoint(init, open_source(dense)).metrics.miou
+    assert before > 0.6, before
+    assert miou[0.0] < before - 0.2, (before, miou)  # forgotten: the trail everywhere
+    assert miou[3.0] > before - 0.05, (before, miou)  # kept
+
+
+def test_distillation_needs_init_weights():
+    with pytest.raises(ConfigError, match="distill_weight.*init"):
+        TrainConfig(distill_weight=1.0)
+    with pytest.raises(ConfigError, match="distill_weight"):
+        TrainConfig(init="bundled", distill_weight=-1.0)

@@ -60,9 +60,18 @@ class FinetuneConfig:
             ground with no trail, a fifth of the trail frames seen from beside the trail,
             ``train`` assets, seed ``seed``.
         sim_negative_fraction: see ``sim_frames``.
+        sim_camera: the camera the simulator's frames are seen through, ``(height_m,
+            pitch_deg, hfov_deg)`` (``GenerateConfig.camera``): ``trailnav adapt`` gives the
+            walk's own, so that the frames that teach the model ground off the trail, and
+            ground with no trail, show it as the robot's camera sees it (None: generate's
+            random cameras, 0.25-1.5 m up).
         sim_weight: sampling weight of the simulator's frames.
         camvid: a CamVid root (``train/images``, ``train/labels``) mixed in with weight 0.5
             (None: none).
+        distill_weight: where the walk's labels say nothing (ignore), the fine-tune keeps the
+            bundled model's own softmax with this weight (``TrainConfig.distill_weight``; 0:
+            off): the walk labels the trail and the ground beside it, not the ground a robot
+            sees off the trail nor the sky, and without it the model forgets them.
         scale_range: the augmentation's rescale before the crop. The walk's frames come from
             the camera the robot walks with, so the default keeps their scale (the ``site``
             preset's 0.6-1.6 is for photos from any camera); the mixed-in sets are at the
@@ -78,8 +87,10 @@ class FinetuneConfig:
     sim_photo: Path | None = None
     sim_frames: int = 300
     sim_negative_fraction: float = 0.3
+    sim_camera: tuple[float, float, float] | None = None
     sim_weight: float = 1.0
     camvid: Path | None = None
+    distill_weight: float = 3.0
     scale_range: tuple[float, float] = (1.0, 1.0)
     seed: int = 0
 
@@ -91,7 +102,17 @@ class FinetuneConfig:
         check_number("lr", self.lr, 0.0, 1.0, lo_open=True)
         check_fields(self, check_positive, "walk_weight", "sim_weight")
         check_probability("sim_negative_fraction", self.sim_negative_fraction)
+        check_number("distill_weight", self.distill_weight, 0.0, 10.0)
         check_pair("scale_range", self.scale_range, lo=1e-3)
+        if self.sim_camera is not None:
+            from trailnav.sim.plans import GenerateConfig
+
+            try:
+                GenerateConfig(camera=self.sim_camera)
+            except ConfigError as e:
+                raise ConfigError(
+                    f"the walk's camera cannot be simulated: {e}", path="sim_camera"
+                ) from None
 
 
 def _sim_folder(out: Path, cfg: FinetuneConfig, progress: bool) -> Path | None:
@@ -118,6 +139,7 @@ def _sim_folder(out: Path, cfg: FinetuneConfig, progress: bool) -> Path | None:
         meadow_fraction=0.5,
         negative_fraction=cfg.sim_negative_fraction,
         off_trail_fraction=0.2,
+        camera=cfg.sim_camera,
     )
     generate(gen, out / "sim", progress=progress)
     return out / "sim"
@@ -165,6 +187,7 @@ def _train_config(out: Path, cfg: FinetuneConfig, sim: Path | None, progress: bo
         samples_per_epoch=cfg.samples_per_epoch,
         batch_size=cfg.batch_size,
         lr=cfg.lr,
+        distill_weight=cfg.distill_weight,
         augment=dataclasses.replace(site.augment, scale_range=cfg.scale_range),
         seed=cfg.seed,
         progress=progress,
@@ -209,6 +232,7 @@ def finetune_and_export(
         "mixed_in": {
             "sim_photo": str(cfg.sim_photo) if cfg.sim_photo else None,
             "sim_frames": 0 if cfg.sim_photo else cfg.sim_frames,
+            "sim_camera": None if cfg.sim_photo or cfg.sim_camera is None else cfg.sim_camera,
             "camvid": str(cfg.camvid) if cfg.camvid else None,
         },
     }

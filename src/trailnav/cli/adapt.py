@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from trailnav.cli.arguments import check_output_dir, float_in, nonnegative_int, positive_int
+
+if TYPE_CHECKING:
+    from trailnav.camera import Camera
 
 __all__ = ["add_parser", "cmd_adapt"]
 
@@ -37,11 +41,13 @@ that beside ground (and far ground the bundled model calls
 untraversable), and sky where the model is sure; the rest is ignore (see docs/models.md).
 
 Then (without --labels-only) the bundled model is fine-tuned on those labels, with the
-photographic simulator's frames mixed in (made in OUT/sim, or --sim-photo: meadow and forest
-trails and ground with no trail, so that the model does not forget that ground without a path
-is not one) and CamVid (--camvid) where given (the site preset's recipe: 4 epochs of 300
-draws from the bundled weights, a few minutes on 2 cores), and exported in fp32 and int8
-(calibrated on the walk's frames).
+photographic simulator's frames mixed in (made in OUT/sim through the walk's camera, or
+--sim-photo: meadow and forest trails, views from beside the trail and ground with no trail,
+so that the model does not forget that ground without a path is not one) and CamVid
+(--camvid) where given (the site preset's recipe: 4 epochs of 300 draws from the bundled
+weights, a few minutes on 2 cores), keeping the bundled model's own output where the labels
+are ignore (--distill-weight), and exported in fp32 and int8 (calibrated on the walk's
+frames).
 
 layout: OUT/images/*.png, OUT/labels/*.png (class ids 0 traversable, 1 untraversable, 2 sky,
         255 ignore), OUT/mapping.yaml (the masks dataset kind), OUT/labels_preview/*.jpg,
@@ -88,8 +94,8 @@ def add_parser(sub: Any) -> None:
         default=300,
         metavar="N",
         help="without --sim-photo: the simulator makes N labelled frames in OUT/sim (meadow "
-        "and forest trails, 30 %% ground with no trail, train assets) mixed into the fine-tune "
-        "(default 300, about 25 s; 0: none)",
+        "and forest trails, 30 %% ground with no trail, train assets, through the walk's "
+        "camera) mixed into the fine-tune (default 300, about 25 s; 0: none)",
     )
     p.add_argument(
         "--camvid", type=Path, help="a CamVid root (train/images, train/labels) mixed in (0.5)"
@@ -100,6 +106,14 @@ def add_parser(sub: Any) -> None:
         type=positive_int,
         default=300,
         help="draws per epoch (default 300, of 8 a step)",
+    )
+    p.add_argument(
+        "--distill-weight",
+        type=float_in(0.0, 10.0, "a loss weight"),
+        default=3.0,
+        metavar="W",
+        help="where the walk's labels say nothing, keep the bundled model's own output with "
+        "this weight (default 3, 0-10; 0: off)",
     )
     p.add_argument("--image-topic", default="/camera/image_raw")
     p.add_argument("--info-topic", default="/camera/camera_info")
@@ -141,6 +155,12 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=cmd_adapt)
 
 
+def sim_camera(camera: Camera) -> tuple[float, float, float]:
+    """The walk's camera as the simulator renders one: height m, pitch deg, field of view deg."""
+    hfov = 2.0 * math.atan(camera.width / (2.0 * camera.fx))
+    return camera.height_m, math.degrees(camera.pitch_rad), math.degrees(hfov)
+
+
 def cmd_adapt(args: argparse.Namespace) -> int:
     """Label the walk, print a summary."""
     from trailnav.adapt.features import labelling_model
@@ -179,13 +199,9 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         base_frame=args.base_frame,
     )
     camera, source = walk_camera(walk, nav.camera, args.base_height)
-    model = labelling_model(args.model, labels.feature_ratio)
-    summary = label_walk(
-        walk, camera, model, args.out, cfg, camera_source=source, progress=not args.quiet
-    )
-    extra: dict[str, Any] = {}
-    if not args.labels_only:
-        from trailnav.adapt.finetune import FinetuneConfig, finetune_and_export  # imports torch
+    tune = None
+    if not args.labels_only:  # its settings checked before the minutes of labelling
+        from trailnav.adapt.finetune import FinetuneConfig  # imports torch
 
         tune = FinetuneConfig(
             epochs=args.epochs,
@@ -193,7 +209,17 @@ def cmd_adapt(args: argparse.Namespace) -> int:
             sim_photo=args.sim_photo,
             sim_frames=args.sim_frames,
             camvid=args.camvid,
+            distill_weight=args.distill_weight,
+            sim_camera=sim_camera(camera),
         )
+    model = labelling_model(args.model, labels.feature_ratio)
+    summary = label_walk(
+        walk, camera, model, args.out, cfg, camera_source=source, progress=not args.quiet
+    )
+    extra: dict[str, Any] = {}
+    if tune is not None:
+        from trailnav.adapt.finetune import finetune_and_export
+
         extra["finetune"] = finetune_and_export(args.out, tune, progress=not args.quiet)
     write_summary(args.out, summary, extra)
     cov = summary.coverage

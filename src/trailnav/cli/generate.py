@@ -25,6 +25,10 @@ examples:
   # with no trail at all, a third of the trail frames from beside the trail, train assets only
   trailnav generate --domain garden --look photo --n 400 --out data/meadow --seed 3 \\
       --meadow-fraction 1 --negative-fraction 0.2 --off-trail-fraction 0.3 --assets train
+  # the same through one robot's camera (0.30 m up, pitched 20 deg down, 69 deg wide)
+  trailnav generate --domain garden --look photo --n 300 --out data/meadow_robot --seed 3 \\
+      --meadow-fraction 0.5 --negative-fraction 0.3 --off-trail-fraction 0.2 --assets train \\
+      --camera 0.30 20 69
   # the same look a model trained on --assets train has never seen
   trailnav generate --domain garden --look photo --n 100 --out data/meadow_heldout \\
       --seed 1003 --meadow-fraction 1 --negative-fraction 0.2 --assets heldout
@@ -118,6 +122,15 @@ def add_parser(sub: Any) -> None:
         help="garden: this fraction of the trail frames is seen from beside the trail, "
         "yawed 20-70 deg towards it (default 0)",
     )
+    p.add_argument(
+        "--camera",
+        type=float,
+        nargs=3,
+        metavar=("HEIGHT", "PITCH", "HFOV"),
+        help="garden: every frame through this camera: HEIGHT m above the ground, pitched "
+        "PITCH deg down, HFOV deg wide (e.g. a robot's own: 0.30 20 69); scenes and poses "
+        "are still randomised (default: random cameras, or the robot's with --no-randomize)",
+    )
     p.add_argument("--n", type=int, required=True, help="number of frames")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seed of everything (default 0)")
@@ -191,6 +204,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
         negative_fraction=args.negative_fraction,
         meadow_fraction=args.meadow_fraction,
         off_trail_fraction=args.off_trail_fraction,
+        camera=None if args.camera is None else tuple(args.camera),
     )
     m = generate(cfg, args.out, progress=not args.quiet)
     frames = m["frames"]

@@ -73,6 +73,10 @@ class GenerateConfig:
         off_trail_fraction: garden: this fraction of the trail frames (drawn per frame) is
             seen from beside the trail, 0.15-2.5 m beyond its edge, yawed 20-70 deg towards it
             (looking along it or back along it).
+        camera: every frame through this camera, ``(height_m, pitch_deg, hfov_deg)`` (height
+            above the ground, pitch down, horizontal field of view; roll 0, the trot still
+            tilts it), e.g. a robot's own; scenes and poses are randomised as ever (None: each
+            scene draws its cameras).
         workers: worker processes (scenes are rendered in parallel; same files either way;
             0 counts as 1).
     """
@@ -100,6 +104,7 @@ class GenerateConfig:
     negative_fraction: float = 0.0
     meadow_fraction: float = 0.0
     off_trail_fraction: float = 0.0
+    camera: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         check_choice("domain", self.domain, ("garden", "city"))
@@ -138,6 +143,15 @@ class GenerateConfig:
         check_fields(
             self, check_probability, "negative_fraction", "meadow_fraction", "off_trail_fraction"
         )
+        if self.camera is not None:
+            if not (isinstance(self.camera, tuple) and len(self.camera) == 3):
+                raise ConfigError(
+                    f"expected (height_m, pitch_deg, hfov_deg), got {self.camera!r}", path="camera"
+                )
+            height, pitch, hfov = self.camera
+            check_number("camera[0]", height, 0.05, 3.0, unit="m", hint="the height")
+            check_number("camera[1]", pitch, -10.0, 60.0, unit="deg", hint="the pitch down")
+            check_number("camera[2]", hfov, 20.0, 170.0, unit="deg", hint="the field of view")
         if self.domain == "city" and self.negative_fraction > 0:
             raise ConfigError(
                 "negative frames exist in the garden only; use --domain garden",
@@ -251,6 +265,10 @@ def _scene_plan(cfg: GenerateConfig, k: int, negative: bool = False) -> dict[str
                     "roll_deg": _u(rng, -3.0, 3.0),
                 }
             )
+    if cfg.camera is not None:  # drawn above all the same, so the scenes are those without it
+        height, pitch, hfov = cfg.camera
+        fixed = {"hfov_deg": hfov, "height_m": height, "pitch_deg": pitch, "roll_deg": 0.0}
+        cameras = [dict(fixed) for _ in cameras]
     extra: dict[str, Any] = {"negative": True} if negative else {}
     if meadow:
         extra["meadow"] = True

@@ -21,6 +21,7 @@ from trailnav.config import (
     check_instance,
     check_int,
     check_nonnegative,
+    check_number,
     check_positive,
     check_str,
 )
@@ -103,6 +104,11 @@ class TrainConfig:
             ``efficientnet_lite*_fpn``; an error for the ERFNets).
         init: start from these weights instead: a checkpoint (``best.pt``), a weights file,
             or ``bundled`` (the bundled model's weights, to adapt it to a site).
+        distill_weight: with ``init``, keep what those weights knew where the labels say
+            nothing: the KL divergence from the ``init`` model's softmax (a frozen copy, on
+            the same augmented batch) to the model's, summed over the batch's ignore pixels
+            and divided by all its pixels, is added to the cross-entropy with this weight
+            (0: off; at most 10). Each step costs about a third more.
         input_height_px, input_width_px: training crop = model input size (multiples of 8).
         data: the datasets.
         augment: training augmentation.
@@ -126,6 +132,7 @@ class TrainConfig:
     model: str = "erfnet_pegasus"
     pretrained: bool = False
     init: str = ""
+    distill_weight: float = 0.0
     input_height_px: int = 240
     input_width_px: int = 320
     data: tuple[DataSourceConfig, ...] = ()
@@ -171,6 +178,13 @@ class TrainConfig:
         )
         check_nonnegative("lr", self.lr)
         check_nonnegative("weight_decay", self.weight_decay)
+        check_number("distill_weight", self.distill_weight, 0.0, 10.0)
+        if self.distill_weight > 0 and not self.init:
+            raise ConfigError(
+                f"distill_weight {self.distill_weight!r} keeps what the init weights knew; "
+                "name them in init (e.g. bundled)",
+                path="distill_weight",
+            )
         check_choice("lr_schedule", self.lr_schedule, ("poly", "constant"))
         check_choice("early_stopping_metric", self.early_stopping_metric, ("val_loss", "miou"))
         check_choice("device", self.device, ("auto", "cpu", "cuda"))

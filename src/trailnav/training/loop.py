@@ -54,6 +54,15 @@ def _ce_sum(logits: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, i
     return loss, int((target != IGNORE).sum())
 
 
+def _distill_sum(logits: torch.Tensor, teacher: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Summed KL(teacher || model) over the ignore pixels of ``target`` (natural log)."""
+    mask = (target == IGNORE).unsqueeze(1)  # (B, 1, H, W)
+    log_p = F.log_softmax(logits.float(), dim=1)
+    log_q = F.log_softmax(teacher.float(), dim=1)
+    kl = (log_q.exp() * (log_q - log_p)).sum(dim=1, keepdim=True)
+    return (kl * mask).sum()
+
+
 def _device(cfg: TrainConfig, local_rank: int) -> torch.device:
     if cfg.device == "cpu" or (cfg.device == "auto" and not torch.cuda.is_available()):
         return torch.device("cpu")
@@ -126,6 +135,11 @@ def train(
     size = (cfg.input_height_px, cfg.input_width_px)
     extra = {"pretrained": True} if cfg.pretrained else {}
     model = create_model(cfg.model, num_classes=NUM_CLASSES, input_size=size, **extra)
+    teacher: nn.Module | None = None
+    if cfg.init and cfg.distill_weight > 0:
+        teacher = create_model(cfg.model, num_classes=NUM_CLASSES, input_size=size)
+        load_init_weights(cfg.init, teacher)
+        teacher.to(device).eval().requires_grad_(False)
     if cfg.init and not resume:
         load_init_weights(cfg.init, model)
     model.to(device)
@@ -216,6 +230,11 @@ def train(
                     logits = net(images)  # (B, C, H, W)
                 loss_s, n = _ce_sum(logits, labels)
                 loss = loss_s / max(n, 1)
+                if teacher is not None:
+                    with torch.no_grad():
+                        soft = teacher(images)
+                    kl = _distill_sum(logits, soft, labels) / labels.numel()
+                    loss = loss + cfg.distill_weight * kl
                 scaler.scale(loss).backward()
                 scaler.step(optimizer)
                 scaler.update()
