@@ -269,3 +269,12 @@ def test_a_loss_weight_out_of_range_is_refused_before_labelling(walk, tmp_path, 
     assert e.value.code == 2
     assert "--distill-weight: expected a loss weight in [0, 10]" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_missing_mixed_in_folder_is_refused_before_labelling(walk, tmp_path, capsys):
+    out = tmp_path / "o"
+    argv = ["adapt", "--bag", str(walk.bag), "--out", str(out), "--quiet"]
+    assert main([*argv, "--camvid", str(tmp_path / "nowhere")]) != 0
+    err = capsys.readouterr().err
+    assert "--camvid" in err and "expected train/images" in err
+    assert not (out / "labels").exists()  # refused before a frame was labelled

@@ -252,10 +252,10 @@ def test_smoke_meadow_preview(tmp_path):
     assert sheet.shape == (48, 256, 3) and out.is_file()
 
 
-def test_frames_through_one_camera_keep_the_scenes_and_poses(tmp_path):
+def test_frames_through_one_camera_keep_the_scenes(tmp_path):
     """``camera``: every frame seen as a robot's camera sees it (a 0.30 m camera pitched 20 deg
     down: the horizon 17 px above the middle of a 64x48 frame, 69 deg wide); the scenes, with
-    or without a trail, and the poses are those of random cameras."""
+    or without a trail, are those of random cameras."""
     base = GenerateConfig(
         look="photo", n=6, seed=3, width_px=64, height_px=48, frames_per_scene=3,
         negative_fraction=0.5, off_trail_fraction=0.5,

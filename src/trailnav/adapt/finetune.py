@@ -36,7 +36,7 @@ from trailnav.errors import ConfigError
 from trailnav.training import config as training_config
 from trailnav.training.config import DataSourceConfig, TrainConfig
 
-__all__ = ["FinetuneConfig", "finetune_and_export"]
+__all__ = ["FinetuneConfig", "check_folders", "finetune_and_export"]
 
 # The recipe: the site preset's (model, initial weights, augmentation, schedule), its data
 # replaced by the walk's labels and what is mixed in.
@@ -104,7 +104,7 @@ class FinetuneConfig:
         check_probability("sim_negative_fraction", self.sim_negative_fraction)
         check_number("distill_weight", self.distill_weight, 0.0, 10.0)
         check_pair("scale_range", self.scale_range, lo=1e-3)
-        if self.sim_camera is not None:
+        if self.sim_camera is not None and self.sim_photo is None and self.sim_frames > 0:
             from trailnav.sim.plans import GenerateConfig
 
             try:
@@ -115,8 +115,11 @@ class FinetuneConfig:
                 ) from None
 
 
-def _sim_folder(out: Path, cfg: FinetuneConfig, progress: bool) -> Path | None:
-    """The simulator's frames to mix in: ``cfg.sim_photo`` checked, or made in ``OUT/sim``."""
+def check_folders(cfg: FinetuneConfig) -> None:
+    """Raise :class:`ConfigError` unless ``cfg.sim_photo`` and ``cfg.camvid`` hold what they must.
+
+    ``trailnav adapt`` calls it before labelling, so that a wrong folder costs no minutes.
+    """
     if cfg.sim_photo is not None:
         root = Path(cfg.sim_photo)
         if not (root / "labels").is_dir() or not (root / "mapping.yaml").is_file():
@@ -124,7 +127,16 @@ def _sim_folder(out: Path, cfg: FinetuneConfig, progress: bool) -> Path | None:
                 f"--sim-photo {root}: expected a trailnav generate folder (images/, labels/, "
                 "mapping.yaml)"
             )
-        return root
+    if cfg.camvid is not None:
+        root = Path(cfg.camvid)
+        if not (root / "train" / "images").is_dir():
+            raise ConfigError(f"--camvid {root}: expected train/images and train/labels in it")
+
+
+def _sim_folder(out: Path, cfg: FinetuneConfig, progress: bool) -> Path | None:
+    """The simulator's frames to mix in: ``cfg.sim_photo``, or made in ``OUT/sim``."""
+    if cfg.sim_photo is not None:
+        return Path(cfg.sim_photo)
     if cfg.sim_frames == 0:
         return None
     from trailnav.sim.dataset import GenerateConfig, generate
@@ -167,8 +179,6 @@ def _train_config(out: Path, cfg: FinetuneConfig, sim: Path | None, progress: bo
         )
     if cfg.camvid is not None:
         root = Path(cfg.camvid)
-        if not (root / "train" / "images").is_dir():
-            raise ConfigError(f"--camvid {root}: expected train/images and train/labels in it")
         data.append(
             {
                 "kind": "masks",
@@ -208,6 +218,7 @@ def finetune_and_export(
     from trailnav.training.loop import train
 
     cfg = cfg or FinetuneConfig()
+    check_folders(cfg)
     ts = time.perf_counter()
     sim = _sim_folder(out, cfg, progress)
     t0 = time.perf_counter()
@@ -232,7 +243,7 @@ def finetune_and_export(
         "mixed_in": {
             "sim_photo": str(cfg.sim_photo) if cfg.sim_photo else None,
             "sim_frames": 0 if cfg.sim_photo else cfg.sim_frames,
-            "sim_camera": None if cfg.sim_photo or cfg.sim_camera is None else cfg.sim_camera,
+            "sim_camera": None if cfg.sim_photo or not cfg.sim_frames else cfg.sim_camera,
             "camvid": str(cfg.camvid) if cfg.camvid else None,
         },
     }

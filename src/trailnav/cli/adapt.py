@@ -201,7 +201,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
     camera, source = walk_camera(walk, nav.camera, args.base_height)
     tune = None
     if not args.labels_only:  # its settings checked before the minutes of labelling
-        from trailnav.adapt.finetune import FinetuneConfig  # imports torch
+        from trailnav.adapt.finetune import FinetuneConfig, check_folders  # imports torch
 
         tune = FinetuneConfig(
             epochs=args.epochs,
@@ -212,6 +212,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
             distill_weight=args.distill_weight,
             sim_camera=sim_camera(camera),
         )
+        check_folders(tune)
     model = labelling_model(args.model, labels.feature_ratio)
     summary = label_walk(
         walk, camera, model, args.out, cfg, camera_source=source, progress=not args.quiet

@@ -127,7 +127,7 @@ def add_parser(sub: Any) -> None:
         type=float,
         nargs=3,
         metavar=("HEIGHT", "PITCH", "HFOV"),
-        help="garden: every frame through this camera: HEIGHT m above the ground, pitched "
+        help="every frame through this camera: HEIGHT m above the ground, pitched "
         "PITCH deg down, HFOV deg wide (e.g. a robot's own: 0.30 20 69); scenes and poses "
         "are still randomised (default: random cameras, or the robot's with --no-randomize)",
     )

@@ -75,8 +75,8 @@ class GenerateConfig:
             (looking along it or back along it).
         camera: every frame through this camera, ``(height_m, pitch_deg, hfov_deg)`` (height
             above the ground, pitch down, horizontal field of view; roll 0, the trot still
-            tilts it), e.g. a robot's own; scenes and poses are randomised as ever (None: each
-            scene draws its cameras).
+            tilts it), e.g. a robot's own; the scene plans are those without it, poses are
+            drawn as ever (None: each scene draws its cameras).
         workers: worker processes (scenes are rendered in parallel; same files either way;
             0 counts as 1).
     """
