@@ -363,6 +363,24 @@ def test_at_a_junction_kept_to_a_side_the_robot_turns_in_place_towards_it(
         assert all(abs(o.command.yaw_rate) < 0.05 for o in _turning(p, [field] * 11, 0.8))
 
 
+def test_after_the_turn_at_a_junction_the_command_ramps_from_the_turn(camera: Camera) -> None:
+    """The trail followed again after the turn in place starts from the turn's yaw rate, within
+    the controller's yaw acceleration limit, not from the command the turn replaced."""
+    trail = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)
+    field = trail.copy()
+    field[field == UNTRAVERSABLE] = TRAVERSABLE
+    p = planner(camera, "left")
+    walk(p, [trail] * 5)
+    walk(p, [_side_opening(camera)] * 3, t0=0.5)
+    last_turn = _turning(p, [field] * 11, t0=0.8)[-1].command
+    assert "junction: turning left" in last_turn.reason
+    follow = _turning(p, [trail] * 5, t0=last_turn.stamp + 0.1)
+    first = next(o.command for o in follow if "junction" not in o.command.reason)
+    step = p.cfg.controller.max_yaw_accel_rad_s2 * (first.stamp - last_turn.stamp)
+    assert abs(first.yaw_rate - last_turn.yaw_rate) <= step + 1e-9
+    assert first.yaw_rate > 0.0  # still turning left, slowing
+
+
 def test_the_turn_at_a_junction_is_bounded_and_then_the_robot_stops(camera: Camera) -> None:
     p = planner(camera, "left")
     trail = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)

@@ -85,6 +85,16 @@ class Controller:
         """A zero STOPPED command decided outside the controller (no trail scene for long)."""
         return self._zero(stamp_s, CommandStatus.STOPPED, reason)
 
+    def hold(self, cmd: VelocityCommand) -> None:
+        """Take ``cmd`` as the command last sent, in place of this controller's own.
+
+        A turn in place decided outside it: the next command's rate limits start from it, not
+        from the command it replaced.
+        """
+        self._vx, self._vy, self._wz = cmd.vx, cmd.vy, cmd.yaw_rate
+        if math.isfinite(cmd.stamp):
+            self._stamp = cmd.stamp
+
     def _zero(self, stamp_s: float, status: CommandStatus, reason: str) -> VelocityCommand:
         """A zero command; the next one ramps up from standstill."""
         self._vx = self._vy = self._wz = 0.0

@@ -212,8 +212,10 @@ class Planner:
             # A view that keeps not looking like a trail: stop, as for a lost trail.
             cmd = self.controller.stop(stamp_s, verdict.stop)
         if turn is not None:
-            # At a junction kept to a side, its open ground in view: turn in place to the arm.
+            # At a junction kept to a side, its open ground in view: turn in place to the arm
+            # (the trail followed again ramps from the turn, as from any command sent).
             cmd = turn
+            self.controller.hold(turn)
         self._last_command = cmd
         return PlannerOutput(cmd, est, obs, self.forks.status)
 
