@@ -50,8 +50,10 @@ class FinetuneConfig:
     """How the walk's labels are trained on.
 
     Attributes:
-        epochs, samples_per_epoch, batch_size, lr: set in the ``site`` preset's recipe (the
-            preset's own: 4 epochs of 300 draws of 8, lr 3e-4, from the bundled weights).
+        epochs, samples_per_epoch, batch_size, lr: 8 epochs of 300 draws of 8, lr 3e-4,
+            from the bundled weights (the ``site`` preset's rate and draws, twice its 4
+            epochs: the walk's labels and the simulator's frames keep improving the model
+            that long).
         walk_weight: sampling weight of the walk's frames against the mixed-in sets.
         sim_photo: a ``trailnav generate --domain garden --look photo`` folder mixed in with
             weight ``sim_weight`` (None: ``sim_frames`` are made in ``OUT/sim``).
@@ -79,7 +81,7 @@ class FinetuneConfig:
         seed: the training seed.
     """
 
-    epochs: int = 4
+    epochs: int = 8
     samples_per_epoch: int = 300
     batch_size: int = 8
     lr: float = 3e-4
