@@ -44,8 +44,8 @@ Then (without --labels-only) the bundled model is fine-tuned on those labels, wi
 photographic simulator's frames mixed in (made in OUT/sim through the walk's camera, or
 --sim-photo: meadow and forest trails, views from beside the trail and ground with no trail,
 so that the model does not forget that ground without a path is not one) and CamVid
-(--camvid) where given (the site preset's recipe for 8 epochs of 300 draws from the bundled
-weights, about 7 minutes on 2 cores), keeping the bundled model's own output where the labels
+(--camvid) where given (the site preset's recipe, for 8 epochs of 300 draws from the bundled
+weights: about 7 minutes on 2 cores), keeping the bundled model's own output where the labels
 are ignore (--distill-weight), and exported in fp32 and int8 (calibrated on the walk's
 frames).
 
