@@ -381,6 +381,29 @@ def test_after_the_turn_at_a_junction_the_command_ramps_from_the_turn(camera: Ca
     assert first.yaw_rate > 0.0  # still turning left, slowing
 
 
+def test_the_arm_found_after_the_turn_at_a_junction_is_followed_afresh(camera: Camera) -> None:
+    """The frame that ends the turn shows the arm ahead: the estimate is that arm, not the
+    trail the robot came along carried through the turn by the odometry (leading back)."""
+    trail = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)
+    field = trail.copy()
+    field[field == UNTRAVERSABLE] = TRAVERSABLE
+    for branch in ("left", "right"):
+        p = planner(camera, branch)
+        walk(p, [trail] * 5)
+        arm = _side_opening(camera)
+        walk(p, [arm if branch == "left" else np.fliplr(arm)] * 3, t0=0.5)
+        turns = _turning(p, [field] * 11, t0=0.8)
+        turned = sum(0.1 * o.command.yaw_rate for o in turns if "junction" in o.command.reason)
+        assert abs(turned) >= p.cfg.fork.junction_min_turn_rad, branch
+        ahead = _turning(p, [trail], t0=2.0)[0]
+        assert "junction" not in ahead.command.reason, branch  # the turn is over
+        assert ahead.estimate.valid and ahead.estimate.accepted, branch
+        # the trail at the body, by which the controller steers: the arm straight ahead (the
+        # trail come along, carried through the turn, would lead 0.15 rad back)
+        assert ahead.observation.heading_error_rad == pytest.approx(0.0, abs=math.radians(1.0))
+        assert ahead.estimate.at_body[1] == pytest.approx(0.0, abs=math.radians(1.0)), branch
+
+
 def test_the_turn_at_a_junction_is_bounded_and_then_the_robot_stops(camera: Camera) -> None:
     p = planner(camera, "left")
     trail = draw_ground_trail(camera, W, H, 0.0, 0.0, trail_width_m=0.8)

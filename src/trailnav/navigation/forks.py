@@ -274,19 +274,10 @@ class ForkStage:
             self._lost_since = stamp_s
         limit = self.cfg.junction_turn_max_rad
         if self._turned_rad is not None:
-            # found: this frame shows a trail, plausibly and with confidence, that does not
-            # lead back to the other side
-            found = (
-                obs is not None
-                and obs.found
-                and obs.plausibility >= 1.0
-                and obs.confidence >= min_confidence
-                and self._toward * obs.heading_error_rad >= -self.cfg.junction_done_rad
-            )
             if (
                 side not in ("left", "right")
                 or self._turned_rad >= limit
-                or (found and self._turned_rad >= self.cfg.junction_min_turn_rad)
+                or self.arm_in_view(obs, min_confidence)
             ):
                 self._turned_rad = self._since_kept_m = None
                 self._kept_frames = 0
@@ -309,6 +300,25 @@ class ForkStage:
             f"({self._turned_rad:.1f} of at most {limit:.1f} rad)"
         )
         return VelocityCommand(0.0, 0.0, rate, stamp_s, CommandStatus.DEGRADED, reason)
+
+    def arm_in_view(self, obs: TrailObservation | None, min_confidence: float) -> bool:
+        """Whether this frame ends the turn at a junction on the arm it turned to.
+
+        Turning, and turned at least ``cfg.junction_min_turn_rad``: the frame shows a trail,
+        plausibly and with ``min_confidence``, that leads no more than ``cfg.junction_done_rad``
+        back to the other side. The planner then follows that trail afresh (its filter starts
+        from it), not the one the robot came along, whose line, carried through the turn by
+        the odometry, now leads back.
+        """
+        return (
+            self._turned_rad is not None
+            and self._turned_rad >= self.cfg.junction_min_turn_rad
+            and obs is not None
+            and obs.found
+            and obs.plausibility >= 1.0
+            and obs.confidence >= min_confidence
+            and self._toward * obs.heading_error_rad >= -self.cfg.junction_done_rad
+        )
 
     @property
     def status(self) -> ForkStatus:

@@ -14,7 +14,8 @@ does not look like a trail gives a DEGRADED command, slowed and with a bounded y
 reason says what was implausible; a view doubted for ``scene.stop_after_s`` stops the robot.
 At a T-junction or crossing kept to the side asked for, where its open ground fills the view,
 the fork stage's turn in place towards that side (:meth:`~trailnav.navigation.forks.ForkStage.
-junction_turn`, bounded, no forward motion) takes the place of that command.
+junction_turn`, bounded, no forward motion) takes the place of that command; the frame that
+ends it on the asked arm starts the filter afresh.
 """
 
 from __future__ import annotations
@@ -197,6 +198,9 @@ class Planner:
             return self._fault(stamp_s, f"bad class map: {err}")
         try:
             self.forks.update(obs, stamp_s, motion)
+            if self.forks.arm_in_view(obs, self.cfg.controller.min_confidence):
+                # The turn at a junction ends on the asked arm: follow it from this frame on.
+                self.filter.reset()
             est = self.filter.update(obs, stamp_s, motion)
             verdict = self.plausibility.judge(obs, stamp_s)
             # What was seen last does not look like a trail: the command's confidence falls
