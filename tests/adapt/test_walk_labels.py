@@ -79,6 +79,30 @@ def test_labels_agree_with_the_simulators_exact_labels(labelled):
     assert (sky & (exact != 2)).sum() <= 0.05 * max(sky.sum(), 1)
 
 
+def test_frames_labelled_in_two_processes_get_the_labels_of_one(walk, tmp_path):
+    bag = read_walk(walk.bag)
+    camera, _ = walk_camera(bag, CameraConfig(), 0.0)
+    labels = {}
+    for workers in (1, 2):
+        got = []
+        summary = label_walk(
+            bag,
+            camera,
+            load_segmenter(""),
+            tmp_path / f"w{workers}",
+            WalkConfig(max_frames=6, workers=workers),
+            progress=False,
+            on_frame=lambda i, t, lab: got.append((i, t, lab)),  # noqa: B023
+        )
+        assert summary.frames_labelled == len(got) >= 3
+        labels[workers] = got
+    for (i1, t1, a), (i2, t2, b) in zip(labels[1], labels[2], strict=True):
+        assert (i1, t1) == (i2, t2)
+        assert np.array_equal(a, b), i1
+    with pytest.raises(ConfigError, match="workers"):
+        WalkConfig(workers=-1)
+
+
 def test_outputs_are_a_masks_dataset(labelled):
     out, summary, _ = labelled
     data = MaskDataset(out / "images", out / "labels", out / "mapping.yaml")

@@ -14,8 +14,12 @@ from __future__ import annotations
 import json
 import logging
 import math
+import multiprocessing
+import os
 import time
+from collections import deque
 from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -27,7 +31,7 @@ from tqdm import tqdm
 from trailnav.adapt.beside import BesideConfig, WidthProfile, beside_mask
 from trailnav.adapt.features import ModelFeatures
 from trailnav.adapt.footprint import ground_grid, path_ahead
-from trailnav.adapt.labels import UNTRAVERSABLE, LabelConfig, label_frame
+from trailnav.adapt.labels import UNTRAVERSABLE, FrameLabels, LabelConfig, label_frame
 from trailnav.camera import Camera
 from trailnav.config import CameraConfig, check_int, check_nonnegative, check_positive
 from trailnav.data.io import write_label, write_rgb
@@ -64,8 +68,8 @@ class WalkConfig:
     Attributes:
         rate_hz: frames kept per second of the recording (at most).
         max_frames: at most this many frames are labelled: a longer walk is labelled at a
-            lower rate, its frames spread evenly over it (labelling is most of ``trailnav
-            adapt``'s time: 0.7-1 s a frame on 2 cores).
+            lower rate, its frames spread evenly over it (labelling is a third of ``trailnav
+            adapt``'s time: about 0.6 s a frame on 2 cores, a process each).
         label_width_px: frames are labelled at this width (the height keeps the aspect) and
             the labels resized (nearest) to the image's own size.
         min_ahead_m: frames with less walked path after them than this are skipped.
@@ -73,6 +77,8 @@ class WalkConfig:
             measured from it).
         labels: the labelling rules of one frame.
         beside: the ground beside the trail, from its width along the whole walk.
+        workers: processes labelling frames side by side (0: one per core this process may
+            use, at most 8; 1: this one alone). The labels are the same either way.
     """
 
     rate_hz: float = 2.0
@@ -82,9 +88,11 @@ class WalkConfig:
     base_height_m: float = 0.0
     labels: LabelConfig = field(default_factory=LabelConfig)
     beside: BesideConfig = field(default_factory=BesideConfig)
+    workers: int = 0
 
     def __post_init__(self) -> None:
         check_positive("rate_hz", self.rate_hz)
+        check_int("workers", self.workers, lo=0)
         check_int("max_frames", self.max_frames, lo=1)
         check_positive("min_ahead_m", self.min_ahead_m)
         check_nonnegative("base_height_m", self.base_height_m)
@@ -181,6 +189,14 @@ def skip_reason(walk: WalkBag, arc_m: np.ndarray, stamp_s: float, cfg: WalkConfi
     return None
 
 
+class _Frame(NamedTuple):
+    """A kept frame waiting for its labels: its stamp, image and the image at labelling size."""
+
+    stamp_s: float
+    image: np.ndarray
+    small: np.ndarray
+
+
 class _Kept(NamedTuple):
     """A labelled frame between the two passes: the rest of its labels wait for the walk's end."""
 
@@ -242,6 +258,42 @@ def label_walk(
     )
     profile = WidthProfile(cfg.beside, cfg.labels.max_lateral_m)
     kept: list[_Kept] = []
+    n_workers = cfg.workers or min(8, len(os.sched_getaffinity(0)))
+    pool = None
+    if n_workers > 1:
+        # spawn: the parent holds ONNX Runtime sessions and their threads, which a fork copies
+        pool = ProcessPoolExecutor(n_workers, mp_context=multiprocessing.get_context("spawn"))
+    pending: deque[tuple[Future[FrameLabels] | FrameLabels, _Frame]] = deque()
+
+    def finish() -> None:
+        """Take the oldest frame's labels (in frame order, so the output is the same)."""
+        nonlocal n_done
+        task, f = pending.popleft()
+        t1 = time.perf_counter()
+        fl = task.result() if isinstance(task, Future) else task
+        s0 = float(np.interp(f.stamp_s, odo.t_s, arc))
+        if cfg.beside.enabled:
+            bc = cfg.beside
+            with np.errstate(invalid="ignore"):
+                m = (fl.labels == 0) & (fl.along_m >= bc.measure_from_m)
+                m &= fl.along_m <= bc.measure_to_m
+            profile.add(s0 + fl.along_m[m].astype(np.float64), fl.offset_m[m].astype(float))
+        t2 = time.perf_counter()
+        name = f"{n_done:05d}"
+        write_rgb(out / "images" / f"{name}.png", f.image)
+        h0, w0 = f.image.shape[:2]
+        h, w = f.small.shape[:2]
+        kept.append(
+            _Kept(
+                name, f.stamp_s, f.small, fl.labels, s0, fl.offset_m.astype(np.float16),
+                fl.along_m.astype(np.float16),
+                int(np.count_nonzero(fl.footprint)) * (w0 * h0) // (w * h), (w0, h0),
+            )
+        )  # fmt: skip
+        timing["label_s"] += t2 - t1
+        timing["write_s"] += time.perf_counter() - t2
+        n_done += 1
+
     try:
         for frame in walk.images(frame_period_s(walk, cfg)):
             bar.update(1)
@@ -265,33 +317,18 @@ def label_walk(
                 seg, feats = model.run(small, t)
             else:
                 seg = model.segment(small, t)
-            t1 = time.perf_counter()
+            timing["segment_s"] += time.perf_counter() - t0
             path_xy, path_s = path_ahead(odo.t_s, odo.x_m, odo.y_m, odo.yaw_rad, t, context_m)
             conf = seg.confidence if seg.confidence is not None else np.zeros((h, w), np.float32)
-            fl = label_frame(
-                small, grids[(w, h)], path_xy, path_s, seg.class_map, conf, cfg.labels, feats
-            )
-            s0 = float(np.interp(t, odo.t_s, arc))
-            if cfg.beside.enabled:
-                bc = cfg.beside
-                with np.errstate(invalid="ignore"):
-                    m = (fl.labels == 0) & (fl.along_m >= bc.measure_from_m)
-                    m &= fl.along_m <= bc.measure_to_m
-                profile.add(s0 + fl.along_m[m].astype(np.float64), fl.offset_m[m].astype(float))
-            t2 = time.perf_counter()
-            name = f"{n_done:05d}"
-            write_rgb(out / "images" / f"{name}.png", img)
-            kept.append(
-                _Kept(
-                    name, t, small, fl.labels, s0, fl.offset_m.astype(np.float16),
-                    fl.along_m.astype(np.float16),
-                    int(np.count_nonzero(fl.footprint)) * (w0 * h0) // (w * h), (w0, h0),
-                )
-            )  # fmt: skip
-            timing["segment_s"] += t1 - t0
-            timing["label_s"] += t2 - t1
-            timing["write_s"] += time.perf_counter() - t2
-            n_done += 1
+            args = (small, grids[(w, h)], path_xy, path_s, seg.class_map, conf, cfg.labels, feats)
+            t1 = time.perf_counter()
+            task = pool.submit(label_frame, *args) if pool is not None else label_frame(*args)
+            timing["label_s"] += time.perf_counter() - t1
+            pending.append((task, _Frame(t, img, small)))
+            if len(pending) > 2 * n_workers:
+                finish()
+        while pending:
+            finish()
         edges = profile.edges()
         for i, k in enumerate(kept):
             t2 = time.perf_counter()
@@ -321,6 +358,8 @@ def label_walk(
                 on_frame(i, k.stamp_s, labels)
     finally:
         bar.close()
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
     if n_done == 0:
         raise ConfigError(
             f"{walk.path}: no frame could be labelled ({skipped['outside_odometry']} outside the "

@@ -131,9 +131,16 @@ def add_parser(sub: Any) -> None:
         default=400,
         metavar="N",
         help="label at most N frames, spread evenly over a longer walk (default 400: about "
-        "6 minutes of labelling on 2 cores)",
+        "4 minutes of labelling on 2 cores)",
     )
     p.add_argument("--label-width", type=positive_int, default=320, help="labelling width, px")
+    p.add_argument(
+        "--workers",
+        type=nonnegative_int,
+        default=0,
+        help="processes labelling frames side by side (default 0: one per core, at most 8; "
+        "the labels are the same with any number)",
+    )
     p.add_argument("--footprint-width", type=_metres, default=0.3, help="robot's width, m")
     p.add_argument("--near", type=float, default=0.5, help="footprint starts this far ahead, m")
     p.add_argument("--far", type=_metres, default=5.0, help="and ends this far ahead, m")
@@ -189,6 +196,7 @@ def cmd_adapt(args: argparse.Namespace) -> int:
         label_width_px=args.label_width,
         base_height_m=args.base_height,
         labels=labels,
+        workers=args.workers,
     )
     walk = read_walk(
         args.bag,
