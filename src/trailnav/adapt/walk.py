@@ -258,7 +258,8 @@ def label_walk(
     )
     profile = WidthProfile(cfg.beside, cfg.labels.max_lateral_m)
     kept: list[_Kept] = []
-    n_workers = cfg.workers or min(8, len(os.sched_getaffinity(0)))
+    usable = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    n_workers = cfg.workers or min(8, len(usable) if usable else os.cpu_count() or 1)
     pool = None
     if n_workers > 1:
         # spawn: the parent holds ONNX Runtime sessions and their threads, which a fork copies
