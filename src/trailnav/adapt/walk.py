@@ -68,7 +68,7 @@ class WalkConfig:
     Attributes:
         rate_hz: frames kept per second of the recording (at most).
         max_frames: at most this many frames are labelled: a longer walk is labelled at a
-            lower rate, its frames spread evenly over it (labelling is a third of ``trailnav
+            lower rate, its frames spread evenly over it (labelling is a quarter of ``trailnav
             adapt``'s time: about 0.6 s a frame on 2 cores, a process each).
         label_width_px: frames are labelled at this width (the height keeps the aspect) and
             the labels resized (nearest) to the image's own size.
@@ -77,8 +77,8 @@ class WalkConfig:
             measured from it).
         labels: the labelling rules of one frame.
         beside: the ground beside the trail, from its width along the whole walk.
-        workers: processes labelling frames side by side (0: one per core this process may
-            use, at most 8; 1: this one alone). The labels are the same either way.
+        workers: processes labelling frames side by side (0: one per core, at most 8; 1:
+            this one alone). The labels are the same either way.
     """
 
     rate_hz: float = 2.0
@@ -258,8 +258,7 @@ def label_walk(
     )
     profile = WidthProfile(cfg.beside, cfg.labels.max_lateral_m)
     kept: list[_Kept] = []
-    usable = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
-    n_workers = cfg.workers or min(8, len(usable) if usable else os.cpu_count() or 1)
+    n_workers = cfg.workers or min(8, os.cpu_count() or 1)
     pool = None
     if n_workers > 1:
         # spawn: the parent holds ONNX Runtime sessions and their threads, which a fork copies
